@@ -1,0 +1,75 @@
+# Offline build of the firmware libraries and their GoogleTest suites, the same
+# sources and flags as `pio test -e native` (flags come from platformio.ini).
+#   cmake -S firmware -B build/native && cmake --build build/native && ctest --test-dir build/native
+cmake_minimum_required(VERSION 3.16)
+project(huepick_firmware C CXX)
+
+find_package(GTest REQUIRED)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+enable_testing()
+
+get_filename_component(REPO_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/.." ABSOLUTE)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${REPO_ROOT}/platformio.ini")
+
+function(pio_option env option out_var)
+  execute_process(
+    COMMAND ${Python3_EXECUTABLE} "${REPO_ROOT}/tools/pio_flags.py" ${env} ${option}
+    OUTPUT_VARIABLE words OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+  string(REPLACE "\n" ";" words "${words}")
+  set(${out_var} "${words}" PARENT_SCOPE)
+endfunction()
+
+pio_option(native build_flags NATIVE_FLAGS)
+pio_option(uno build_flags UNO_FLAGS)
+
+# Every firmware/lib/<name>/src is one portable library, as PlatformIO sees it.
+file(GLOB LIB_DIRS LIST_DIRECTORIES true "${CMAKE_CURRENT_SOURCE_DIR}/lib/*")
+set(LIB_SOURCES)
+set(LIB_INCLUDES)
+set(LIB_NAMES)
+foreach(dir ${LIB_DIRS})
+  if(IS_DIRECTORY "${dir}/src")
+    get_filename_component(name "${dir}" NAME)
+    file(GLOB_RECURSE sources CONFIGURE_DEPENDS "${dir}/src/*.cpp" "${dir}/src/*.c")
+    list(APPEND LIB_SOURCES ${sources})
+    list(APPEND LIB_INCLUDES "${dir}/src")
+    list(APPEND LIB_NAMES ${name})
+    set(LIB_SOURCES_${name} ${sources})
+  endif()
+endforeach()
+
+add_library(huepick_libs STATIC ${LIB_SOURCES})
+target_include_directories(huepick_libs PUBLIC ${LIB_INCLUDES})
+target_compile_options(huepick_libs PUBLIC ${NATIVE_FLAGS})
+
+# Every firmware/test/test_<suite> is one test program with its own main(), as PlatformIO builds it.
+file(GLOB TEST_DIRS LIST_DIRECTORIES true "${CMAKE_CURRENT_SOURCE_DIR}/test/test_*")
+foreach(dir ${TEST_DIRS})
+  if(IS_DIRECTORY "${dir}")
+    get_filename_component(suite "${dir}" NAME)
+    file(GLOB sources CONFIGURE_DEPENDS "${dir}/*.cpp")
+    add_executable(${suite} ${sources})
+    target_include_directories(${suite} PRIVATE "${dir}")
+    target_link_libraries(${suite} PRIVATE huepick_libs GTest::gtest)
+    add_test(NAME ${suite} COMMAND ${suite} --gtest_brief=1)
+  endif()
+endforeach()
+
+# Each library must also compile for the Uno: an AVR-incompatible change fails here.
+find_program(AVR_GXX avr-g++)
+if(AVR_GXX)
+  set(AVR_INCLUDES)
+  foreach(inc ${LIB_INCLUDES})
+    list(APPEND AVR_INCLUDES "-I${inc}")
+  endforeach()
+  foreach(name ${LIB_NAMES})
+    foreach(source ${LIB_SOURCES_${name}})
+      get_filename_component(stem "${source}" NAME_WE)
+      add_test(NAME avr_compile_${name}_${stem}
+        COMMAND ${AVR_GXX} -mmcu=atmega328p -DF_CPU=16000000L -DARDUINO_AVR_UNO -DARDUINO_ARCH_AVR -std=gnu++11 -Os -Wall -Wextra -Werror
+                ${UNO_FLAGS} ${AVR_INCLUDES} -fno-exceptions -fno-rtti -c "${source}" -o /dev/null)
+    endforeach()
+  endforeach()
+else()
+  message(WARNING "avr-g++ not found: the AVR compile checks are not run (apt-get install gcc-avr avr-libc)")
+endif()

@@ -1,0 +1,95 @@
+// HuePick kinematics: world target -> base angle + planar 3-link chain angles.
+//
+// Conventions (README "Conventions"):
+//  - World frame: the table plane z = 0 as the camera calibration defines it,
+//    right-handed, z up, millimetres.
+//  - Base angle: 0 when the arm faces arm_yaw (deg, counter-clockwise from world +x),
+//    growing counter-clockwise seen from above.
+//  - Planar chain (paper eq. 26-27): joint angles from vertical, positive toward the
+//    reach direction; reach = horizontal distance from the base axis, height = above
+//    the shoulder axis (world z = base_h + height).
+//  - Pitch: the gripper's angle below horizontal, pitch = j1 + j2 + j3 - 90 deg;
+//    90 = pointing straight down, 0 = horizontal forward.
+//
+// Portable: <stdint.h> and <math.h> only, no heap; compiles natively and for the ATmega328P.
+#ifndef HUEPICK_KINEMATICS_H
+#define HUEPICK_KINEMATICS_H
+
+#include <stdint.h>
+
+#define KIN_JOINTS 3  // shoulder, elbow, wrist
+
+typedef struct {
+  float L1, L2, L3;                  // shoulder-elbow, elbow-wrist, wrist-gripper tip (mm)
+  float base_h;                      // shoulder axis above the table (mm)
+  float arm_x, arm_y;                // world position of the base axis (mm)
+  float arm_yaw;                     // world direction the base faces at base angle 0 (deg)
+  float base_min, base_max;          // base servo range (deg)
+  float joint_min[KIN_JOINTS];       // deg
+  float joint_max[KIN_JOINTS];       // deg
+  float default_pitch;               // preferred pitch when a target asks for none (deg)
+} kin_geometry;
+
+// Default geometry for tests and examples: L1 105, L2 98, L3 150, base_h 70 mm,
+// base at the world origin facing +x, every joint and the base in [-90, 90], pitch 90.
+void kin_default_geometry(kin_geometry *geometry);
+
+// Status codes; kin_status_name() gives the snake_case word used on the wire.
+typedef enum {
+  KIN_OK = 0,
+  KIN_TOO_FAR,         // outside the workspace: farther than the chain reaches
+  KIN_TOO_CLOSE,       // inside the inner hole of the workspace
+  KIN_BELOW_TABLE,     // target z < 0
+  KIN_BASE_RANGE,      // the base servo cannot turn that way
+  KIN_JOINT_LIMITS,    // geometrically reachable, but not within the joint limits
+  KIN_NOT_CONVERGED,   // iteration cap hit above the tolerance
+  KIN_BAD_INPUT        // NaN, infinity, or an absurd value
+} kin_status;
+
+const char *kin_status_name(kin_status status);
+
+typedef struct {
+  float x, y, z;       // world target of the gripper tip (mm)
+  float pitch;         // requested pitch (deg), used when has_pitch
+  uint8_t has_pitch;
+} kin_target;
+
+typedef struct {
+  float base;                  // deg
+  float joint[KIN_JOINTS];     // deg: shoulder, elbow, wrist
+} kin_pose;
+
+typedef struct {
+  kin_status status;
+  kin_pose pose;               // the solution (meaningful only when status == KIN_OK)
+  float pitch;                 // achieved pitch (deg)
+  float x, y, z;               // achieved world position of the tip (mm)
+  float residual;              // distance achieved-target (mm)
+  uint8_t iterations;          // DLS iterations used, all restarts included
+} kin_result;
+
+// Planar forward kinematics, paper eq. 26-27: reach and height of the tip from the shoulder axis.
+void kin_planar_fk(const kin_geometry *geometry, const float joint[KIN_JOINTS],
+                   float *reach, float *height);
+
+// World forward kinematics of a whole pose (base included).
+void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose,
+                  float *x, float *y, float *z);
+
+// Jacobian of (reach, height) by the three joint angles, paper eq. 41-46, per radian.
+void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOINTS],
+                         float jacobian[2][KIN_JOINTS]);
+
+// Base angle and horizontal reach for a world (x, y), with atan2 and the yaw offset.
+kin_status kin_base_angle(const kin_geometry *geometry, float x, float y,
+                          float *base_deg, float *reach);
+
+// Inverse kinematics. `warm` is the current pose to start from, or NULL for a cold start.
+// Returns result->status; anything but KIN_OK means the target must not be moved to.
+kin_status kin_solve(const kin_geometry *geometry, const kin_target *target,
+                     const kin_pose *warm, kin_result *result);
+// The same algorithm in fixed point (interface in float; the iterations in integers).
+kin_status kin_solve_fixed(const kin_geometry *geometry, const kin_target *target,
+                           const kin_pose *warm, kin_result *result);
+
+#endif
