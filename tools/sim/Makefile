@@ -1,0 +1,18 @@
+# Builds the simulator into build/sim/ (run from anywhere: make -C tools/sim).
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/../..)
+OUT ?= $(ROOT)/build/sim
+CFLAGS ?= -O2 -g
+CFLAGS += -std=gnu11 -Wall -Wextra -I/usr/include/simavr
+# The shared libsimavr already pulls in libelf.so.1; -lelf is only needed (and only works)
+# where libelf-dev is installed.
+LDLIBS := -lsimavr $(shell test -e /usr/lib/x86_64-linux-gnu/libelf.so && echo -lelf)
+SOURCES := $(wildcard $(ROOT)/tools/sim/src/*.c)
+HEADERS := $(wildcard $(ROOT)/tools/sim/src/*.h)
+
+$(OUT)/uno-sim-bin: $(SOURCES) $(HEADERS)
+	@mkdir -p $(OUT)
+	$(CC) $(CFLAGS) -o $@ $(SOURCES) $(LDLIBS)
+
+.PHONY: clean
+clean:
+	rm -f $(OUT)/uno-sim-bin

@@ -1,0 +1,129 @@
+#define _GNU_SOURCE
+#include "serial_link.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <termios.h>
+#include <unistd.h>
+
+static void set_nonblocking(int fd) {
+  int flags = fcntl(fd, F_GETFL);
+  if (flags >= 0) fcntl(fd, F_SETFL, flags | O_NONBLOCK);
+}
+
+static void reset_link(serial_link *link) {
+  memset(link, 0, sizeof *link);
+  link->in_fd = link->out_fd = link->pty_master = link->pty_slave = -1;
+}
+
+int serial_open_stdio(serial_link *link, int stdout_fd) {
+  reset_link(link);
+  link->in_fd = STDIN_FILENO;
+  link->out_fd = stdout_fd;
+  set_nonblocking(link->in_fd);
+  return 0;
+}
+
+int serial_open_pty(serial_link *link) {
+  reset_link(link);
+  int master = posix_openpt(O_RDWR | O_NOCTTY);
+  if (master < 0) return -1;
+  if (grantpt(master) < 0 || unlockpt(master) < 0) {
+    close(master);
+    return -1;
+  }
+  const char *name = ptsname(master);
+  if (!name) {
+    close(master);
+    return -1;
+  }
+  snprintf(link->pty_path, sizeof link->pty_path, "%s", name);
+  int slave = open(link->pty_path, O_RDWR | O_NOCTTY);
+  if (slave < 0) {
+    close(master);
+    return -1;
+  }
+  // Raw 8N1 like a USB serial adapter: no echo, no CR/LF translation.
+  struct termios tio;
+  if (tcgetattr(slave, &tio) == 0) {
+    cfmakeraw(&tio);
+    cfsetispeed(&tio, B115200);
+    cfsetospeed(&tio, B115200);
+    tcsetattr(slave, TCSANOW, &tio);
+  }
+  set_nonblocking(master);
+  link->pty_master = link->in_fd = link->out_fd = master;
+  link->pty_slave = slave;
+  return 0;
+}
+
+void serial_close(serial_link *link) {
+  serial_flush(link);
+  if (link->pty_slave >= 0) close(link->pty_slave);
+  if (link->pty_master >= 0) close(link->pty_master);
+  link->pty_slave = link->pty_master = -1;
+}
+
+void serial_poll_input(serial_link *link, int timeout_ms) {
+  if (link->input_closed || link->queue_count == SERIAL_QUEUE_BYTES) {
+    if (timeout_ms > 0) poll(NULL, 0, timeout_ms);
+    return;
+  }
+  struct pollfd pfd = {.fd = link->in_fd, .events = POLLIN};
+  if (poll(&pfd, 1, timeout_ms > 0 ? timeout_ms : 0) <= 0) return;
+  while (link->queue_count < SERIAL_QUEUE_BYTES) {
+    size_t tail = (link->queue_head + link->queue_count) % SERIAL_QUEUE_BYTES;
+    size_t room = SERIAL_QUEUE_BYTES - link->queue_count;
+    if (room > SERIAL_QUEUE_BYTES - tail) room = SERIAL_QUEUE_BYTES - tail;
+    ssize_t got = read(link->in_fd, link->queue + tail, room);
+    if (got > 0) {
+      link->queue_count += (size_t)got;
+      continue;
+    }
+    if (got == 0 && link->pty_master < 0) link->input_closed = 1;
+    break;  // EAGAIN, EIO on a pty nobody holds, or EOF
+  }
+}
+
+int serial_peek_byte(const serial_link *link, uint8_t *byte) {
+  if (!link->queue_count) return 0;
+  *byte = link->queue[link->queue_head];
+  return 1;
+}
+
+int serial_next_byte(serial_link *link, uint8_t *byte) {
+  if (!serial_peek_byte(link, byte)) return 0;
+  link->queue_head = (link->queue_head + 1) % SERIAL_QUEUE_BYTES;
+  link->queue_count--;
+  return 1;
+}
+
+void serial_flush(serial_link *link) {
+  size_t done = 0;
+  while (done < link->out_count) {
+    ssize_t wrote = write(link->out_fd, link->out_buffer + done, link->out_count - done);
+    if (wrote > 0) {
+      done += (size_t)wrote;
+    } else if (wrote < 0 && errno == EINTR) {
+      continue;
+    } else if (link->pty_master >= 0) {
+      link->dropped_out += link->out_count - done;  // nobody reads the pty: the bytes are gone, as on a wire
+      break;
+    } else if (wrote < 0 && errno == EAGAIN) {
+      struct pollfd pfd = {.fd = link->out_fd, .events = POLLOUT};
+      poll(&pfd, 1, 100);
+    } else {
+      break;
+    }
+  }
+  link->out_count = 0;
+}
+
+void serial_put_byte(serial_link *link, uint8_t byte) {
+  link->out_buffer[link->out_count++] = byte;
+  if (byte == '\n' || link->out_count == sizeof link->out_buffer) serial_flush(link);
+}

@@ -1,0 +1,498 @@
+// uno-sim: an Arduino Uno (ATmega328P, 16 MHz) in simavr with a PCA9685 on its I2C bus.
+// UART0 goes to stdin/stdout or to a fresh pseudo-terminal; pulses go to an optional trace.
+#define _GNU_SOURCE
+#include <errno.h>
+#include <getopt.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "avr_twi.h"
+#include "avr_uart.h"
+#include "cycle_marks.h"
+#include "pca9685.h"
+#include "sample_stats.h"
+#include "serial_link.h"
+#include "sim_avr.h"
+#include "sim_elf.h"
+
+enum {
+  EXIT_IDLE = 0,
+  EXIT_USAGE = 2,
+  EXIT_ELF = 3,
+  EXIT_FIRMWARE_CRASH = 4,
+  EXIT_TIME_LIMIT = 5,
+  EXIT_IO = 6,
+  EXIT_SIGNAL_BASE = 128,
+};
+
+// ATmega328P data-space addresses of the USART0 registers we read for pacing.
+#define UCSR0A_ADDR 0xC0
+#define UCSR0B_ADDR 0xC1
+#define UBRR0L_ADDR 0xC4
+#define UBRR0H_ADDR 0xC5
+#define U2X0_BIT 1
+#define RXEN0_BIT 4
+#define RAMEND_328P 0x08FF
+#define RAMSTART_328P 0x0100
+#define RESET_LOOP_LIMIT 3
+#define POLL_EVERY_CYCLES 4096
+
+typedef struct {
+  const char *firmware_path;
+  const char *trace_path;
+  const char *stats_path;
+  int use_pty;
+  int pca_address;
+  double pca_absent_after_ms;  // < 0: always present
+  double time_limit_s;         // <= 0: none
+  double idle_ms;
+  double reply_timeout_ms;
+  double boot_wait_ms;
+  int wait_reply;
+  int realtime;                // -1 auto: on with --pty
+  int verbose;
+} sim_options;
+
+typedef struct {
+  sim_options opt;
+  avr_t *avr;
+  elf_firmware_t firmware;
+  serial_link link;
+  pca9685 pca;
+  cycle_marks marks;
+  avr_irq_t *uart_input, *twi_input;
+  FILE *trace;
+
+  int uart_xoff;
+  avr_cycle_count_t last_activity_cycle;
+  avr_cycle_count_t rx_enabled_cycle;
+  int banner_seen;              // the firmware finished its first output line
+  int awaiting_reply;           // a line was sent, its {"ok":..} has not come back
+  avr_cycle_count_t line_sent_cycle;
+  char out_line[256];
+  size_t out_line_len;
+  int out_line_has_ok;
+
+  int latency_pending;
+  sample_set line_to_pulse;
+  unsigned resets;
+  uint16_t min_sp;
+  unsigned long long rx_bytes, tx_bytes, pulse_changes;
+  int pca_present;
+} simulator;
+
+static volatile sig_atomic_t stop_signal;
+
+static void on_signal(int signo) { stop_signal = signo; }
+
+static int simavr_verbose;
+
+static void quiet_logger(avr_t *avr, const int level, const char *format, va_list ap) {
+  (void)avr;
+  if (level <= LOG_ERROR || simavr_verbose) vfprintf(stderr, format, ap);
+}
+
+static void no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
+  (void)avr;
+  (void)how_long;  // pacing is ours: fast in stdio mode, wall-clock in pty mode
+}
+
+static double cycles_to_us(const simulator *sim, avr_cycle_count_t cycles) {
+  return cycles * 1e6 / sim->avr->frequency;
+}
+
+static avr_cycle_count_t ms_to_cycles(const simulator *sim, double ms) {
+  return (avr_cycle_count_t)(ms * sim->avr->frequency / 1000.0);
+}
+
+// ---- PCA9685 on the TWI bus -------------------------------------------------
+
+static void on_pulse_change(void *context, int channel, double pulse_us) {
+  simulator *sim = context;
+  avr_cycle_count_t now = sim->avr->cycle;
+  sim->pulse_changes++;
+  sim->last_activity_cycle = now;
+  if (sim->latency_pending) {
+    samples_add(&sim->line_to_pulse, now - sim->line_sent_cycle);
+    sim->latency_pending = 0;
+  }
+  if (sim->trace) {
+    fprintf(sim->trace, "%llu,%d,%.2f\n", (unsigned long long)(cycles_to_us(sim, now)), channel, pulse_us);
+    fflush(sim->trace);
+  }
+}
+
+static void twi_reply(simulator *sim, uint8_t condition, uint8_t address, uint8_t data) {
+  avr_raise_irq(sim->twi_input, avr_twi_irq_msg(condition, address, data));
+}
+
+// simavr expects the slave's ACK (or read data) synchronously, from inside this callback.
+static void on_twi_output(avr_irq_t *irq, uint32_t value, void *param) {
+  (void)irq;
+  simulator *sim = param;
+  avr_twi_msg_irq_t message;
+  message.u.v = value;
+  uint8_t condition = message.u.twi.msg, address = message.u.twi.addr, data = message.u.twi.data;
+  if (sim->pca_present && sim->opt.pca_absent_after_ms >= 0 &&
+      sim->avr->cycle >= ms_to_cycles(sim, sim->opt.pca_absent_after_ms))
+    sim->pca_present = 0;
+  if (!sim->pca_present) return;  // nobody pulls SDA low: every byte is NACKed
+
+  if (condition & TWI_COND_STOP) pca_bus_stop(&sim->pca);
+  if (condition & TWI_COND_START) {
+    if (pca_bus_start(&sim->pca, address)) twi_reply(sim, TWI_COND_ACK, address, 1);
+  } else if (condition & TWI_COND_WRITE) {
+    if (pca_bus_write(&sim->pca, data)) twi_reply(sim, TWI_COND_ACK, address, 1);
+  } else if ((condition & TWI_COND_READ) && sim->pca.selected && sim->pca.reading) {
+    twi_reply(sim, TWI_COND_READ, address, pca_bus_read(&sim->pca));
+  }
+}
+
+// ---- UART0 ------------------------------------------------------------------
+
+static void on_output_line(simulator *sim) {
+  if (!sim->banner_seen) sim->banner_seen = 1;
+  if (sim->out_line_has_ok) sim->awaiting_reply = 0;
+  sim->out_line_len = 0;
+  sim->out_line_has_ok = 0;
+}
+
+static void on_uart_output(avr_irq_t *irq, uint32_t value, void *param) {
+  (void)irq;
+  simulator *sim = param;
+  uint8_t byte = (uint8_t)value;
+  sim->tx_bytes++;
+  sim->last_activity_cycle = sim->avr->cycle;
+  serial_put_byte(&sim->link, byte);
+  if (byte == '\n') {
+    on_output_line(sim);
+    return;
+  }
+  if (sim->out_line_len + 1 < sizeof sim->out_line) {
+    sim->out_line[sim->out_line_len++] = (char)byte;
+    sim->out_line[sim->out_line_len] = 0;
+    if (sim->out_line_len >= 5 && !sim->out_line_has_ok &&
+        memcmp(sim->out_line + sim->out_line_len - 5, "\"ok\":", 5) == 0)
+      sim->out_line_has_ok = 1;
+  }
+}
+
+static void on_uart_xon(avr_irq_t *irq, uint32_t value, void *param) {
+  (void)irq;
+  (void)value;
+  ((simulator *)param)->uart_xoff = 0;
+}
+
+static void on_uart_xoff(avr_irq_t *irq, uint32_t value, void *param) {
+  (void)irq;
+  ((simulator *)param)->uart_xoff = value != 0;
+}
+
+// One frame of 11 bits at the baud rate the firmware programmed, matching simavr's own
+// receive pacing, so its 64-byte FIFO never fills and a byte is never dropped.
+static avr_cycle_count_t uart_byte_cycles(const simulator *sim) {
+  const uint8_t *d = sim->avr->data;
+  unsigned ubrr = d[UBRR0L_ADDR] | ((d[UBRR0H_ADDR] & 0x0F) << 8);
+  unsigned divisor = (d[UCSR0A_ADDR] & (1 << U2X0_BIT)) ? 8 : 16;
+  double baud = (double)sim->avr->frequency / (divisor * (ubrr + 1.0));
+  return (avr_cycle_count_t)(sim->avr->frequency * 11.0 / baud) + 1;
+}
+
+static int input_allowed(simulator *sim) {
+  avr_t *avr = sim->avr;
+  if (!(avr->data[UCSR0B_ADDR] & (1 << RXEN0_BIT))) {
+    sim->rx_enabled_cycle = 0;
+    return 0;  // bytes sent now would be lost, as on a real board
+  }
+  if (!sim->rx_enabled_cycle) sim->rx_enabled_cycle = avr->cycle;
+  if (!sim->banner_seen && avr->cycle - sim->rx_enabled_cycle < ms_to_cycles(sim, sim->opt.boot_wait_ms))
+    return 0;
+  if (sim->uart_xoff) return 0;
+  if (sim->awaiting_reply) {
+    if (avr->cycle - sim->line_sent_cycle < ms_to_cycles(sim, sim->opt.reply_timeout_ms)) return 0;
+    sim->awaiting_reply = 0;  // no reply in time: do not stall the host forever
+  }
+  return 1;
+}
+
+static avr_cycle_count_t feed_uart(avr_t *avr, avr_cycle_count_t when, void *param) {
+  simulator *sim = param;
+  uint8_t byte;
+  if (input_allowed(sim) && serial_next_byte(&sim->link, &byte)) {
+    sim->rx_bytes++;
+    sim->last_activity_cycle = avr->cycle;
+    avr_raise_irq(sim->uart_input, byte);
+    if (byte == '\n') {
+      sim->line_sent_cycle = avr->cycle;
+      sim->latency_pending = 1;
+      if (sim->opt.wait_reply && !sim->link.pty_path[0]) sim->awaiting_reply = 1;
+    }
+  }
+  return when + uart_byte_cycles(sim);
+}
+
+// ---- setup ------------------------------------------------------------------
+
+static void usage(FILE *out) {
+  fprintf(out,
+          "usage: uno-sim-bin [options] FIRMWARE.elf\n"
+          "  --pty                UART0 on a new pseudo-terminal; first stdout line is {\"port\":PATH}\n"
+          "  --trace FILE         CSV 't_us,channel,pulse_us' of every PCA9685 output change\n"
+          "  --stats FILE         JSON lines at exit: cycle-mark regions, line_to_pulse, summary\n"
+          "                       (default: regions to stderr when the firmware marked any)\n"
+          "  --pca-addr N         PCA9685 7-bit I2C address (default 0x40)\n"
+          "  --pca-absent-after MS  the PCA9685 stops answering after MS simulated ms\n"
+          "  --time-limit S       stop after S simulated seconds (exit 5)\n"
+          "  --idle-ms MS         after input EOF, stop once MS simulated ms pass without UART\n"
+          "                       output or pulse change (default 300; exit 0)\n"
+          "  --no-wait-reply      stdin mode: do not hold each line until the firmware's reply\n"
+          "  --reply-timeout-ms MS  longest hold for a reply (default 1000)\n"
+          "  --boot-wait-ms MS    hold input until the first output line, at most MS (default 1500)\n"
+          "  --realtime / --fast  pace to the wall clock (default with --pty) / run flat out\n"
+          "  -v, --verbose        simavr's log on stderr\n"
+          "exit: 0 idle after input end (or firmware halted), 2 usage, 3 ELF load, 4 firmware\n"
+          "      crashed or reset, 5 time limit, 6 I/O setup, 128+N signal N\n");
+}
+
+static int parse_options(int argc, char **argv, sim_options *opt) {
+  static const struct option long_options[] = {
+      {"pty", no_argument, 0, 'p'},          {"trace", required_argument, 0, 't'},
+      {"stats", required_argument, 0, 's'},  {"pca-addr", required_argument, 0, 'a'},
+      {"pca-absent-after", required_argument, 0, 'A'},
+      {"time-limit", required_argument, 0, 'l'},
+      {"idle-ms", required_argument, 0, 'i'}, {"no-wait-reply", no_argument, 0, 'n'},
+      {"reply-timeout-ms", required_argument, 0, 'r'},
+      {"boot-wait-ms", required_argument, 0, 'b'},
+      {"realtime", no_argument, 0, 'R'},     {"fast", no_argument, 0, 'F'},
+      {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
+      {0, 0, 0, 0}};
+  *opt = (sim_options){.pca_address = 0x40, .pca_absent_after_ms = -1, .idle_ms = 300,
+                       .reply_timeout_ms = 1000, .boot_wait_ms = 1500, .wait_reply = 1,
+                       .realtime = -1};
+  int c;
+  char *end;
+  while ((c = getopt_long(argc, argv, "vh", long_options, NULL)) != -1) {
+    switch (c) {
+      case 'p': opt->use_pty = 1; break;
+      case 't': opt->trace_path = optarg; break;
+      case 's': opt->stats_path = optarg; break;
+      case 'a':
+        opt->pca_address = (int)strtol(optarg, &end, 0);
+        if (*end || opt->pca_address < 1 || opt->pca_address > 0x7F) return -1;
+        break;
+      case 'A': opt->pca_absent_after_ms = strtod(optarg, &end); if (*end) return -1; break;
+      case 'l': opt->time_limit_s = strtod(optarg, &end); if (*end) return -1; break;
+      case 'i': opt->idle_ms = strtod(optarg, &end); if (*end || opt->idle_ms <= 0) return -1; break;
+      case 'n': opt->wait_reply = 0; break;
+      case 'r': opt->reply_timeout_ms = strtod(optarg, &end); if (*end) return -1; break;
+      case 'b': opt->boot_wait_ms = strtod(optarg, &end); if (*end) return -1; break;
+      case 'R': opt->realtime = 1; break;
+      case 'F': opt->realtime = 0; break;
+      case 'v': opt->verbose = 1; break;
+      case 'h': usage(stdout); exit(0);
+      default: return -1;
+    }
+  }
+  if (optind != argc - 1) return -1;
+  opt->firmware_path = argv[optind];
+  if (opt->realtime < 0) opt->realtime = opt->use_pty;
+  return 0;
+}
+
+static int load_firmware(simulator *sim) {
+  memset(&sim->firmware, 0, sizeof sim->firmware);
+  if (access(sim->opt.firmware_path, R_OK) != 0 ||
+      elf_read_firmware(sim->opt.firmware_path, &sim->firmware) != 0) {
+    fprintf(stderr, "uno-sim: cannot load ELF '%s'\n", sim->opt.firmware_path);
+    return -1;
+  }
+  if (!sim->firmware.mmcu[0]) strcpy(sim->firmware.mmcu, "atmega328p");
+  if (!sim->firmware.frequency) sim->firmware.frequency = 16000000;
+  sim->avr = avr_make_mcu_by_name(sim->firmware.mmcu);
+  if (!sim->avr) {
+    fprintf(stderr, "uno-sim: simavr knows no MCU '%s'\n", sim->firmware.mmcu);
+    return -1;
+  }
+  avr_init(sim->avr);
+  avr_load_firmware(sim->avr, &sim->firmware);
+  sim->avr->frequency = sim->firmware.frequency;
+  sim->avr->sleep = no_sleep;
+  sim->avr->log = sim->opt.verbose ? LOG_TRACE : LOG_ERROR;
+  return 0;
+}
+
+static void wire_peripherals(simulator *sim) {
+  avr_t *avr = sim->avr;
+  uint32_t uart_flags = 0;  // no stdio echo, no usleep on RX polling
+  avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &uart_flags);
+  sim->uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), on_uart_output, sim);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), on_uart_xon, sim);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), on_uart_xoff, sim);
+
+  // simavr 1.6 names the 328P's TWI 0, not '0'.
+  sim->twi_input = avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT), on_twi_output, sim);
+  pca_init(&sim->pca, (uint8_t)sim->opt.pca_address, on_pulse_change, sim);
+  sim->pca_present = 1;
+
+  marks_attach(&sim->marks, avr);
+  avr_cycle_timer_register(avr, 1000, feed_uart, sim);
+}
+
+// ---- run --------------------------------------------------------------------
+
+static double wall_us_since(const struct timespec *start) {
+  struct timespec now;
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  return (now.tv_sec - start->tv_sec) * 1e6 + (now.tv_nsec - start->tv_nsec) / 1e3;
+}
+
+static const char *exit_reason(int code) {
+  switch (code) {
+    case EXIT_IDLE: return "idle";
+    case EXIT_FIRMWARE_CRASH: return "firmware_crash";
+    case EXIT_TIME_LIMIT: return "time_limit";
+    default: return code >= EXIT_SIGNAL_BASE ? "signal" : "error";
+  }
+}
+
+static int run(simulator *sim) {
+  avr_t *avr = sim->avr;
+  struct timespec wall_start;
+  clock_gettime(CLOCK_MONOTONIC, &wall_start);
+  avr_cycle_count_t time_limit = sim->opt.time_limit_s > 0 ? ms_to_cycles(sim, sim->opt.time_limit_s * 1000) : 0;
+  avr_cycle_count_t idle_cycles = ms_to_cycles(sim, sim->opt.idle_ms);
+  avr_cycle_count_t next_poll = 0;
+  int started = 0;
+  sim->min_sp = RAMEND_328P;
+
+  for (;;) {
+    int state = avr_run(avr);
+    if (state == cpu_Done) {
+      fprintf(stderr, "uno-sim: firmware halted (interrupts off and sleeping)\n");
+      return sim->resets ? EXIT_FIRMWARE_CRASH : EXIT_IDLE;
+    }
+    if (state == cpu_Crashed) {
+      fprintf(stderr, "uno-sim: firmware crashed at pc 0x%04x\n", avr->pc);
+      return EXIT_FIRMWARE_CRASH;
+    }
+    if (avr->pc == 0 && started) {
+      sim->resets++;
+      fprintf(stderr, "uno-sim: firmware reset at %.0f us\n", cycles_to_us(sim, avr->cycle));
+      if (sim->resets >= RESET_LOOP_LIMIT) return EXIT_FIRMWARE_CRASH;
+      sim->banner_seen = 0;
+      avr_cycle_timer_register(avr, 1000, feed_uart, sim);  // a reset drops our timers
+    }
+    started = 1;
+    uint16_t sp = avr->data[R_SPL] | (avr->data[R_SPH] << 8);
+    if (sp < sim->min_sp && sp >= RAMSTART_328P) sim->min_sp = sp;
+
+    if (avr->cycle < next_poll) continue;
+    next_poll = avr->cycle + POLL_EVERY_CYCLES;
+    if (stop_signal) return EXIT_SIGNAL_BASE + stop_signal;
+    if (time_limit && avr->cycle >= time_limit) return EXIT_TIME_LIMIT;
+
+    int wait_ms = 0;
+    if (sim->opt.realtime) {
+      double ahead_us = cycles_to_us(sim, avr->cycle) - wall_us_since(&wall_start);
+      if (ahead_us > 2000) wait_ms = (int)(ahead_us / 1000);
+    }
+    if (sim->link.queue_count < SERIAL_QUEUE_BYTES / 2 || wait_ms) serial_poll_input(&sim->link, wait_ms);
+    serial_flush(&sim->link);
+
+    if (sim->link.input_closed && !sim->link.queue_count && !sim->awaiting_reply &&
+        avr->cycle - sim->last_activity_cycle >= idle_cycles)
+      return sim->resets ? EXIT_FIRMWARE_CRASH : EXIT_IDLE;
+  }
+}
+
+static void write_stats(simulator *sim, int code) {
+  FILE *out = stderr;
+  if (sim->opt.stats_path) {
+    out = fopen(sim->opt.stats_path, "w");
+    if (!out) {
+      fprintf(stderr, "uno-sim: cannot write stats '%s': %s\n", sim->opt.stats_path, strerror(errno));
+      return;
+    }
+  } else if (!marks_any(&sim->marks)) {
+    return;
+  }
+  marks_write_json(&sim->marks, out);
+  if (sim->opt.stats_path) {
+    double cycles_per_us = sim->avr->frequency / 1e6;
+    if (sim->line_to_pulse.count)
+      samples_write_json(out, "line_to_pulse", NULL, &sim->line_to_pulse, cycles_per_us);
+    unsigned static_ram = sim->firmware.datasize + sim->firmware.bsssize;
+    fprintf(out,
+            "{\"summary\":true,\"exit\":%d,\"reason\":\"%s\",\"sim_us\":%.0f,\"cycles\":%llu,"
+            "\"resets\":%u,\"uart_rx_bytes\":%llu,\"uart_tx_bytes\":%llu,\"pulse_changes\":%llu,"
+            "\"i2c_transfers\":%u,\"flash_bytes\":%u,\"static_ram_bytes\":%u,\"min_sp\":%u,"
+            "\"stack_peak_bytes\":%u,\"ram_free_at_peak\":%d,\"unmatched_mark_ends\":%lu}\n",
+            code, exit_reason(code), cycles_to_us(sim, sim->avr->cycle), (unsigned long long)sim->avr->cycle,
+            sim->resets, sim->rx_bytes, sim->tx_bytes, sim->pulse_changes, sim->pca.transfers,
+            sim->firmware.flashsize, static_ram, sim->min_sp, RAMEND_328P - sim->min_sp,
+            (int)sim->min_sp - (int)(RAMSTART_328P + static_ram), sim->marks.unmatched_ends);
+    fclose(out);
+  }
+}
+
+int main(int argc, char **argv) {
+  static simulator sim;
+  if (parse_options(argc, argv, &sim.opt) != 0) {
+    usage(stderr);
+    return EXIT_USAGE;
+  }
+  simavr_verbose = sim.opt.verbose;
+  avr_global_logger_set(quiet_logger);
+
+  // Firmware output owns stdout; anything else that prints (simavr included) lands on stderr.
+  fflush(stdout);
+  int firmware_stdout = dup(STDOUT_FILENO);
+  dup2(STDERR_FILENO, STDOUT_FILENO);
+
+  if (load_firmware(&sim) != 0) return EXIT_ELF;
+
+  if (sim.opt.trace_path) {
+    sim.trace = fopen(sim.opt.trace_path, "w");
+    if (!sim.trace) {
+      fprintf(stderr, "uno-sim: cannot write trace '%s': %s\n", sim.opt.trace_path, strerror(errno));
+      return EXIT_IO;
+    }
+    fprintf(sim.trace, "t_us,channel,pulse_us\n");
+    fflush(sim.trace);
+  }
+  if (sim.opt.use_pty) {
+    if (serial_open_pty(&sim.link) != 0) {
+      fprintf(stderr, "uno-sim: cannot create a pseudo-terminal: %s\n", strerror(errno));
+      return EXIT_IO;
+    }
+    dprintf(firmware_stdout, "{\"port\":\"%s\"}\n", sim.link.pty_path);
+  } else {
+    serial_open_stdio(&sim.link, firmware_stdout);
+  }
+
+  struct sigaction action = {.sa_handler = on_signal};
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, NULL);
+  sigaction(SIGTERM, &action, NULL);
+  sigaction(SIGHUP, &action, NULL);
+  signal(SIGPIPE, SIG_IGN);
+
+  wire_peripherals(&sim);
+  int code = run(&sim);
+
+  serial_close(&sim.link);
+  write_stats(&sim, code);
+  if (sim.trace) fclose(sim.trace);
+  if (code == EXIT_TIME_LIMIT) fprintf(stderr, "uno-sim: simulated time limit reached\n");
+  marks_free(&sim.marks);
+  samples_free(&sim.line_to_pulse);
+  avr_terminate(sim.avr);
+  return code;
+}
