@@ -1,0 +1,325 @@
+"""Camera calibration (paper, section III): intrinsics, the table pose, one YAML file.
+
+Intrinsics come from several views of a chessboard (``findChessboardCorners``,
+``cornerSubPix``, ``calibrateCamera``); the RMS reprojection error is reported
+per view and overall so that a person can judge the result, and calibration is
+refused when too few views were found or the error is too high.
+
+The table pose (extrinsics) comes from one view of the same board lying flat
+on the table (``solvePnP``). It defines the world frame:
+
+* origin: the first inner corner, i.e. the inner corner of the board's black
+  corner square (on a board with an odd + even corner count such as 9x6, the
+  opposite corner square is white, which fixes a board seen turned by 180 deg);
+* x along the board's short side (6 inner corners), y along its long side
+  (9 inner corners), z = x cross y pointing UP out of the table;
+* millimetres. OpenCV's own board frame has z pointing into the table; the
+  world corner coordinates (``Board.world_corners``) are written in the z-up
+  frame directly, so the pose from ``solvePnP`` already maps world -> camera.
+
+Everything is stored in one OpenCV FileStorage YAML file (``save_model`` /
+``load_model``), readable by any OpenCV tool.
+"""
+
+from __future__ import annotations
+
+import datetime
+import os
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, List, Optional, Sequence, Tuple
+
+import cv2
+import numpy as np
+
+from .camera import Board, CameraModel
+
+MIN_VIEWS = 6                 # fewer views leave the distortion poorly constrained
+MAX_RMS = 1.0                 # px; a good calibration is well below 0.5
+MAX_TABLE_RMS = 2.0           # px; the table view is refused above this
+SUBPIX_WINDOW = (11, 11)
+SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 40, 0.001)
+FIND_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+FILE_FORMAT_VERSION = 1
+
+
+class CalibrationError(RuntimeError):
+    """Calibration refused; the message says why and what to do."""
+
+
+class CalibrationFileError(CalibrationError):
+    """A calibration file that is missing, unreadable or incomplete."""
+
+
+@dataclass
+class BoardView:
+    name: str
+    corners: np.ndarray          # (N, 2) float32 px
+
+
+@dataclass
+class IntrinsicResult:
+    model: CameraModel
+    rms: float
+    view_rms: List[Tuple[str, float]] = field(default_factory=list)
+
+
+def to_gray(image: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+
+
+def find_board(image: np.ndarray, board: Board) -> Optional[np.ndarray]:
+    """Sub-pixel inner corners (N, 2) of ``board`` in one image, or None when not found."""
+    gray = to_gray(image)
+    found, corners = cv2.findChessboardCorners(gray, board.pattern_size, flags=FIND_FLAGS)
+    if not found or corners is None or len(corners) != board.corner_count():
+        return None
+    # OpenCV 4.x returns (N, 1, 2), 5.x returns (N, 2); cornerSubPix accepts both
+    corners = np.ascontiguousarray(corners, dtype=np.float32).reshape(-1, 1, 2)
+    corners = cv2.cornerSubPix(gray, corners, SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
+    return np.asarray(corners, dtype=np.float32).reshape(-1, 2)
+
+
+def _square_brightness(gray: np.ndarray, to_image: np.ndarray, row: float, column: float) -> float:
+    """Mean grey level around the board point at (row, column) corner units."""
+    point = to_image @ np.array([column, row, 1.0])
+    u, v = point[:2] / point[2]
+    height, width = gray.shape
+    x0, x1 = int(np.clip(u - 2, 0, width - 1)), int(np.clip(u + 3, 1, width))
+    y0, y1 = int(np.clip(v - 2, 0, height - 1)), int(np.clip(v + 3, 1, height))
+    return float(gray[y0:y1, x0:x1].mean())
+
+
+def canonical_corners(image: np.ndarray, corners: np.ndarray, board: Board) -> np.ndarray:
+    """``corners`` reordered so that corner 0 is the world origin, whatever way the board lies.
+
+    ``findChessboardCorners`` may report the grid from either end. First the
+    handedness is fixed (the world's z must point towards the camera), which
+    leaves the view as seen and the view turned by 180 deg; the black corner
+    square next to corner 0 then decides. On a board whose corner squares are
+    all alike (odd + odd or even + even corner counts) there is no such cue and
+    the candidate whose corner 0 is nearest the image's top-left wins.
+    """
+    grid = np.asarray(corners, dtype=np.float64).reshape(board.rows, board.columns, 2)
+    step_x = (grid[1:, :] - grid[:-1, :]).mean(axis=(0, 1))   # world x: along a column
+    step_y = (grid[:, 1:] - grid[:, :-1]).mean(axis=(0, 1))   # world y: along a row
+    # image axes are right/down, so z = x cross y pointing at the camera has a negative 2D cross
+    if step_x[0] * step_y[1] - step_x[1] * step_y[0] > 0:
+        grid = grid[:, ::-1]
+    turned = grid[::-1, ::-1]
+    if (board.columns + board.rows) % 2 == 1:
+        gray = to_gray(image)
+        rows, columns = np.mgrid[0:board.rows, 0:board.columns]
+        grid_points = np.stack([columns.ravel(), rows.ravel()], axis=1).astype(np.float64)
+        to_image, _ = cv2.findHomography(grid_points, grid.reshape(-1, 2))
+        first = _square_brightness(gray, to_image, -0.5, -0.5)
+        last = _square_brightness(gray, to_image, board.rows - 0.5, board.columns - 0.5)
+        chosen = grid if first <= last else turned
+    else:
+        chosen = grid if grid[0, 0].sum() <= turned[0, 0].sum() else turned
+    return np.ascontiguousarray(chosen.reshape(-1, 2), dtype=np.float32)
+
+
+def view_errors(model: CameraModel, board: Board, views: Sequence[BoardView], rvecs, tvecs):
+    """RMS reprojection error (px) of each view."""
+    errors = []
+    for view, rvec, tvec in zip(views, rvecs, tvecs):
+        projected, _ = cv2.projectPoints(board.world_corners(), rvec, tvec, model.matrix, model.distortion)
+        residual = projected.reshape(-1, 2) - view.corners.reshape(-1, 2)
+        errors.append((view.name, float(np.sqrt((residual ** 2).sum(axis=1).mean()))))
+    return errors
+
+
+def calibrate_intrinsics(views: Sequence[BoardView], board: Board, image_size: Tuple[int, int],
+                         min_views: int = MIN_VIEWS, max_rms: float = MAX_RMS) -> IntrinsicResult:
+    """Camera matrix and distortion from ``views``; refuses too few views or a high RMS."""
+    if len(views) < min_views:
+        raise CalibrationError(
+            f"found the {board.describe()} board in only {len(views)} view(s), need at least "
+            f"{min_views}: add views with the whole board visible at different tilts and "
+            "distances, or check --board (inner corners, e.g. 9x6 for 10x7 squares)")
+    object_points = [board.world_corners() for _ in views]
+    image_points = [v.corners.reshape(-1, 1, 2).astype(np.float32) for v in views]
+    rms, matrix, distortion, rvecs, tvecs = cv2.calibrateCamera(
+        object_points, image_points, tuple(image_size), None, None)
+    model = CameraModel(matrix, distortion, image_size, rms=float(rms), board=board)
+    result = IntrinsicResult(model=model, rms=float(rms),
+                             view_rms=view_errors(model, board, views, rvecs, tvecs))
+    if rms > max_rms:
+        worst = sorted(result.view_rms, key=lambda e: -e[1])[:3]
+        names = ", ".join(f"{n} ({e:.2f} px)" for n, e in worst)
+        raise CalibrationError(
+            f"RMS reprojection error {rms:.3f} px is above the limit {max_rms:.2f} px; the worst "
+            f"views are {names}: drop blurred views, check --board and --square, or raise --max-rms")
+    return result
+
+
+def collect_views(frames: Iterable[Tuple[str, np.ndarray]], board: Board, max_views: int = 0,
+                  min_motion: float = 0.0, progress: Optional[Callable[[str], None]] = None):
+    """Board views from (name, image) pairs; returns (views, image_size).
+
+    ``min_motion`` (px) skips a video frame whose corners barely moved since the
+    last kept view, so that a still camera does not fill the set with copies.
+    """
+    views: List[BoardView] = []
+    image_size = None
+    for name, image in frames:
+        size = (image.shape[1], image.shape[0])
+        if image_size is None:
+            image_size = size
+        elif size != image_size:
+            raise CalibrationError(f"{name} is {size[0]}x{size[1]} but the first image is "
+                                   f"{image_size[0]}x{image_size[1]}: calibrate one camera mode at a time")
+        corners = find_board(image, board)
+        if corners is None:
+            if progress:
+                progress(f"{name}... board not found")
+            continue
+        if min_motion > 0 and views:
+            moved = np.linalg.norm(corners - views[-1].corners, axis=1).mean()
+            if moved < min_motion:
+                continue
+        views.append(BoardView(name, corners))
+        if progress:
+            progress(f"{name}... ok ({len(views)} view(s))")
+        if max_views and len(views) >= max_views:
+            break
+    if image_size is None:
+        raise CalibrationError("the source gave no images; check --source")
+    return views, image_size
+
+
+@dataclass
+class TableResult:
+    model: CameraModel
+    rms: float                       # reprojection error of the table view, px
+    corners: np.ndarray              # canonical image corners
+
+
+def locate_table(image: np.ndarray, model: CameraModel, board: Optional[Board] = None,
+                 max_rms: float = MAX_TABLE_RMS) -> TableResult:
+    """The table pose from one view of the board lying on the table (defines the world frame)."""
+    board = board or model.board
+    size = (image.shape[1], image.shape[0])
+    if size != tuple(model.image_size):
+        raise CalibrationError(
+            f"the table image is {size[0]}x{size[1]} but the camera was calibrated at "
+            f"{model.image_size[0]}x{model.image_size[1]}: use the same camera resolution")
+    corners = find_board(image, board)
+    if corners is None:
+        raise CalibrationError(f"no {board.describe()} board found in the table image: lay the whole "
+                               "board flat on the table, well lit, and check --board")
+    corners = canonical_corners(image, corners, board)
+    world = board.world_corners().astype(np.float64)
+    ok, rvec, tvec = cv2.solvePnP(world, corners.astype(np.float64), model.matrix, model.distortion,
+                                  flags=cv2.SOLVEPNP_ITERATIVE)
+    if not ok:
+        raise CalibrationError("solvePnP failed on the table view; take another picture of the board")
+    rotation = cv2.Rodrigues(rvec)[0]
+    posed = model.with_pose(rotation, tvec.ravel())
+    posed.board = board
+    if posed.camera_center()[2] <= 0:
+        raise CalibrationError("the camera comes out below the table: the board was found mirrored; "
+                               "take the picture from above the table")
+    residual = posed.project(world) - corners
+    rms = float(np.sqrt((residual ** 2).sum(axis=1).mean()))
+    if rms > max_rms:
+        raise CalibrationError(f"table view reprojection error {rms:.2f} px is above {max_rms:.1f} px: "
+                               "is the board flat and the intrinsic calibration from this camera?")
+    return TableResult(model=posed, rms=rms, corners=corners)
+
+
+# -- YAML file -------------------------------------------------------------
+
+WORLD_FRAME_NOTE = ("origin: first inner corner (next to the black corner square); x along the "
+                    "board's short side, y along its long side, z up out of the table; mm")
+
+
+def save_model(path: str, model: CameraModel, extra: Optional[dict] = None) -> None:
+    """Write intrinsics (and the table pose when present) to an OpenCV YAML file."""
+    storage = cv2.FileStorage(path, cv2.FILE_STORAGE_WRITE)
+    if not storage.isOpened():
+        raise CalibrationFileError(f"cannot write {path}: check that its folder exists and is writable")
+    try:
+        storage.write("huepick_format", FILE_FORMAT_VERSION)
+        storage.write("calibration_time", datetime.datetime.now(datetime.timezone.utc).isoformat())
+        storage.write("image_width", int(model.image_size[0]))
+        storage.write("image_height", int(model.image_size[1]))
+        storage.write("camera_matrix", model.matrix)
+        storage.write("distortion_coefficients", model.distortion.reshape(1, -1))
+        storage.write("rms", float(model.rms))
+        storage.write("board_columns", int(model.board.columns))
+        storage.write("board_rows", int(model.board.rows))
+        storage.write("square_size", float(model.board.square))
+        if model.has_pose:
+            storage.write("world_frame", WORLD_FRAME_NOTE)
+            storage.write("rotation_matrix", model.rotation)
+            storage.write("translation_vector", model.translation.reshape(3, 1))
+        for key, value in (extra or {}).items():
+            storage.write(key, value)
+    finally:
+        storage.release()
+
+
+def _read_matrix(storage, key: str, shape: Tuple[int, ...], path: str, hint: str) -> np.ndarray:
+    node = storage.getNode(key)
+    matrix = None if node.empty() else node.mat()
+    if matrix is None:
+        raise CalibrationFileError(f"{path} has no {key}: {hint}")
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if shape and matrix.size != int(np.prod(shape)):
+        raise CalibrationFileError(f"{path}: {key} should have {int(np.prod(shape))} values, "
+                                   f"has {matrix.size}: {hint}")
+    if not np.isfinite(matrix).all():
+        raise CalibrationFileError(f"{path}: {key} contains NaN or infinity: {hint}")
+    return matrix.reshape(shape) if shape else matrix
+
+
+def _read_number(storage, key: str, default=None):
+    node = storage.getNode(key)
+    if node.empty():
+        return default
+    return node.real()
+
+
+def load_model(path: str, need_pose: bool = False) -> CameraModel:
+    """Read a file written by ``save_model``; the errors say which command fixes the problem."""
+    redo = f"run `huepick calibrate --source SRC --out {path}` to make a new one"
+    if not os.path.exists(path):
+        raise CalibrationFileError(f"calibration file {path} does not exist: {redo}")
+    try:
+        storage = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
+    except cv2.error:
+        raise CalibrationFileError(f"{path} is not a valid OpenCV YAML/XML file: {redo}") from None
+    if not storage.isOpened():
+        raise CalibrationFileError(f"{path} cannot be read as an OpenCV YAML/XML file: {redo}")
+    try:
+        matrix = _read_matrix(storage, "camera_matrix", (3, 3), path, redo)
+        distortion = _read_matrix(storage, "distortion_coefficients", (), path, redo).ravel()
+        if distortion.size not in (4, 5, 8, 12, 14):
+            raise CalibrationFileError(f"{path}: distortion_coefficients has {distortion.size} values "
+                                       f"(OpenCV takes 4, 5, 8, 12 or 14): {redo}")
+        width, height = _read_number(storage, "image_width"), _read_number(storage, "image_height")
+        if not width or not height or width <= 0 or height <= 0:
+            raise CalibrationFileError(f"{path} has no valid image_width/image_height: {redo}")
+        if matrix[0, 0] <= 0 or matrix[1, 1] <= 0 or abs(matrix[2, 2] - 1.0) > 1e-9:
+            raise CalibrationFileError(f"{path}: camera_matrix is not a camera matrix: {redo}")
+        board = Board(int(_read_number(storage, "board_columns", 9)),
+                      int(_read_number(storage, "board_rows", 6)),
+                      float(_read_number(storage, "square_size", 25.0)))
+        model = CameraModel(matrix, distortion, (int(width), int(height)),
+                            rms=float(_read_number(storage, "rms", float("nan"))), board=board)
+        if not storage.getNode("rotation_matrix").empty():
+            table_hint = f"run `huepick locate-table --source IMAGE --calib {path}` again"
+            rotation = _read_matrix(storage, "rotation_matrix", (3, 3), path, table_hint)
+            translation = _read_matrix(storage, "translation_vector", (3,), path, table_hint)
+            if abs(np.linalg.det(rotation) - 1.0) > 1e-3 or not np.allclose(
+                    rotation @ rotation.T, np.eye(3), atol=1e-3):
+                raise CalibrationFileError(f"{path}: rotation_matrix is not a rotation: {table_hint}")
+            model = model.with_pose(rotation, translation)
+    finally:
+        storage.release()
+    if need_pose and not model.has_pose:
+        raise CalibrationFileError(
+            f"{path} has the camera intrinsics but not the table pose: lay the board on the table "
+            f"and run `huepick locate-table --source IMAGE --calib {path}`")
+    return model

@@ -1,0 +1,252 @@
+"""The serial link to the arm's firmware (protocol: docs/protocol.md).
+
+    with ArmLink.open("/dev/ttyACM0") as arm:        # any pyserial URL: COM3, socket://..., loop://
+        reply = arm.request({"x": 120, "y": 80})     # {"ok": true, "id": 1, "angles": [...]}
+        arm.wait_event("arrived", request_id=reply["id"])
+
+One JSON object per line. Every request line gets exactly one reply line with
+``"ok"``; lines with ``"event"`` (and never ``"ok"``) are asynchronous and are
+kept in ``events`` until someone waits for them. Requests get an integer
+``"id"`` so that a late reply to an earlier, timed-out request is never taken
+for the answer to the current one.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import time
+from typing import Callable, Deque, List, Optional
+
+import serial
+
+BAUDRATE = 115200
+BOOT_TIMEOUT = 4.0        # s; an Uno resets when the port opens and needs ~2 s to boot
+REPLY_TIMEOUT = 2.0       # s; every reply comes within a few ms unless the link is down
+POLL_INTERVAL = 0.02      # s; read timeout of the port, bounds the latency of a timeout check
+MAX_LINE = 4096           # bytes; a longer "line" is garbage on the wire
+
+
+class LinkError(RuntimeError):
+    """The link failed; the message says what to check."""
+
+
+class LinkTimeout(LinkError):
+    """No answer within the timeout."""
+
+
+class LinkClosed(LinkError):
+    """The port went away (cable pulled, simulator stopped)."""
+
+
+class ArmError(LinkError):
+    """The firmware answered ``"ok": false``."""
+
+    def __init__(self, reply: dict, request: dict):
+        self.reply = reply
+        self.request = request
+        self.error = reply.get("error", "unknown")
+        why = f" ({reply['why']})" if "why" in reply else ""
+        super().__init__(f"the arm refused {json.dumps(request, separators=(',', ':'))}: "
+                         f"{self.error}{why}")
+
+
+class ArmLink:
+    """A line-oriented JSON connection to the firmware over one pyserial port."""
+
+    def __init__(self, url: str, baudrate: int = BAUDRATE, reply_timeout: float = REPLY_TIMEOUT,
+                 on_event: Optional[Callable[[dict], None]] = None, port=None):
+        self.url = url
+        self.baudrate = baudrate
+        self.reply_timeout = reply_timeout
+        self.on_event = on_event
+        self.events: Deque[dict] = collections.deque(maxlen=1000)
+        self.noise: Deque[bytes] = collections.deque(maxlen=20)  # lines that were not JSON
+        self.boot: Optional[dict] = None
+        self._port = port
+        self._buffer = b""
+        self._next_id = 1
+
+    # -- connection -------------------------------------------------------
+    @classmethod
+    def open(cls, url: str, boot_timeout: float = BOOT_TIMEOUT, **kwargs) -> "ArmLink":
+        link = cls(url, **kwargs)
+        link.connect(boot_timeout)
+        return link
+
+    def __enter__(self) -> "ArmLink":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def is_open(self) -> bool:
+        return self._port is not None
+
+    def connect(self, boot_timeout: float = BOOT_TIMEOUT) -> dict:
+        """Open the port and wait for the boot banner; returns it.
+
+        A firmware that is already running (a simulator, a port that does not
+        reset the board) sends no banner; then a ``status`` request proves that
+        it is there, and its reply is returned instead.
+        """
+        if self._port is None:
+            try:
+                self._port = serial.serial_for_url(self.url, baudrate=self.baudrate,
+                                                   timeout=POLL_INTERVAL, write_timeout=1.0)
+            except (serial.SerialException, OSError, ValueError) as error:
+                raise LinkClosed(f"cannot open {self.url}: {error}; check the port name "
+                                 "(e.g. /dev/ttyACM0, COM3, socket://host:port) and that "
+                                 "no serial monitor holds it") from None
+        self._buffer = b""
+        self.events.clear()  # events from before a reconnection describe a firmware that is gone
+        try:
+            return self.wait_event("boot", timeout=boot_timeout)
+        except LinkTimeout:
+            pass
+        try:
+            return self.request({"cmd": "status"})
+        except LinkTimeout:
+            raise LinkTimeout(f"no boot banner and no answer from {self.url} within "
+                              f"{boot_timeout + self.reply_timeout:.1f} s: is the HuePick firmware "
+                              f"flashed and the baud rate {self.baudrate}?") from None
+
+    def close(self) -> None:
+        if self._port is not None:
+            try:
+                self._port.close()
+            except (serial.SerialException, OSError):
+                pass
+            self._port = None
+
+    def reconnect(self, timeout: float = 30.0, interval: float = 0.5,
+                  boot_timeout: float = BOOT_TIMEOUT) -> dict:
+        """Close, then reopen until the port comes back (e.g. the cable is plugged in again)."""
+        self.close()
+        deadline = time.monotonic() + timeout
+        last_error: Optional[LinkError] = None
+        while time.monotonic() < deadline:
+            try:
+                return self.connect(boot_timeout)
+            except LinkError as error:
+                last_error = error
+                self.close()
+                time.sleep(interval)
+        raise LinkClosed(f"{self.url} did not come back within {timeout:.0f} s"
+                         + (f" (last error: {last_error})" if last_error else ""))
+
+    # -- lines ------------------------------------------------------------
+    def _fail(self, error: Exception) -> None:
+        self.close()
+        raise LinkClosed(f"{self.url} disconnected ({error}); check the cable, then reconnect") from None
+
+    def send_line(self, message: dict) -> None:
+        if self._port is None:
+            raise LinkClosed(f"{self.url} is not open")
+        data = (json.dumps(message, separators=(",", ":")) + "\n").encode("ascii")
+        try:
+            self._port.write(data)
+            self._port.flush()
+        except (serial.SerialException, OSError) as error:
+            self._fail(error)
+
+    def _read_message(self, deadline: float) -> Optional[dict]:
+        """The next JSON object from the port, or None when the deadline passes."""
+        while True:
+            newline = self._buffer.find(b"\n")
+            if newline >= 0:
+                line, self._buffer = self._buffer[:newline].strip(), self._buffer[newline + 1:]
+                if not line:
+                    continue
+                try:
+                    message = json.loads(line.decode("utf-8", "replace"))
+                except ValueError:
+                    message = None
+                if isinstance(message, dict):
+                    return message
+                self.noise.append(line)
+                continue
+            if len(self._buffer) > MAX_LINE:
+                self.noise.append(self._buffer[:80])
+                self._buffer = b""
+            if time.monotonic() >= deadline:
+                return None
+            if self._port is None:
+                raise LinkClosed(f"{self.url} is not open")
+            try:
+                chunk = self._port.read(max(1, self._port.in_waiting))
+            except (serial.SerialException, OSError) as error:
+                self._fail(error)
+            self._buffer += chunk
+
+    def _keep_event(self, message: dict) -> None:
+        if message.get("event") == "boot":
+            self.boot = message
+        self.events.append(message)
+        if self.on_event:
+            self.on_event(message)
+
+    # -- requests and events ----------------------------------------------
+    def request(self, message: dict, timeout: Optional[float] = None, check: bool = True) -> dict:
+        """Send one request and return its reply; ``check`` raises ArmError on ``"ok": false``."""
+        message = dict(message)
+        if "id" not in message:
+            message["id"] = self._next_id
+            self._next_id += 1
+        self.send_line(message)
+        wait = self.reply_timeout if timeout is None else timeout
+        deadline = time.monotonic() + wait
+        while True:
+            reply = self._read_message(deadline)
+            if reply is None:
+                raise LinkTimeout(f"no reply to {json.dumps(message, separators=(',', ':'))} from "
+                                  f"{self.url} within {wait:.1f} s")
+            if "ok" not in reply:
+                self._keep_event(reply)
+                if reply.get("event") == "boot":
+                    raise LinkError("the arm restarted while a request was pending; send it again")
+                continue
+            if reply.get("id", message["id"]) != message["id"]:
+                continue  # a late reply to an earlier request that timed out
+            if check and reply.get("ok") is not True:
+                raise ArmError(reply, message)
+            return reply
+
+    def wait_event(self, name: str, timeout: float, request_id: Optional[int] = None,
+                   fail_on: tuple = ("fault",), step: Optional[str] = None) -> dict:
+        """The next event ``name`` (optionally for ``request_id`` / pick ``step``).
+
+        Events already received are searched first. Events named in ``fail_on``
+        (e.g. ``stopped``, ``fault``) end the wait with a LinkError.
+        """
+        def matches(event: dict) -> bool:
+            return (event.get("event") == name
+                    and (request_id is None or event.get("id") == request_id)
+                    and (step is None or event.get("step") == step))
+
+        for event in list(self.events):
+            if matches(event):
+                self.events.remove(event)
+                return event
+        deadline = time.monotonic() + timeout
+        while True:
+            message = self._read_message(deadline)
+            if message is None:
+                what = name + (f" step {step}" if step else "")
+                raise LinkTimeout(f"no {what} event from {self.url} within {timeout:.1f} s")
+            if "ok" in message:
+                continue  # a stray reply to a request that already timed out
+            if matches(message):
+                if message.get("event") == "boot":
+                    self.boot = message
+                return message
+            self._keep_event(message)
+            if message.get("event") in fail_on:
+                raise LinkError(f"the arm reported {json.dumps(message, separators=(',', ':'))}")
+
+    def drain_events(self) -> List[dict]:
+        """All events received so far, oldest first (they are removed)."""
+        events = list(self.events)
+        self.events.clear()
+        return events
