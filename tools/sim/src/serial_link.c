@@ -17,7 +17,7 @@ static void set_nonblocking(int fd) {
 
 static void reset_link(serial_link *link) {
   memset(link, 0, sizeof *link);
-  link->in_fd = link->out_fd = link->pty_master = link->pty_slave = -1;
+  link->in_fd = link->out_fd = link->pty_master = -1;
 }
 
 int serial_open_stdio(serial_link *link, int stdout_fd) {
@@ -55,17 +55,27 @@ int serial_open_pty(serial_link *link) {
     cfsetospeed(&tio, B115200);
     tcsetattr(slave, TCSANOW, &tio);
   }
+  // Not kept open: the master then sees POLLHUP exactly while no client holds the port.
+  close(slave);
   set_nonblocking(master);
   link->pty_master = link->in_fd = link->out_fd = master;
-  link->pty_slave = slave;
   return 0;
+}
+
+int serial_client_connected(const serial_link *link) {
+  struct pollfd pfd = {.fd = link->pty_master, .events = POLLOUT};
+  if (poll(&pfd, 1, 0) < 0) return 0;
+  return !(pfd.revents & POLLHUP);
+}
+
+void serial_discard_input(serial_link *link) {
+  link->queue_head = link->queue_count = 0;
 }
 
 void serial_close(serial_link *link) {
   serial_flush(link);
-  if (link->pty_slave >= 0) close(link->pty_slave);
   if (link->pty_master >= 0) close(link->pty_master);
-  link->pty_slave = link->pty_master = -1;
+  link->pty_master = -1;
 }
 
 void serial_poll_input(serial_link *link, int timeout_ms) {

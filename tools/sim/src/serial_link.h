@@ -9,7 +9,7 @@
 
 typedef struct {
   int in_fd, out_fd;
-  int pty_master, pty_slave;    // -1 unless in pty mode
+  int pty_master;               // -1 unless in pty mode
   char pty_path[64];
   int input_closed;             // stdin reached EOF (never in pty mode)
   uint8_t queue[SERIAL_QUEUE_BYTES];  // host bytes not yet given to the AVR
@@ -21,8 +21,11 @@ typedef struct {
 
 // stdout_fd: where firmware output goes in stdio mode (the simulator keeps fd 1 free of anything else).
 int serial_open_stdio(serial_link *link, int stdout_fd);
-// Creates the pty; returns 0 or -1 (errno set). The slave stays open so the line never hangs up.
+// Creates the pty; returns 0 or -1 (errno set).
 int serial_open_pty(serial_link *link);
+// In pty mode: whether some program holds the terminal side open right now.
+int serial_client_connected(const serial_link *link);
+void serial_discard_input(serial_link *link);
 void serial_close(serial_link *link);
 
 // Reads what the host has sent, without blocking; waits up to timeout_ms for it when > 0.

@@ -41,6 +41,7 @@ enum {
 #define RAMSTART_328P 0x0100
 #define RESET_LOOP_LIMIT 3
 #define POLL_EVERY_CYCLES 4096
+#define AUTO_RESET_PAUSE_MS 50
 
 typedef struct {
   const char *firmware_path;
@@ -362,14 +363,48 @@ static const char *exit_reason(int code) {
   }
 }
 
+static void sleep_ms(int ms) {
+  struct timespec pause = {.tv_sec = ms / 1000, .tv_nsec = (ms % 1000) * 1000000L};
+  nanosleep(&pause, NULL);
+}
+
+// Opening an Uno's port pulses DTR, which resets the board; a client that opens the pty
+// gets the same: a fresh boot after a short bootloader-like pause, so it never misses
+// the banner (pyserial flushes its input right after open).
+static void auto_reset(simulator *sim, int first_connection) {
+  sleep_ms(AUTO_RESET_PAUSE_MS);
+  if (!first_connection) avr_reset(sim->avr);
+  serial_discard_input(&sim->link);
+  sim->banner_seen = 0;
+  sim->awaiting_reply = 0;
+  sim->uart_xoff = 0;
+  sim->latency_pending = 0;
+  sim->rx_enabled_cycle = 0;
+  if (!first_connection) avr_cycle_timer_register(sim->avr, 1000, feed_uart, sim);
+}
+
+static int wait_for_first_client(simulator *sim) {
+  while (!serial_client_connected(&sim->link)) {
+    if (stop_signal) return EXIT_SIGNAL_BASE + stop_signal;
+    sleep_ms(5);
+  }
+  auto_reset(sim, 1);
+  return -1;
+}
+
 static int run(simulator *sim) {
   avr_t *avr = sim->avr;
+  int pty = sim->link.pty_master >= 0;
+  if (pty) {
+    int code = wait_for_first_client(sim);
+    if (code >= 0) return code;
+  }
   struct timespec wall_start;
   clock_gettime(CLOCK_MONOTONIC, &wall_start);
   avr_cycle_count_t time_limit = sim->opt.time_limit_s > 0 ? ms_to_cycles(sim, sim->opt.time_limit_s * 1000) : 0;
   avr_cycle_count_t idle_cycles = ms_to_cycles(sim, sim->opt.idle_ms);
-  avr_cycle_count_t next_poll = 0;
-  int started = 0;
+  avr_cycle_count_t next_poll = 0, pace_origin_cycle = avr->cycle;
+  int started = 0, connected = 1;
   sim->min_sp = RAMEND_328P;
 
   for (;;) {
@@ -398,12 +433,26 @@ static int run(simulator *sim) {
     if (stop_signal) return EXIT_SIGNAL_BASE + stop_signal;
     if (time_limit && avr->cycle >= time_limit) return EXIT_TIME_LIMIT;
 
+    if (pty) {
+      int now_connected = serial_client_connected(&sim->link);
+      if (now_connected && !connected) {
+        auto_reset(sim, 0);
+        started = 0;
+        clock_gettime(CLOCK_MONOTONIC, &wall_start);
+        pace_origin_cycle = avr->cycle;
+      }
+      connected = now_connected;
+    }
     int wait_ms = 0;
     if (sim->opt.realtime) {
-      double ahead_us = cycles_to_us(sim, avr->cycle) - wall_us_since(&wall_start);
+      double ahead_us = cycles_to_us(sim, avr->cycle - pace_origin_cycle) - wall_us_since(&wall_start);
       if (ahead_us > 2000) wait_ms = (int)(ahead_us / 1000);
     }
-    if (sim->link.queue_count < SERIAL_QUEUE_BYTES / 2 || wait_ms) serial_poll_input(&sim->link, wait_ms);
+    if (pty && !connected) {
+      if (wait_ms) sleep_ms(wait_ms);  // a hung-up pty polls readable at once: plain sleep
+    } else if (sim->link.queue_count < SERIAL_QUEUE_BYTES / 2 || wait_ms) {
+      serial_poll_input(&sim->link, wait_ms);
+    }
     serial_flush(&sim->link);
 
     if (sim->link.input_closed && !sim->link.queue_count && !sim->awaiting_reply &&
@@ -437,7 +486,7 @@ static void write_stats(simulator *sim, int code) {
             code, exit_reason(code), cycles_to_us(sim, sim->avr->cycle), (unsigned long long)sim->avr->cycle,
             sim->resets, sim->rx_bytes, sim->tx_bytes, sim->pulse_changes, sim->pca.transfers,
             sim->firmware.flashsize, static_ram, sim->min_sp, RAMEND_328P - sim->min_sp,
-            (int)sim->min_sp - (int)(RAMSTART_328P + static_ram), sim->marks.unmatched_ends);
+            (int)sim->min_sp + 1 - (int)(RAMSTART_328P + static_ram), sim->marks.unmatched_ends);
     fclose(out);
   }
 }

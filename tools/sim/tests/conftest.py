@@ -1,0 +1,39 @@
+import os
+import subprocess
+
+import pytest
+
+import simharness
+
+
+@pytest.fixture(scope="session")
+def simulator_binary():
+    return simharness.build_simulator()
+
+
+@pytest.fixture(scope="session")
+def probe_elf(simulator_binary):
+    return simharness.build_probe()
+
+
+@pytest.fixture(scope="session")
+def firmware_elf(simulator_binary):
+    """The real firmware, built by tools/build-firmware when it is missing."""
+    if not simharness.FIRMWARE_ELF.exists():
+        subprocess.run([str(simharness.ROOT / "tools" / "build-firmware")], check=True,
+                       stdout=subprocess.DEVNULL)
+    return simharness.FIRMWARE_ELF
+
+
+@pytest.fixture
+def start_sim(tmp_path):
+    started = []
+
+    def start(elf, *options, name=None):
+        sim = simharness.UnoSim(elf, tmp_path, *options, name=name or f"sim{len(started)}")
+        started.append(sim)
+        return sim
+
+    yield start
+    for sim in started:
+        sim.kill()

@@ -1,0 +1,215 @@
+"""The simulator itself, checked with the probe sketch (tools/sim/testfw/sim_probe.cpp),
+which drives Serial and Wire the way the firmware does."""
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+import serial
+
+import simharness
+
+PERIOD_US = (121 + 1) * 4096 / 25.0  # PCA9685 frame at the probe's prescale
+
+
+def probe_pulse_us(us):
+    """What the probe's LEDn_OFF count for `us` means on the chip."""
+    counts = us * 4096 * 122 // 20000 // 122
+    return round(counts * PERIOD_US / 4096, 2)
+
+
+def test_replies_once_per_line_and_exits_idle(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    assert sim.next_line() == {"event": "boot", "fw": "sim_probe"}
+    for n in range(5):
+        reply, events = sim.reply_to(f"P {n} {1000 + 100 * n}")
+        assert reply == {"ok": True} and events == []
+    assert sim.close() == 0
+    assert len(sim.lines) == 6
+    summary = sim.stats()["summary"]
+    assert summary["reason"] == "idle" and summary["resets"] == 0
+
+
+def test_pulse_widths_follow_the_registers(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.reply_to("P 0 1500")
+    sim.reply_to("P 5 600")
+    sim.reply_to("P 15 2400")
+    assert sim.close() == 0
+    trace = sim.trace()
+    assert [(ch, us) for _, ch, us in trace] == [
+        (0, probe_pulse_us(1500)), (5, probe_pulse_us(600)), (15, probe_pulse_us(2400))]
+    times = [t for t, _, _ in trace]
+    assert times == sorted(times) and times[0] > 0
+
+
+def test_trace_header_is_documented(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.close()
+    assert sim.trace_path.read_text().splitlines()[0] == "t_us,channel,pulse_us"
+
+
+def test_all_led_writes_every_channel(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.reply_to("A 1800")
+    sim.close()
+    trace = sim.trace()
+    assert sorted(ch for _, ch, _ in trace) == list(range(16))
+    assert {us for _, _, us in trace} == {probe_pulse_us(1800)}
+    assert len({t for t, _, _ in trace}) == 1  # latched together at STOP
+
+
+def test_prescale_is_writable_only_in_sleep_and_reads_back(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    reply, _ = sim.reply_to("R")
+    assert reply == {"ok": True, "mode1": 0x20, "prescale": 121}
+    sim.reply_to("F 3")
+    reply, _ = sim.reply_to("R")
+    assert reply["prescale"] == 121
+    assert sim.close() == 0
+
+
+def test_other_address_nacks_and_changes_nothing(start_sim, probe_elf):
+    sim = start_sim(probe_elf, "--pca-addr", "0x41")
+    sim.next_line()
+    reply, _ = sim.reply_to("P 0 1500")
+    assert reply == {"ok": False, "error": "pwm_fault"}
+    sim.close()
+    assert sim.trace() == []
+
+
+def test_board_can_vanish_mid_run(start_sim, probe_elf):
+    sim = start_sim(probe_elf, "--pca-absent-after", "0")
+    sim.next_line()
+    reply, _ = sim.reply_to("P 1 1500")
+    assert reply["ok"] is False
+    sim.close()
+
+
+def test_burst_of_lines_loses_nothing(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    count = 300
+    sim.send_raw(b"".join(f"P {n % 16} {800 + n}\n".encode() for n in range(count)))
+    replies = sim.wait_for(lambda m, seen=[0]: seen.__setitem__(0, seen[0] + 1) or seen[0] == count)
+    assert replies == [{"ok": True}] * count
+    assert sim.close() == 0
+    assert sim.stats()["summary"]["uart_rx_bytes"] == sum(len(f"P {n % 16} {800 + n}\n") for n in range(count))
+
+
+def test_cycle_marks_time_a_region(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.reply_to("W 1000")
+    sim.reply_to("W 4000")
+    sim.close()
+    stats = sim.stats()
+    region = stats["region_9"]
+    assert region["count"] == 2
+    assert 3.5 < region["max_cycles"] / region["min_cycles"] < 4.5  # the loop dominates
+    assert stats["line_handler"]["count"] == 2
+    assert region["median_us"] == pytest.approx(region["median_cycles"] / 16, abs=0.1)
+
+
+def test_line_to_pulse_latency_is_recorded(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.reply_to("P 0 1000")
+    sim.reply_to("R")  # no pulse change: no sample
+    sim.reply_to("P 0 2000")
+    sim.close()
+    latency = sim.stats()["line_to_pulse"]
+    assert latency["count"] == 2 and 0 < latency["max_us"] < 5000
+
+
+def test_stack_and_memory_are_reported(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.reply_to("P 0 1000")
+    sim.close()
+    summary = sim.stats()["summary"]
+    size = subprocess.run(["avr-size", "-A", str(probe_elf)], capture_output=True, text=True).stdout
+    sections = {f[0]: int(f[1]) for f in (l.split() for l in size.splitlines()) if len(f) >= 2 and f[1].isdigit()}
+    assert summary["static_ram_bytes"] == sections[".data"] + sections[".bss"]
+    assert 20 < summary["stack_peak_bytes"] < 1024
+    assert summary["ram_free_at_peak"] == 2048 - summary["stack_peak_bytes"] - summary["static_ram_bytes"]
+
+
+def test_reset_is_reported_with_exit_4(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.send("X")
+    assert sim.next_line() == {"event": "boot", "fw": "sim_probe"}
+    assert sim.close() == 4
+    assert sim.stats()["summary"]["resets"] == 1
+
+
+def test_reset_loop_stops_the_run(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    for _ in range(3):
+        sim.send("X")
+    assert sim.process.wait(timeout=30) == 4
+
+
+def test_halted_firmware_ends_the_run(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.send("H")
+    assert sim.process.wait(timeout=30) == 0
+    assert "halted" in sim.stderr()
+
+
+def test_time_limit_exits_5(start_sim, probe_elf):
+    sim = start_sim(probe_elf, "--time-limit", "0.2")
+    assert sim.process.wait(timeout=30) == 5
+    assert abs(sim.stats()["summary"]["sim_us"] - 200000) < 1000
+
+
+def test_usage_and_elf_errors(simulator_binary, tmp_path):
+    assert subprocess.run([str(simulator_binary)], capture_output=True).returncode == 2
+    assert subprocess.run([str(simulator_binary), "--idle-ms", "x", "a.elf"], capture_output=True).returncode == 2
+    junk = tmp_path / "junk.elf"
+    junk.write_bytes(b"not an elf")
+    result = subprocess.run([str(simulator_binary), str(junk)], capture_output=True)
+    assert result.returncode == 3 and result.stdout == b""
+
+
+def start_pty(simulator_binary, elf, tmp_path, name):
+    process = subprocess.Popen([str(simulator_binary), "--pty", "--trace", str(tmp_path / f"{name}.csv"), str(elf)],
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    port = json.loads(process.stdout.readline())["port"]
+    return process, port
+
+
+def test_pty_mode_talks_to_pyserial_and_leaves_nothing(simulator_binary, probe_elf, tmp_path):
+    first, first_port = start_pty(simulator_binary, probe_elf, tmp_path, "a")
+    second, second_port = start_pty(simulator_binary, probe_elf, tmp_path, "b")
+    try:
+        assert first_port != second_port and os.path.exists(first_port)
+        with serial.Serial(first_port, 115200, timeout=10) as link:
+            assert json.loads(link.readline()) == {"event": "boot", "fw": "sim_probe"}
+            started = time.monotonic()
+            link.write(b"W 160000\n")  # about 0.4 simulated s of busy loop
+            assert json.loads(link.readline()) == {"ok": True}
+            assert time.monotonic() - started > 0.3  # paced to the wall clock
+            link.write(b"P 2 1500\n")
+            assert json.loads(link.readline()) == {"ok": True}
+        with serial.Serial(first_port, 115200, timeout=10) as link:  # reopening resets, like an Uno
+            assert json.loads(link.readline()) == {"event": "boot", "fw": "sim_probe"}
+        time.sleep(0.2)
+        trace = simharness.read_trace(tmp_path / "a.csv")
+        assert (2, probe_pulse_us(1500)) in [row[1:] for row in trace]
+        assert [t for t, _, _ in trace] == sorted(t for t, _, _ in trace)
+    finally:
+        for process in (first, second):
+            process.send_signal(signal.SIGTERM)
+    assert first.wait(timeout=10) == 128 + signal.SIGTERM
+    assert second.wait(timeout=10) == 128 + signal.SIGTERM
+    assert not os.path.exists(first_port) and not os.path.exists(second_port)
