@@ -130,8 +130,12 @@ def view_errors(model: CameraModel, board: Board, views: Sequence[BoardView], rv
 
 
 def calibrate_intrinsics(views: Sequence[BoardView], board: Board, image_size: Tuple[int, int],
-                         min_views: int = MIN_VIEWS, max_rms: float = MAX_RMS) -> IntrinsicResult:
-    """Camera matrix and distortion from ``views``; refuses too few views or a high RMS."""
+                         min_views: int = MIN_VIEWS, max_rms: float = MAX_RMS,
+                         flags: int = 0) -> IntrinsicResult:
+    """Camera matrix and distortion from ``views``; refuses too few views or a high RMS.
+
+    ``flags`` are ``cv2.calibrateCamera`` flags, e.g. ``cv2.CALIB_FIX_K3``.
+    """
     if len(views) < min_views:
         raise CalibrationError(
             f"found the {board.describe()} board in only {len(views)} view(s), need at least "
@@ -140,7 +144,7 @@ def calibrate_intrinsics(views: Sequence[BoardView], board: Board, image_size: T
     object_points = [board.world_corners() for _ in views]
     image_points = [v.corners.reshape(-1, 1, 2).astype(np.float32) for v in views]
     rms, matrix, distortion, rvecs, tvecs = cv2.calibrateCamera(
-        object_points, image_points, tuple(image_size), None, None)
+        object_points, image_points, tuple(image_size), None, None, flags=flags)
     model = CameraModel(matrix, distortion, image_size, rms=float(rms), board=board)
     result = IntrinsicResult(model=model, rms=float(rms),
                              view_rms=view_errors(model, board, views, rvecs, tvecs))
