@@ -47,6 +47,7 @@ typedef struct {
   const char *firmware_path;
   const char *trace_path;
   const char *stats_path;
+  const char *uart_log_path;
   int use_pty;
   int pca_address;
   double pca_absent_after_ms;  // < 0: always present
@@ -68,6 +69,9 @@ typedef struct {
   cycle_marks marks;
   avr_irq_t *uart_input, *twi_input;
   FILE *trace;
+  FILE *uart_log;
+  char rx_line[256];
+  size_t rx_line_len;
 
   int uart_xoff;
   avr_cycle_count_t last_activity_cycle;
@@ -156,7 +160,23 @@ static void on_twi_output(avr_irq_t *irq, uint32_t value, void *param) {
 
 // ---- UART0 ------------------------------------------------------------------
 
+// One JSON line per complete UART line: {"t_us":..,"dir":"rx"|"tx","line":"..."}, with the
+// simulated time its '\n' crossed the UART; lines longer than the buffer are cut short.
+static void log_uart_line(simulator *sim, const char *direction, const char *text, size_t length) {
+  if (!sim->uart_log) return;
+  fprintf(sim->uart_log, "{\"t_us\":%.1f,\"dir\":\"%s\",\"line\":\"", cycles_to_us(sim, sim->avr->cycle), direction);
+  for (size_t i = 0; i < length; i++) {
+    unsigned char c = (unsigned char)text[i];
+    if (c == '"' || c == '\\') fprintf(sim->uart_log, "\\%c", c);
+    else if (c < 0x20 || c >= 0x7F) fprintf(sim->uart_log, "\\u%04x", c);
+    else fputc(c, sim->uart_log);
+  }
+  fputs("\"}\n", sim->uart_log);
+  fflush(sim->uart_log);
+}
+
 static void on_output_line(simulator *sim) {
+  log_uart_line(sim, "tx", sim->out_line, sim->out_line_len);
   if (!sim->banner_seen) sim->banner_seen = 1;
   if (sim->out_line_has_ok) sim->awaiting_reply = 0;
   sim->out_line_len = 0;
@@ -228,7 +248,10 @@ static avr_cycle_count_t feed_uart(avr_t *avr, avr_cycle_count_t when, void *par
     sim->rx_bytes++;
     sim->last_activity_cycle = avr->cycle;
     avr_raise_irq(sim->uart_input, byte);
+    if (byte != '\n' && sim->rx_line_len < sizeof sim->rx_line) sim->rx_line[sim->rx_line_len++] = (char)byte;
     if (byte == '\n') {
+      log_uart_line(sim, "rx", sim->rx_line, sim->rx_line_len);
+      sim->rx_line_len = 0;
       sim->line_sent_cycle = avr->cycle;
       sim->latency_pending = 1;
       if (sim->opt.wait_reply && !sim->link.pty_path[0]) sim->awaiting_reply = 1;
@@ -244,6 +267,7 @@ static void usage(FILE *out) {
           "usage: uno-sim-bin [options] FIRMWARE.elf\n"
           "  --pty                UART0 on a new pseudo-terminal; first stdout line is {\"port\":PATH}\n"
           "  --trace FILE         CSV 't_us,channel,pulse_us' of every PCA9685 output change\n"
+          "  --uart-log FILE      JSON lines {t_us, dir: rx|tx, line} of every UART line\n"
           "  --stats FILE         JSON lines at exit: cycle-mark regions, line_to_pulse, summary\n"
           "                       (default: regions to stderr when the firmware marked any)\n"
           "  --pca-addr N         PCA9685 7-bit I2C address (default 0x40)\n"
@@ -263,7 +287,7 @@ static void usage(FILE *out) {
 static int parse_options(int argc, char **argv, sim_options *opt) {
   static const struct option long_options[] = {
       {"pty", no_argument, 0, 'p'},          {"trace", required_argument, 0, 't'},
-      {"stats", required_argument, 0, 's'},  {"pca-addr", required_argument, 0, 'a'},
+      {"stats", required_argument, 0, 's'},  {"uart-log", required_argument, 0, 'u'},  {"pca-addr", required_argument, 0, 'a'},
       {"pca-absent-after", required_argument, 0, 'A'},
       {"time-limit", required_argument, 0, 'l'},
       {"idle-ms", required_argument, 0, 'i'}, {"no-wait-reply", no_argument, 0, 'n'},
@@ -282,6 +306,7 @@ static int parse_options(int argc, char **argv, sim_options *opt) {
       case 'p': opt->use_pty = 1; break;
       case 't': opt->trace_path = optarg; break;
       case 's': opt->stats_path = optarg; break;
+      case 'u': opt->uart_log_path = optarg; break;
       case 'a':
         opt->pca_address = (int)strtol(optarg, &end, 0);
         if (*end || opt->pca_address < 1 || opt->pca_address > 0x7F) return -1;
@@ -516,6 +541,10 @@ int main(int argc, char **argv) {
     fprintf(sim.trace, "t_us,channel,pulse_us\n");
     fflush(sim.trace);
   }
+  if (sim.opt.uart_log_path && !(sim.uart_log = fopen(sim.opt.uart_log_path, "w"))) {
+    fprintf(stderr, "uno-sim: cannot write UART log '%s': %s\n", sim.opt.uart_log_path, strerror(errno));
+    return EXIT_IO;
+  }
   if (sim.opt.use_pty) {
     if (serial_open_pty(&sim.link) != 0) {
       fprintf(stderr, "uno-sim: cannot create a pseudo-terminal: %s\n", strerror(errno));
@@ -539,6 +568,7 @@ int main(int argc, char **argv) {
   serial_close(&sim.link);
   write_stats(&sim, code);
   if (sim.trace) fclose(sim.trace);
+  if (sim.uart_log) fclose(sim.uart_log);
   if (code == EXIT_TIME_LIMIT) fprintf(stderr, "uno-sim: simulated time limit reached\n");
   marks_free(&sim.marks);
   samples_free(&sim.line_to_pulse);
