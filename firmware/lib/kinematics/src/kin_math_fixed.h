@@ -1,0 +1,190 @@
+// Fixed-point number policy for kin_planar: binary angles (kin_trig.h) and lengths in
+// Q5 millimetres (1/32 mm) in int32_t. Every product fits 32 bits for arms up to 512 mm
+// in total; DLS works on the Jacobian normalised by a power of two above the arm length.
+// Divisions: two per DLS step, a handful per closed-form seed.
+// Internal header: included by the solver sources only.
+#ifndef HUEPICK_KIN_MATH_FIXED_H
+#define HUEPICK_KIN_MATH_FIXED_H
+
+#include "kinematics.h"
+#include "kin_trig.h"
+
+#ifndef KIN_FIXED_TOLERANCE_MM
+#define KIN_FIXED_TOLERANCE_MM 0.1f
+#endif
+#define KIN_FIXED_LENGTH_BITS 5
+#define KIN_FIXED_MAX_ARM_MM 512.0f
+#define KIN_FIXED_DAMPING_Q13 16         // lambda^2 of the normalised Jacobian: 0.002
+#define KIN_FIXED_MAX_STEP_Q24 5872026L  // 0.35 rad
+#define KIN_FIXED_PITCH_SCAN 8738L       // 3 deg in binary angle units
+
+struct kin_math_fixed {
+  typedef int32_t Angle;
+  typedef int32_t Length;
+
+  struct Model {
+    int32_t link[3];
+    int32_t lower[3], upper[3];
+    int32_t sum_lower, sum_upper;
+    uint8_t normal_shift;   // Q5 mm -> Q14 of length / 2^k, with 2^k mm >= the arm
+    int32_t error_limit;    // Q5, keeps the normalised error within 2^10
+    int32_t tolerance_squared;  // Q10
+  };
+
+  static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
+  static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
+  static int32_t limit_slack() { return 3; }
+  static int32_t pitch_scan_step() { return KIN_FIXED_PITCH_SCAN; }
+
+  static int32_t angle_from_degrees(float degrees)
+  {
+    return kin_trig_angle_from_radians(degrees * 0.017453292519943f);
+  }
+  static float angle_to_degrees(int32_t angle) { return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE); }
+  static int32_t length_from_mm(float mm)
+  {
+    float q = mm * (float)(1L << KIN_FIXED_LENGTH_BITS);
+    return (int32_t)(q < 0 ? q - 0.5f : q + 0.5f);
+  }
+
+  static bool init(Model *m, const kin_geometry *g)
+  {
+    float total = g->L1 + g->L2 + g->L3;
+    if (!(total <= KIN_FIXED_MAX_ARM_MM) || g->L1 < 1.0f || g->L2 < 1.0f || g->L3 < 1.0f) return false;
+    m->link[0] = length_from_mm(g->L1);
+    m->link[1] = length_from_mm(g->L2);
+    m->link[2] = length_from_mm(g->L3);
+    m->sum_lower = 0;
+    m->sum_upper = 0;
+    for (uint8_t j = 0; j < 3; ++j) {
+      m->lower[j] = angle_from_degrees(g->joint_min[j]);
+      m->upper[j] = angle_from_degrees(g->joint_max[j]);
+      m->sum_lower += m->lower[j];
+      m->sum_upper += m->upper[j];
+    }
+    uint8_t k = 0;
+    while ((float)(1L << k) < total) ++k;
+    m->normal_shift = (uint8_t)(9 - k);
+    m->error_limit = 1L << (k + 1);  // 2^k / 16 mm
+    int32_t tolerance = length_from_mm(KIN_FIXED_TOLERANCE_MM);
+    m->tolerance_squared = tolerance * tolerance;
+    return true;
+  }
+
+  static int32_t scale_q15(int32_t length, int32_t unit_q15)
+  {
+    return (length * unit_q15 + (1L << 14)) >> 15;
+  }
+
+  static void chain(const Model *m, const int32_t joint[3], uint8_t links, int32_t position[2],
+                    int32_t jacobian[2][3])
+  {
+    int32_t along_sin[3], along_cos[3];
+    int32_t absolute = 0;
+    for (uint8_t k = 0; k < links; ++k) {
+      absolute += joint[k];
+      along_sin[k] = scale_q15(m->link[k], kin_trig_sin_q15(absolute));
+      along_cos[k] = scale_q15(m->link[k], kin_trig_cos_q15(absolute));
+    }
+    int32_t tail_sin = 0, tail_cos = 0;
+    for (int8_t k = (int8_t)(links - 1); k >= 0; --k) {
+      tail_sin += along_sin[k];
+      tail_cos += along_cos[k];
+      jacobian[0][k] = tail_cos;
+      jacobian[1][k] = -tail_sin;
+    }
+    position[0] = tail_sin;
+    position[1] = tail_cos;
+  }
+
+  static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
+
+  // J^T (J J^T + lambda^2 I)^-1 e with J and e divided by 2^k mm: the 2x2 system then
+  // has entries below 3 in Q13, its determinant fits 32 bits, and y = A^-1 e stays in Q10.
+  static void dls_step(const Model *m, int32_t jacobian[2][3], uint8_t columns, const int32_t error[2],
+                       int32_t step[3])
+  {
+    int32_t e0 = error[0], e1 = error[1];
+    while (magnitude(e0) > m->error_limit || magnitude(e1) > m->error_limit) {
+      e0 /= 2;
+      e1 /= 2;
+    }
+    const uint8_t shift = m->normal_shift;
+    e0 <<= shift;
+    e1 <<= shift;
+    int32_t n[2][3];
+    int32_t s00 = 0, s01 = 0, s11 = 0;
+    for (uint8_t j = 0; j < columns; ++j) {
+      n[0][j] = jacobian[0][j] << shift;
+      n[1][j] = jacobian[1][j] << shift;
+      s00 += n[0][j] * n[0][j];
+      s01 += n[0][j] * n[1][j];
+      s11 += n[1][j] * n[1][j];
+    }
+    int32_t a00 = (s00 >> 15) + KIN_FIXED_DAMPING_Q13;
+    int32_t a01 = s01 >> 15;
+    int32_t a11 = (s11 >> 15) + KIN_FIXED_DAMPING_Q13;
+    int32_t det = (a00 * a11 - a01 * a01) >> 9;
+    if (det < 1) det = 1;
+    int32_t y0 = (a11 * e0 - a01 * e1) / det;
+    int32_t y1 = (a00 * e1 - a01 * e0) / det;
+    int32_t largest = 0;
+    int32_t radians_q24[3];
+    for (uint8_t j = 0; j < 3; ++j) {
+      radians_q24[j] = j < columns ? n[0][j] * y0 + n[1][j] * y1 : 0;
+      if (magnitude(radians_q24[j]) > largest) largest = magnitude(radians_q24[j]);
+    }
+    while (largest > KIN_FIXED_MAX_STEP_Q24) {
+      largest /= 2;
+      for (uint8_t j = 0; j < 3; ++j) radians_q24[j] /= 2;
+    }
+    // rad Q24 -> binary angle: x 2^20 / (2 pi) / 2^24, as x/64 * 2608 / 4096.
+    for (uint8_t j = 0; j < 3; ++j) step[j] = ((radians_q24[j] / 64) * 2608L) / 4096;
+  }
+
+  static bool within_tolerance(const Model *m, const int32_t error[2], uint8_t tolerances)
+  {
+    if (magnitude(error[0]) > 4096 || magnitude(error[1]) > 4096) return false;
+    int32_t squared = error[0] * error[0] + error[1] * error[1];
+    return squared <= m->tolerance_squared * tolerances * tolerances;
+  }
+
+  static void wrist_offset(const Model *m, int32_t sum, int32_t *reach, int32_t *height)
+  {
+    *reach = scale_q15(m->link[2], kin_trig_sin_q15(sum));
+    *height = scale_q15(m->link[2], kin_trig_cos_q15(sum));
+  }
+
+  static bool two_link(const Model *m, int32_t reach, int32_t height, bool positive_elbow,
+                       int32_t *shoulder, int32_t *elbow)
+  {
+    const int32_t l1 = m->link[0], l2 = m->link[1];
+    if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
+    uint32_t distance_squared = (uint32_t)(reach * reach) + (uint32_t)(height * height);
+    uint32_t longest = (uint32_t)(l1 + l2);
+    if (distance_squared > longest * longest) return false;
+    int32_t numerator = (int32_t)distance_squared - l1 * l1 - l2 * l2;
+    int32_t denominator = 2 * l1 * l2;
+    if (numerator > denominator || numerator < -denominator) return false;
+    // Bring the denominator to [2^20, 2^21) so numerator * 2^9 cannot overflow.
+    while (denominator >= (1L << 21)) {
+      denominator >>= 1;
+      numerator /= 2;
+    }
+    while (denominator < (1L << 20)) {
+      denominator <<= 1;
+      numerator *= 2;
+    }
+    int32_t cos_q15 = (numerator * 512) / (denominator >> 6);
+    if (cos_q15 > 32768) cos_q15 = 32768;
+    if (cos_q15 < -32768) cos_q15 = -32768;
+    int32_t sin_q15 = (int32_t)kin_trig_isqrt((uint32_t)((1L << 30) - cos_q15 * cos_q15));
+    if (!positive_elbow) sin_q15 = -sin_q15;
+    *elbow = kin_trig_atan2(sin_q15, cos_q15);
+    int32_t beta = kin_trig_atan2(scale_q15(l2, sin_q15), l1 + scale_q15(l2, cos_q15));
+    *shoulder = kin_trig_atan2(reach, height) - beta;
+    return true;
+  }
+};
+
+#endif

@@ -1,0 +1,128 @@
+// Integer trigonometry for the kinematics solvers: binary angles, flash tables.
+#include "kin_trig.h"
+
+#ifdef __AVR__
+#include <avr/pgmspace.h>
+#define KIN_TRIG_TABLE const uint16_t PROGMEM
+#define KIN_TRIG_READ(table, index) pgm_read_word(&(table)[index])
+#else
+#define KIN_TRIG_TABLE const uint16_t
+#define KIN_TRIG_READ(table, index) ((table)[index])
+#endif
+
+#define KIN_TRIG_SEGMENTS 128  // table steps per quarter turn (and per unit of tangent)
+
+// sin(k/128 * 90 deg) in Q15, k = 0..128.
+static KIN_TRIG_TABLE kin_trig_sine[KIN_TRIG_SEGMENTS + 1] = {
+  0, 402, 804, 1206, 1608, 2009, 2411, 2811, 3212, 3612, 4011, 4410,
+  4808, 5205, 5602, 5998, 6393, 6787, 7180, 7571, 7962, 8351, 8740, 9127,
+  9512, 9896, 10279, 10660, 11039, 11417, 11793, 12167, 12540, 12910, 13279, 13646,
+  14010, 14373, 14733, 15091, 15447, 15800, 16151, 16500, 16846, 17190, 17531, 17869,
+  18205, 18538, 18868, 19195, 19520, 19841, 20160, 20475, 20788, 21097, 21403, 21706,
+  22006, 22302, 22595, 22884, 23170, 23453, 23732, 24008, 24279, 24548, 24812, 25073,
+  25330, 25583, 25833, 26078, 26320, 26557, 26791, 27020, 27246, 27467, 27684, 27897,
+  28106, 28311, 28511, 28707, 28899, 29086, 29269, 29448, 29622, 29792, 29957, 30118,
+  30274, 30425, 30572, 30715, 30853, 30986, 31114, 31238, 31357, 31471, 31581, 31686,
+  31786, 31881, 31972, 32058, 32138, 32214, 32286, 32352, 32413, 32470, 32522, 32568,
+  32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768,
+};
+
+// atan(k/128) - (k/128)*pi/4 in binary angle units: the curved part of atan on [0, 1],
+// small enough for 16 bits, while the linear part costs one shift.
+static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 1] = {
+  0, 280, 559, 839, 1117, 1396, 1673, 1949, 2225, 2499, 2772, 3043,
+  3312, 3579, 3845, 4108, 4369, 4628, 4883, 5137, 5387, 5634, 5878, 6119,
+  6356, 6590, 6820, 7046, 7268, 7486, 7700, 7910, 8116, 8316, 8513, 8704,
+  8891, 9072, 9249, 9421, 9587, 9748, 9904, 10055, 10199, 10339, 10472, 10600,
+  10722, 10838, 10948, 11052, 11150, 11242, 11328, 11408, 11482, 11549, 11610, 11664,
+  11712, 11754, 11789, 11818, 11840, 11856, 11865, 11868, 11864, 11854, 11837, 11813,
+  11783, 11746, 11702, 11652, 11595, 11532, 11462, 11386, 11302, 11213, 11116, 11014,
+  10904, 10788, 10666, 10537, 10401, 10259, 10111, 9956, 9795, 9628, 9454, 9274,
+  9087, 8895, 8696, 8491, 8279, 8062, 7838, 7609, 7373, 7131, 6884, 6630,
+  6371, 6106, 5834, 5557, 5275, 4986, 4692, 4392, 4087, 3776, 3460, 3138,
+  2810, 2478, 2140, 1796, 1447, 1093, 734, 370, 0,
+};
+
+// Linear interpolation in a table; position is Q(fraction_bits) in table steps.
+static int32_t kin_trig_interpolate(const uint16_t *table, uint32_t position, uint8_t fraction_bits)
+{
+  uint16_t index = (uint16_t)(position >> fraction_bits);
+  int32_t low = (int32_t)KIN_TRIG_READ(table, index);
+  if (index >= KIN_TRIG_SEGMENTS) return low;
+  int32_t high = (int32_t)KIN_TRIG_READ(table, index + 1);
+  int32_t fraction = (int32_t)(position & ((1UL << fraction_bits) - 1));
+  return low + (((high - low) * fraction) >> fraction_bits);
+}
+
+int32_t kin_trig_sin_q15(int32_t angle)
+{
+  uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
+  uint8_t quadrant = (uint8_t)(turn_position >> 18);
+  uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
+  if (quadrant & 1) in_quadrant = KIN_TRIG_QUARTER - in_quadrant;
+  int32_t value = kin_trig_interpolate(kin_trig_sine, in_quadrant, 11);
+  return (quadrant & 2) ? -value : value;
+}
+
+int32_t kin_trig_cos_q15(int32_t angle)
+{
+  return kin_trig_sin_q15(angle + (int32_t)KIN_TRIG_QUARTER);
+}
+
+// atan of ratio in [0, 1] given in Q15, as a binary angle in [0, 1/8 turn].
+static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
+{
+  return (int32_t)(ratio_q15 << 2) + kin_trig_interpolate(kin_trig_atan_bow, ratio_q15, 8);
+}
+
+int32_t kin_trig_atan2(int32_t y, int32_t x)
+{
+  uint32_t ax = x < 0 ? 0UL - (uint32_t)x : (uint32_t)x;
+  uint32_t ay = y < 0 ? 0UL - (uint32_t)y : (uint32_t)y;
+  if (ax == 0 && ay == 0) return 0;
+  // Keep the numerator of the ratio below 2^16 so that shifting it by 15 cannot overflow.
+  while (ax >= 0x10000UL || ay >= 0x10000UL) {
+    ax >>= 1;
+    ay >>= 1;
+  }
+  int32_t angle;
+  if (ay <= ax) angle = kin_trig_atan_unit((ay << 15) / ax);
+  else angle = (int32_t)KIN_TRIG_QUARTER - kin_trig_atan_unit((ax << 15) / ay);
+  if (x < 0) angle = (int32_t)KIN_TRIG_HALF - angle;
+  return y < 0 ? -angle : angle;
+}
+
+uint32_t kin_trig_isqrt(uint32_t value)
+{
+  uint32_t root = 0;
+  uint32_t bit = 1UL << 30;
+  while (bit > value) bit >>= 2;
+  while (bit != 0) {
+    if (value >= root + bit) {
+      value -= root + bit;
+      root = (root >> 1) + bit;
+    } else {
+      root >>= 1;
+    }
+    bit >>= 2;
+  }
+  return root;
+}
+
+int32_t kin_trig_angle_from_radians(float radians)
+{
+  float units = radians * KIN_TRIG_UNITS_PER_RADIAN;
+  return (int32_t)(units < 0.0f ? units - 0.5f : units + 0.5f);
+}
+
+float kin_trig_angle_to_radians(int32_t angle)
+{
+  return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_RADIAN);
+}
+
+void kin_trig_fast_sincos(float radians, float *sine, float *cosine)
+{
+  int32_t angle = kin_trig_angle_from_radians(radians);
+  *sine = (float)kin_trig_sin_q15(angle) * (1.0f / 32768.0f);
+  *cosine = (float)kin_trig_cos_q15(angle) * (1.0f / 32768.0f);
+}

@@ -1,0 +1,34 @@
+// Integer trigonometry shared by the float and fixed-point solvers.
+//
+// Angles are binary: KIN_TRIG_TURN units per full turn in an int32_t, so wrapping is
+// free and a quarter-wave table with linear interpolation needs only shifts and one
+// 16-bit multiply. Tables live in flash on the AVR.
+#ifndef HUEPICK_KIN_TRIG_H
+#define HUEPICK_KIN_TRIG_H
+
+#include <stdint.h>
+
+#define KIN_TRIG_TURN (1UL << 20)
+#define KIN_TRIG_HALF (1UL << 19)
+#define KIN_TRIG_QUARTER (1UL << 18)
+#define KIN_TRIG_UNITS_PER_RADIAN 166886.053f  // 2^20 / (2 pi)
+#define KIN_TRIG_UNITS_PER_DEGREE 2912.7111f   // 2^20 / 360
+
+// sin and cos in Q15 (32768 = 1.0); worst error about 4e-5.
+int32_t kin_trig_sin_q15(int32_t angle);
+int32_t kin_trig_cos_q15(int32_t angle);
+
+// Angle of the vector (x, y) from +x, counter-clockwise, in (-HALF, HALF]; atan2(0, 0) = 0.
+// Scale-free: any int32 inputs; worst error about 2e-5 rad.
+int32_t kin_trig_atan2(int32_t y, int32_t x);
+
+// floor(sqrt(value)).
+uint32_t kin_trig_isqrt(uint32_t value);
+
+int32_t kin_trig_angle_from_radians(float radians);
+float kin_trig_angle_to_radians(int32_t angle);
+
+// Table sine and cosine for float code: about 20x cheaper than libm on the AVR.
+void kin_trig_fast_sincos(float radians, float *sine, float *cosine);
+
+#endif

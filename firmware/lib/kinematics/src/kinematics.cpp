@@ -1,0 +1,351 @@
+// HuePick kinematics: conventions, forward kinematics, base angle, and the float solver.
+#include "kinematics.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "kin_internal.h"
+#include "kin_math_float.h"
+#include "kin_trig.h"
+
+#ifdef __AVR__
+#include <avr/pgmspace.h>
+#define KIN_FLASH PROGMEM
+#define KIN_READ_BYTE(address) pgm_read_byte(address)
+#else
+#define KIN_FLASH
+#define KIN_READ_BYTE(address) (*(address))
+#endif
+
+#define KIN_ABSURD 1.0e5f        // mm or deg beyond which an input is nonsense
+#define KIN_RANGE_SLACK_DEG 1e-3f
+#define KIN_REACH_SLACK_MM 1e-3f
+
+void kin_default_geometry(kin_geometry *geometry)
+{
+  geometry->L1 = 105.0f;
+  geometry->L2 = 98.0f;
+  geometry->L3 = 150.0f;
+  geometry->base_h = 70.0f;
+  geometry->arm_x = 0.0f;
+  geometry->arm_y = 0.0f;
+  geometry->arm_yaw = 0.0f;
+  geometry->base_min = -90.0f;
+  geometry->base_max = 90.0f;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    geometry->joint_min[j] = -90.0f;
+    geometry->joint_max[j] = 90.0f;
+  }
+  geometry->default_pitch = 90.0f;
+}
+
+// Indexed by kin_status; the words are the wire protocol's error names.
+static const char kin_status_names[][14] = {
+  "ok", "too_far", "too_close", "below_table", "base_range", "joint_limits", "not_converged", "bad_input",
+};
+
+const char *kin_status_name(kin_status status)
+{
+  if ((unsigned)status >= sizeof(kin_status_names) / sizeof(kin_status_names[0])) return "bad_input";
+  return kin_status_names[status];
+}
+
+static const uint8_t kin_restart_fractions[KIN_RESTARTS][KIN_JOINTS] KIN_FLASH = {
+  {90, 220, 220}, {166, 36, 36}, {40, 230, 160}, {216, 26, 96},
+  {128, 230, 230}, {128, 26, 26}, {20, 150, 240}, {236, 106, 16},
+};
+
+uint8_t kin_restart_fraction(uint8_t restart, uint8_t joint)
+{
+  return KIN_READ_BYTE(&kin_restart_fractions[restart][joint]);
+}
+
+static float kin_radians(float degrees) { return degrees * KIN_DEG_TO_RAD; }
+
+// Shared by FK and Jacobian: the link vectors' sines and cosines with libm (reference accuracy).
+static void kin_link_terms(const kin_geometry *g, const float joint[KIN_JOINTS], float along_sin[3],
+                           float along_cos[3])
+{
+  const float link[3] = {g->L1, g->L2, g->L3};
+  float absolute = 0;
+  for (uint8_t k = 0; k < 3; ++k) {
+    absolute += kin_radians(joint[k]);
+    along_sin[k] = link[k] * sinf(absolute);
+    along_cos[k] = link[k] * cosf(absolute);
+  }
+}
+
+void kin_planar_fk(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
+{
+  float along_sin[3], along_cos[3];
+  kin_link_terms(geometry, joint, along_sin, along_cos);
+  *reach = along_sin[0] + along_sin[1] + along_sin[2];
+  *height = along_cos[0] + along_cos[1] + along_cos[2];
+}
+
+void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, float *y, float *z)
+{
+  float reach, height;
+  kin_planar_fk(geometry, pose->joint, &reach, &height);
+  float heading = kin_radians(geometry->arm_yaw + pose->base);
+  *x = geometry->arm_x + reach * cosf(heading);
+  *y = geometry->arm_y + reach * sinf(heading);
+  *z = geometry->base_h + height;
+}
+
+void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOINTS],
+                         float jacobian[2][KIN_JOINTS])
+{
+  float along_sin[3], along_cos[3];
+  kin_link_terms(geometry, joint, along_sin, along_cos);
+  float tail_sin = 0, tail_cos = 0;
+  for (int8_t k = 2; k >= 0; --k) {
+    tail_sin += along_sin[k];
+    tail_cos += along_cos[k];
+    jacobian[0][k] = tail_cos;   // eq. 41-43
+    jacobian[1][k] = -tail_sin;  // eq. 44-46
+  }
+}
+
+static bool kin_sane(float value) { return value == value && value < KIN_ABSURD && value > -KIN_ABSURD; }
+
+static float kin_wrap_degrees(float degrees)
+{
+  while (degrees > 180.0f) degrees -= 360.0f;
+  while (degrees <= -180.0f) degrees += 360.0f;
+  return degrees;
+}
+
+// The base servo angle equal to `heading` modulo a turn, if one is within range.
+static bool kin_fit_base_range(const kin_geometry *g, float heading, float *base)
+{
+  for (int8_t turns = -1; turns <= 1; ++turns) {
+    float candidate = heading + 360.0f * turns;
+    if (candidate >= g->base_min - KIN_RANGE_SLACK_DEG && candidate <= g->base_max + KIN_RANGE_SLACK_DEG) {
+      *base = candidate;
+      return true;
+    }
+  }
+  return false;
+}
+
+static float kin_clamp_base(const kin_geometry *g, float base)
+{
+  float fitted;
+  if (kin_fit_base_range(g, base, &fitted)) return fitted;
+  float to_min = fabsf(kin_wrap_degrees(base - g->base_min));
+  float to_max = fabsf(kin_wrap_degrees(base - g->base_max));
+  return to_min < to_max ? g->base_min : g->base_max;
+}
+
+static bool kin_geometry_sane(const kin_geometry *g)
+{
+  const float links[3] = {g->L1, g->L2, g->L3};
+  for (uint8_t k = 0; k < 3; ++k)
+    if (!kin_sane(links[k]) || links[k] <= 0.0f) return false;
+  if (!kin_sane(g->base_h) || !kin_sane(g->arm_x) || !kin_sane(g->arm_y) || !kin_sane(g->arm_yaw)) return false;
+  if (!kin_sane(g->default_pitch) || !kin_sane(g->base_min) || !kin_sane(g->base_max)) return false;
+  if (g->base_min > g->base_max || g->base_max - g->base_min > 360.0f) return false;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    if (!kin_sane(g->joint_min[j]) || !kin_sane(g->joint_max[j])) return false;
+    if (g->joint_min[j] > g->joint_max[j] || g->joint_min[j] < -180.0f || g->joint_max[j] > 180.0f) return false;
+  }
+  return true;
+}
+
+// Fills up to two orientations; the first faces the target (or is kept, on the axis).
+static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_pose *warm,
+                             kin_orientation orientation[2], uint8_t *count)
+{
+  *count = 0;
+  float dx = x - g->arm_x, dy = y - g->arm_y;
+  float reach = sqrtf(dx * dx + dy * dy);
+  if (reach < KIN_AXIS_RADIUS_MM) {
+    // Straight above or below the axis every base angle is right: do not turn.
+    orientation[0].base = kin_clamp_base(g, warm ? warm->base : 0.0f);
+    orientation[0].reach = reach;
+    *count = 1;
+    return KIN_OK;
+  }
+  // Integer atan2 on 1/64 mm: exact signs in all four quadrants, no libm.
+  int32_t angle = kin_trig_atan2((int32_t)(dy * 64.0f), (int32_t)(dx * 64.0f));
+  float facing = kin_wrap_degrees((float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE) - g->arm_yaw);
+  float base;
+  if (kin_fit_base_range(g, facing, &base)) {
+    orientation[*count].base = base;
+    orientation[*count].reach = reach;
+    ++*count;
+  }
+  if (kin_fit_base_range(g, kin_wrap_degrees(facing + 180.0f), &base)) {
+    orientation[*count].base = base;
+    orientation[*count].reach = -reach;
+    ++*count;
+  }
+  if (*count == 0) {
+    orientation[0].base = facing;
+    orientation[0].reach = reach;
+    return KIN_BASE_RANGE;
+  }
+  return KIN_OK;
+}
+
+kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float *base_deg, float *reach)
+{
+  *base_deg = 0.0f;
+  *reach = 0.0f;
+  if (!kin_geometry_sane(geometry) || !kin_sane(x) || !kin_sane(y)) return KIN_BAD_INPUT;
+  kin_orientation orientation[2];
+  uint8_t count;
+  kin_status status = kin_orient(geometry, x, y, 0, orientation, &count);
+  *base_deg = orientation[0].base;
+  *reach = orientation[0].reach;
+  return status;
+}
+
+static bool kin_pose_sane(const kin_pose *pose)
+{
+  if (!kin_sane(pose->base)) return false;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+    if (!kin_sane(pose->joint[j])) return false;
+  return true;
+}
+
+kin_status kin_prepare(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
+                       kin_orientation orientation[2], uint8_t *count)
+{
+  *count = 0;
+  if (!geometry || !target || !kin_geometry_sane(geometry)) return KIN_BAD_INPUT;
+  if (!kin_sane(target->x) || !kin_sane(target->y) || !kin_sane(target->z)) return KIN_BAD_INPUT;
+  if (target->has_pitch && !kin_sane(target->pitch)) return KIN_BAD_INPUT;
+  if (warm && !kin_pose_sane(warm)) return KIN_BAD_INPUT;
+  if (target->z < 0.0f) return KIN_BELOW_TABLE;
+  float dx = target->x - geometry->arm_x, dy = target->y - geometry->arm_y;
+  float height = target->z - geometry->base_h;
+  float total = geometry->L1 + geometry->L2 + geometry->L3;
+  if (dx * dx + dy * dy + height * height > (total + KIN_REACH_SLACK_MM) * (total + KIN_REACH_SLACK_MM))
+    return KIN_TOO_FAR;
+  return kin_orient(geometry, target->x, target->y, warm, orientation, count);
+}
+
+float kin_goal_pitch(const kin_geometry *geometry, const kin_target *target)
+{
+  return target->has_pitch ? target->pitch : geometry->default_pitch;
+}
+
+static float kin_clamp(float value, float low, float high)
+{
+  return value < low ? low : (value > high ? high : value);
+}
+
+// Farthest the tip gets from the shoulder: the two outer joints as straight as allowed.
+static float kin_outer_radius(const kin_geometry *g)
+{
+  float straight[KIN_JOINTS] = {0.0f, kin_clamp(0.0f, g->joint_min[1], g->joint_max[1]),
+                                kin_clamp(0.0f, g->joint_min[2], g->joint_max[2])};
+  float reach, height;
+  kin_planar_fk(g, straight, &reach, &height);
+  return sqrtf(reach * reach + height * height);
+}
+
+// Nearest the tip gets to the shoulder. Per elbow angle the best wrist angle points the
+// last link back at the shoulder, or is the limit nearest that; the elbow is scanned.
+static float kin_inner_radius(const kin_geometry *g)
+{
+  float nearest = g->L1 + g->L2 + g->L3;
+  const float step = 0.5f;
+  for (float elbow = g->joint_min[1];; elbow += step) {
+    if (elbow > g->joint_max[1]) elbow = g->joint_max[1];
+    float e = kin_radians(elbow);
+    float px = g->L1 + g->L2 * cosf(e), py = g->L2 * sinf(e);
+    float toward = kin_wrap_degrees(atan2f(-py, -px) * (1.0f / KIN_DEG_TO_RAD) - elbow);
+    float candidates[3] = {g->joint_min[2], g->joint_max[2], kin_clamp(toward, g->joint_min[2], g->joint_max[2])};
+    for (uint8_t c = 0; c < 3; ++c) {
+      float a = kin_radians(elbow + candidates[c]);
+      float qx = px + g->L3 * cosf(a), qy = py + g->L3 * sinf(a);
+      float distance = sqrtf(qx * qx + qy * qy);
+      if (distance < nearest) nearest = distance;
+    }
+    if (elbow >= g->joint_max[1]) break;
+  }
+  return nearest;
+}
+
+kin_status kin_classify_failure(const kin_geometry *geometry, const kin_target *target, float reach,
+                                uint8_t came_close)
+{
+  float height = target->z - geometry->base_h;
+  if (target->has_pitch) {
+    float sum = kin_radians(target->pitch + 90.0f);
+    float wx = reach - geometry->L3 * sinf(sum), wy = height - geometry->L3 * cosf(sum);
+    float wrist = sqrtf(wx * wx + wy * wy);
+    if (wrist > geometry->L1 + geometry->L2) return KIN_TOO_FAR;
+    if (wrist < fabsf(geometry->L1 - geometry->L2)) return KIN_TOO_CLOSE;
+  }
+  float distance = sqrtf(reach * reach + height * height);
+  if (distance > kin_outer_radius(geometry) + KIN_REACH_SLACK_MM) return KIN_TOO_FAR;
+  if (distance < kin_inner_radius(geometry) - KIN_REACH_SLACK_MM) return KIN_TOO_CLOSE;
+  return came_close ? KIN_NOT_CONVERGED : KIN_JOINT_LIMITS;
+}
+
+kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, float base,
+                      const float joint_deg[KIN_JOINTS], uint8_t iterations, kin_result *result)
+{
+  result->pose.base = base;
+  const float link[3] = {geometry->L1, geometry->L2, geometry->L3};
+  float reach = 0, height = 0, absolute = 0;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    result->pose.joint[j] = joint_deg[j];
+    absolute += joint_deg[j];
+    float s, c;
+    kin_trig_fast_sincos(kin_radians(absolute), &s, &c);
+    reach += link[j] * s;
+    height += link[j] * c;
+  }
+  result->pitch = absolute - 90.0f;
+  float s, c;
+  kin_trig_fast_sincos(kin_radians(geometry->arm_yaw + base), &s, &c);
+  result->x = geometry->arm_x + reach * c;
+  result->y = geometry->arm_y + reach * s;
+  result->z = geometry->base_h + height;
+  float ex = result->x - target->x, ey = result->y - target->y, ez = result->z - target->z;
+  result->residual = sqrtf(ex * ex + ey * ey + ez * ez);
+  result->iterations = iterations;
+  result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
+  return result->status;
+}
+
+kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
+                     kin_result *result)
+{
+  return kin_solve_with<kin_math_float>(geometry, target, warm, result);
+}
+
+kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target, const kin_pose *start,
+                         uint8_t max_iterations, kin_result *result)
+{
+  typedef kin_math_float M;
+  memset(result, 0, sizeof(*result));
+  kin_orientation orientation[2];
+  uint8_t count = 0;
+  kin_status status = kin_prepare(geometry, target, start, orientation, &count);
+  M::Model model;
+  M::init(&model, geometry);
+  if (status != KIN_OK) {
+    result->status = status;
+    return status;
+  }
+  kin_planar<M>::problem problem;
+  kin_make_problem<M>(&model, geometry, target, start, orientation[0].reach, &problem);
+  float begin[KIN_JOINTS] = {0.0f, 0.0f, 0.0f};
+  if (start)
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) begin[j] = M::angle_from_degrees(start->joint[j]);
+  float joint[KIN_JOINTS];
+  if (kin_planar<M>::solve_dls_only(&problem, begin, max_iterations, joint)) {
+    float joint_deg[KIN_JOINTS];
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint_deg[j] = M::angle_to_degrees(joint[j]);
+    return kin_finish(geometry, target, orientation[0].base, joint_deg, problem.iterations, result);
+  }
+  result->iterations = problem.iterations;
+  result->status = kin_classify_failure(geometry, target, orientation[0].reach, problem.came_close);
+  return result->status;
+}
