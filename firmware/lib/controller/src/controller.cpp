@@ -1,0 +1,486 @@
+#include "controller.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "cyclemark.h"
+#include "flashstr.h"
+#include "kinematics.h"
+#include "motion.h"
+#include "pick.h"
+#include "protocol.h"
+
+static controller_io io;
+static proto_framer framer;
+static uint16_t pulses[SETTINGS_SERVOS];   // last computed, µs
+static uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)
+static uint8_t pwm_address;
+static uint8_t pwm_fault;
+static uint8_t fault_frames;
+static uint8_t move_pending;  // a move or home awaits its arrived event
+static uint8_t move_has_id, pick_has_id;
+static int32_t move_id, pick_id;
+static const char *error_why;  // flash string added to the next error reply
+
+// ---- settings views ----
+
+static void build_geometry(kin_geometry *geometry) {
+  geometry->L1 = settings_get(SETTING_L1);
+  geometry->L2 = settings_get(SETTING_L2);
+  geometry->L3 = settings_get(SETTING_L3);
+  geometry->base_h = settings_get(SETTING_BASE_H);
+  geometry->arm_x = settings_get(SETTING_ARM_X);
+  geometry->arm_y = settings_get(SETTING_ARM_Y);
+  geometry->arm_yaw = settings_get(SETTING_ARM_YAW);
+  geometry->base_min = settings_get(settings_joint_low_key(0));
+  geometry->base_max = settings_get(settings_joint_high_key(0));
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) {
+    geometry->joint_min[j] = settings_get(settings_joint_low_key(1 + j));
+    geometry->joint_max[j] = settings_get(settings_joint_high_key(1 + j));
+  }
+  geometry->default_pitch = settings_get(SETTING_PITCH);
+}
+
+static float move_speed(void) { return settings_get(SETTING_SPEED); }
+static float move_accel(void) { return settings_get(SETTING_ACCEL); }
+
+static void build_pick_config(pick_config *config, const kin_geometry *geometry) {
+  config->geometry = geometry;
+  config->hover_z = settings_get(SETTING_HOVER_Z);
+  config->plate_x = settings_get(SETTING_PLATE_X);
+  config->plate_y = settings_get(SETTING_PLATE_Y);
+  config->plate_z = settings_get(SETTING_PLATE_Z);
+  config->grip_open = settings_get(SETTING_GRIP_OPEN);
+  config->grip_closed = settings_get(SETTING_GRIP_CLOSED);
+  config->roll = settings_get(SETTING_ROLL);
+  for (uint8_t j = 0; j < 4; j++) config->home[j] = settings_get(settings_home_key(j));
+  config->speed = move_speed();
+  config->accel = move_accel();
+}
+
+static void home_axes(float axes[MOTION_AXES], float grip) {
+  for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = grip;
+}
+
+// The gripper counts as open when it heads nearer the open angle than the closed one.
+static bool grip_is_open(void) {
+  float axes[MOTION_AXES];
+  motion_target(axes);
+  return fabsf(axes[5] - settings_get(SETTING_GRIP_OPEN)) <=
+         fabsf(axes[5] - settings_get(SETTING_GRIP_CLOSED));
+}
+
+// ---- PWM output ----
+
+static void compute_pulses(void) {
+  float axes[MOTION_AXES];
+  motion_position(axes);
+  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
+    motion_servo calibration;
+    calibration.zero = settings_get(settings_servo_key(servo, SERVO_ZERO));
+    calibration.us_deg = settings_get(settings_servo_key(servo, SERVO_US_DEG));
+    calibration.min = settings_get(settings_servo_key(servo, SERVO_MIN));
+    calibration.max = settings_get(settings_servo_key(servo, SERVO_MAX));
+    pulses[servo] = motion_pulse_us(&calibration, axes[servo]);
+  }
+}
+
+static void enter_fault(void) {
+  if (pick_active()) pick_abort();
+  motion_stop();
+  move_pending = 0;
+  pwm_fault = 1;
+  fault_frames = 0;
+  report_event_begin(FLASH_STR("fault"));
+  report_key(FLASH_STR("error"));
+  report_string(FLASH_STR("pwm_i2c"));
+  report_end();
+}
+
+// Writes the channels whose counts changed; a failed write puts the arm in fault.
+static void write_pulses(void) {
+  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
+    uint16_t counts = pca_counts_from_us(pulses[servo], PCA_PRESCALE_50HZ);
+    if (counts == written[servo]) continue;
+    uint8_t channel = (uint8_t)settings_get(settings_servo_key(servo, SERVO_CH));
+    if (pca_write_counts(&io.bus, pwm_address, channel, counts) != 0) {
+      enter_fault();
+      return;
+    }
+    written[servo] = counts;
+  }
+}
+
+static void rewrite_all_channels(void) { memset(written, 0, sizeof(written)); }
+
+static bool start_pwm(void) {
+  pwm_address = (uint8_t)settings_get(SETTING_PCA_ADDR);
+  rewrite_all_channels();
+  return pca_init(&io.bus, pwm_address, PCA_PRESCALE_50HZ) == 0;
+}
+
+// ---- replies ----
+
+static void report_angles(const float axes[]) {
+  report_key(FLASH_STR("angles"));
+  report_fixed_array(axes, 4, 1);
+}
+
+static void reply_ok(const proto_request *request) {
+  report_reply_begin(true, request->has_id, request->id);
+  report_end();
+}
+
+static void report_setting(setting_key key) {
+  report_key(settings_name(key));
+  report_number(settings_get(key), settings_decimals(key));
+}
+
+static const char *why_of(kin_status status) {
+  switch (status) {
+    case KIN_TOO_FAR: return FLASH_STR("too_far");
+    case KIN_TOO_CLOSE: return FLASH_STR("too_close");
+    case KIN_BELOW_TABLE: return FLASH_STR("below_table");
+    case KIN_BASE_RANGE: return FLASH_STR("base_range");
+    case KIN_JOINT_LIMITS: return FLASH_STR("joint_limits");
+    default: return FLASH_STR("not_converged");
+  }
+}
+
+static proto_status unreachable(kin_status status) {
+  if (status == KIN_BAD_INPUT) return PROTO_BAD_VALUE;
+  error_why = why_of(status);
+  return PROTO_UNREACHABLE;
+}
+
+// ---- commands: each returns an error, or writes its one success reply ----
+
+static proto_status command_move(const proto_request *request) {
+  if (pick_active()) return PROTO_BUSY;
+  if (pwm_fault) return PROTO_PWM_FAULT;
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  kin_target target;
+  target.x = request->x;
+  target.y = request->y;
+  target.z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
+  target.pitch = request->pitch;
+  target.has_pitch = (request->has & PROTO_HAS_PITCH) != 0;
+  float axes[MOTION_AXES];
+  motion_position(axes);
+  kin_pose warm;
+  warm.base = axes[0];
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) warm.joint[j] = axes[1 + j];
+  kin_result result;
+  CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
+  kin_status status = kin_solve(&geometry, &target, &warm, &result);
+  CYCLE_MARK_END(CYCLE_MARK_IK);
+  if (status != KIN_OK) return unreachable(status);
+
+  motion_target(axes);  // the gripper and roll keep their targets
+  axes[0] = result.pose.base;
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = result.pose.joint[j];
+  float speed = move_speed();
+  if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
+  motion_move_to(axes, speed, move_accel());
+  move_pending = 1;
+  move_has_id = request->has_id;
+  move_id = request->id;
+
+  report_reply_begin(true, request->has_id, request->id);
+  report_angles(axes);
+  report_key(FLASH_STR("pitch"));
+  report_fixed(result.pitch, 1);
+  report_end();
+  return PROTO_OK;
+}
+
+static proto_status command_pick(const proto_request *request) {
+  if (pick_active()) return PROTO_BUSY;
+  if (pwm_fault) return PROTO_PWM_FAULT;
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  pick_config config;
+  build_pick_config(&config, &geometry);
+  float z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
+  kin_status status = pick_start(&config, request->x, request->y, z);
+  if (status != KIN_OK) return unreachable(status);
+  move_pending = 0;  // a move under way is taken over by the pick
+  pick_has_id = request->has_id;
+  pick_id = request->id;
+  reply_ok(request);
+  return PROTO_OK;
+}
+
+static proto_status command_grip(const proto_request *request) {
+  if (pick_active()) return PROTO_BUSY;
+  if (pwm_fault) return PROTO_PWM_FAULT;
+  float axes[MOTION_AXES];
+  motion_target(axes);
+  axes[5] = settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
+  motion_move_to(axes, move_speed(), move_accel());
+  reply_ok(request);
+  return PROTO_OK;
+}
+
+static proto_status command_home(const proto_request *request) {
+  if (pick_active()) return PROTO_BUSY;
+  if (pwm_fault) return PROTO_PWM_FAULT;
+  float axes[MOTION_AXES];
+  motion_target(axes);
+  home_axes(axes, axes[5]);
+  motion_move_to(axes, move_speed(), move_accel());
+  move_pending = 1;
+  move_has_id = request->has_id;
+  move_id = request->id;
+  report_reply_begin(true, request->has_id, request->id);
+  report_angles(axes);
+  report_end();
+  return PROTO_OK;
+}
+
+static proto_status command_stop(const proto_request *request) {
+  bool halted = false, halted_has_id = false;
+  int32_t halted_id = 0;
+  if (pick_active()) {
+    pick_abort();
+    halted = true;
+    halted_has_id = pick_has_id;
+    halted_id = pick_id;
+  } else if (motion_busy()) {
+    halted = true;
+    halted_has_id = move_pending && move_has_id;
+    halted_id = move_id;
+  }
+  motion_stop();
+  move_pending = 0;
+  float axes[MOTION_AXES];
+  motion_position(axes);
+  report_reply_begin(true, request->has_id, request->id);
+  report_angles(axes);
+  report_end();
+  if (halted) {
+    report_event_begin(FLASH_STR("stopped"));
+    if (halted_has_id) {
+      report_key(FLASH_STR("id"));
+      report_integer(halted_id);
+    }
+    report_end();
+  }
+  return PROTO_OK;
+}
+
+static proto_status command_status(const proto_request *request) {
+  float axes[MOTION_AXES];
+  motion_position(axes);
+  report_reply_begin(true, request->has_id, request->id);
+  report_key(FLASH_STR("state"));
+  report_string(pick_active()   ? FLASH_STR("picking")
+                : motion_busy() ? FLASH_STR("moving")
+                                : FLASH_STR("idle"));
+  report_angles(axes);
+  report_key(FLASH_STR("pulses"));
+  report_integer_array(pulses, SETTINGS_SERVOS);
+  report_key(FLASH_STR("grip"));
+  report_string(grip_is_open() ? FLASH_STR("open") : FLASH_STR("closed"));
+  report_end();
+  return PROTO_OK;
+}
+
+static proto_status command_get(const proto_request *request, const char *line) {
+  if (request->has & PROTO_HAS_KEY) {
+    setting_key key = settings_find(line + request->key.start, request->key.length);
+    if (key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
+    report_reply_begin(true, request->has_id, request->id);
+    report_setting(key);
+    report_end();
+    return PROTO_OK;
+  }
+  report_reply_begin(true, request->has_id, request->id);
+  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) report_setting((setting_key)k);
+  report_end();
+  return PROTO_OK;
+}
+
+// After new settings the roll and gripper head for their (possibly new) angles, and
+// every channel is written again (a channel or calibration may have changed).
+static void settings_changed(bool was_open) {
+  float axes[MOTION_AXES];
+  motion_target(axes);
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
+  motion_move_to(axes, move_speed(), move_accel());
+  rewrite_all_channels();
+}
+
+static bool idle(void) { return !pick_active() && !motion_busy(); }
+
+static proto_status command_set(const proto_request *request, const char *line) {
+  if (!idle()) return PROTO_BUSY;
+  settings_change changes[PROTO_MAX_SETTINGS];
+  for (uint8_t i = 0; i < request->setting_count; i++) {
+    const proto_setting *setting = &request->settings[i];
+    changes[i].key = settings_find(line + setting->name.start, setting->name.length);
+    if (changes[i].key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
+    changes[i].value = setting->value;
+  }
+  bool was_open = grip_is_open();
+  if (!settings_apply(changes, request->setting_count)) return PROTO_BAD_VALUE;
+  settings_changed(was_open);
+  reply_ok(request);
+  return PROTO_OK;
+}
+
+static proto_status command_save(const proto_request *request) {
+  if (!idle()) return PROTO_BUSY;
+  if (!settings_save(&io.storage)) return PROTO_EEPROM;
+  reply_ok(request);
+  return PROTO_OK;
+}
+
+static proto_status command_defaults(const proto_request *request) {
+  if (!idle()) return PROTO_BUSY;
+  bool was_open = grip_is_open();
+  settings_load_defaults();
+  settings_changed(was_open);
+  reply_ok(request);
+  return PROTO_OK;
+}
+
+static proto_status dispatch(const proto_request *request, const char *line) {
+  switch (request->command) {
+    case PROTO_CMD_MOVE: return command_move(request);
+    case PROTO_CMD_PICK: return command_pick(request);
+    case PROTO_CMD_GRIP: return command_grip(request);
+    case PROTO_CMD_HOME: return command_home(request);
+    case PROTO_CMD_STOP: return command_stop(request);
+    case PROTO_CMD_STATUS: return command_status(request);
+    case PROTO_CMD_GET: return command_get(request, line);
+    case PROTO_CMD_SET: return command_set(request, line);
+    case PROTO_CMD_SAVE: return command_save(request);
+    case PROTO_CMD_DEFAULTS: return command_defaults(request);
+  }
+  return PROTO_UNKNOWN_COMMAND;
+}
+
+static void handle_line(char *line, uint8_t length) {
+  CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
+  proto_request request;
+  error_why = NULL;
+  proto_status status = proto_parse(line, length, &request);
+  if (status == PROTO_OK) status = dispatch(&request, line);
+  if (status != PROTO_OK) report_error(status, request.has_id, request.id, error_why);
+  CYCLE_MARK_END(CYCLE_MARK_LINE);
+}
+
+bool controller_receive(uint8_t byte) {
+  switch (proto_framer_push(&framer, byte)) {
+    case PROTO_LINE_READY:
+      handle_line(framer.line, framer.length);
+      return true;
+    case PROTO_LINE_OVERFLOW:
+      report_error(PROTO_LINE_TOO_LONG, false, 0, NULL);
+      return true;
+    case PROTO_LINE_BINARY:
+      report_error(PROTO_BAD_JSON, false, 0, NULL);
+      return true;
+    default:
+      return false;
+  }
+}
+
+// ---- frames ----
+
+static void report_pick_step(pick_step step) {
+  report_event_begin(FLASH_STR("pick"));
+  report_key(FLASH_STR("step"));
+  report_string(pick_step_name(step));
+  if (pick_has_id) {
+    report_key(FLASH_STR("id"));
+    report_integer(pick_id);
+  }
+  report_end();
+}
+
+static void retry_pwm(void) {
+  if (++fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
+  fault_frames = 0;
+  if (start_pwm()) pwm_fault = 0;
+}
+
+void controller_tick(void) {
+  CYCLE_MARK_BEGIN(CYCLE_MARK_MOTION);
+  if (pick_active()) {
+    kin_geometry geometry;
+    build_geometry(&geometry);
+    pick_config config;
+    build_pick_config(&config, &geometry);
+    pick_step step = pick_tick(&config);
+    if (step != PICK_NONE) report_pick_step(step);
+  }
+  bool arrived = motion_tick();
+  compute_pulses();
+  if (pwm_fault) {
+    retry_pwm();
+  } else {
+    write_pulses();
+  }
+  if (arrived && move_pending && !pick_active()) {
+    move_pending = 0;
+    float axes[MOTION_AXES];
+    motion_position(axes);
+    report_event_begin(FLASH_STR("arrived"));
+    if (move_has_id) {
+      report_key(FLASH_STR("id"));
+      report_integer(move_id);
+    }
+    report_angles(axes);
+    report_end();
+  }
+  CYCLE_MARK_END(CYCLE_MARK_MOTION);
+}
+
+void controller_init(const controller_io *new_io) {
+  io = *new_io;
+  report_init(io.output);
+  proto_framer_init(&framer);
+  pick_abort();
+  move_pending = move_has_id = pick_has_id = 0;
+  move_id = pick_id = 0;
+  pwm_fault = 0;
+  fault_frames = 0;
+
+  settings_origin origin = settings_load(&io.storage);
+  report_event_begin(FLASH_STR("boot"));
+  report_key(FLASH_STR("fw"));
+  report_string(FLASH_STR("huepick"));
+  report_key(FLASH_STR("version"));
+  report_string(FLASH_STR(CONTROLLER_FIRMWARE_VERSION));
+  report_key(FLASH_STR("settings"));
+  if (origin == SETTINGS_FROM_STORAGE) {
+    report_string(FLASH_STR("eeprom"));
+  } else {
+    report_string(FLASH_STR("defaults"));
+    report_key(FLASH_STR("why"));
+    report_string(origin == SETTINGS_BLANK     ? FLASH_STR("blank")
+                  : origin == SETTINGS_BAD_CRC ? FLASH_STR("bad_crc")
+                                               : FLASH_STR("old_version"));
+  }
+  report_end();
+
+  // The servos get the home pose once, at once: there is no way to know where they are.
+  float axes[MOTION_AXES];
+  home_axes(axes, settings_get(SETTING_GRIP_OPEN));
+  motion_init(axes);
+  compute_pulses();
+  if (!start_pwm()) {
+    enter_fault();
+    return;
+  }
+  write_pulses();
+}
+
+bool controller_pwm_fault(void) { return pwm_fault != 0; }
+void controller_pulses(uint16_t out[SETTINGS_SERVOS]) { memcpy(out, pulses, sizeof(pulses)); }

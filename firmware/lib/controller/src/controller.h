@@ -1,0 +1,35 @@
+// HuePick firmware core, independent of Arduino: bytes in, one reply line per
+// received line out, one motion step per PWM frame. The sketch supplies the I/O.
+#ifndef HUEPICK_CONTROLLER_H
+#define HUEPICK_CONTROLLER_H
+
+#include <stdint.h>
+
+#include "pca9685.h"
+#include "report.h"
+#include "settings.h"
+
+#define CONTROLLER_FIRMWARE_VERSION "0.1.0"
+// Frames between attempts to bring a PWM board back that stopped answering (1 s).
+#define CONTROLLER_FAULT_RETRY_FRAMES 50
+
+typedef struct {
+  report_output output;      // one character to the serial port
+  settings_storage storage;  // the EEPROM
+  pca_bus bus;               // I2C to the PCA9685
+} controller_io;
+
+// Boot: load the settings, send the boot event, start the PWM board and write the
+// home pose once. Also resets all state (tests call it between cases).
+void controller_init(const controller_io *io);
+// One received byte; a completed line is handled and answered at once. True when a
+// line was answered (the sketch then gives the frame timer a chance before reading on).
+bool controller_receive(uint8_t byte);
+// One PWM frame (every MOTION_FRAME_MS): pick step, motion step, pulse writes, events.
+void controller_tick(void);
+
+// Introspection for tests and the fuzzer.
+bool controller_pwm_fault(void);
+void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]);  // as last computed
+
+#endif

@@ -1,0 +1,33 @@
+// Constant strings and tables live in flash on the AVR (a string literal would
+// otherwise be copied into the 2 KB of RAM at boot) and in plain memory natively.
+// FLASH_STR("text") is an expression of type `const char *` pointing into flash;
+// such pointers are only ever read through flash_char() / flash_copy().
+#ifndef HUEPICK_FLASHSTR_H
+#define HUEPICK_FLASHSTR_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#if defined(__AVR__)
+#include <avr/pgmspace.h>
+#define FLASH_ATTR PROGMEM
+#define FLASH_STR(text) PSTR(text)
+static inline char flash_char(const char *flash) { return (char)pgm_read_byte(flash); }
+static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy_P(ram, flash, size); }
+#else
+#define FLASH_ATTR
+#define FLASH_STR(text) (text)
+static inline char flash_char(const char *flash) { return *flash; }
+static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy(ram, flash, size); }
+#endif
+
+// True when the RAM bytes text[0..length) spell exactly the flash string `flash`.
+static inline bool flash_equals(const char *text, uint8_t length, const char *flash) {
+  for (uint8_t i = 0; i < length; i++) {
+    if (flash_char(flash + i) != text[i]) return false;
+  }
+  return flash_char(flash + length) == '\0';
+}
+
+#endif

@@ -1,0 +1,56 @@
+// Synchronized joint motion, one step per PWM frame.
+//
+// A move is one quintic per axis, all sharing one duration, so every axis arrives at
+// the same frame. Each axis starts from its current position AND velocity and ends at
+// rest with zero acceleration (eased start and stop):
+//     q(t) = q_target - D (1 - s(u)) + v0 T h(u),   u = t / T
+//     s(u) = 10u^3 - 15u^4 + 6u^5            (rest-to-rest, minimum jerk)
+//     h(u) = u - 6u^3 + 8u^4 - 3u^5          (carries the start velocity v0, h(1)=h'(1)=0)
+// T is the shortest multiple of the frame whose sampled velocity and acceleration stay
+// within the limits, so a retarget mid-move never jumps in velocity.
+//
+// Angles in degrees, time in seconds. Axis order: base, shoulder, elbow, wrist, roll, grip.
+#ifndef HUEPICK_MOTION_H
+#define HUEPICK_MOTION_H
+
+#include <stdint.h>
+
+#define MOTION_AXES 6
+#define MOTION_FRAME_MS 20
+#define MOTION_FRAME_S 0.02f
+// Points per plan at which the limits are checked.
+#ifndef MOTION_CHECK_SAMPLES
+#define MOTION_CHECK_SAMPLES 16
+#endif
+// The check aims this far below the limits so the peaks between samples stay inside.
+#define MOTION_LIMIT_MARGIN 0.97f
+
+typedef struct {
+  float zero;    // pulse at angle 0 (µs)
+  float us_deg;  // µs per degree, signed
+  float min, max;  // the calibrated pulse range (µs)
+} motion_servo;
+
+// The pulse for an angle, always inside [min, max] (NaN gives min).
+uint16_t motion_pulse_us(const motion_servo *servo, float angle);
+
+// At rest at `pose`.
+void motion_init(const float pose[MOTION_AXES]);
+// Head for `target` with these limits (deg/s, deg/s^2). Planned on the next tick, from
+// the position and velocity of the last frame; a later call before that tick wins.
+void motion_move_to(const float target[MOTION_AXES], float speed, float accel);
+// Stream mode: this frame's pose is `pose` (the pick's Cartesian lines); the velocity
+// follows from the step, so a later move_to continues smoothly.
+void motion_follow(const float pose[MOTION_AXES]);
+// Halt at the current pose at once, dropping any plan.
+void motion_stop(void);
+// Advances one frame. True on the frame a planned move reaches its target.
+bool motion_tick(void);
+
+bool motion_busy(void);  // planned or streaming, or a move waiting for its tick
+void motion_position(float pose[MOTION_AXES]);
+void motion_velocity(float velocity[MOTION_AXES]);
+void motion_target(float target[MOTION_AXES]);  // where the current or pending move ends
+float motion_duration(void);  // of the current plan (s)
+
+#endif

@@ -1,0 +1,39 @@
+// PCA9685 16-channel PWM driver: just the registers HuePick needs, over an abstract
+// I2C bus (the sketch backs it with Wire, tests with a fake that records writes).
+#ifndef HUEPICK_PCA9685_H
+#define HUEPICK_PCA9685_H
+
+#include <stdint.h>
+
+#define PCA_DEFAULT_ADDRESS 0x40
+#define PCA_REG_MODE1 0x00
+#define PCA_REG_MODE2 0x01
+#define PCA_REG_LED0_ON_L 0x06  // channel n: 4 registers at 0x06 + 4n
+#define PCA_REG_PRESCALE 0xFE
+#define PCA_MODE1_RESTART 0x80
+#define PCA_MODE1_AI 0x20  // register auto-increment
+#define PCA_MODE1_SLEEP 0x10
+#define PCA_MODE2_OUTDRV 0x04  // totem-pole outputs
+#define PCA_CHANNELS 16
+// 25 MHz / (4096 * (121 + 1)) = 50.0 Hz, one 20 ms servo frame.
+#define PCA_PRESCALE_50HZ 121
+#define PCA_OSCILLATOR_KHZ 25000UL
+
+typedef struct {
+  // Writes bytes to a 7-bit address in one transaction; 0 on success, else Wire's error code.
+  uint8_t (*write)(uint8_t address, const uint8_t *bytes, uint8_t length);
+  void (*wait_us)(uint16_t microseconds);
+} pca_bus;
+
+// Sleep, set the prescale, wake, wait for the oscillator, restart with auto-increment.
+// 0 on success, else the failing transaction's code.
+uint8_t pca_init(const pca_bus *bus, uint8_t address, uint8_t prescale);
+
+// Pulse width in µs to 12-bit counts with the prescale's real period:
+// counts = us * 25 / (prescale + 1), rounded, at most 4095.
+uint16_t pca_counts_from_us(uint16_t microseconds, uint8_t prescale);
+
+// LEDn_ON = 0, LEDn_OFF = counts, in one auto-increment transaction.
+uint8_t pca_write_counts(const pca_bus *bus, uint8_t address, uint8_t channel, uint16_t counts);
+
+#endif

@@ -1,0 +1,253 @@
+#include "pick.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "cyclemark.h"
+#include "flashstr.h"
+#include "motion.h"
+
+typedef enum { POSE_OBJECT = 0, POSE_HOVER, POSE_PLATE, POSE_PLATE_HOVER, POSE_COUNT } pick_pose;
+
+static kin_pose poses[POSE_COUNT];
+static float object_x, object_y, object_z;
+static uint8_t step;
+static uint8_t step_started;   // the step's action has been issued
+static uint16_t frames;        // in the current step (dwell, line progress)
+static uint16_t line_frames;   // length of the current line
+
+static const char step_open[] FLASH_ATTR = "open";
+static const char step_hover[] FLASH_ATTR = "hover";
+static const char step_descend[] FLASH_ATTR = "descend";
+static const char step_close[] FLASH_ATTR = "close";
+static const char step_lift[] FLASH_ATTR = "lift";
+static const char step_carry[] FLASH_ATTR = "carry";
+static const char step_lower[] FLASH_ATTR = "lower";
+static const char step_release[] FLASH_ATTR = "release";
+static const char step_raise[] FLASH_ATTR = "raise";
+static const char step_home[] FLASH_ATTR = "home";
+static const char step_done[] FLASH_ATTR = "done";
+static const char *const step_names[] = {NULL,        step_open,  step_hover,   step_descend,
+                                         step_close,  step_lift,  step_carry,   step_lower,
+                                         step_release, step_raise, step_home,   step_done};
+
+const char *pick_step_name(pick_step which) {
+  if (which == PICK_NONE || which > PICK_DONE) return FLASH_STR("none");
+  return step_names[which];
+}
+
+static kin_status solve(const kin_geometry *geometry, float x, float y, float z,
+                        const kin_pose *warm, kin_pose *pose) {
+  kin_target target;
+  target.x = x;
+  target.y = y;
+  target.z = z;
+  target.pitch = geometry->default_pitch;
+  target.has_pitch = 1;
+  kin_result result;
+  CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
+  kin_status status = kin_solve(geometry, &target, warm, &result);
+  CYCLE_MARK_END(CYCLE_MARK_IK);
+  if (status == KIN_OK) *pose = result.pose;
+  return status;
+}
+
+static void current_pose(kin_pose *pose) {
+  float axes[MOTION_AXES];
+  motion_position(axes);
+  pose->base = axes[0];
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) pose->joint[j] = axes[1 + j];
+}
+
+kin_status pick_start(const pick_config *config, float x, float y, float grasp_z) {
+  const kin_geometry *geometry = config->geometry;
+  kin_pose warm, solved[POSE_COUNT];
+  current_pose(&warm);
+  kin_status status = solve(geometry, x, y, grasp_z, &warm, &solved[POSE_OBJECT]);
+  if (status == KIN_OK) {
+    status = solve(geometry, x, y, config->hover_z, &solved[POSE_OBJECT], &solved[POSE_HOVER]);
+  }
+  if (status == KIN_OK) {
+    status = solve(geometry, config->plate_x, config->plate_y, config->hover_z,
+                   &solved[POSE_HOVER], &solved[POSE_PLATE_HOVER]);
+  }
+  if (status == KIN_OK) {
+    status = solve(geometry, config->plate_x, config->plate_y, config->plate_z,
+                   &solved[POSE_PLATE_HOVER], &solved[POSE_PLATE]);
+  }
+  if (status != KIN_OK) return status;
+  memcpy(poses, solved, sizeof(poses));
+  object_x = x;
+  object_y = y;
+  object_z = grasp_z;
+  step = PICK_OPEN;
+  step_started = 0;
+  frames = 0;
+  return KIN_OK;
+}
+
+void pick_abort(void) { step = PICK_NONE; }
+bool pick_active(void) { return step != PICK_NONE; }
+pick_step pick_current(void) { return (pick_step)step; }
+
+static void axes_of(const kin_pose *pose, float grip, float roll, float axes[MOTION_AXES]) {
+  axes[0] = pose->base;
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = pose->joint[j];
+  axes[4] = roll;
+  axes[5] = grip;
+}
+
+static void move_to_pose(const pick_config *config, const kin_pose *pose, float grip) {
+  float axes[MOTION_AXES];
+  axes_of(pose, grip, config->roll, axes);
+  motion_move_to(axes, config->speed, config->accel);
+}
+
+// The arm keeps heading where it was going; only the gripper changes.
+static void move_grip(const pick_config *config, float grip) {
+  float axes[MOTION_AXES];
+  motion_target(axes);
+  axes[4] = config->roll;
+  axes[5] = grip;
+  motion_move_to(axes, config->speed, config->accel);
+}
+
+// Frames for a Cartesian line between two solved poses: the rest-to-rest peaks
+// (1.875 D/T, 5.77 D/T^2) of the joint distances, with room for the path's curvature.
+static uint16_t line_length_frames(const pick_config *config, const kin_pose *from,
+                                   const kin_pose *to) {
+  float duration = PICK_LINE_MIN_S;
+  float distance = fabsf(to->base - from->base);
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) {
+    distance = fmaxf(distance, fabsf(to->joint[j] - from->joint[j]));
+  }
+  duration = fmaxf(duration, 2.5f * distance / config->speed);
+  duration = fmaxf(duration, sqrtf(8.0f * distance / config->accel));
+  return (uint16_t)ceilf(duration / MOTION_FRAME_S);
+}
+
+// One frame along the vertical line from `from` to `to` at the object or plate (x, y).
+// Returns true on the frame the line ends.
+static bool follow_line(const pick_config *config, float x, float y, float z_from, float z_to,
+                        const kin_pose *from, const kin_pose *to, float grip) {
+  frames++;
+  float u = (float)frames / (float)line_frames;
+  if (u > 1.0f) u = 1.0f;
+  float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
+  kin_pose warm, pose;
+  current_pose(&warm);
+  if (u >= 1.0f) {
+    pose = *to;
+  } else if (solve(config->geometry, x, y, z_from + (z_to - z_from) * s, &warm, &pose) != KIN_OK) {
+    // Both ends are valid; a rare failure in between falls back to the joint-space blend.
+    pose.base = from->base + (to->base - from->base) * s;
+    for (uint8_t j = 0; j < KIN_JOINTS; j++) {
+      pose.joint[j] = from->joint[j] + (to->joint[j] - from->joint[j]) * s;
+    }
+  }
+  float axes[MOTION_AXES];
+  axes_of(&pose, grip, config->roll, axes);
+  motion_follow(axes);
+  return u >= 1.0f;
+}
+
+static void start_line(const pick_config *config, const kin_pose *from, const kin_pose *to) {
+  line_frames = line_length_frames(config, from, to);
+}
+
+static void begin_step(const pick_config *config) {
+  kin_pose home;
+  switch (step) {
+    case PICK_OPEN:
+      move_grip(config, config->grip_open);
+      break;
+    case PICK_HOVER:
+      move_to_pose(config, &poses[POSE_HOVER], config->grip_open);
+      break;
+    case PICK_DESCEND:
+      start_line(config, &poses[POSE_HOVER], &poses[POSE_OBJECT]);
+      break;
+    case PICK_CLOSE:
+      move_grip(config, config->grip_closed);
+      break;
+    case PICK_LIFT:
+      start_line(config, &poses[POSE_OBJECT], &poses[POSE_HOVER]);
+      break;
+    case PICK_CARRY:
+      move_to_pose(config, &poses[POSE_PLATE_HOVER], config->grip_closed);
+      break;
+    case PICK_LOWER:
+      start_line(config, &poses[POSE_PLATE_HOVER], &poses[POSE_PLATE]);
+      break;
+    case PICK_RELEASE:
+      move_grip(config, config->grip_open);
+      break;
+    case PICK_RAISE:
+      start_line(config, &poses[POSE_PLATE], &poses[POSE_PLATE_HOVER]);
+      break;
+    case PICK_HOME:
+      home.base = config->home[0];
+      for (uint8_t j = 0; j < KIN_JOINTS; j++) home.joint[j] = config->home[1 + j];
+      move_to_pose(config, &home, config->grip_open);
+      break;
+    default:
+      break;
+  }
+}
+
+// One frame of the running step; true when it is finished.
+static bool run_step(const pick_config *config) {
+  switch (step) {
+    case PICK_OPEN:
+    case PICK_CLOSE:
+    case PICK_RELEASE:
+      if (motion_busy()) return false;
+      return ++frames >= PICK_GRIP_DWELL_MS / MOTION_FRAME_MS;
+    case PICK_HOVER:
+    case PICK_CARRY:
+    case PICK_HOME:
+      return !motion_busy();
+    case PICK_DESCEND:
+      return follow_line(config, object_x, object_y, config->hover_z, object_z,
+                         &poses[POSE_HOVER], &poses[POSE_OBJECT], config->grip_open);
+    case PICK_LIFT:
+      return follow_line(config, object_x, object_y, object_z, config->hover_z,
+                         &poses[POSE_OBJECT], &poses[POSE_HOVER], config->grip_closed);
+    case PICK_LOWER:
+      return follow_line(config, config->plate_x, config->plate_y, config->hover_z,
+                         config->plate_z, &poses[POSE_PLATE_HOVER], &poses[POSE_PLATE],
+                         config->grip_closed);
+    case PICK_RAISE:
+      return follow_line(config, config->plate_x, config->plate_y, config->plate_z,
+                         config->hover_z, &poses[POSE_PLATE], &poses[POSE_PLATE_HOVER],
+                         config->grip_open);
+    default:
+      return true;
+  }
+}
+
+static bool is_line(uint8_t which) {
+  return which == PICK_DESCEND || which == PICK_LIFT || which == PICK_LOWER || which == PICK_RAISE;
+}
+
+static pick_step enter(const pick_config *config, uint8_t next) {
+  step = next;
+  step_started = 1;
+  frames = 0;
+  if (step == PICK_DONE) {
+    step = PICK_NONE;
+    return PICK_DONE;
+  }
+  begin_step(config);
+  // A line moves on its first frame already; the other steps are planned by this tick.
+  if (is_line(step)) run_step(config);
+  return (pick_step)step;
+}
+
+pick_step pick_tick(const pick_config *config) {
+  if (step == PICK_NONE) return PICK_NONE;
+  if (!step_started) return enter(config, step);
+  // The next step begins in the same frame, so the arm never idles between steps.
+  if (run_step(config)) return enter(config, step + 1);
+  return PICK_NONE;
+}

@@ -1,0 +1,56 @@
+// Pick-and-place as a non-blocking sequence, advanced once per PWM frame:
+//   open, hover, descend, close, lift, carry, lower, release, raise, home, done.
+// The vertical steps (descend, lift, lower, raise) follow a straight line in
+// Cartesian space with one warm-started IK solve per frame; the others are joint moves.
+// Every pose the pick needs is solved in pick_start(), before anything moves.
+#ifndef HUEPICK_PICK_H
+#define HUEPICK_PICK_H
+
+#include <stdint.h>
+
+#include "kinematics.h"
+
+typedef enum {
+  PICK_NONE = 0,  // no pick running / no new step this frame
+  PICK_OPEN,
+  PICK_HOVER,
+  PICK_DESCEND,
+  PICK_CLOSE,
+  PICK_LIFT,
+  PICK_CARRY,
+  PICK_LOWER,
+  PICK_RELEASE,
+  PICK_RAISE,
+  PICK_HOME,
+  PICK_DONE
+} pick_step;
+
+// Time the gripper gets after its move ends, to grip or let go for real.
+#ifndef PICK_GRIP_DWELL_MS
+#define PICK_GRIP_DWELL_MS 300
+#endif
+// Shortest Cartesian line (s); longer ones are paced by the joint limits.
+#define PICK_LINE_MIN_S 0.4f
+
+// Everything the pick reads from the settings; rebuilt by the caller every frame
+// (settings cannot change during a pick).
+typedef struct {
+  const kin_geometry *geometry;
+  float hover_z;
+  float plate_x, plate_y, plate_z;
+  float grip_open, grip_closed, roll;
+  float home[4];  // base, shoulder, elbow, wrist
+  float speed, accel;
+} pick_config;
+
+// Validates every pose (object, hover, plate, plate hover) and starts the sequence.
+// Anything but KIN_OK means nothing was started.
+kin_status pick_start(const pick_config *config, float x, float y, float grasp_z);
+// One frame: drives the motion module. Returns the step entered this frame, or PICK_NONE.
+pick_step pick_tick(const pick_config *config);
+void pick_abort(void);
+bool pick_active(void);
+pick_step pick_current(void);
+const char *pick_step_name(pick_step step);  // flash string
+
+#endif

@@ -1,0 +1,119 @@
+// HuePick serial protocol (docs/protocol.md): line framing, parsing one JSON line
+// into a request, and the table of status codes every reply is built from.
+//
+// Parsing checks only what the line itself says (syntax, key names, types, ranges);
+// whether the arm can do it (reach, busy, settings names) is the controller's call.
+#ifndef HUEPICK_PROTOCOL_H
+#define HUEPICK_PROTOCOL_H
+
+#include <stdint.h>
+
+// Longest accepted line in bytes, '\r' not counted, '\n' not included.
+#ifndef PROTO_LINE_MAX
+#define PROTO_LINE_MAX 120
+#endif
+// jsmn tokens for one line: a key/value pair is two tokens and needs at least 7 bytes.
+#ifndef PROTO_MAX_TOKENS
+#define PROTO_MAX_TOKENS 36
+#endif
+// Settings one `set` line may carry.
+#ifndef PROTO_MAX_SETTINGS
+#define PROTO_MAX_SETTINGS 12
+#endif
+
+#if PROTO_LINE_MAX > 250
+#error "PROTO_LINE_MAX must fit the uint8_t offsets of proto_slice"
+#endif
+
+// Every reply is built from exactly one of these; the words are the wire's "error" values.
+typedef enum {
+  PROTO_OK = 0,
+  PROTO_BAD_JSON,
+  PROTO_LINE_TOO_LONG,
+  PROTO_UNKNOWN_COMMAND,
+  PROTO_UNKNOWN_KEY,
+  PROTO_MISSING_VALUE,
+  PROTO_BAD_VALUE,
+  PROTO_UNREACHABLE,
+  PROTO_BUSY,
+  PROTO_EEPROM,
+  PROTO_PWM_FAULT,
+  PROTO_STATUS_COUNT
+} proto_status;
+
+// The snake_case word of a status, as a flash string (see flashstr.h).
+const char *proto_status_name(proto_status status);
+
+typedef enum {
+  PROTO_CMD_MOVE = 0,  // a line without "cmd"
+  PROTO_CMD_PICK,
+  PROTO_CMD_GRIP,
+  PROTO_CMD_HOME,
+  PROTO_CMD_STOP,
+  PROTO_CMD_STATUS,
+  PROTO_CMD_GET,
+  PROTO_CMD_SET,
+  PROTO_CMD_SAVE,
+  PROTO_CMD_DEFAULTS
+} proto_command;
+
+// Accepted ranges of request values (settings have their own, see settings.h).
+#define PROTO_COORD_LIMIT 5000.0f  // |x|, |y|, |z| in mm
+#define PROTO_PITCH_LIMIT 180.0f   // |pitch| in deg
+#define PROTO_SPEED_MIN 1.0f       // deg/s
+#define PROTO_SPEED_MAX 360.0f
+#define PROTO_ID_MAX 2147483647L   // ids are 0 .. 2^31-1
+
+// Bits of proto_request.has for the optional fields.
+#define PROTO_HAS_Z 0x01
+#define PROTO_HAS_PITCH 0x02
+#define PROTO_HAS_SPEED 0x04
+#define PROTO_HAS_KEY 0x08
+
+typedef struct {
+  uint8_t start, length;  // bytes of the line
+} proto_slice;
+
+typedef struct {
+  proto_slice name;
+  float value;
+} proto_setting;
+
+typedef struct {
+  proto_command command;
+  uint8_t has;  // PROTO_HAS_*
+  uint8_t has_id;
+  int32_t id;
+  float x, y, z, pitch, speed;
+  uint8_t open;      // grip
+  proto_slice key;   // get
+  uint8_t setting_count;
+  proto_setting settings[PROTO_MAX_SETTINGS];  // set: names not yet checked against the table
+} proto_request;
+
+// Parses one line (without its '\n'). The line may be rewritten in place (angle-bracket
+// framing). On error the request still carries the id when the line had a valid one,
+// so the error reply can echo it.
+proto_status proto_parse(char *line, uint8_t length, proto_request *request);
+
+// Line framing: bytes in, whole lines out. '\r' is dropped; a line longer than
+// PROTO_LINE_MAX is dropped up to its '\n' and reported once as PROTO_LINE_OVERFLOW.
+typedef enum {
+  PROTO_LINE_PENDING = 0,  // no complete line yet
+  PROTO_LINE_READY,        // line/length hold a complete line
+  PROTO_LINE_OVERFLOW,     // a too long line just ended
+  PROTO_LINE_BINARY        // a line holding a NUL byte just ended (never valid JSON)
+} proto_line_event;
+
+typedef struct {
+  char line[PROTO_LINE_MAX + 1];  // NUL-terminated when READY
+  uint8_t length;
+  uint8_t overflow;
+  uint8_t binary;
+  uint8_t complete;  // the previous push returned a line: start a new one
+} proto_framer;
+
+void proto_framer_init(proto_framer *framer);
+proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte);
+
+#endif

@@ -1,0 +1,60 @@
+// HuePick sketch: only the Arduino glue. Serial, Wire, EEPROM and millis() are wired
+// to the portable controller (firmware/lib/controller), which does everything else.
+#include <Arduino.h>
+#include <EEPROM.h>
+#include <Wire.h>
+
+#include "controller.h"
+#include "motion.h"
+
+#define SERIAL_BAUD 115200
+#define I2C_CLOCK_HZ 400000UL
+// A PCA9685 transaction takes ~150 µs at 400 kHz; 5 ms means the bus is wedged.
+#define I2C_TIMEOUT_US 5000UL
+
+static uint32_t next_frame_ms;
+
+static void serial_put(char c) { Serial.write((uint8_t)c); }
+
+static uint8_t eeprom_read(uint16_t address) { return EEPROM.read(address); }
+// update() skips bytes that already match: a save rewrites only what changed.
+static void eeprom_write(uint16_t address, uint8_t value) { EEPROM.update(address, value); }
+
+static uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) {
+  Wire.beginTransmission(address);
+  Wire.write(bytes, length);
+  return Wire.endTransmission();  // 5 on a timeout, 2..4 on a NACK or bus error
+}
+
+static void wait_us(uint16_t microseconds) { delayMicroseconds(microseconds); }
+
+void setup() {
+  Serial.begin(SERIAL_BAUD);
+  Wire.begin();
+  Wire.setClock(I2C_CLOCK_HZ);
+  Wire.setWireTimeout(I2C_TIMEOUT_US, true);
+  controller_io io;
+  io.output = serial_put;
+  io.storage.read = eeprom_read;
+  io.storage.write = eeprom_write;
+  io.bus.write = i2c_write;
+  io.bus.wait_us = wait_us;
+  controller_init(&io);
+  next_frame_ms = millis() + MOTION_FRAME_MS;
+}
+
+void loop() {
+  // Never wait for input: take what has arrived, at most one line per pass, so a
+  // burst of lines cannot starve the frame timer.
+  while (Serial.available() > 0) {
+    if (controller_receive((uint8_t)Serial.read())) break;
+  }
+  uint32_t now = millis();
+  if ((int32_t)(now - next_frame_ms) >= 0) {
+    next_frame_ms += MOTION_FRAME_MS;
+    // After a long stall (a full `get` reply, an EEPROM save) skip the lost frames
+    // instead of replaying them back to back.
+    if ((int32_t)(now - next_frame_ms) > 2 * MOTION_FRAME_MS) next_frame_ms = now + MOTION_FRAME_MS;
+    controller_tick();
+  }
+}
