@@ -149,6 +149,8 @@ struct kin_math_fixed {
     return squared <= m->tolerance_squared * tolerances * tolerances;
   }
 
+  static int32_t aim(int32_t reach, int32_t height) { return kin_trig_atan2(reach, height); }
+
   static void wrist_offset(const Model *m, int32_t sum, int32_t *reach, int32_t *height)
   {
     *reach = scale_q15(m->link[2], kin_trig_sin_q15(sum));
@@ -161,11 +163,16 @@ struct kin_math_fixed {
     const int32_t l1 = m->link[0], l2 = m->link[1];
     if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
     uint32_t distance_squared = (uint32_t)(reach * reach) + (uint32_t)(height * height);
-    uint32_t longest = (uint32_t)(l1 + l2);
+    // A wrist point a rounding step beyond full stretch (or full fold) counts as on it.
+    const int32_t slack = 2;
+    uint32_t longest = (uint32_t)(l1 + l2 + slack);
     if (distance_squared > longest * longest) return false;
+    int32_t shortest = magnitude(l1 - l2) - slack;
+    if (shortest > 0 && distance_squared < (uint32_t)(shortest * shortest)) return false;
     int32_t numerator = (int32_t)distance_squared - l1 * l1 - l2 * l2;
     int32_t denominator = 2 * l1 * l2;
-    if (numerator > denominator || numerator < -denominator) return false;
+    if (numerator > denominator) numerator = denominator;
+    if (numerator < -denominator) numerator = -denominator;
     // Bring the denominator to [2^20, 2^21) so numerator * 2^9 cannot overflow.
     while (denominator >= (1L << 21)) {
       denominator >>= 1;

@@ -120,6 +120,9 @@ struct kin_math_float {
     return error[0] * error[0] + error[1] * error[1] <= limit * limit;
   }
 
+  // Angle from vertical of the direction to (reach, height).
+  static float aim(float reach, float height) { return atan2f(reach, height); }
+
   static void wrist_offset(const Model *m, float sum, float *reach, float *height)
   {
     float s, c;
@@ -134,7 +137,11 @@ struct kin_math_float {
   {
     float l1 = m->link[0], l2 = m->link[1];
     float cos_elbow = (reach * reach + height * height - l1 * l1 - l2 * l2) / (2 * l1 * l2);
-    if (cos_elbow > 1.0f || cos_elbow < -1.0f) return false;
+    // Rounding may put a fully stretched (or folded) wrist point a hair beyond reach.
+    const float slack = 1e-5f;
+    if (cos_elbow > 1.0f + slack || cos_elbow < -1.0f - slack) return false;
+    if (cos_elbow > 1.0f) cos_elbow = 1.0f;
+    if (cos_elbow < -1.0f) cos_elbow = -1.0f;
     float sin_elbow = sqrtf(1.0f - cos_elbow * cos_elbow);
     if (!positive_elbow) sin_elbow = -sin_elbow;
     *elbow = atan2f(sin_elbow, cos_elbow);

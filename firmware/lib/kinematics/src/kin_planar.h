@@ -45,6 +45,9 @@ struct kin_planar {
     uint8_t has_pitch;         // the goal sum is a requirement, not a preference
     uint8_t has_warm;
     Angle warm[3];
+    uint8_t has_near_miss;     // the closed-form seed that came nearest to the limits
+    Angle near_miss[3];
+    Angle near_miss_excess;
     uint8_t iterations;        // all DLS iterations, saturating
     uint8_t came_close;        // some DLS run ended within a few tolerances
   };
@@ -107,8 +110,10 @@ struct kin_planar {
     }
   }
 
-  // Closed-form joints at a sum for one elbow branch; false when out of reach or limits.
-  static bool seed_at_sum(const problem *p, Angle sum, bool positive_elbow, Angle joint[3])
+  // Closed-form joints at a sum for one elbow branch. False when the wrist point is out
+  // of reach; otherwise *excess is how far the joints overshoot their limits in total
+  // (0: feasible, and the joints are clamped onto their ranges).
+  static bool seed_at_sum(const problem *p, Angle sum, bool positive_elbow, Angle joint[3], Angle *excess)
   {
     const Model *m = p->model;
     Length offset_reach, offset_height;
@@ -118,11 +123,14 @@ struct kin_planar {
       return false;
     joint[0] = wrap(joint[0]);
     joint[1] = wrap(joint[1]);
-    for (uint8_t j = 0; j < 2; ++j) {
-      if (!within_limits(m, j, joint[j])) return false;
+    joint[2] = wrap(sum - joint[0] - joint[1]);
+    *excess = 0;
+    for (uint8_t j = 0; j < 3; ++j) {
+      if (joint[j] < m->lower[j] - M::limit_slack()) *excess += m->lower[j] - joint[j];
+      if (joint[j] > m->upper[j] + M::limit_slack()) *excess += joint[j] - m->upper[j];
       joint[j] = clamp(m, j, joint[j]);
     }
-    return complete_wrist(m, sum, joint);
+    return true;
   }
 
   static bool preferred_elbow(const problem *p)
@@ -131,24 +139,37 @@ struct kin_planar {
     return p->reach >= 0;  // elbow up on either side of the base
   }
 
-  static bool feasible_sum(const problem *p, Angle sum)
+  // Feasible at this sum with either elbow; remembers the nearest miss as a DLS seed.
+  static bool feasible_sum(problem *p, Angle sum)
   {
     Angle joint[3];
-    return seed_at_sum(p, sum, true, joint) || seed_at_sum(p, sum, false, joint);
+    Angle excess;
+    for (uint8_t branch = 0; branch < 2; ++branch) {
+      if (!seed_at_sum(p, sum, branch == 0, joint, &excess)) continue;
+      if (excess == 0) return true;
+      if (!p->has_near_miss || excess < p->near_miss_excess) {
+        for (uint8_t j = 0; j < 3; ++j) p->near_miss[j] = joint[j];
+        p->near_miss_excess = excess;
+        p->has_near_miss = 1;
+      }
+    }
+    return false;
   }
 
   static bool solve_at_sum(problem *p, Angle sum, Angle joint[3])
   {
     bool elbow = preferred_elbow(p);
+    Angle excess;
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
-      if (seed_at_sum(p, sum, elbow, joint) && refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED)
+      if (seed_at_sum(p, sum, elbow, joint, &excess) && excess == 0 &&
+          refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED)
         return true;
     }
     return false;
   }
 
   // From an infeasible sum toward a feasible one, the feasible sum nearest the boundary.
-  static Angle bisect_boundary(const problem *p, Angle infeasible, Angle feasible)
+  static Angle bisect_boundary(problem *p, Angle infeasible, Angle feasible)
   {
     for (uint8_t n = 0; n < KIN_PITCH_BISECTIONS; ++n) {
       Angle middle = infeasible + (feasible - infeasible) / 2;
@@ -217,16 +238,20 @@ struct kin_planar {
       seed[j] = m->lower[j] + (m->upper[j] - m->lower[j]) * (int16_t)kin_restart_fraction(index, j) / 256;
   }
 
-  // DLS from the warm pose, then from every restart seed; honours a required pitch.
+  // DLS from the nearest miss of the pitch scan, the warm pose, then every restart seed;
+  // honours a required pitch.
   static bool solve_by_restarts(problem *p, Angle joint[3])
   {
     Angle seed[3];
-    for (uint8_t index = 0; index <= KIN_RESTARTS; ++index) {
+    for (uint8_t index = 0; index < KIN_RESTARTS + 2; ++index) {
       if (index == 0) {
+        if (!p->has_near_miss) continue;
+        for (uint8_t j = 0; j < 3; ++j) seed[j] = p->near_miss[j];
+      } else if (index == 1) {
         if (!p->has_warm) continue;
         for (uint8_t j = 0; j < 3; ++j) seed[j] = p->warm[j];
       } else {
-        restart_seed(p->model, (uint8_t)(index - 1), seed);
+        restart_seed(p->model, (uint8_t)(index - 2), seed);
       }
       if (p->has_pitch) {
         for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(p->model, j, wrap(seed[j]));
@@ -241,7 +266,12 @@ struct kin_planar {
   static bool solve(problem *p, Angle joint[3])
   {
     if (solve_at_sum(p, p->goal_sum, joint)) return true;
-    if (!p->has_pitch && solve_near_sum(p, joint)) return true;
+    if (!p->has_pitch) {
+      if (solve_near_sum(p, joint)) return true;
+      // Near full stretch the feasible pitches shrink around the one aiming at the
+      // target, too narrow for the scan to land on.
+      if (solve_at_sum(p, M::aim(p->reach, p->height), joint)) return true;
+    }
     return solve_by_restarts(p, joint);
   }
 

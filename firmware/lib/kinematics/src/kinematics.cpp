@@ -161,9 +161,13 @@ static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_
   float dx = x - g->arm_x, dy = y - g->arm_y;
   float reach = sqrtf(dx * dx + dy * dy);
   if (reach < KIN_AXIS_RADIUS_MM) {
-    // Straight above or below the axis every base angle is right: do not turn.
-    orientation[0].base = kin_clamp_base(g, warm ? warm->base : 0.0f);
-    orientation[0].reach = reach;
+    // Straight above or below the axis every base angle is right: do not turn, and reach
+    // along the kept heading (the miss across it is below KIN_AXIS_RADIUS_MM).
+    float base = kin_clamp_base(g, warm ? warm->base : 0.0f);
+    float s, c;
+    kin_trig_fast_sincos(kin_radians(g->arm_yaw + base), &s, &c);
+    orientation[0].base = base;
+    orientation[0].reach = dx * c + dy * s;
     *count = 1;
     return KIN_OK;
   }
