@@ -42,12 +42,13 @@ class UnoSim:
         self.trace_path = self.workdir / f"{name}-trace.csv"
         self.stats_path = self.workdir / f"{name}-stats.jsonl"
         self.stderr_path = self.workdir / f"{name}-stderr.txt"
+        self.uart_log_path = self.workdir / f"{name}-uart.jsonl"
         self.lines = []          # every stdout line, parsed
         self.raw_lines = []
         self._incoming = queue.Queue()
         self._stderr = open(self.stderr_path, "w")
         command = [str(SIM_BINARY), "--trace", str(self.trace_path), "--stats", str(self.stats_path),
-                   *options, str(elf)]
+                   "--uart-log", str(self.uart_log_path), *options, str(elf)]
         self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                         stderr=self._stderr)
         self._reader = threading.Thread(target=self._read_stdout, daemon=True)
@@ -137,6 +138,25 @@ class UnoSim:
             entry = json.loads(line)
             result["summary" if entry.get("summary") else entry["region"]] = entry
         return result
+
+    def uart_log(self):
+        return [json.loads(line) for line in self.uart_log_path.read_text().splitlines()]
+
+    def tx_time_us(self, index, timeout=WALL_TIMEOUT_S):
+        """Simulated time at which stdout line number `index` (0 = first) left the UART."""
+        deadline = time.monotonic() + timeout
+        while True:
+            sent = [entry for entry in self.uart_log() if entry["dir"] == "tx"]
+            if len(sent) > index:
+                return sent[index]["t_us"]
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no UART log entry for output line {index}")
+            time.sleep(0.02)
+
+    def time_of(self, message):
+        """Simulated time of a message this harness received (by identity)."""
+        index = next(i for i, m in enumerate(self.lines) if m is message)
+        return self.tx_time_us(index)
 
     def stderr(self):
         return self.stderr_path.read_text()

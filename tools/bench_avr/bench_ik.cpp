@@ -1,0 +1,162 @@
+// IK cycle benchmark for the ATmega328P, run in tools/sim's simulated Uno by tools/bench-avr.
+//
+// Targets come from forward kinematics of random poses inside the joint limits (a fixed-seed
+// PRNG), so every one is reachable. Each solve is wrapped in cycle marks (GPIOR0 / GPIOR1);
+// the simulator times them. Region ids: 10 + 10 * solver + 2 * pitch_free + warm, with
+// solver 0 = float, 1 = fixed point. Cold solves start from nothing; warm solves retarget
+// from the cold solution to a pose a few degrees away, as a move does mid-motion.
+// Results of the solves (how many succeeded, worst residual) go out on the UART as JSON.
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <util/delay.h>
+
+#include "cyclemark.h"
+#include "kinematics.h"
+
+#ifndef BENCH_TARGETS
+#define BENCH_TARGETS 1000
+#endif
+
+static uint32_t prng_state = 0x2545F491UL;
+
+static uint32_t prng_next() {  // xorshift32
+  prng_state ^= prng_state << 13;
+  prng_state ^= prng_state >> 17;
+  prng_state ^= prng_state << 5;
+  return prng_state;
+}
+
+static float prng_uniform(float lo, float hi) { return lo + (hi - lo) * (prng_next() & 0xFFFF) / 65535.0f; }
+
+static void uart_init() {
+  UBRR0H = 0;
+  UBRR0L = 16;  // 115200 baud at 16 MHz with U2X, as Arduino's Serial
+  UCSR0A = 1 << U2X0;
+  UCSR0B = 1 << TXEN0;
+  UCSR0C = (1 << UCSZ01) | (1 << UCSZ00);
+}
+
+static void uart_put(char c) {
+  while (!(UCSR0A & (1 << UDRE0))) {
+  }
+  UDR0 = c;
+}
+
+static void uart_print(const char *text) {
+  while (*text) uart_put(*text++);
+}
+
+static void uart_print_long(long value) {
+  char digits[12];
+  ltoa(value, digits, 10);
+  uart_print(digits);
+}
+
+typedef kin_status (*solver_fn)(const kin_geometry *, const kin_target *, const kin_pose *, kin_result *);
+
+static kin_pose random_pose(const kin_geometry *g) {
+  kin_pose pose;
+  pose.base = prng_uniform(g->base_min, g->base_max);
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) pose.joint[j] = prng_uniform(g->joint_min[j], g->joint_max[j]);
+  return pose;
+}
+
+static float clamp(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+// A pose whose tip is above the table (a reachable target), and its target.
+static void reachable_target(const kin_geometry *g, kin_pose *pose, kin_target *target, uint8_t pitch_free) {
+  do {
+    *pose = random_pose(g);
+    kin_world_fk(g, pose, &target->x, &target->y, &target->z);
+  } while (target->z < 5.0f);
+  target->pitch = pose->joint[0] + pose->joint[1] + pose->joint[2] - 90.0f;
+  target->has_pitch = !pitch_free;
+}
+
+static void nearby_target(const kin_geometry *g, const kin_pose *from, kin_target *target, uint8_t pitch_free) {
+  kin_pose pose;
+  do {
+    pose.base = clamp(from->base + prng_uniform(-3, 3), g->base_min, g->base_max);
+    for (uint8_t j = 0; j < KIN_JOINTS; j++)
+      pose.joint[j] = clamp(from->joint[j] + prng_uniform(-3, 3), g->joint_min[j], g->joint_max[j]);
+    kin_world_fk(g, &pose, &target->x, &target->y, &target->z);
+  } while (target->z < 5.0f);
+  target->pitch = pose.joint[0] + pose.joint[1] + pose.joint[2] - 90.0f;
+  target->has_pitch = !pitch_free;
+}
+
+typedef struct {
+  long ok, failed;
+  float worst_residual;
+} tally;
+
+static void count(tally *t, kin_status status, const kin_result *result) {
+  if (status == KIN_OK) {
+    t->ok++;
+    if (result->residual > t->worst_residual) t->worst_residual = result->residual;
+  } else {
+    t->failed++;
+  }
+}
+
+static void report(const char *solver, uint8_t pitch_free, const char *start, const tally *t, uint8_t region) {
+  uart_print("{\"solver\":\"");
+  uart_print(solver);
+  uart_print(pitch_free ? "\",\"pitch\":\"free\"" : "\",\"pitch\":\"given\"");
+  uart_print(",\"start\":\"");
+  uart_print(start);
+  uart_print("\",\"region\":");
+  uart_print_long(region);
+  uart_print(",\"ok\":");
+  uart_print_long(t->ok);
+  uart_print(",\"failed\":");
+  uart_print_long(t->failed);
+  uart_print(",\"worst_residual_um\":");
+  uart_print_long((long)(t->worst_residual * 1000.0f));
+  uart_print("}\n");
+}
+
+static void run_solver(const kin_geometry *g, solver_fn solve, uint8_t solver_index, const char *name,
+                       uint8_t pitch_free) {
+  uint8_t cold_region = 10 + 10 * solver_index + 2 * pitch_free, warm_region = cold_region + 1;
+  tally cold = {0, 0, 0}, warm = {0, 0, 0};
+  prng_state = 0x2545F491UL + pitch_free;  // both solvers see the same targets
+  for (uint16_t i = 0; i < BENCH_TARGETS; i++) {
+    kin_pose truth;
+    kin_target target;
+    kin_result result;
+    reachable_target(g, &truth, &target, pitch_free);
+    CYCLE_MARK_BEGIN(cold_region);
+    kin_status status = solve(g, &target, 0, &result);
+    CYCLE_MARK_END(cold_region);
+    count(&cold, status, &result);
+    kin_pose start = status == KIN_OK ? result.pose : truth;
+    nearby_target(g, &start, &target, pitch_free);
+    CYCLE_MARK_BEGIN(warm_region);
+    status = solve(g, &target, &start, &result);
+    CYCLE_MARK_END(warm_region);
+    count(&warm, status, &result);
+  }
+  report(name, pitch_free, "cold", &cold, cold_region);
+  report(name, pitch_free, "warm", &warm, warm_region);
+}
+
+int main() {
+  uart_init();
+  kin_geometry geometry;
+  kin_default_geometry(&geometry);
+  uart_print("{\"event\":\"boot\",\"fw\":\"bench_ik\"}\n");
+  for (uint8_t pitch_free = 0; pitch_free < 2; pitch_free++) {
+    run_solver(&geometry, kin_solve, 0, "float", pitch_free);
+    run_solver(&geometry, kin_solve_fixed, 1, "fixed", pitch_free);
+  }
+  uart_print("{\"event\":\"done\"}\n");
+  _delay_ms(2);  // let the last bytes leave a real UART
+  cli();
+  sleep_enable();
+  sleep_cpu();  // the simulator ends the run here
+  return 0;
+}

@@ -1,0 +1,375 @@
+"""End-to-end: the real firmware (build/firmware/firmware.elf) on the simulated Uno,
+checked only through what a user could observe: serial replies and the PCA9685 pulses."""
+import json
+import math
+import random
+import signal
+import subprocess
+import time
+
+import pytest
+import serial
+
+import simharness
+from arm_model import JOINTS, SERVOS, Arm, PulseHistory
+
+PICK_STEPS = ["open", "hover", "descend", "close", "lift", "carry", "lower", "release", "raise",
+              "home", "done"]
+TIP_TOLERANCE_MM = 2.0
+GRIP_TOLERANCE_MM = 3.0
+
+
+def boot(sim):
+    first = sim.next_line()
+    assert first.get("event") == "boot" and first.get("fw") == "huepick"
+    settings, events = sim.reply_to({"cmd": "get"})
+    assert settings["ok"] is True and events == []
+    wait_idle(sim)
+    return Arm(settings)
+
+
+def wait_idle(sim, timeout=30.0):
+    deadline = time.monotonic() + timeout
+    while True:
+        reply, _ = sim.reply_to({"cmd": "status"})
+        if reply["state"] == "idle":
+            return reply
+        assert time.monotonic() < deadline, "the arm never came to rest"
+        time.sleep(0.05)
+
+
+def move_and_wait(sim, request):
+    """Send a move; return (reply, arrived event, simulated t_us of both)."""
+    reply, events = sim.reply_to(request)
+    assert events == [] or all("event" in e for e in events)
+    assert reply["ok"] is True, (request, reply)
+    seen = sim.wait_event("arrived")
+    arrived = seen[-1]
+    return reply, arrived, sim.time_of(reply), sim.time_of(arrived)
+
+
+def simharness_period_us():
+    return (121 + 1) * 4096 / 25.0
+
+
+def workspace_targets(count, seed):
+    rng = random.Random(seed)
+    targets = []
+    while len(targets) < count:
+        reach = rng.uniform(90, 170)
+        heading = math.radians(rng.uniform(-75, 75))
+        targets.append({"x": round(reach * math.cos(heading), 1), "y": round(reach * math.sin(heading), 1)})
+    return targets
+
+
+def test_moves_put_the_tip_within_2mm_of_the_target(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    s = arm.settings
+    requests = [dict(t, id=i) for i, t in enumerate(workspace_targets(10, seed=11))]
+    requests += [{"x": 140, "y": 30, "z": 60, "pitch": 60, "id": 100},
+                 {"x": 120, "y": -80, "z": 40, "pitch": 90, "id": 101},
+                 {"x": 200, "y": 0, "z": 120, "pitch": 20, "id": 102}]
+    results = []
+    for request in requests:
+        reply, arrived, _, t_arrived = move_and_wait(sim, request)
+        assert arrived.get("id") == request["id"]
+        results.append((request, reply, arrived, t_arrived))
+    assert sim.close() == 0
+    history = PulseHistory(arm, sim.trace())
+    for request, reply, arrived, t_arrived in results:
+        pulses = history.pulses_at(t_arrived, JOINTS)
+        angles = arm.angles_from_pulses(pulses)
+        tip = arm.tip(*(angles[j] for j in JOINTS))
+        target = (request["x"], request["y"], request.get("z", s["grasp_z"]))
+        error = math.dist(tip, target)
+        assert error <= TIP_TOLERANCE_MM, (request, tip, error)
+        pitch = arm.pitch(angles["shoulder"], angles["elbow"], angles["wrist"])
+        assert abs(pitch - request.get("pitch", s["pitch"])) <= 1.5, (request, pitch)
+        for joint, commanded in zip(JOINTS, reply["angles"]):
+            assert abs(angles[joint] - commanded) <= arm.step_deg(joint) + 0.06, (request, joint)
+
+
+def crossing_time(events, t_start, start_pulse, final_pulse, fraction):
+    """Simulated time the pulse first covers `fraction` of its travel, interpolated."""
+    level = start_pulse + fraction * (final_pulse - start_pulse)
+    previous_t, previous_p = t_start, start_pulse
+    for t, p in events:
+        if (p - level) * (final_pulse - start_pulse) >= 0:
+            if p == previous_p:
+                return t
+            return previous_t + (t - previous_t) * (level - previous_p) / (p - previous_p)
+        previous_t, previous_p = t, p
+    return None
+
+
+def test_motion_respects_speed_limit_and_joints_arrive_together(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    s = arm.settings
+    frame = simharness_period_us()
+    moves = [({"x": 100, "y": 120}, s["speed"]), ({"x": 170, "y": -60, "speed": 45}, 45),
+             ({"x": 60, "y": -140, "z": 80}, s["speed"]), ({"x": 150, "y": 90, "pitch": 70, "speed": 120}, 120)]
+    spans = []
+    for request, limit in moves:
+        _, _, t_reply, t_arrived = move_and_wait(sim, request)
+        spans.append((t_reply, t_arrived, limit))
+    assert sim.close() == 0
+    history = PulseHistory(arm, sim.trace())
+    synchronized_moves = 0
+    for t_reply, t_arrived, limit in spans:
+        start = history.pulses_at(t_reply, JOINTS)
+        final = history.pulses_at(t_arrived, JOINTS)
+        assert history.pulses_at(t_arrived + 5 * frame, JOINTS) == final  # nothing moves after arrival
+        for joint in JOINTS:
+            # what a servo sees: one pulse per PWM frame
+            samples = [history.at(joint, t) for t in range(int(t_reply), int(t_arrived + 2 * frame), int(frame))]
+            allowed = limit * frame / 1e6 + arm.step_deg(joint) + 0.01
+            for a, b in zip(samples, samples[1:]):
+                assert abs(arm.angle(joint, b) - arm.angle(joint, a)) <= allowed, (joint, limit, a, b)
+        travelling = [j for j in JOINTS if abs(arm.angle(j, final[j]) - arm.angle(j, start[j])) >= 10]
+        if len(travelling) < 2:
+            continue
+        synchronized_moves += 1
+        for fraction in (0.5, 0.9):
+            times = [crossing_time(history.changes_between(j, t_reply, t_arrived), t_reply, start[j], final[j],
+                                   fraction) for j in travelling]
+            assert None not in times
+            assert max(times) - min(times) <= frame, (fraction, travelling, times)
+        last_changes = [history.changes_between(j, t_reply, t_arrived)[-1][0] for j in travelling]
+        assert max(last_changes) <= t_arrived
+    assert synchronized_moves >= 2  # the check above really ran
+
+
+BAD_LINES = [
+    (b'{"x":1000,"y":0}', "unreachable"),
+    (b'{"x":0,"y":0,"z":-30}', "unreachable"),
+    (b'{"x":NaN,"y":10}', None),
+    (b'{"x":1e999,"y":10}', None),
+    (b'{"x":"far","y":10}', "bad_value"),
+    (b'{"x":120}', "missing_value"),
+    (b'{"x":120,"y":80,"colour":"red"}', "unknown_key"),
+    (b'{"cmd":"fly"}', "unknown_command"),
+    (b'hello robot', "bad_json"),
+    (b'{', "bad_json"),
+    (b'<"x":120', "bad_json"),
+    (b'{"x":120,"y":80', "bad_json"),
+    (b'[1,2,3]', "bad_json"),
+    (b'{"x":120,"y":80}' * 30, "line_too_long"),
+]
+
+
+def test_bad_input_gets_one_refusal_per_line_and_moves_nothing(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    settled_at = sim.time_of(wait_idle(sim))
+    for line, error in BAD_LINES:
+        reply, events = sim.reply_to(line)
+        assert events == []
+        assert reply["ok"] is False, line
+        if error:
+            assert reply["error"] == error, (line, reply)
+    rng = random.Random(5)
+    payload_bytes = [b for b in range(256) if b not in (0x0A, 0x0D)]
+    burst = [bytes(rng.choice(payload_bytes) for _ in range(rng.randint(1, 150))) for _ in range(150)]
+    sim.send_raw(b"".join(line + b"\n" for line in burst))
+    replies = sim.wait_for(lambda m, n=[0]: "ok" in m and n.__setitem__(0, n[0] + 1) is None and n[0] == len(burst))
+    assert all(m["ok"] is False for m in replies)
+    assert len(replies) == len(burst)  # no events, one reply per line
+    last = sim.reply_to({"cmd": "status"})[0]
+    assert last["ok"] is True and last["state"] == "idle"
+    assert sim.close() == 0
+    boots = [m for m in sim.lines if m.get("event") == "boot"]
+    assert len(boots) == 1
+    assert sim.stats()["summary"]["resets"] == 0
+    assert [row for row in sim.trace() if row[0] > settled_at] == []
+
+
+def tip_during_grip_changes(arm, history, t_from, t_to, closing):
+    closed = arm.pulse("grip", arm.settings["grip_closed"])
+    tips = []
+    previous = history.at("grip", t_from)
+    for t, pulse in history.changes_between("grip", t_from, t_to):
+        if (abs(pulse - closed) < abs(previous - closed)) == closing:
+            tips.append((t, arm.tip_from_pulses(history.pulses_at(t, JOINTS))))
+        previous = pulse
+    return tips
+
+
+def test_pick_and_place_closes_on_the_object_and_opens_over_the_plate(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    s = arm.settings
+    target = (150.0, 60.0)
+    reply, events = sim.reply_to({"cmd": "pick", "x": target[0], "y": target[1], "id": 9})
+    assert reply == {"ok": True, "id": 9} and events == []
+    t_pick = sim.time_of(reply)
+    seen = sim.wait_event("pick", step="done", timeout=60)
+    steps = [m for m in seen if m.get("event") == "pick"]
+    assert [m["step"] for m in steps] == PICK_STEPS
+    assert all(m.get("id") == 9 for m in steps)
+    assert [m for m in seen if "ok" in m] == []
+    step_time = {m["step"]: sim.time_of(m) for m in steps}
+    wait_idle(sim)
+    assert sim.close() == 0
+    history = PulseHistory(arm, sim.trace())
+
+    closing = tip_during_grip_changes(arm, history, step_time["close"] - 1, step_time["lift"], closing=True)
+    assert closing, "the gripper never closed"
+    for t, (x, y, z) in closing:
+        assert math.dist((x, y), target) <= GRIP_TOLERANCE_MM and abs(z - s["grasp_z"]) <= GRIP_TOLERANCE_MM, (t, x, y, z)
+    opening = tip_during_grip_changes(arm, history, step_time["release"] - 1, step_time["raise"], closing=False)
+    assert opening, "the gripper never opened over the plate"
+    for t, (x, y, z) in opening:
+        assert math.dist((x, y), (s["plate_x"], s["plate_y"])) <= GRIP_TOLERANCE_MM, (t, x, y, z)
+        assert abs(z - s["plate_z"]) <= GRIP_TOLERANCE_MM, (t, x, y, z)
+    # nothing else touches the gripper mid-carry
+    carrying = history.changes_between("grip", step_time["lift"], step_time["release"] - 1)
+    assert carrying == []
+    assert t_pick < step_time["open"]
+
+
+def test_stop_halts_a_pick_midway(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    frame = simharness_period_us()
+    reply, _ = sim.reply_to({"cmd": "pick", "x": 140, "y": -70, "id": 3})
+    assert reply["ok"] is True
+    sim.wait_event("pick", step="descend")
+    time.sleep(0.05)  # let it get going
+    stop_reply, events = sim.reply_to({"cmd": "stop"})
+    assert stop_reply["ok"] is True and len(stop_reply["angles"]) == 4
+    stopped = [m for m in events if m.get("event") == "stopped"] or [sim.wait_event("stopped")[-1]]
+    assert stopped[0].get("id") == 3
+    t_stop = sim.time_of(stop_reply)
+    time.sleep(0.5)  # simulated time keeps running; the arm must not
+    status = sim.reply_to({"cmd": "status"})[0]
+    assert status["state"] == "idle"
+    t_status = sim.time_of(status)
+    assert sim.close() == 0
+    assert not any(m.get("step") in ("close", "done") for m in sim.lines if m.get("event") == "pick")
+    history = PulseHistory(arm, sim.trace())
+    assert t_status - t_stop > 300_000
+    for servo in SERVOS:
+        assert history.changes_between(servo, t_stop + frame, t_status) == [], servo
+    for joint, angle in zip(JOINTS, stop_reply["angles"]):
+        assert abs(arm.angle(joint, history.at(joint, t_status)) - angle) <= arm.step_deg(joint) + 0.06
+
+
+def test_stop_halts_a_move_midway(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    frame = simharness_period_us()
+    start = wait_idle(sim)["pulses"]
+    sim.reply_to({"x": 60, "y": 160, "speed": 30, "id": 4})
+    while True:
+        status = sim.reply_to({"cmd": "status"})[0]
+        if status["pulses"] != start:
+            break
+    stop_reply, events = sim.reply_to({"cmd": "stop"})
+    assert stop_reply["ok"] is True
+    stopped = [m for m in events if m.get("event") == "stopped"] or [sim.wait_event("stopped")[-1]]
+    assert stopped[0].get("id") == 4
+    t_stop = sim.time_of(stop_reply)
+    time.sleep(0.4)
+    status = sim.reply_to({"cmd": "status"})[0]
+    assert status["state"] == "idle"
+    t_status = sim.time_of(status)
+    sim.close()
+    assert not any(m.get("event") == "arrived" for m in sim.lines)
+    history = PulseHistory(arm, sim.trace())
+    for servo in SERVOS:
+        assert history.changes_between(servo, t_stop + frame, t_status) == [], servo
+
+
+def random_request(rng):
+    roll = rng.random()
+    if roll < 0.70:
+        request = {"x": round(rng.uniform(-350, 350), 1), "y": round(rng.uniform(-350, 350), 1)}
+        if rng.random() < 0.3:
+            request["z"] = round(rng.uniform(-20, 250), 1)
+        if rng.random() < 0.3:
+            request["pitch"] = round(rng.uniform(-30, 120), 1)
+        if rng.random() < 0.2:
+            request["speed"] = round(rng.uniform(1, 400), 1)
+        return request
+    if roll < 0.78:
+        return {"cmd": "grip", "open": rng.random() < 0.5}
+    if roll < 0.83:
+        return {"cmd": "home"}
+    if roll < 0.88:
+        return {"cmd": "stop"}
+    if roll < 0.90:
+        return {"cmd": "pick", "x": round(rng.uniform(-300, 300)), "y": round(rng.uniform(-300, 300))}
+    if roll < 0.95:
+        return {"cmd": "status"}
+    return bytes(rng.randrange(32, 127) for _ in range(rng.randint(1, 40)))
+
+
+def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    narrow = {}
+    for servo in SERVOS:
+        zero = arm.settings[f"{servo}_zero"]
+        narrow[f"{servo}_min"] = int(zero - 420)
+        narrow[f"{servo}_max"] = int(zero + 380)
+    reply, _ = sim.reply_to({"cmd": "set", **narrow})
+    assert reply["ok"] is True, reply
+    rng = random.Random(2024)
+    refused = accepted = 0
+    for _ in range(2500):
+        request = random_request(rng)
+        if isinstance(request, dict) and request.get("cmd") == "pick" and rng.random() < 0.5:
+            sim.reply_to(request)
+            request = {"cmd": "stop"}
+        reply, _ = sim.reply_to(request)
+        accepted += reply["ok"] is True
+        refused += reply["ok"] is False
+    assert accepted > 300 and refused > 300
+    sim.reply_to({"cmd": "stop"})
+    assert sim.close() == 0
+    assert len([m for m in sim.lines if m.get("event") == "boot"]) == 1
+    trace = sim.trace()
+    assert len(trace) > 500  # the arm really moved
+    step = 121 / 25.0
+    for t_us, channel, pulse in trace:
+        servo = arm.servo_of_channel.get(channel)
+        if servo is None or pulse == 0:
+            continue
+        assert narrow[f"{servo}_min"] - step <= pulse <= narrow[f"{servo}_max"] + step, (t_us, servo, pulse)
+
+
+def test_pwm_board_loss_is_reported_as_a_fault(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf, "--pca-absent-after", "1500")
+    boot(sim)
+    time.sleep(1.5)  # past 1.5 simulated seconds
+    lines = []
+    for request in ({"x": 150, "y": 0}, {"x": 120, "y": 60}, {"cmd": "status"}):
+        reply, events = sim.reply_to(request)
+        lines += events + [reply]
+    if not any(m.get("event") == "fault" for m in lines):
+        lines += sim.wait_event("fault", timeout=10)
+    fault = next(m for m in lines if m.get("event") == "fault")
+    assert fault.get("error") == "pwm_i2c" and "ok" not in fault
+    sim.close()
+
+
+def test_demo_flow_over_a_pty_with_the_wrapper(firmware_elf, tmp_path):
+    trace_path = tmp_path / "demo.csv"
+    process = subprocess.Popen([str(simharness.ROOT / "tools" / "uno-sim"), "--pty", "--trace", str(trace_path)],
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    try:
+        port = json.loads(process.stdout.readline())["port"]
+        with serial.Serial(port, 115200, timeout=10) as link:
+            assert json.loads(link.readline())["event"] == "boot"
+            link.write(b'<"x":150,"y":40,"id":1>\n')
+            messages = [json.loads(link.readline()) for _ in range(2)]
+            while messages[-1].get("event") != "arrived":
+                messages.append(json.loads(link.readline()))
+        assert messages[0]["ok"] is True and messages[0].get("id") == 1
+        rows = simharness.read_trace(trace_path)
+        assert len(rows) > 6
+    finally:
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(timeout=10) == 128 + signal.SIGTERM
