@@ -233,15 +233,29 @@ static bool value_is_number(const parsed_object *object, const jsmntok_t *value,
   return parse_number(token_text(object, value), token_length(value), number);
 }
 
+static int skip_blanks(const char *line, int position) {
+  while (line[position] == ' ' || line[position] == '\t') position++;
+  return position;
+}
+
+// The end of a value in the line, closing quote included.
+static int value_end(const jsmntok_t *value) {
+  return value->type == JSMN_STRING ? value->end + 1 : value->end;
+}
+
 // Walks the top-level pairs, checking what jsmn leaves to the caller: string keys,
-// well-formed primitives, no key given twice.
+// one comma between pairs and none after the last, well-formed primitives, no key
+// given twice.
 static proto_status index_pairs(parsed_object *object, int token_count) {
   const jsmntok_t *tokens = object->tokens;
+  const char *line = object->line;
   int index = 1;
+  int position = 1;  // just after the '{'
   for (int pair = 0; pair < tokens[0].size; pair++) {
     if (index + 1 >= token_count) return PROTO_BAD_JSON;
     const jsmntok_t *key = &tokens[index];
     if (key->type != JSMN_STRING || key->size != 1) return PROTO_BAD_JSON;
+    if (skip_blanks(line, position) != key->start - 1) return PROTO_BAD_JSON;
     for (uint8_t k = 0; k < object->pair_count; k++) {
       const jsmntok_t *other = &tokens[object->keys[k]];
       if (token_length(other) == token_length(key) &&
@@ -259,11 +273,16 @@ static proto_status index_pairs(parsed_object *object, int token_count) {
         return PROTO_BAD_JSON;
       }
     }
+    position = skip_blanks(line, value_end(value));
+    bool last = pair + 1 == tokens[0].size;
+    if (line[position] != (last ? '}' : ',')) return PROTO_BAD_JSON;
+    position++;
     // Skip the value and everything nested in it.
     int next = index + 2;
     while (next < token_count && tokens[next].start < value->end) next++;
     index = next;
   }
+  if (tokens[0].size == 0 && line[skip_blanks(line, 1)] != '}') return PROTO_BAD_JSON;
   return index == token_count ? PROTO_OK : PROTO_BAD_JSON;
 }
 

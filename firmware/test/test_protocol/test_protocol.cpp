@@ -1,0 +1,279 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "protocol.h"
+
+namespace {
+
+// Parses a copy of `text` as one line.
+proto_status parse(const std::string &text, proto_request *request, std::string *line = nullptr) {
+  static char buffer[PROTO_LINE_MAX + 1];
+  EXPECT_LE(text.size(), (size_t)PROTO_LINE_MAX);
+  memcpy(buffer, text.data(), text.size());
+  buffer[text.size()] = '\0';
+  proto_status status = proto_parse(buffer, (uint8_t)text.size(), request);
+  if (line) *line = std::string(buffer, text.size());
+  return status;
+}
+
+proto_status parse(const std::string &text) {
+  proto_request request;
+  return parse(text, &request);
+}
+
+std::string slice(const std::string &line, proto_slice s) { return line.substr(s.start, s.length); }
+
+std::vector<proto_line_event> push_all(proto_framer *framer, const std::string &bytes) {
+  std::vector<proto_line_event> events;
+  for (char c : bytes) {
+    proto_line_event event = proto_framer_push(framer, (uint8_t)c);
+    if (event != PROTO_LINE_PENDING) events.push_back(event);
+  }
+  return events;
+}
+
+}  // namespace
+
+TEST(Framer, SplitsLinesAndDropsCarriageReturns) {
+  proto_framer framer;
+  proto_framer_init(&framer);
+  EXPECT_EQ(push_all(&framer, "{\"x\":1,\r\"y\":2}\r"), std::vector<proto_line_event>{});
+  EXPECT_EQ(proto_framer_push(&framer, '\n'), PROTO_LINE_READY);
+  EXPECT_STREQ(framer.line, "{\"x\":1,\"y\":2}");
+  EXPECT_EQ(framer.length, 13);
+  EXPECT_EQ(push_all(&framer, "ab\n"), std::vector<proto_line_event>{PROTO_LINE_READY});
+  EXPECT_STREQ(framer.line, "ab");
+}
+
+TEST(Framer, OverlongLineIsReportedOnceAtItsNewline) {
+  proto_framer framer;
+  proto_framer_init(&framer);
+  std::string longline(PROTO_LINE_MAX + 50, 'a');
+  EXPECT_EQ(push_all(&framer, longline), std::vector<proto_line_event>{});
+  EXPECT_EQ(push_all(&framer, "\n{}\n"),
+            (std::vector<proto_line_event>{PROTO_LINE_OVERFLOW, PROTO_LINE_READY}));
+  EXPECT_STREQ(framer.line, "{}");
+}
+
+TEST(Framer, LineOfExactlyTheMaximumIsAccepted) {
+  proto_framer framer;
+  proto_framer_init(&framer);
+  std::string line(PROTO_LINE_MAX, 'b');
+  EXPECT_EQ(push_all(&framer, line + "\n"), std::vector<proto_line_event>{PROTO_LINE_READY});
+  EXPECT_EQ(framer.length, PROTO_LINE_MAX);
+  EXPECT_EQ(push_all(&framer, line + "b\n"), std::vector<proto_line_event>{PROTO_LINE_OVERFLOW});
+}
+
+TEST(Framer, NulByteMarksTheLineBinary) {
+  proto_framer framer;
+  proto_framer_init(&framer);
+  std::string bytes("{\"x\":1", 6);
+  bytes.push_back('\0');
+  bytes += ",\"y\":2}\n";
+  EXPECT_EQ(push_all(&framer, bytes), std::vector<proto_line_event>{PROTO_LINE_BINARY});
+  EXPECT_EQ(push_all(&framer, "{}\n"), std::vector<proto_line_event>{PROTO_LINE_READY});
+}
+
+TEST(Parse, MoveWithAllOptionalFields) {
+  proto_request r;
+  ASSERT_EQ(parse("{\"x\":120,\"y\":-80.5,\"z\":30,\"pitch\":45,\"speed\":60,\"id\":7}", &r), PROTO_OK);
+  EXPECT_EQ(r.command, PROTO_CMD_MOVE);
+  EXPECT_FLOAT_EQ(r.x, 120.0f);
+  EXPECT_FLOAT_EQ(r.y, -80.5f);
+  EXPECT_FLOAT_EQ(r.z, 30.0f);
+  EXPECT_FLOAT_EQ(r.pitch, 45.0f);
+  EXPECT_FLOAT_EQ(r.speed, 60.0f);
+  EXPECT_EQ(r.has, PROTO_HAS_Z | PROTO_HAS_PITCH | PROTO_HAS_SPEED);
+  EXPECT_TRUE(r.has_id);
+  EXPECT_EQ(r.id, 7);
+}
+
+TEST(Parse, AngleBracketFramingEqualsBraces) {
+  proto_request braces, brackets;
+  ASSERT_EQ(parse("{\"x\":120,\"y\":80}", &braces), PROTO_OK);
+  ASSERT_EQ(parse("<\"x\":120,\"y\":80>", &brackets), PROTO_OK);
+  EXPECT_EQ(brackets.command, PROTO_CMD_MOVE);
+  EXPECT_FLOAT_EQ(brackets.x, braces.x);
+  EXPECT_FLOAT_EQ(brackets.y, braces.y);
+  ASSERT_EQ(parse("  <\"cmd\":\"status\">  ", &brackets), PROTO_OK);
+  EXPECT_EQ(brackets.command, PROTO_CMD_STATUS);
+  EXPECT_EQ(parse("<\"x\":1,\"y\":2}"), PROTO_BAD_JSON);
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2>"), PROTO_BAD_JSON);
+  EXPECT_EQ(parse("<"), PROTO_BAD_JSON);
+  EXPECT_EQ(parse("<<\"x\":1>>"), PROTO_BAD_JSON);
+}
+
+TEST(Parse, NumbersFollowTheJsonGrammar) {
+  proto_request r;
+  ASSERT_EQ(parse("{\"x\":1.5e2,\"y\":-2E-1}", &r), PROTO_OK);
+  EXPECT_FLOAT_EQ(r.x, 150.0f);
+  EXPECT_FLOAT_EQ(r.y, -0.2f);
+  ASSERT_EQ(parse("{\"x\":0,\"y\":-0.25}", &r), PROTO_OK);
+  EXPECT_FLOAT_EQ(r.y, -0.25f);
+  for (const char *bad : {"01", "1.", ".5", "-", "1e", "1e+", "+1", "1.2.3", "--1", "0x10", "1ee2"}) {
+    EXPECT_EQ(parse(std::string("{\"x\":") + bad + ",\"y\":1}"), PROTO_BAD_JSON) << bad;
+  }
+}
+
+TEST(Parse, EveryCommandWord) {
+  struct {
+    const char *line;
+    proto_command command;
+  } cases[] = {
+      {"{\"cmd\":\"pick\",\"x\":1,\"y\":2,\"z\":3,\"id\":4}", PROTO_CMD_PICK},
+      {"{\"cmd\":\"grip\",\"open\":true}", PROTO_CMD_GRIP},
+      {"{\"cmd\":\"home\"}", PROTO_CMD_HOME},
+      {"{\"cmd\":\"stop\"}", PROTO_CMD_STOP},
+      {"{\"cmd\":\"status\"}", PROTO_CMD_STATUS},
+      {"{\"cmd\":\"get\"}", PROTO_CMD_GET},
+      {"{\"cmd\":\"get\",\"key\":\"L1\"}", PROTO_CMD_GET},
+      {"{\"cmd\":\"set\",\"L1\":100}", PROTO_CMD_SET},
+      {"{\"cmd\":\"save\"}", PROTO_CMD_SAVE},
+      {"{\"cmd\":\"defaults\"}", PROTO_CMD_DEFAULTS},
+  };
+  for (const auto &c : cases) {
+    proto_request r;
+    EXPECT_EQ(parse(c.line, &r), PROTO_OK) << c.line;
+    EXPECT_EQ(r.command, c.command) << c.line;
+  }
+}
+
+TEST(Parse, GripOpenAndGetKey) {
+  proto_request r;
+  std::string line;
+  ASSERT_EQ(parse("{\"cmd\":\"grip\",\"open\":false}", &r), PROTO_OK);
+  EXPECT_EQ(r.open, 0);
+  ASSERT_EQ(parse("{\"cmd\":\"grip\",\"open\":true}", &r), PROTO_OK);
+  EXPECT_EQ(r.open, 1);
+  ASSERT_EQ(parse(" {\"cmd\":\"get\",\"key\":\"arm_yaw\"}", &r, &line), PROTO_OK);
+  EXPECT_TRUE(r.has & PROTO_HAS_KEY);
+  EXPECT_EQ(slice(line, r.key), "arm_yaw");
+}
+
+TEST(Parse, SetCollectsNamesAndValues) {
+  proto_request r;
+  std::string line;
+  ASSERT_EQ(parse("<\"cmd\":\"set\",\"L1\":105,\"arm_x\":-40.5,\"id\":3>", &r, &line), PROTO_OK);
+  ASSERT_EQ(r.setting_count, 2);
+  EXPECT_EQ(slice(line, r.settings[0].name), "L1");
+  EXPECT_FLOAT_EQ(r.settings[0].value, 105.0f);
+  EXPECT_EQ(slice(line, r.settings[1].name), "arm_x");
+  EXPECT_FLOAT_EQ(r.settings[1].value, -40.5f);
+  EXPECT_EQ(r.id, 3);
+}
+
+TEST(Parse, BadJson) {
+  for (const char *line : {"", "   ", "[1,2]", "\"x\"", "42", "{", "}", "{\"x\":1,}", "{\"x\" 1}",
+                           "{\"x\":1}{\"y\":2}", "{\"x\":1} 7", "{x:1}", "{\"x\":tru,\"y\":1}",
+                           "{\"x\":NaN,\"y\":1}", "{\"x\":Infinity,\"y\":1}", "{\"x\":1,\"x\":2,\"y\":1}",
+                           "{\"a\\q\":1}", "{1:2}", "{\"x\"}", "garbage", "{\"x\":1,\"y\":2"}) {
+    EXPECT_EQ(parse(line), PROTO_BAD_JSON) << line;
+  }
+}
+
+TEST(Parse, UnknownCommandAndKey) {
+  EXPECT_EQ(parse("{\"cmd\":\"dance\"}"), PROTO_UNKNOWN_COMMAND);
+  EXPECT_EQ(parse("{\"cmd\":\"\"}"), PROTO_UNKNOWN_COMMAND);
+  EXPECT_EQ(parse("{\"cmd\":\"STATUS\"}"), PROTO_UNKNOWN_COMMAND);
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"w\":3}"), PROTO_UNKNOWN_KEY);
+  EXPECT_EQ(parse("{\"cmd\":\"home\",\"x\":1}"), PROTO_UNKNOWN_KEY);
+  EXPECT_EQ(parse("{\"cmd\":\"pick\",\"x\":1,\"y\":2,\"pitch\":3}"), PROTO_UNKNOWN_KEY);
+  EXPECT_EQ(parse("{\"cmd\":\"status\",\"key\":\"L1\"}"), PROTO_UNKNOWN_KEY);
+  EXPECT_EQ(parse("{\"foo\":1}"), PROTO_UNKNOWN_KEY);
+}
+
+TEST(Parse, MissingValue) {
+  EXPECT_EQ(parse("{}"), PROTO_MISSING_VALUE);
+  EXPECT_EQ(parse("{\"y\":1}"), PROTO_MISSING_VALUE);
+  EXPECT_EQ(parse("{\"x\":1}"), PROTO_MISSING_VALUE);
+  EXPECT_EQ(parse("{\"x\":1,\"z\":1}"), PROTO_MISSING_VALUE);
+  EXPECT_EQ(parse("{\"cmd\":\"pick\",\"x\":1}"), PROTO_MISSING_VALUE);
+  EXPECT_EQ(parse("{\"cmd\":\"grip\"}"), PROTO_MISSING_VALUE);
+  EXPECT_EQ(parse("{\"cmd\":\"set\"}"), PROTO_MISSING_VALUE);
+  EXPECT_EQ(parse("{\"cmd\":\"set\",\"id\":1}"), PROTO_MISSING_VALUE);
+}
+
+TEST(Parse, BadValue) {
+  for (const char *line : {
+           "{\"x\":\"1\",\"y\":2}", "{\"x\":true,\"y\":2}", "{\"x\":null,\"y\":2}", "{\"x\":[1],\"y\":2}",
+           "{\"x\":{\"a\":1},\"y\":2}", "{\"x\":1e999,\"y\":2}", "{\"x\":-1e39,\"y\":2}",
+           "{\"x\":5001,\"y\":2}", "{\"x\":1,\"y\":2,\"pitch\":181}", "{\"x\":1,\"y\":2,\"speed\":0}",
+           "{\"x\":1,\"y\":2,\"speed\":361}", "{\"x\":1,\"y\":2,\"speed\":-5}", "{\"cmd\":5}",
+           "{\"cmd\":\"grip\",\"open\":1}", "{\"cmd\":\"grip\",\"open\":\"yes\"}",
+           "{\"cmd\":\"get\",\"key\":5}", "{\"cmd\":\"set\",\"L1\":\"5\"}", "{\"cmd\":\"set\",\"L1\":true}",
+           "{\"cmd\":\"set\",\"L1\":1e999}", "{\"x\":1,\"y\":2,\"id\":-1}", "{\"x\":1,\"y\":2,\"id\":1.5}",
+           "{\"x\":1,\"y\":2,\"id\":2147483648}", "{\"x\":1,\"y\":2,\"id\":\"7\"}", "{\"x\":1,\"y\":2,\"id\":1e3}"}) {
+    EXPECT_EQ(parse(line), PROTO_BAD_VALUE) << line;
+  }
+}
+
+TEST(Parse, TooManySettingsInOneSet) {
+  std::string line = "{\"cmd\":\"set\"";
+  for (int i = 0; i <= PROTO_MAX_SETTINGS; i++) line += ",\"k" + std::to_string(i) + "\":1";
+  line += "}";
+  ASSERT_LE(line.size(), (size_t)PROTO_LINE_MAX);
+  EXPECT_EQ(parse(line), PROTO_BAD_VALUE);
+}
+
+TEST(Parse, IdIsKeptForTheErrorReply) {
+  proto_request r;
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"speed\":0,\"id\":12}", &r), PROTO_BAD_VALUE);
+  EXPECT_TRUE(r.has_id);
+  EXPECT_EQ(r.id, 12);
+  EXPECT_EQ(parse("{\"id\":2147483647,\"cmd\":\"nope\"}", &r), PROTO_UNKNOWN_COMMAND);
+  EXPECT_TRUE(r.has_id);
+  EXPECT_EQ(r.id, 2147483647);
+  EXPECT_EQ(parse("{\"id\":0,\"y\":1}", &r), PROTO_MISSING_VALUE);
+  EXPECT_TRUE(r.has_id);
+  EXPECT_EQ(r.id, 0);
+  EXPECT_EQ(parse("{\"id\":-3,\"y\":1}", &r), PROTO_BAD_VALUE);
+  EXPECT_FALSE(r.has_id);
+}
+
+TEST(Parse, StatusNamesAreTheWireWords) {
+  EXPECT_STREQ(proto_status_name(PROTO_BAD_JSON), "bad_json");
+  EXPECT_STREQ(proto_status_name(PROTO_LINE_TOO_LONG), "line_too_long");
+  EXPECT_STREQ(proto_status_name(PROTO_UNKNOWN_COMMAND), "unknown_command");
+  EXPECT_STREQ(proto_status_name(PROTO_UNKNOWN_KEY), "unknown_key");
+  EXPECT_STREQ(proto_status_name(PROTO_MISSING_VALUE), "missing_value");
+  EXPECT_STREQ(proto_status_name(PROTO_BAD_VALUE), "bad_value");
+  EXPECT_STREQ(proto_status_name(PROTO_UNREACHABLE), "unreachable");
+  EXPECT_STREQ(proto_status_name(PROTO_BUSY), "busy");
+  EXPECT_STREQ(proto_status_name(PROTO_EEPROM), "eeprom");
+  EXPECT_STREQ(proto_status_name(PROTO_PWM_FAULT), "pwm_fault");
+}
+
+// Random bytes and mangled valid lines: the parser must stay inside the line and only
+// ever accept what is a well-formed request.
+TEST(Parse, GarbageNeverCrashesAndIsRarelyAccepted) {
+  std::mt19937 random(1234);
+  const std::string seed = "{\"cmd\":\"set\",\"L1\":105,\"x\":1.5e2,\"id\":7}";
+  int accepted = 0;
+  for (int round = 0; round < 20000; round++) {
+    std::string line;
+    if (round % 2 == 0) {
+      int length = random() % PROTO_LINE_MAX;
+      for (int i = 0; i < length; i++) line.push_back((char)(1 + random() % 255));
+    } else {
+      line = seed;
+      for (int edits = 1 + random() % 4; edits > 0; edits--) {
+        line[random() % line.size()] = "{}[]<>\":,.-e0 9az\\"[random() % 18];
+      }
+    }
+    proto_request r;
+    proto_status status = parse(line, &r);
+    ASSERT_LT(status, PROTO_STATUS_COUNT);
+    if (status == PROTO_OK) {
+      accepted++;
+      for (uint8_t s = 0; s < r.setting_count; s++) {
+        ASSERT_LE(r.settings[s].name.start + r.settings[s].name.length, (int)line.size());
+        ASSERT_TRUE(std::isfinite(r.settings[s].value));
+      }
+    }
+  }
+  EXPECT_LT(accepted, 20000 / 4);
+}
