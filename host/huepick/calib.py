@@ -67,6 +67,19 @@ def to_gray(image: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
 
 
+def subpix_window(corners: np.ndarray, board: Board) -> Tuple[int, int]:
+    """Half-size of the corner refinement window: up to 11 px, but never reaching the next corner.
+
+    A window that overlaps a neighbouring corner pulls the estimate towards it,
+    which matters on a board seen small or at a grazing angle.
+    """
+    grid = corners.reshape(board.rows, board.columns, 2)
+    spacing = min(np.linalg.norm(np.diff(grid, axis=0), axis=2).min(),
+                  np.linalg.norm(np.diff(grid, axis=1), axis=2).min())
+    half = int(np.clip(0.4 * spacing, 3, SUBPIX_WINDOW[0]))
+    return half, half
+
+
 def find_board(image: np.ndarray, board: Board) -> Optional[np.ndarray]:
     """Sub-pixel inner corners (N, 2) of ``board`` in one image, or None when not found."""
     gray = to_gray(image)
@@ -75,7 +88,8 @@ def find_board(image: np.ndarray, board: Board) -> Optional[np.ndarray]:
         return None
     # OpenCV 4.x returns (N, 1, 2), 5.x returns (N, 2); cornerSubPix accepts both
     corners = np.ascontiguousarray(corners, dtype=np.float32).reshape(-1, 1, 2)
-    corners = cv2.cornerSubPix(gray, corners, SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
+    corners = cv2.cornerSubPix(gray, corners, subpix_window(corners.reshape(-1, 2), board),
+                               (-1, -1), SUBPIX_CRITERIA)
     return np.asarray(corners, dtype=np.float32).reshape(-1, 2)
 
 
@@ -266,7 +280,10 @@ def save_model(path: str, model: CameraModel, extra: Optional[dict] = None) -> N
 
 def _read_matrix(storage, key: str, shape: Tuple[int, ...], path: str, hint: str) -> np.ndarray:
     node = storage.getNode(key)
-    matrix = None if node.empty() else node.mat()
+    try:
+        matrix = None if node.empty() else node.mat()
+    except cv2.error:
+        raise CalibrationFileError(f"{path}: {key} is not a readable matrix: {hint}") from None
     if matrix is None:
         raise CalibrationFileError(f"{path} has no {key}: {hint}")
     matrix = np.asarray(matrix, dtype=np.float64)

@@ -151,32 +151,36 @@ class Detector:
         return clean_mask(color_mask(hsv, color), self.opening)
 
     # -- internals --------------------------------------------------------
-    def _not_found(self, color: ColorRange, largest_area: float) -> Detection:
-        if largest_area <= 0:
+    def _not_found(self, color: ColorRange, largest_area: float, raw_pixels: int) -> Detection:
+        if raw_pixels == 0:
             reason = "no pixels of this colour"
+        elif largest_area <= 0:
+            reason = f"only specks: {raw_pixels} scattered pixel(s), no blob survives the clean-up"
         else:
             reason = (f"only specks: largest blob {largest_area:.0f} px is below "
                       f"the minimum area {self.min_area:.0f} px")
         return Detection(color=color.name, found=False, reason=reason)
 
     def _select(self, contours, color: ColorRange, max_objects: int,
-                largest_area: float) -> List[Detection]:
+                largest_area: float, raw_pixels: int) -> List[Detection]:
         measured = [measure_contour(c, color.name, self.center) for c in contours]
         kept = sorted((d for d in measured if d.area >= self.min_area),
                       key=lambda d: d.area, reverse=True)[:max_objects]
         if not kept:
             largest = max([largest_area] + [d.area for d in measured])
-            return [self._not_found(color, largest)]
+            return [self._not_found(color, largest, raw_pixels)]
         return kept
 
     def _full_resolution(self, hsv, color, max_objects) -> List[Detection]:
-        contours = external_contours(clean_mask(color_mask(hsv, color), self.opening))
-        return self._select(contours, color, max_objects, 0.0)
+        raw = color_mask(hsv, color)
+        contours = external_contours(clean_mask(raw, self.opening))
+        return self._select(contours, color, max_objects, 0.0, cv2.countNonZero(raw))
 
     def _coarse_to_fine(self, frame, small_hsv, color, max_objects) -> List[Detection]:
-        coarse = external_contours(clean_mask(color_mask(small_hsv, color), self.opening))
+        raw = color_mask(small_hsv, color)
+        coarse = external_contours(clean_mask(raw, self.opening))
         if not coarse:
-            return [self._not_found(color, 0.0)]
+            return [self._not_found(color, 0.0, cv2.countNonZero(raw))]
         scale2 = self.scale * self.scale
         coarse_areas = [cv2.contourArea(c) * scale2 for c in coarse]
         # Coarse areas are rough, so keep generous candidates and let the
@@ -201,7 +205,7 @@ class Detector:
             if roi_contours:
                 best = max(roi_contours, key=cv2.contourArea)
                 contours.append(best + np.array([[[x0, y0]]], dtype=best.dtype))
-        return self._select(contours, color, max_objects, max(coarse_areas))
+        return self._select(contours, color, max_objects, max(coarse_areas), cv2.countNonZero(raw))
 
 
 def annotate(frame: np.ndarray, detections: Sequence[Detection], mask: Optional[np.ndarray] = None,
@@ -226,7 +230,9 @@ def annotate(frame: np.ndarray, detections: Sequence[Detection], mask: Optional[
         label = f"{detection.color} ({u:.1f}, {v:.1f}) px"
         if world is not None:
             label = f"{detection.color} X={world[0]:.1f} Y={world[1]:.1f} mm"
-        cv2.putText(canvas, label, (x, max(y - 6, 14)), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+        (text_width, _), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+        text_x = int(np.clip(x, 2, max(canvas.shape[1] - text_width - 2, 2)))
+        cv2.putText(canvas, label, (text_x, max(y - 6, 14)), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
                     (255, 255, 255), 1, cv2.LINE_AA)
     if mask is None:
         return canvas

@@ -103,6 +103,7 @@ class SyntheticCamera:
         self.rng = np.random.default_rng(seed)
         self._rays = self._undistorted_rays()
         self._table_texture = self._make_table_texture()
+        self._table_cache = None  # (pose key, x, y, valid, colours) of the last table pose
 
     # -- geometry ---------------------------------------------------------
     def _undistorted_rays(self) -> np.ndarray:
@@ -151,16 +152,22 @@ class SyntheticCamera:
         return x0, y0, x1, y1
 
     # -- surfaces ---------------------------------------------------------
+    def _periodic_noise(self, size: int, sigma: float) -> np.ndarray:
+        """Gaussian-blurred white noise that tiles seamlessly (blurred in the Fourier domain)."""
+        noise = self.rng.normal(0.0, 1.0, (size, size))
+        frequency = np.fft.fftfreq(size)
+        f2 = frequency[:, None] ** 2 + frequency[None, :] ** 2
+        blurred = np.real(np.fft.ifft2(np.fft.fft2(noise) * np.exp(-2 * (np.pi * sigma) ** 2 * f2)))
+        return (blurred / (blurred.std() + 1e-12)).astype(np.float32)
+
     def _make_table_texture(self) -> np.ndarray:
         size = TABLE_TEXTURE_SIZE
-        grain = self.rng.normal(0.0, 1.0, (size, size)).astype(np.float32)
-        grain = cv2.GaussianBlur(grain, (0, 0), 1.2, borderType=cv2.BORDER_REFLECT)
-        blotches = cv2.GaussianBlur(self.rng.normal(0.0, 1.0, (size, size)).astype(np.float32),
-                                    (0, 0), 24, borderType=cv2.BORDER_REFLECT)
-        blotches /= blotches.std() + 1e-6
+        grain = self._periodic_noise(size, 1.2)
+        blotches = self._periodic_noise(size, 24.0)
         rows = np.arange(size, dtype=np.float32)[:, None]
-        stripes = np.sin(2 * np.pi * (rows / 37.0 + 0.35 * blotches))  # wood-like rings, bent
-        shade = 1.0 + 0.05 * stripes + 0.04 * blotches + 0.035 * grain / (grain.std() + 1e-6)
+        rings = 28  # a whole number of wood rings per tile keeps the tile seamless
+        stripes = np.sin(2 * np.pi * (rows * rings / size + 0.35 * blotches))
+        shade = 1.0 + 0.05 * stripes + 0.04 * blotches + 0.035 * grain
         base = np.array([112.0, 140.0, 165.0], dtype=np.float32)  # BGR of a light, warm wood
         return (shade[..., None] * base).astype(np.float32)
 
@@ -240,9 +247,7 @@ class SyntheticCamera:
         model = camera or self.model
         if not model.has_pose:
             raise ValueError("the camera model has no table pose")
-        x, y, valid = self._hit_plane(self._rays, *self._table_pose(model))
-        canvas = self._table_colors(x, y)
-        canvas[~valid] = 0
+        x, y, valid, canvas = self._table_view(model)
         truth = GroundTruth(camera=model)
         if board is not None:
             local_x, local_y, turn = self._board_on_table(board, board_yaw)
@@ -263,6 +268,17 @@ class SyntheticCamera:
             truth.objects.append({"color": obj.color, "world": [obj.x, obj.y, obj.height],
                                   "pixel": [float(pixel[0]), float(pixel[1])]})
         return self._finish(canvas, lighting, noise, specks), truth
+
+    def _table_view(self, model: CameraModel):
+        """Table coordinates and colours of every sub-pixel; reused while the pose stays put."""
+        key = (model.rotation.tobytes(), model.translation.tobytes())
+        if self._table_cache is None or self._table_cache[0] != key:
+            x, y, valid = self._hit_plane(self._rays, *self._table_pose(model))
+            colours = self._table_colors(x, y)
+            colours[~valid] = 0
+            self._table_cache = (key, x, y, valid, colours)
+        _, x, y, valid, colours = self._table_cache
+        return x, y, valid, colours.copy()
 
     @staticmethod
     def _board_on_table(board: Board, yaw_deg: float):
@@ -312,9 +328,11 @@ class SyntheticCamera:
             spin = np.radians(rng.uniform(-180, 180))
             rotation = (cv2.Rodrigues(np.array([tilt[0], tilt[1], 0.0]))[0]
                         @ cv2.Rodrigues(np.array([0.0, 0.0, spin]))[0])
-            distance = rng.uniform(380, 650)
-            aim = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.2, 0.2), 1.0]) * distance
-            translation = aim - rotation @ centre
+            # aim at any part of the image so that the views also cover its corners,
+            # where the distortion is strongest
+            aim_pixel = np.array([[rng.uniform(0.15, 0.85) * width, rng.uniform(0.15, 0.85) * height]])
+            ray = undistort_normalized(aim_pixel, self.model.matrix, self.model.distortion)[0]
+            translation = np.array([ray[0], ray[1], 1.0]) * rng.uniform(400, 800) - rotation @ centre
             pixels = self.model.with_pose(rotation, translation).project(outline)
             if ((pixels[:, 0] > margin).all() and (pixels[:, 0] < width - margin).all()
                     and (pixels[:, 1] > margin).all() and (pixels[:, 1] < height - margin).all()):

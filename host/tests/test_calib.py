@@ -1,0 +1,147 @@
+import cv2
+import numpy as np
+import pytest
+
+from huepick.calib import (BoardView, CalibrationError, CalibrationFileError, calibrate_intrinsics,
+                           canonical_corners, collect_views, find_board, load_model, locate_table,
+                           save_model)
+from huepick.camera import Board, look_at
+from huepick.synthetic import DEFAULT_TARGET
+
+
+def test_calibration_recovers_the_rendered_cameras_intrinsics(intrinsics, true_camera):
+    estimated, truth = intrinsics.model.matrix, true_camera.matrix
+    assert intrinsics.rms < 0.3
+    assert abs(estimated[0, 0] / truth[0, 0] - 1) < 0.005
+    assert abs(estimated[1, 1] / truth[1, 1] - 1) < 0.005
+    assert abs(estimated[0, 2] - truth[0, 2]) < 3.0
+    assert abs(estimated[1, 2] - truth[1, 2]) < 3.0
+    assert len(intrinsics.view_rms) == 16 and max(e for _, e in intrinsics.view_rms) < 0.5
+
+
+def test_calibrated_model_fits_views_it_has_not_seen(intrinsics, synthetic, board):
+    # distortion terms trade off against each other, so judge the model by held-out views
+    for frame, _ in synthetic.board_views(board, 4, seed=99):
+        corners = find_board(frame, board)
+        ok, rvec, tvec = cv2.solvePnP(board.world_corners(), corners, intrinsics.model.matrix,
+                                      intrinsics.model.distortion)
+        projected, _ = cv2.projectPoints(board.world_corners(), rvec, tvec, intrinsics.model.matrix,
+                                         intrinsics.model.distortion)
+        rms = np.sqrt(((projected.reshape(-1, 2) - corners) ** 2).sum(axis=1).mean())
+        assert ok and rms < 0.3
+
+
+def test_corners_come_back_as_n_by_2_whatever_the_opencv_version(board_views, board):
+    corners = find_board(board_views[0][0], board)
+    assert corners.shape == (board.corner_count(), 2)
+    truth = board_views[0][1].board_corners
+    # a free-floating view may be reported in any of the grid's orders, so match nearest corners
+    nearest = np.linalg.norm(truth[:, None, :] - corners[None, :, :], axis=2).min(axis=1)
+    assert nearest.max() < 0.5
+
+
+def test_too_few_views_are_refused(board_views, board):
+    views, size = collect_views(((f"v{i}", f) for i, (f, _) in enumerate(board_views[:3])), board)
+    with pytest.raises(CalibrationError, match="only 3 view"):
+        calibrate_intrinsics(views, board, size)
+
+
+def test_a_high_rms_is_refused(board_views, board, rng):
+    views = [BoardView(f"v{i}", (t.board_corners + rng.normal(0, 3.0, t.board_corners.shape)).astype(np.float32))
+             for i, (_, t) in enumerate(board_views[:8])]
+    with pytest.raises(CalibrationError, match="RMS reprojection error .* above the limit"):
+        calibrate_intrinsics(views, board, (640, 480))
+
+
+def test_a_board_that_is_not_there_is_reported(synthetic, board):
+    frame, _ = synthetic.render([])
+    assert find_board(frame, board) is None
+    with pytest.raises(CalibrationError, match="no 9x6 board"):
+        locate_table(frame, synthetic.model, board)
+
+
+@pytest.mark.parametrize("yaw", [0, 180])
+@pytest.mark.parametrize("eye", [(-265, 40, 470), (330, 60, 460), (40, -300, 480)])
+def test_world_frame_is_the_same_however_the_board_lies(synthetic, intrinsics, board, yaw, eye):
+    rotation, translation = look_at(eye, DEFAULT_TARGET)
+    camera = synthetic.model.with_pose(rotation, translation)
+    frame, truth = synthetic.render([], board=board, board_yaw=yaw, camera=camera)
+    table = locate_table(frame, intrinsics.model, board)
+    # the world frame must be the physical board's: origin at its black corner square
+    assert np.abs(table.corners - truth.board_corners).max() < 1.5  # a wrong order is >= 25 px off
+    assert np.abs(table.model.rotation - truth.board_rotation).max() < 0.01
+    assert np.linalg.norm(table.model.translation - truth.board_translation) < 4.0
+    assert table.model.camera_center()[2] > 0  # z points up, towards the camera
+
+
+def test_canonical_order_accepts_opencv4_shaped_corners(synthetic, board):
+    frame, truth = synthetic.render([], board=board)
+    reversed_corners = truth.board_corners[::-1].reshape(-1, 1, 2).astype(np.float32)
+    assert np.allclose(canonical_corners(frame, reversed_corners, board), truth.board_corners, atol=1e-4)
+
+
+def test_yaml_round_trip_is_readable_by_plain_opencv(calibrated, tmp_path):
+    path = str(tmp_path / "camera.yaml")
+    save_model(path, calibrated)
+    loaded = load_model(path, need_pose=True)
+    assert np.allclose(loaded.matrix, calibrated.matrix)
+    assert np.allclose(loaded.distortion, calibrated.distortion)
+    assert np.allclose(loaded.rotation, calibrated.rotation)
+    assert np.allclose(loaded.translation, calibrated.translation)
+    assert loaded.image_size == calibrated.image_size and loaded.board == calibrated.board
+    storage = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
+    assert np.allclose(storage.getNode("camera_matrix").mat(), calibrated.matrix)
+    assert storage.getNode("image_width").real() == 640
+    storage.release()
+
+
+def test_missing_file_says_how_to_make_one(tmp_path):
+    with pytest.raises(CalibrationFileError, match="does not exist.*huepick calibrate"):
+        load_model(str(tmp_path / "none.yaml"))
+
+
+def test_intrinsics_only_file_asks_for_locate_table(intrinsics, tmp_path):
+    path = str(tmp_path / "intrinsics.yaml")
+    save_model(path, intrinsics.model)
+    assert not load_model(path).has_pose
+    with pytest.raises(CalibrationFileError, match="huepick locate-table"):
+        load_model(path, need_pose=True)
+
+
+def _rewrite(path, old, new):
+    with open(path) as handle:
+        text = handle.read()
+    assert old in text
+    with open(path, "w") as handle:
+        handle.write(text.replace(old, new))
+
+
+@pytest.mark.parametrize("breakage, words", [
+    (lambda p: open(p, "w").write("this is : not [ yaml"), "not a valid|cannot be read|no camera_matrix"),
+    (lambda p: open(p, "w").write("%YAML:1.0\n---\nimage_width: 640\n"), "no camera_matrix"),
+    (lambda p: _rewrite(p, "rows: 1\n   cols: 5", "rows: 1\n   cols: 3"), "distortion|cannot be read|not a valid"),
+    (lambda p: _rewrite(p, "image_width: 640", "image_width: 0"), "image_width"),
+    (lambda p: _rewrite(p, "huepick_format: 1", "huepick_format: 1\nrotation_matrix: !!opencv-matrix\n"
+                        "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 2., 0., 0., 0., 2., 0., 0., 0., 2. ]\n"
+                        "translation_vector: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n"
+                        "   data: [ 0., 0., 500. ]"), "not a rotation"),
+])
+def test_broken_files_are_refused_with_a_next_step(intrinsics, tmp_path, breakage, words):
+    path = str(tmp_path / "broken.yaml")
+    save_model(path, intrinsics.model)
+    breakage(path)
+    with pytest.raises(CalibrationFileError, match=words) as error:
+        load_model(path)
+    assert "huepick" in str(error.value)
+
+
+def test_images_of_different_sizes_are_refused(board_views, board):
+    frame = board_views[0][0]
+    with pytest.raises(CalibrationError, match="one camera mode"):
+        collect_views([("a", frame), ("b", cv2.resize(frame, (320, 240)))], board)
+
+
+def test_table_image_must_match_the_calibrated_size(synthetic, intrinsics, board):
+    frame, _ = synthetic.render([], board=board)
+    with pytest.raises(CalibrationError, match="same camera resolution"):
+        locate_table(cv2.resize(frame, (800, 600)), intrinsics.model, board)
