@@ -5,7 +5,7 @@ CFLAGS ?= -O2 -g
 CFLAGS += -std=gnu11 -Wall -Wextra -I/usr/include/simavr
 # The shared libsimavr already pulls in libelf.so.1; -lelf is only needed (and only works)
 # where libelf-dev is installed.
-LDLIBS := -lsimavr $(shell test -e /usr/lib/x86_64-linux-gnu/libelf.so && echo -lelf)
+LDLIBS := -lsimavr $(shell echo 'int main(void){return 0;}' | $(CC) -x c - -lelf -o /dev/null 2>/dev/null && echo -lelf)
 SOURCES := $(wildcard $(ROOT)/tools/sim/src/*.c)
 HEADERS := $(wildcard $(ROOT)/tools/sim/src/*.h)
 

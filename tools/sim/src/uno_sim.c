@@ -58,6 +58,7 @@ typedef struct {
   int wait_reply;
   int realtime;                // -1 auto: on with --pty
   int verbose;
+  unsigned flash_kb;           // 0: the MCU's own size
 } sim_options;
 
 typedef struct {
@@ -279,6 +280,8 @@ static void usage(FILE *out) {
           "  --reply-timeout-ms MS  longest hold for a reply (default 1000)\n"
           "  --boot-wait-ms MS    hold input until the first output line, at most MS (default 1500)\n"
           "  --realtime / --fast  pace to the wall clock (default with --pty) / run flat out\n"
+          "  --flash-kb N         pretend the chip has N KB of flash (to debug firmware that does not\n"
+          "                       fit yet; an Uno has 32)\n"
           "  -v, --verbose        simavr's log on stderr\n"
           "exit: 0 idle after input end (or firmware halted), 2 usage, 3 ELF load, 4 firmware\n"
           "      crashed or reset, 5 time limit, 6 I/O setup, 128+N signal N\n");
@@ -294,7 +297,7 @@ static int parse_options(int argc, char **argv, sim_options *opt) {
       {"reply-timeout-ms", required_argument, 0, 'r'},
       {"boot-wait-ms", required_argument, 0, 'b'},
       {"realtime", no_argument, 0, 'R'},     {"fast", no_argument, 0, 'F'},
-      {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
+      {"flash-kb", required_argument, 0, 'K'}, {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
       {0, 0, 0, 0}};
   *opt = (sim_options){.pca_address = 0x40, .pca_absent_after_ms = -1, .idle_ms = 300,
                        .reply_timeout_ms = 1000, .boot_wait_ms = 1500, .wait_reply = 1,
@@ -320,6 +323,10 @@ static int parse_options(int argc, char **argv, sim_options *opt) {
       case 'R': opt->realtime = 1; break;
       case 'F': opt->realtime = 0; break;
       case 'v': opt->verbose = 1; break;
+      case 'K':
+        opt->flash_kb = (unsigned)strtoul(optarg, &end, 10);
+        if (*end || opt->flash_kb < 1 || opt->flash_kb > 128) return -1;
+        break;
       case 'h': usage(stdout); exit(0);
       default: return -1;
     }
@@ -342,6 +349,13 @@ static int load_firmware(simulator *sim) {
   sim->avr = avr_make_mcu_by_name(sim->firmware.mmcu);
   if (!sim->avr) {
     fprintf(stderr, "uno-sim: simavr knows no MCU '%s'\n", sim->firmware.mmcu);
+    return -1;
+  }
+  if (sim->opt.flash_kb) sim->avr->flashend = sim->opt.flash_kb * 1024u - 1;  // before avr_init sizes the flash
+  uint32_t flash_size = sim->avr->flashend + 1;
+  if (sim->firmware.flashsize > flash_size) {  // simavr would abort() on it
+    fprintf(stderr, "uno-sim: '%s' needs %u bytes of flash; the %s has %u\n", sim->opt.firmware_path,
+            sim->firmware.flashsize, sim->firmware.mmcu, flash_size);
     return -1;
   }
   avr_init(sim->avr);
@@ -567,6 +581,9 @@ int main(int argc, char **argv) {
 
   serial_close(&sim.link);
   write_stats(&sim, code);
+  int static_end = RAMSTART_328P + sim.firmware.datasize + sim.firmware.bsssize;
+  if (sim.min_sp + 1 < static_end)
+    fprintf(stderr, "uno-sim: the stack grew %d bytes into .data/.bss (stack overflow)\n", static_end - sim.min_sp - 1);
   if (sim.trace) fclose(sim.trace);
   if (sim.uart_log) fclose(sim.uart_log);
   if (code == EXIT_TIME_LIMIT) fprintf(stderr, "uno-sim: simulated time limit reached\n");

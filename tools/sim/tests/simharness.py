@@ -47,6 +47,8 @@ class UnoSim:
         self.raw_lines = []
         self._incoming = queue.Queue()
         self._stderr = open(self.stderr_path, "w")
+        # UNO_SIM_EXTRA: extra simulator options for debugging a run, e.g. "--flash-kb 64"
+        options = (*os.environ.get("UNO_SIM_EXTRA", "").split(), *options)
         command = [str(SIM_BINARY), "--trace", str(self.trace_path), "--stats", str(self.stats_path),
                    "--uart-log", str(self.uart_log_path), *options, str(elf)]
         self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,

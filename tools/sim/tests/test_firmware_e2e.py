@@ -310,12 +310,12 @@ def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, fi
     sim = start_sim(firmware_elf)
     arm = boot(sim)
     narrow = {}
-    for servo in SERVOS:
+    for servo in SERVOS:  # one servo per line: the firmware's line buffer is short
         zero = arm.settings[f"{servo}_zero"]
-        narrow[f"{servo}_min"] = int(zero - 420)
-        narrow[f"{servo}_max"] = int(zero + 380)
-    reply, _ = sim.reply_to({"cmd": "set", **narrow})
-    assert reply["ok"] is True, reply
+        servo_range = {f"{servo}_min": int(zero - 420), f"{servo}_max": int(zero + 380)}
+        reply, _ = sim.reply_to({"cmd": "set", **servo_range})
+        assert reply["ok"] is True, reply
+        narrow.update(servo_range)
     rng = random.Random(2024)
     refused = accepted = 0
     for _ in range(2500):
