@@ -14,7 +14,7 @@
 #endif
 #define KIN_FIXED_LENGTH_BITS 5
 #define KIN_FIXED_MAX_ARM_MM 512.0f
-#define KIN_FIXED_DAMPING_Q13 16         // lambda^2 of the normalised Jacobian: 0.002
+#define KIN_FIXED_DAMPING_Q13 2          // lambda^2 of the normalised Jacobian: 2.4e-4 (8 mm at 512 mm)
 #define KIN_FIXED_MAX_STEP_Q24 5872026L  // 0.35 rad
 #define KIN_FIXED_PITCH_SCAN 8738L       // 3 deg in binary angle units
 
@@ -33,7 +33,7 @@ struct kin_math_fixed {
 
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
-  static int32_t limit_slack() { return 3; }
+  static int32_t limit_slack() { return 29; }  // 0.01 deg: seed rounding at a limit
   static int32_t pitch_scan_step() { return KIN_FIXED_PITCH_SCAN; }
 
   static int32_t angle_from_degrees(float degrees)
@@ -100,7 +100,7 @@ struct kin_math_fixed {
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
 
   // J^T (J J^T + lambda^2 I)^-1 e with J and e divided by 2^k mm: the 2x2 system then
-  // has entries below 3 in Q13, its determinant fits 32 bits, and y = A^-1 e stays in Q10.
+  // has entries below 3 in Q13, its determinant fits 32 bits, and y = A^-1 e is kept in Q10.
   static void dls_step(const Model *m, int32_t jacobian[2][3], uint8_t columns, const int32_t error[2],
                        int32_t step[3])
   {
@@ -128,6 +128,12 @@ struct kin_math_fixed {
     if (det < 1) det = 1;
     int32_t y0 = (a11 * e0 - a01 * e1) / det;
     int32_t y1 = (a00 * e1 - a01 * e0) / det;
+    // Only a nearly singular, lightly damped system gets here; halving y keeps the
+    // direction and lets J^T y fit 32 bits (the joint step is clamped below anyway).
+    while (magnitude(y0) > 32768L || magnitude(y1) > 32768L) {
+      y0 /= 2;
+      y1 /= 2;
+    }
     int32_t largest = 0;
     int32_t radians_q24[3];
     for (uint8_t j = 0; j < 3; ++j) {
@@ -157,38 +163,29 @@ struct kin_math_fixed {
     *height = scale_q15(m->link[2], kin_trig_cos_q15(sum));
   }
 
+  // Half-angle form: with A = (l1 + l2)^2 - d^2 and B = d^2 - (l1 - l2)^2 the elbow is
+  // 2 atan2(sqrt A, sqrt B). Exact integers, no division, and well conditioned at full
+  // stretch and full fold, where acos of the cosine rule loses half its digits.
   static bool two_link(const Model *m, int32_t reach, int32_t height, bool positive_elbow,
                        int32_t *shoulder, int32_t *elbow)
   {
     const int32_t l1 = m->link[0], l2 = m->link[1];
     if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
-    uint32_t distance_squared = (uint32_t)(reach * reach) + (uint32_t)(height * height);
+    int32_t distance_squared = (int32_t)((uint32_t)(reach * reach) + (uint32_t)(height * height));
+    if (distance_squared < 0) return false;  // beyond 2^31: far out of reach
     // A wrist point a rounding step beyond full stretch (or full fold) counts as on it.
     const int32_t slack = 2;
-    uint32_t longest = (uint32_t)(l1 + l2 + slack);
-    if (distance_squared > longest * longest) return false;
-    int32_t shortest = magnitude(l1 - l2) - slack;
-    if (shortest > 0 && distance_squared < (uint32_t)(shortest * shortest)) return false;
-    int32_t numerator = (int32_t)distance_squared - l1 * l1 - l2 * l2;
-    int32_t denominator = 2 * l1 * l2;
-    if (numerator > denominator) numerator = denominator;
-    if (numerator < -denominator) numerator = -denominator;
-    // Bring the denominator to [2^20, 2^21) so numerator * 2^9 cannot overflow.
-    while (denominator >= (1L << 21)) {
-      denominator >>= 1;
-      numerator /= 2;
-    }
-    while (denominator < (1L << 20)) {
-      denominator <<= 1;
-      numerator *= 2;
-    }
-    int32_t cos_q15 = (numerator * 512) / (denominator >> 6);
-    if (cos_q15 > 32768) cos_q15 = 32768;
-    if (cos_q15 < -32768) cos_q15 = -32768;
-    int32_t sin_q15 = (int32_t)kin_trig_isqrt((uint32_t)((1L << 30) - cos_q15 * cos_q15));
-    if (!positive_elbow) sin_q15 = -sin_q15;
-    *elbow = kin_trig_atan2(sin_q15, cos_q15);
-    int32_t beta = kin_trig_atan2(scale_q15(l2, sin_q15), l1 + scale_q15(l2, cos_q15));
+    int32_t longest = l1 + l2, shortest = magnitude(l1 - l2);
+    if (distance_squared > (longest + slack) * (longest + slack)) return false;
+    if (shortest > slack && distance_squared < (shortest - slack) * (shortest - slack)) return false;
+    int32_t to_stretch = longest * longest - distance_squared;
+    int32_t to_fold = distance_squared - shortest * shortest;
+    if (to_stretch < 0) to_stretch = 0;
+    if (to_fold < 0) to_fold = 0;
+    int32_t half = kin_trig_atan2((int32_t)kin_trig_isqrt((uint32_t)to_stretch),
+                                  (int32_t)kin_trig_isqrt((uint32_t)to_fold));
+    *elbow = positive_elbow ? 2 * half : -2 * half;
+    int32_t beta = kin_trig_atan2(l2 * kin_trig_sin_q15(*elbow), l1 * 32768L + l2 * kin_trig_cos_q15(*elbow));
     *shoulder = kin_trig_atan2(reach, height) - beta;
     return true;
   }

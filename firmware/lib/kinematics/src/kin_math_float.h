@@ -8,7 +8,7 @@
 #include "kin_trig.h"
 
 #ifndef KIN_FLOAT_TOLERANCE_MM
-#define KIN_FLOAT_TOLERANCE_MM 0.01f
+#define KIN_FLOAT_TOLERANCE_MM 0.03f  // above the table sine error (0.012 mm on the stretched arm)
 #endif
 #ifndef KIN_DAMPING_FRACTION
 #define KIN_DAMPING_FRACTION 0.005f  // DLS damping as a fraction of the total arm length
@@ -131,21 +131,24 @@ struct kin_math_float {
     *height = m->link[2] * c;
   }
 
-  // Closed-form 2-link solution for the wrist point (angles from vertical).
+  // Closed-form 2-link solution for the wrist point (angles from vertical), in the
+  // half-angle form of the cosine rule: elbow = 2 atan2(sqrt A, sqrt B) with
+  // A = (l1 + l2)^2 - d^2, B = d^2 - (l1 - l2)^2, well conditioned at stretch and fold.
   static bool two_link(const Model *m, float reach, float height, bool positive_elbow,
                        float *shoulder, float *elbow)
   {
     float l1 = m->link[0], l2 = m->link[1];
-    float cos_elbow = (reach * reach + height * height - l1 * l1 - l2 * l2) / (2 * l1 * l2);
+    float distance_squared = reach * reach + height * height;
+    float to_stretch = (l1 + l2) * (l1 + l2) - distance_squared;
+    float to_fold = distance_squared - (l1 - l2) * (l1 - l2);
     // Rounding may put a fully stretched (or folded) wrist point a hair beyond reach.
-    const float slack = 1e-5f;
-    if (cos_elbow > 1.0f + slack || cos_elbow < -1.0f - slack) return false;
-    if (cos_elbow > 1.0f) cos_elbow = 1.0f;
-    if (cos_elbow < -1.0f) cos_elbow = -1.0f;
-    float sin_elbow = sqrtf(1.0f - cos_elbow * cos_elbow);
-    if (!positive_elbow) sin_elbow = -sin_elbow;
-    *elbow = atan2f(sin_elbow, cos_elbow);
-    *shoulder = atan2f(reach, height) - atan2f(l2 * sin_elbow, l1 + l2 * cos_elbow);
+    const float slack = 1e-5f * l1 * l2;
+    if (to_stretch < -slack || to_fold < -slack) return false;
+    if (to_stretch < 0) to_stretch = 0;
+    if (to_fold < 0) to_fold = 0;
+    float half = atan2f(sqrtf(to_stretch), sqrtf(to_fold));
+    *elbow = positive_elbow ? 2 * half : -2 * half;
+    *shoulder = atan2f(reach, height) - atan2f(l2 * sinf(*elbow), l1 + l2 * cosf(*elbow));
     return true;
   }
 };

@@ -85,6 +85,32 @@ struct kin_planar {
     return true;
   }
 
+  // A DLS step in which joints pinned at a limit and pushed further out sit still: their
+  // columns leave the Jacobian and the others take the whole error.
+  static void limited_step(const Model *m, const Angle joint[3], Length jacobian[2][3], uint8_t columns,
+                           const Length error[2], Angle step[3])
+  {
+    M::dls_step(m, jacobian, columns, error, step);
+    bool pinned = false;
+    for (uint8_t j = 0; j < columns; ++j) {
+      if ((joint[j] <= m->lower[j] && step[j] < 0) || (joint[j] >= m->upper[j] && step[j] > 0)) {
+        jacobian[0][j] = 0;
+        jacobian[1][j] = 0;
+        pinned = true;
+      }
+    }
+    if (pinned) M::dls_step(m, jacobian, columns, error, step);
+  }
+
+  // The wrist follows the sum; where that would pass its limit the elbow takes up the
+  // difference, so the iteration stays on poses that can be completed.
+  static void keep_wrist_in_limits(const Model *m, Angle sum, Angle joint[3])
+  {
+    Angle wrist = wrap(sum - joint[0] - joint[1]);
+    Angle excess = wrist - clamp(m, 2, wrist);
+    if (excess != 0) joint[1] = clamp(m, 1, wrap(joint[1] + excess));
+  }
+
   // DLS on shoulder and elbow with the wrist following the fixed sum: the wrist point is
   // the target, so the pitch stays exact while the position converges.
   static outcome refine_at_sum(problem *p, Angle sum, Angle joint[3], uint8_t max_iterations)
@@ -94,6 +120,7 @@ struct kin_planar {
     M::wrist_offset(m, sum, &offset_reach, &offset_height);
     Length wrist[2] = {p->reach - offset_reach, p->height - offset_height};
     for (uint8_t n = 0;; ++n) {
+      keep_wrist_in_limits(m, sum, joint);
       Length position[2];
       Length jacobian[2][3];
       M::chain(m, joint, 2, position, jacobian);
@@ -104,7 +131,7 @@ struct kin_planar {
         return FAILED;
       }
       Angle step[3];
-      M::dls_step(m, jacobian, 2, error, step);
+      limited_step(m, joint, jacobian, 2, error, step);
       for (uint8_t j = 0; j < 2; ++j) joint[j] = clamp(m, j, wrap(joint[j] + step[j]));
       count_iteration(p);
     }
@@ -139,7 +166,16 @@ struct kin_planar {
     return p->reach >= 0;  // elbow up on either side of the base
   }
 
-  // Feasible at this sum with either elbow; remembers the nearest miss as a DLS seed.
+  // A seed just outside the limits, clamped, is the best start for the DLS fallback.
+  static void note_near_miss(problem *p, const Angle joint[3], Angle excess)
+  {
+    if (p->has_near_miss && excess >= p->near_miss_excess) return;
+    for (uint8_t j = 0; j < 3; ++j) p->near_miss[j] = joint[j];
+    p->near_miss_excess = excess;
+    p->has_near_miss = 1;
+  }
+
+  // Feasible at this sum with either elbow.
   static bool feasible_sum(problem *p, Angle sum)
   {
     Angle joint[3];
@@ -147,11 +183,7 @@ struct kin_planar {
     for (uint8_t branch = 0; branch < 2; ++branch) {
       if (!seed_at_sum(p, sum, branch == 0, joint, &excess)) continue;
       if (excess == 0) return true;
-      if (!p->has_near_miss || excess < p->near_miss_excess) {
-        for (uint8_t j = 0; j < 3; ++j) p->near_miss[j] = joint[j];
-        p->near_miss_excess = excess;
-        p->has_near_miss = 1;
-      }
+      note_near_miss(p, joint, excess);
     }
     return false;
   }
@@ -161,9 +193,12 @@ struct kin_planar {
     bool elbow = preferred_elbow(p);
     Angle excess;
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
-      if (seed_at_sum(p, sum, elbow, joint, &excess) && excess == 0 &&
-          refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED)
-        return true;
+      if (!seed_at_sum(p, sum, elbow, joint, &excess)) continue;
+      if (excess != 0) {
+        note_near_miss(p, joint, excess);
+        continue;
+      }
+      if (refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED) return true;
     }
     return false;
   }
@@ -226,7 +261,7 @@ struct kin_planar {
         return FAILED;
       }
       Angle step[3];
-      M::dls_step(m, jacobian, 3, error, step);
+      limited_step(m, joint, jacobian, 3, error, step);
       for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, wrap(joint[j] + step[j]));
       count_iteration(p);
     }
