@@ -85,6 +85,15 @@ static bool within_limits(float duration) {
       if (fabsf(v) > speed || fabsf(a) > MOTION_LIMIT_MARGIN * accel_limit) return false;
     }
   }
+  // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must not
+  // speed up at first, where the samples are too sparse to see it.
+  for (uint8_t axis = 0; axis < MOTION_AXES; axis++) {
+    float v0 = start_velocity[axis];
+    if (fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit &&
+        v0 * (30.0f * delta[axis] * inverse - 18.0f * v0) > 0.0f) {
+      return false;
+    }
+  }
   return true;
 }
 

@@ -42,8 +42,10 @@ static kin_status solve(const kin_geometry *geometry, float x, float y, float z,
   target.x = x;
   target.y = y;
   target.z = z;
+  // The settings' pitch is a preference: where straight down is out of the joints'
+  // reach (the hover points, often) the solver tilts the gripper instead of refusing.
   target.pitch = geometry->default_pitch;
-  target.has_pitch = 1;
+  target.has_pitch = 0;
   kin_result result;
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
   kin_status status = kin_solve(geometry, &target, warm, &result);

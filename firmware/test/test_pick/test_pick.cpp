@@ -1,0 +1,158 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "kinematics.h"
+#include "motion.h"
+#include "pick.h"
+
+namespace {
+
+class Pick : public ::testing::Test {
+ protected:
+  kin_geometry geometry;
+  pick_config config;
+  std::vector<std::vector<float>> frames;  // motion position after every tick
+  std::vector<pick_step> steps_at;         // pick_current() at every tick
+
+  void SetUp() override {
+    kin_default_geometry(&geometry);
+    config.geometry = &geometry;
+    config.hover_z = 60;
+    config.plate_x = 60;
+    config.plate_y = -150;
+    config.plate_z = 20;
+    config.grip_open = 60;
+    config.grip_closed = 0;
+    config.roll = 0;
+    const float home[4] = {0, 0, 60, 60};
+    std::copy(home, home + 4, config.home);
+    config.speed = 90;
+    config.accel = 180;
+    float start[MOTION_AXES] = {0, 0, 60, 60, 0, 0};
+    motion_init(start);
+    pick_abort();
+  }
+
+  std::vector<pick_step> run(int max_frames) {
+    std::vector<pick_step> events;
+    for (int frame = 0; frame < max_frames && pick_active(); frame++) {
+      pick_step step = pick_tick(&config);
+      if (step != PICK_NONE) events.push_back(step);
+      motion_tick();
+      std::vector<float> axes(MOTION_AXES);
+      motion_position(axes.data());
+      frames.push_back(axes);
+      steps_at.push_back(pick_active() ? pick_current() : PICK_NONE);
+    }
+    return events;
+  }
+
+  void tip(const std::vector<float> &axes, float *x, float *y, float *z) {
+    kin_pose pose;
+    pose.base = axes[0];
+    for (int j = 0; j < KIN_JOINTS; j++) pose.joint[j] = axes[1 + j];
+    kin_world_fk(&geometry, &pose, x, y, z);
+  }
+};
+
+}  // namespace
+
+TEST_F(Pick, RunsEveryStepInOrder) {
+  ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+  EXPECT_TRUE(pick_active());
+  std::vector<pick_step> events = run(5000);
+  std::vector<pick_step> expected = {PICK_OPEN, PICK_HOVER, PICK_DESCEND, PICK_CLOSE,
+                                     PICK_LIFT, PICK_CARRY, PICK_LOWER,   PICK_RELEASE,
+                                     PICK_RAISE, PICK_HOME, PICK_DONE};
+  EXPECT_EQ(events, expected);
+  EXPECT_FALSE(pick_active());
+  std::vector<float> end = frames.back();
+  const float home[] = {0, 0, 60, 60, 0, 60};
+  for (int axis = 0; axis < MOTION_AXES; axis++) EXPECT_NEAR(end[axis], home[axis], 1e-3) << axis;
+  std::vector<std::string> names;
+  for (pick_step step : events) names.push_back(pick_step_name(step));
+  EXPECT_EQ(names, (std::vector<std::string>{"open", "hover", "descend", "close", "lift", "carry",
+                                             "lower", "release", "raise", "home", "done"}));
+}
+
+TEST_F(Pick, VerticalStepsAreStraightLines) {
+  ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+  run(5000);
+  int checked = 0;
+  for (size_t k = 0; k < frames.size(); k++) {
+    pick_step step = steps_at[k];
+    bool at_object = step == PICK_DESCEND || step == PICK_LIFT;
+    bool at_plate = step == PICK_LOWER || step == PICK_RAISE;
+    if (!at_object && !at_plate) continue;
+    float x, y, z;
+    tip(frames[k], &x, &y, &z);
+    EXPECT_NEAR(x, at_object ? 120 : 60, 1.0) << k;
+    EXPECT_NEAR(y, at_object ? 80 : -150, 1.0) << k;
+    EXPECT_GE(z, (at_object ? 15 : 20) - 1.0) << k;
+    EXPECT_LE(z, 60 + 1.0) << k;
+    checked++;
+  }
+  EXPECT_GT(checked, 40);
+}
+
+TEST_F(Pick, GripperClosesOnTheObjectAndOpensOnThePlate) {
+  ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+  run(5000);
+  for (size_t k = 0; k < frames.size(); k++) {
+    if (steps_at[k] == PICK_LIFT || steps_at[k] == PICK_CARRY || steps_at[k] == PICK_LOWER) {
+      EXPECT_FLOAT_EQ(frames[k][5], 0.0f) << k;
+    }
+    if (steps_at[k] == PICK_DESCEND || steps_at[k] == PICK_RAISE || steps_at[k] == PICK_HOVER) {
+      EXPECT_FLOAT_EQ(frames[k][5], 60.0f) << k;
+    }
+  }
+}
+
+TEST_F(Pick, JointMotionStaysNearTheLimits) {
+  ASSERT_EQ(pick_start(&config, 150, -60, 15), KIN_OK);
+  run(5000);
+  for (size_t k = 1; k < frames.size(); k++) {
+    for (int axis = 0; axis < MOTION_AXES; axis++) {
+      float speed = std::fabs(frames[k][axis] - frames[k - 1][axis]) / MOTION_FRAME_S;
+      ASSERT_LE(speed, 90.0f * 1.1f) << "frame " << k << " axis " << axis;
+    }
+  }
+}
+
+TEST_F(Pick, UnreachablePicksMoveNothing) {
+  EXPECT_EQ(pick_start(&config, 900, 0, 15), KIN_TOO_FAR);
+  EXPECT_FALSE(pick_active());
+  EXPECT_FALSE(motion_busy());
+  EXPECT_EQ(pick_start(&config, 120, 80, -5), KIN_BELOW_TABLE);
+  EXPECT_FALSE(pick_active());
+  config.plate_x = 1000;  // the object is fine, the plate is not
+  EXPECT_NE(pick_start(&config, 120, 80, 15), KIN_OK);
+  EXPECT_FALSE(pick_active());
+  config.plate_x = 60;
+  config.hover_z = 400;  // hover out of reach
+  EXPECT_NE(pick_start(&config, 120, 80, 15), KIN_OK);
+  EXPECT_FALSE(pick_active());
+  EXPECT_EQ(pick_tick(&config), PICK_NONE);
+  EXPECT_FALSE(motion_busy());
+}
+
+TEST_F(Pick, AbortEndsTheSequenceAnywhere) {
+  for (int stop_after = 1; stop_after < 400; stop_after += 37) {
+    SetUp();
+    ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+    run(stop_after);
+    pick_abort();
+    motion_stop();
+    EXPECT_FALSE(pick_active());
+    EXPECT_EQ(pick_tick(&config), PICK_NONE);
+    std::vector<float> here(MOTION_AXES), later(MOTION_AXES);
+    motion_position(here.data());
+    for (int i = 0; i < 20; i++) motion_tick();
+    motion_position(later.data());
+    EXPECT_EQ(here, later);
+  }
+}
