@@ -261,6 +261,12 @@ static avr_cycle_count_t feed_uart(avr_t *avr, avr_cycle_count_t when, void *par
   return when + uart_byte_cycles(sim);
 }
 
+// A jump to 0 keeps our cycle timers, avr_reset() drops them: cancel first, never run two.
+static void restart_uart_feed(simulator *sim) {
+  avr_cycle_timer_cancel(sim->avr, feed_uart, sim);
+  avr_cycle_timer_register(sim->avr, 1000, feed_uart, sim);
+}
+
 // ---- setup ------------------------------------------------------------------
 
 static void usage(FILE *out) {
@@ -382,7 +388,7 @@ static void wire_peripherals(simulator *sim) {
   sim->pca_present = 1;
 
   marks_attach(&sim->marks, avr);
-  avr_cycle_timer_register(avr, 1000, feed_uart, sim);
+  restart_uart_feed(sim);
 }
 
 // ---- run --------------------------------------------------------------------
@@ -419,7 +425,7 @@ static void auto_reset(simulator *sim, int first_connection) {
   sim->uart_xoff = 0;
   sim->latency_pending = 0;
   sim->rx_enabled_cycle = 0;
-  if (!first_connection) avr_cycle_timer_register(sim->avr, 1000, feed_uart, sim);
+  if (!first_connection) restart_uart_feed(sim);
 }
 
 static int wait_for_first_client(simulator *sim) {
@@ -461,7 +467,7 @@ static int run(simulator *sim) {
       fprintf(stderr, "uno-sim: firmware reset at %.0f us\n", cycles_to_us(sim, avr->cycle));
       if (sim->resets >= RESET_LOOP_LIMIT) return EXIT_FIRMWARE_CRASH;
       sim->banner_seen = 0;
-      avr_cycle_timer_register(avr, 1000, feed_uart, sim);  // a reset drops our timers
+      restart_uart_feed(sim);
     }
     started = 1;
     uint16_t sp = avr->data[R_SPL] | (avr->data[R_SPH] << 8);

@@ -38,6 +38,17 @@ def wait_idle(sim, timeout=30.0):
         time.sleep(0.05)
 
 
+def wait_until_sim_time(sim, t_us, timeout=60.0):
+    """Poll status until the simulated clock passed t_us; return the last status reply."""
+    deadline = time.monotonic() + timeout
+    while True:
+        reply, _ = sim.reply_to({"cmd": "status"})
+        if sim.time_of(reply) >= t_us:
+            return reply
+        assert time.monotonic() < deadline, "simulated time stalled"
+        time.sleep(0.02)
+
+
 def move_and_wait(sim, request):
     """Send a move; return (reply, arrived event, simulated t_us of both)."""
     reply, events = sim.reply_to(request)
@@ -236,14 +247,12 @@ def test_stop_halts_a_pick_midway(start_sim, firmware_elf):
     reply, _ = sim.reply_to({"cmd": "pick", "x": 140, "y": -70, "id": 3})
     assert reply["ok"] is True
     sim.wait_event("pick", step="descend")
-    time.sleep(0.05)  # let it get going
     stop_reply, events = sim.reply_to({"cmd": "stop"})
     assert stop_reply["ok"] is True and len(stop_reply["angles"]) == 4
     stopped = [m for m in events if m.get("event") == "stopped"] or [sim.wait_event("stopped")[-1]]
     assert stopped[0].get("id") == 3
     t_stop = sim.time_of(stop_reply)
-    time.sleep(0.5)  # simulated time keeps running; the arm must not
-    status = sim.reply_to({"cmd": "status"})[0]
+    status = wait_until_sim_time(sim, t_stop + 500_000)  # time runs on; the arm must not
     assert status["state"] == "idle"
     t_status = sim.time_of(status)
     assert sim.close() == 0
@@ -271,8 +280,7 @@ def test_stop_halts_a_move_midway(start_sim, firmware_elf):
     stopped = [m for m in events if m.get("event") == "stopped"] or [sim.wait_event("stopped")[-1]]
     assert stopped[0].get("id") == 4
     t_stop = sim.time_of(stop_reply)
-    time.sleep(0.4)
-    status = sim.reply_to({"cmd": "status"})[0]
+    status = wait_until_sim_time(sim, t_stop + 400_000)
     assert status["state"] == "idle"
     t_status = sim.time_of(status)
     sim.close()
@@ -343,7 +351,7 @@ def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, fi
 def test_pwm_board_loss_is_reported_as_a_fault(start_sim, firmware_elf):
     sim = start_sim(firmware_elf, "--pca-absent-after", "1500")
     boot(sim)
-    time.sleep(1.5)  # past 1.5 simulated seconds
+    wait_until_sim_time(sim, 1_600_000)
     lines = []
     for request in ({"x": 150, "y": 0}, {"x": 120, "y": 60}, {"cmd": "status"}):
         reply, events = sim.reply_to(request)
