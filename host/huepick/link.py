@@ -203,6 +203,9 @@ class ArmLink:
                 raise LinkTimeout(f"no reply to {json.dumps(message, separators=(',', ':'))} from "
                                   f"{self.url} within {wait:.1f} s")
             if "ok" not in reply:
+                if "event" not in reply:
+                    self.noise.append(json.dumps(reply).encode())  # neither reply nor event
+                    continue
                 self._keep_event(reply)
                 if reply.get("event") == "boot":
                     raise LinkError("the arm restarted while a request was pending; send it again")
@@ -241,6 +244,9 @@ class ArmLink:
                 if message.get("event") == "boot":
                     self.boot = message
                 return message
+            if "event" not in message:
+                self.noise.append(json.dumps(message).encode())
+                continue
             self._keep_event(message)
             if message.get("event") in fail_on:
                 raise LinkError(f"the arm reported {json.dumps(message, separators=(',', ':'))}")

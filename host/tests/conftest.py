@@ -7,7 +7,9 @@ import cv2
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(__file__))  # for fake_firmware
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)  # for fake_firmware
+sys.path.insert(0, os.path.dirname(HERE))  # huepick itself, when it is not installed
 
 from huepick.calib import calibrate_intrinsics, collect_views, locate_table  # noqa: E402
 from huepick.camera import Board  # noqa: E402

@@ -1,0 +1,156 @@
+import json
+import os
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from fake_firmware import FakeArm, PtyFirmware
+from huepick.calib import save_model
+from huepick.cli import StillnessTracker, main
+from huepick.synthetic import SceneObject
+
+
+def run_cli(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def calib_file(tmp_path_factory):
+    """A calibration made through the command line itself, from the synthetic camera."""
+    path = tmp_path_factory.mktemp("calib") / "camera.yaml"
+    assert main(["calibrate", "--source", "synthetic", "--max-views", "12", "--out", str(path)]) == 0
+    assert main(["locate-table", "--source", "synthetic", "--calib", str(path)]) == 0
+    return path
+
+
+def test_calibrate_prints_per_view_and_overall_rms(tmp_path, capsys):
+    code, out, err = run_cli(capsys, "calibrate", "--source", "synthetic", "--max-views", "8",
+                             "--out", tmp_path / "c.yaml")
+    assert code == 0
+    assert out.count("synthetic-view-") == 8 and "RMS:" in out and "locate-table" in out
+    assert "looking for a 9x6 board" in err  # progress goes to stderr
+
+
+def test_detect_json_lines_carry_the_required_fields(calib_file, capsys):
+    code, out, _ = run_cli(capsys, "detect", "--source", "synthetic", "--color", "red", "--color", "blue",
+                           "--calib", calib_file, "--json", "--frames", "3")
+    assert code == 0
+    records = [json.loads(line) for line in out.splitlines()]
+    assert [r["frame"] for r in records] == [0, 1, 2]
+    for record in records:
+        for key in ("frame", "found", "pixel", "bbox", "area", "world"):
+            assert key in record
+        assert record["found"] and len(record["pixel"]) == 2 and len(record["bbox"]) == 4
+        truths = {t["color"]: t["world"] for t in record["truth"]}
+        for obj in record["objects"]:
+            assert np.hypot(*np.subtract(obj["world"], truths[obj["color"]])) < 2.0
+
+
+def test_detect_on_an_image_writes_an_annotated_copy(synthetic, calib_file, tmp_path, capsys):
+    frame, _ = synthetic.render([SceneObject("green", 30, -20, 15)])
+    image = tmp_path / "scene.png"
+    cv2.imwrite(str(image), frame)
+    annotated = tmp_path / "out.png"
+    code, out, _ = run_cli(capsys, "detect", "--source", image, "--color", "green", "--calib", calib_file,
+                           "--annotate", annotated)
+    assert code == 0 and "green at pixel" in out and "-> world" in out
+    assert cv2.imread(str(annotated)).shape == (480, 1280, 3)
+
+
+def test_detect_reports_not_found_and_exits_1(synthetic, tmp_path, capsys):
+    frame, _ = synthetic.render([SceneObject("green", 30, -20, 15)], specks=0)
+    image = tmp_path / "scene.png"
+    cv2.imwrite(str(image), frame)
+    code, out, _ = run_cli(capsys, "detect", "--source", image, "--color", "red", "--json")
+    record = json.loads(out)
+    assert code == 1 and record["found"] is False and record["world"] is None and record["reason"]
+
+
+def test_tune_finds_a_range_that_detect_can_use(synthetic, tmp_path, capsys):
+    obj = SceneObject("orange", -20, 60, 16)
+    frame, truth = synthetic.render([obj])
+    image = tmp_path / "scene.png"
+    cv2.imwrite(str(image), frame)
+    u, v = truth.objects[0]["pixel"]
+    code, out, _ = run_cli(capsys, "tune", "--source", image, "--at", f"{u:.0f},{v:.0f}", "--radius", "5")
+    assert code == 0
+    spec = out.splitlines()[0].split()[1]
+    code, out, _ = run_cli(capsys, "detect", "--source", image, "--color", spec, "--json")
+    record = json.loads(out)
+    assert code == 0 and np.hypot(record["pixel"][0] - u, record["pixel"][1] - v) < 1.0
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["detect", "--source", "synthetic", "--color", "red", "--calib", "/nonexistent/cam.yaml"],
+     "does not exist.*huepick calibrate"),
+    (["detect", "--source", "synthetic", "--color", "violet"], "unknown colour"),
+    (["detect", "--source", "no/such/file.mp4", "--color", "red"], "cannot open source"),
+    (["detect", "--source", "synthetic"], "no colour given"),
+    (["send", "--port", "/dev/does-not-exist", "{\"cmd\":\"status\"}"], "cannot open"),
+    (["send", "--port", "loop://", "x:1"], "not JSON"),
+    (["calibrate", "--source", "synthetic", "--board", "9by6", "--out", "x.yaml"], "COLUMNSxROWS"),
+])
+def test_errors_say_what_to_do_next(capsys, argv, words):
+    code, _, err = run_cli(capsys, *argv)
+    assert code == 2
+    assert __import__("re").search(words, err), err
+
+
+def test_locate_table_on_an_intrinsics_only_file_writes_the_pose(intrinsics, tmp_path, capsys):
+    path = tmp_path / "cam.yaml"
+    save_model(str(path), intrinsics.model)
+    code, out, _ = run_cli(capsys, "locate-table", "--source", "synthetic", "--calib", path,
+                           "--annotate", tmp_path / "axes.png")
+    assert code == 0 and "table view RMS" in out
+    assert "rotation_matrix" in path.read_text() and (tmp_path / "axes.png").exists()
+
+
+@pytest.fixture
+def firmware():
+    fw = PtyFirmware(FakeArm()).start()
+    yield fw
+    fw.close()
+
+
+def test_send_prints_the_reply_and_waits_for_arrival(firmware, capsys):
+    code, out, err = run_cli(capsys, "send", "--port", firmware.url, '{"x":120,"y":80}', "--wait")
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert code == 0 and lines[0]["ok"] is True and lines[-1]["event"] == "arrived"
+    assert "firmware:" in err
+
+
+def test_send_accepts_angle_bracket_framing_and_reports_refusals(firmware, capsys):
+    code, out, _ = run_cli(capsys, "send", "--port", firmware.url, '<"x":900,"y":0>')
+    assert code == 1 and json.loads(out)["error"] == "unreachable"
+
+
+def test_run_sends_a_still_object_to_the_arm(firmware, calib_file, capsys):
+    code, out, _ = run_cli(capsys, "run", "--source", "synthetic", "--port", firmware.url,
+                           "--calib", calib_file, "--color", "red", "--frames", "8", "--pick")
+    assert code == 0
+    records = [json.loads(line) for line in out.splitlines()]
+    sent = [r for r in records if "sent" in r]
+    assert len(sent) == 1 and sent[0]["sent"]["cmd"] == "pick" and sent[0]["reply"]["ok"]
+    assert any(r.get("event", {}).get("step") == "done" for r in records)
+    assert firmware.arm.received[-1]["cmd"] == "pick"
+
+
+def test_stillness_needs_consecutive_close_positions():
+    tracker = StillnessTracker(frames=3, tolerance=2.0)
+    assert tracker.update((0, 0)) is None and tracker.update((1, 0)) is None
+    assert np.allclose(tracker.update((0.5, 0)), (0.5, 0))
+    assert tracker.update((50, 0)) is None  # it moved: start again
+    assert tracker.update(None) is None and tracker.history == []
+
+
+def test_python_dash_m_runs_the_same_command_line():
+    package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=package_root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    result = subprocess.run([sys.executable, "-m", "huepick", "--help"], capture_output=True, text=True,
+                            timeout=60, env=env)
+    assert result.returncode == 0 and "locate-table" in result.stdout
