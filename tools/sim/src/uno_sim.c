@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "avr_eeprom.h"
 #include "avr_twi.h"
 #include "avr_uart.h"
 #include "cycle_marks.h"
@@ -48,6 +49,7 @@ typedef struct {
   const char *trace_path;
   const char *stats_path;
   const char *uart_log_path;
+  const char *eeprom_path;
   int use_pty;
   int pca_address;
   double pca_absent_after_ms;  // < 0: always present
@@ -277,6 +279,7 @@ static void usage(FILE *out) {
           "  --uart-log FILE      JSON lines {t_us, dir: rx|tx, line} of every UART line\n"
           "  --stats FILE         JSON lines at exit: cycle-mark regions, line_to_pulse, summary\n"
           "                       (default: regions to stderr when the firmware marked any)\n"
+          "  --eeprom FILE        keep the EEPROM in FILE (1024 bytes) from run to run\n"
           "  --pca-addr N         PCA9685 7-bit I2C address (default 0x40)\n"
           "  --pca-absent-after MS  the PCA9685 stops answering after MS simulated ms\n"
           "  --time-limit S       stop after S simulated seconds (exit 5)\n"
@@ -296,7 +299,7 @@ static void usage(FILE *out) {
 static int parse_options(int argc, char **argv, sim_options *opt) {
   static const struct option long_options[] = {
       {"pty", no_argument, 0, 'p'},          {"trace", required_argument, 0, 't'},
-      {"stats", required_argument, 0, 's'},  {"uart-log", required_argument, 0, 'u'},  {"pca-addr", required_argument, 0, 'a'},
+      {"eeprom", required_argument, 0, 'E'}, {"stats", required_argument, 0, 's'},  {"uart-log", required_argument, 0, 'u'},  {"pca-addr", required_argument, 0, 'a'},
       {"pca-absent-after", required_argument, 0, 'A'},
       {"time-limit", required_argument, 0, 'l'},
       {"idle-ms", required_argument, 0, 'i'}, {"no-wait-reply", no_argument, 0, 'n'},
@@ -316,6 +319,7 @@ static int parse_options(int argc, char **argv, sim_options *opt) {
       case 't': opt->trace_path = optarg; break;
       case 's': opt->stats_path = optarg; break;
       case 'u': opt->uart_log_path = optarg; break;
+      case 'E': opt->eeprom_path = optarg; break;
       case 'a':
         opt->pca_address = (int)strtol(optarg, &end, 0);
         if (*end || opt->pca_address < 1 || opt->pca_address > 0x7F) return -1;
@@ -389,6 +393,38 @@ static void wire_peripherals(simulator *sim) {
 
   marks_attach(&sim->marks, avr);
   restart_uart_feed(sim);
+}
+
+// ---- EEPROM persistence ---------------------------------------------------------
+
+#define EEPROM_BYTES_328P 1024
+
+// A saved image survives the run like a real chip's EEPROM; without one it starts erased.
+static int load_eeprom(simulator *sim) {
+  FILE *file = fopen(sim->opt.eeprom_path, "rb");
+  if (!file) return errno == ENOENT ? 0 : -1;
+  uint8_t image[EEPROM_BYTES_328P];
+  size_t got = fread(image, 1, sizeof image, file);
+  fclose(file);
+  if (got != sizeof image) return -1;
+  avr_eeprom_desc_t desc = {.ee = image, .offset = 0, .size = sizeof image};
+  avr_ioctl(sim->avr, AVR_IOCTL_EEPROM_SET, &desc);  // its return value is unreliable in 1.6: verify
+  uint8_t check[EEPROM_BYTES_328P];
+  avr_eeprom_desc_t readback = {.ee = check, .offset = 0, .size = sizeof check};
+  avr_ioctl(sim->avr, AVR_IOCTL_EEPROM_GET, &readback);
+  return memcmp(readback.ee, image, sizeof image) == 0 ? 0 : -1;
+}
+
+static void save_eeprom(simulator *sim) {
+  uint8_t image[EEPROM_BYTES_328P];
+  avr_eeprom_desc_t desc = {.ee = image, .offset = 0, .size = sizeof image};
+  avr_ioctl(sim->avr, AVR_IOCTL_EEPROM_GET, &desc);  // simavr 1.6 copies, then reports -1 anyway
+  char temporary[4096];
+  snprintf(temporary, sizeof temporary, "%s.tmp", sim->opt.eeprom_path);
+  FILE *file = fopen(temporary, "wb");
+  if (!file || fwrite(desc.ee, 1, sizeof image, file) != sizeof image || fclose(file) != 0 ||
+      rename(temporary, sim->opt.eeprom_path) != 0)
+    fprintf(stderr, "uno-sim: cannot save EEPROM to '%s'\n", sim->opt.eeprom_path);
 }
 
 // ---- run --------------------------------------------------------------------
@@ -552,6 +588,10 @@ int main(int argc, char **argv) {
 
   if (load_firmware(&sim) != 0) return EXIT_ELF;
 
+  if (sim.opt.eeprom_path && load_eeprom(&sim) != 0) {
+    fprintf(stderr, "uno-sim: '%s' is not a 1024-byte EEPROM image\n", sim.opt.eeprom_path);
+    return EXIT_IO;
+  }
   if (sim.opt.trace_path) {
     sim.trace = fopen(sim.opt.trace_path, "w");
     if (!sim.trace) {
@@ -586,6 +626,7 @@ int main(int argc, char **argv) {
   int code = run(&sim);
 
   serial_close(&sim.link);
+  if (sim.opt.eeprom_path) save_eeprom(&sim);
   write_stats(&sim, code);
   int static_end = RAMSTART_328P + sim.firmware.datasize + sim.firmware.bsssize;
   if (sim.min_sp + 1 < static_end)

@@ -381,3 +381,18 @@ def test_demo_flow_over_a_pty_with_the_wrapper(firmware_elf, tmp_path):
     finally:
         process.send_signal(signal.SIGTERM)
         assert process.wait(timeout=10) == 128 + signal.SIGTERM
+
+
+def test_saved_settings_survive_a_restart_with_an_eeprom_file(start_sim, firmware_elf, tmp_path):
+    image = tmp_path / "eeprom.bin"
+    sim = start_sim(firmware_elf, "--eeprom", str(image), name="first")
+    assert sim.next_line()["settings"] == "defaults"
+    assert sim.reply_to({"cmd": "set", "L1": 111})[0]["ok"] is True
+    wait_idle(sim)
+    assert sim.reply_to({"cmd": "save"})[0]["ok"] is True
+    assert sim.close() == 0
+    assert image.stat().st_size == 1024
+    sim = start_sim(firmware_elf, "--eeprom", str(image), name="second")
+    assert sim.next_line()["settings"] == "eeprom"
+    assert sim.reply_to({"cmd": "get", "key": "L1"})[0] == {"ok": True, "L1": 111}
+    assert sim.close() == 0
