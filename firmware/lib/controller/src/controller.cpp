@@ -18,6 +18,9 @@ static uint8_t pwm_address;
 static uint8_t pwm_fault;
 static uint8_t fault_frames;
 static uint8_t move_pending;  // a move or home awaits its arrived event
+// The eased start changes the first frame's pulse by less than one count; the frame
+// after a motion command still writes the registers, so the start is seen at once.
+static uint8_t write_next_frame;
 static uint8_t move_has_id, pick_has_id;
 static int32_t move_id, pick_id;
 static const char *error_why;  // flash string added to the next error reply
@@ -115,6 +118,11 @@ static void write_pulses(void) {
 
 static void rewrite_all_channels(void) { memset(written, 0, sizeof(written)); }
 
+static void start_motion(const float axes[MOTION_AXES]) {
+  motion_move_to(axes, move_speed(), move_accel());
+  write_next_frame = 1;
+}
+
 static bool start_pwm(void) {
   pwm_address = (uint8_t)settings_get(SETTING_PCA_ADDR);
   rewrite_all_channels();
@@ -185,6 +193,7 @@ static proto_status command_move(const proto_request *request) {
   float speed = move_speed();
   if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
   motion_move_to(axes, speed, move_accel());
+  write_next_frame = 1;
   move_pending = 1;
   move_has_id = request->has_id;
   move_id = request->id;
@@ -208,6 +217,7 @@ static proto_status command_pick(const proto_request *request) {
   kin_status status = pick_start(&config, request->x, request->y, z);
   if (status != KIN_OK) return unreachable(status);
   move_pending = 0;  // a move under way is taken over by the pick
+  write_next_frame = 1;
   pick_has_id = request->has_id;
   pick_id = request->id;
   reply_ok(request);
@@ -220,7 +230,7 @@ static proto_status command_grip(const proto_request *request) {
   float axes[MOTION_AXES];
   motion_target(axes);
   axes[5] = settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  motion_move_to(axes, move_speed(), move_accel());
+  start_motion(axes);
   reply_ok(request);
   return PROTO_OK;
 }
@@ -231,7 +241,7 @@ static proto_status command_home(const proto_request *request) {
   float axes[MOTION_AXES];
   motion_target(axes);
   home_axes(axes, axes[5]);
-  motion_move_to(axes, move_speed(), move_accel());
+  start_motion(axes);
   move_pending = 1;
   move_has_id = request->has_id;
   move_id = request->id;
@@ -309,9 +319,13 @@ static proto_status command_get(const proto_request *request, const char *line) 
 static void settings_changed(bool was_open) {
   float axes[MOTION_AXES];
   motion_target(axes);
-  axes[4] = settings_get(SETTING_ROLL);
-  axes[5] = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  motion_move_to(axes, move_speed(), move_accel());
+  float roll = settings_get(SETTING_ROLL);
+  float grip = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
+  if (axes[4] != roll || axes[5] != grip) {
+    axes[4] = roll;
+    axes[5] = grip;
+    start_motion(axes);
+  }
   rewrite_all_channels();
 }
 
@@ -422,6 +436,10 @@ void controller_tick(void) {
   }
   bool arrived = motion_tick();
   compute_pulses();
+  if (write_next_frame) {
+    write_next_frame = 0;
+    rewrite_all_channels();
+  }
   if (pwm_fault) {
     retry_pwm();
   } else {
@@ -447,7 +465,7 @@ void controller_init(const controller_io *new_io) {
   report_init(io.output);
   proto_framer_init(&framer);
   pick_abort();
-  move_pending = move_has_id = pick_has_id = 0;
+  move_pending = move_has_id = pick_has_id = write_next_frame = 0;
   move_id = pick_id = 0;
   pwm_fault = 0;
   fault_frames = 0;

@@ -1,6 +1,17 @@
 #include "protocol.h"
 
-#include <jsmn.h>  // the only translation unit that includes it (JSMN_STATIC)
+// The only translation unit that includes jsmn.h (JSMN_STATIC). It comes from
+// PlatformIO's lib_deps or Debian's libjsmn-dev; the CMake AVR compile check has no
+// include path for it, so there Debian's copy is taken by its path.
+#if defined(__has_include)
+#if __has_include(<jsmn.h>)
+#include <jsmn.h>
+#else
+#include "/usr/include/jsmn.h"
+#endif
+#else
+#include <jsmn.h>
+#endif
 #include <math.h>
 #include <string.h>
 

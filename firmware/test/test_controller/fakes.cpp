@@ -1,0 +1,53 @@
+#include "fakes.h"
+
+#include <cstring>
+
+fake_world world;
+
+namespace {
+void serial_put(char c) { world.serial_out.push_back(c); }
+uint8_t eeprom_read(uint16_t address) { return world.eeprom[address % sizeof(world.eeprom)]; }
+void eeprom_write(uint16_t address, uint8_t value) { world.eeprom[address % sizeof(world.eeprom)] = value; }
+
+uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) {
+  world.i2c_transactions++;
+  if (!world.i2c_present) return 5;  // Wire's timeout code
+  if (address != 0x40 && address != 0x41) return 2;  // NACK on the address
+  if (length == 5 && bytes[0] >= 0x06 && bytes[0] < 0x46) {
+    world.channel_counts[(bytes[0] - 0x06) / 4] = (uint16_t)(bytes[3] | bytes[4] << 8);
+    world.channel_writes++;
+  }
+  return 0;
+}
+void wait_us(uint16_t) {}
+}  // namespace
+
+void fake_world::reset() {
+  serial_out.clear();
+  memset(eeprom, 0xFF, sizeof(eeprom));
+  i2c_present = true;
+  i2c_transactions = 0;
+  channel_counts.clear();
+  channel_writes = 0;
+}
+
+controller_io fake_world::io() const {
+  controller_io io;
+  io.output = serial_put;
+  io.storage.read = eeprom_read;
+  io.storage.write = eeprom_write;
+  io.bus.write = i2c_write;
+  io.bus.wait_us = wait_us;
+  return io;
+}
+
+std::vector<std::string> fake_world::take_lines() {
+  std::vector<std::string> lines;
+  size_t start = 0, end;
+  while ((end = serial_out.find('\n', start)) != std::string::npos) {
+    lines.push_back(serial_out.substr(start, end - start));
+    start = end + 1;
+  }
+  serial_out.erase(0, start);
+  return lines;
+}

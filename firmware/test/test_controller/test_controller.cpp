@@ -1,0 +1,313 @@
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "controller.h"
+#include "fakes.h"
+
+namespace {
+
+bool has(const std::string &line, const std::string &part) { return line.find(part) != std::string::npos; }
+bool is_reply(const std::string &line) { return line.rfind("{\"ok\":", 0) == 0; }
+bool is_event(const std::string &line) { return line.rfind("{\"event\":", 0) == 0; }
+
+class Controller : public ::testing::Test {
+ protected:
+  void SetUp() override { boot(true); }
+
+  void boot(bool fresh) {
+    if (fresh) world.reset();
+    controller_io io = world.io();
+    controller_init(&io);
+    boot_lines = world.take_lines();
+  }
+
+  // Sends one line and returns what came back at once (before any frame).
+  std::vector<std::string> send(const std::string &line) {
+    for (char c : line) controller_receive((uint8_t)c);
+    controller_receive('\n');
+    return world.take_lines();
+  }
+
+  std::string reply(const std::string &line) {
+    std::vector<std::string> lines = send(line);
+    EXPECT_EQ(lines.size(), 1u) << line;
+    return lines.empty() ? "" : lines[0];
+  }
+
+  std::vector<std::string> frames(int count) {
+    for (int i = 0; i < count; i++) controller_tick();
+    return world.take_lines();
+  }
+
+  std::vector<uint16_t> pulses() {
+    std::vector<uint16_t> p(SETTINGS_SERVOS);
+    controller_pulses(p.data());
+    return p;
+  }
+
+  std::vector<std::string> boot_lines;
+};
+
+}  // namespace
+
+TEST_F(Controller, BootBannerAndHomePulsesOnce) {
+  ASSERT_EQ(boot_lines.size(), 1u);
+  EXPECT_EQ(boot_lines[0],
+            "{\"event\":\"boot\",\"fw\":\"huepick\",\"version\":\"0.1.0\",\"settings\":\"defaults\",\"why\":\"blank\"}");
+  // Home: base 0, shoulder 0, elbow 60, wrist 60, roll 0, gripper open (60).
+  EXPECT_EQ(pulses(), (std::vector<uint16_t>{1500, 1500, 2167, 833, 1500, 2167}));
+  EXPECT_EQ(world.channel_writes, 6);
+  EXPECT_EQ(world.channel_counts[2], 444);  // 2167 µs / 4.88
+  frames(50);
+  EXPECT_EQ(world.channel_writes, 6);  // an idle arm writes nothing more
+}
+
+TEST_F(Controller, MoveRepliesAtOnceAndMovesOnTheNextFrame) {
+  std::string r = reply("{\"x\":120,\"y\":80,\"id\":5}");
+  EXPECT_TRUE(has(r, "{\"ok\":true,\"id\":5,\"angles\":[")) << r;
+  EXPECT_TRUE(has(r, "\"pitch\":")) << r;
+  int before = world.channel_writes;
+  frames(1);
+  EXPECT_GT(world.channel_writes, before);  // the first new pulse, on the first frame
+  std::vector<std::string> events = frames(500);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_TRUE(has(events[0], "{\"event\":\"arrived\",\"id\":5,\"angles\":[")) << events[0];
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"state\":\"idle\""));
+}
+
+TEST_F(Controller, ArrivedAnglesMatchTheReply) {
+  std::string r = reply("<\"x\":150,\"y\":-40,\"z\":30>");
+  std::string angles = r.substr(r.find("\"angles\""), r.find(']') - r.find("\"angles\"") + 1);
+  std::vector<std::string> events = frames(500);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_TRUE(has(events[0], angles)) << events[0] << " vs " << angles;
+}
+
+TEST_F(Controller, EveryLineGetsExactlyOneReply) {
+  const char *lines[] = {
+      "{\"x\":120,\"y\":80}", "", "garbage", "{\"cmd\":\"nope\"}", "{\"x\":1}", "{\"x\":900,\"y\":0}",
+      "<\"cmd\":\"status\">", "{\"cmd\":\"get\"}", "{\"cmd\":\"get\",\"key\":\"L1\"}",
+      "{\"cmd\":\"set\",\"L1\":100}", "{\"cmd\":\"grip\",\"open\":false}", "{\"cmd\":\"home\"}",
+      "{\"cmd\":\"stop\"}", "{\"cmd\":\"save\"}", "{\"cmd\":\"defaults\"}", "{\"cmd\":\"pick\",\"x\":120,\"y\":80}",
+      "{\"cmd\":\"stop\",\"id\":9}", "\r", "{\"x\":NaN,\"y\":1}", "{\"x\":1e999,\"y\":1}"};
+  for (const char *line : lines) {
+    std::vector<std::string> out = send(line);
+    int replies = 0;
+    for (const std::string &l : out) {
+      if (is_reply(l)) replies++;
+      else EXPECT_TRUE(is_event(l) && !has(l, "\"ok\"")) << l;
+    }
+    EXPECT_EQ(replies, 1) << line;
+    frames(3);
+  }
+}
+
+TEST_F(Controller, BadInputChangesNothing) {
+  frames(5);
+  std::vector<uint16_t> before = pulses();
+  int writes = world.channel_writes;
+  const char *bad[] = {"{\"x\":120", "{\"x\":120,\"y\":80,\"w\":1}", "{\"x\":120,\"y\":\"80\"}",
+                       "{\"x\":1e40,\"y\":0}", "{\"x\":2000,\"y\":0}", "{\"x\":120,\"y\":80,\"z\":-20}",
+                       "{\"cmd\":\"set\",\"L1\":100,\"bogus\":1}", "{\"cmd\":\"set\",\"L1\":-5}",
+                       "{\"cmd\":\"grip\",\"open\":2}", "{\"cmd\":\"pick\",\"x\":900,\"y\":0}", "[]", "}{"};
+  for (const char *line : bad) {
+    std::string r = reply(line);
+    EXPECT_TRUE(has(r, "{\"ok\":false,\"error\":\"")) << line << " -> " << r;
+    frames(5);
+  }
+  EXPECT_EQ(pulses(), before);
+  EXPECT_EQ(world.channel_writes, writes);
+  EXPECT_TRUE(has(reply("{\"cmd\":\"get\",\"key\":\"L1\"}"), "\"L1\":105"));
+}
+
+TEST_F(Controller, UnreachableSaysWhy) {
+  EXPECT_EQ(reply("{\"x\":900,\"y\":0,\"id\":3}"), "{\"ok\":false,\"id\":3,\"error\":\"unreachable\",\"why\":\"too_far\"}");
+  EXPECT_TRUE(has(reply("{\"x\":120,\"y\":80,\"z\":-10}"), "\"why\":\"below_table\""));
+}
+
+TEST_F(Controller, OverlongLineIsAnsweredOnceAndTheNextLineWorks) {
+  std::string longline = "{\"x\":" + std::string(300, '1') + ",\"y\":1}";
+  EXPECT_EQ(reply(longline), "{\"ok\":false,\"error\":\"line_too_long\"}");
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"ok\":true"));
+}
+
+TEST_F(Controller, GarbageBurstsGetOneReplyPerLine) {
+  std::mt19937 random(99);
+  for (int burst = 0; burst < 200; burst++) {
+    int newlines = 0;
+    int length = random() % 400;
+    for (int i = 0; i < length; i++) {
+      uint8_t byte = (uint8_t)(random() % 256);
+      if (random() % 40 == 0) byte = '\n';
+      if (byte == '\n') newlines++;
+      controller_receive(byte);
+      if (i % 50 == 0) controller_tick();
+    }
+    controller_receive('\n');
+    newlines++;
+    int replies = 0;
+    for (const std::string &l : world.take_lines()) replies += is_reply(l) ? 1 : 0;
+    ASSERT_EQ(replies, newlines) << burst;
+  }
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"ok\":true"));
+}
+
+TEST_F(Controller, StatusReportsStateAnglesPulsesGrip) {
+  std::string r = reply("{\"cmd\":\"status\",\"id\":1}");
+  EXPECT_EQ(r, "{\"ok\":true,\"id\":1,\"state\":\"idle\",\"angles\":[0.0,0.0,60.0,60.0],"
+               "\"pulses\":[1500,1500,2167,833,1500,2167],\"grip\":\"open\"}");
+  reply("{\"cmd\":\"grip\",\"open\":false}");
+  frames(2);
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"state\":\"moving\""));
+  frames(300);
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"pulses\":[1500,1500,2167,833,1500,1500],\"grip\":\"closed\""));
+}
+
+TEST_F(Controller, RetargetDuringAMoveOnlyReportsTheLastArrival) {
+  reply("{\"x\":120,\"y\":80,\"id\":1}");
+  frames(10);
+  reply("{\"x\":150,\"y\":-50,\"id\":2}");
+  std::vector<std::string> events = frames(600);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_TRUE(has(events[0], "\"id\":2")) << events[0];
+}
+
+TEST_F(Controller, BusyRules) {
+  reply("{\"x\":120,\"y\":80}");
+  frames(2);
+  EXPECT_TRUE(has(reply("{\"cmd\":\"set\",\"L1\":100}"), "\"error\":\"busy\""));
+  EXPECT_TRUE(has(reply("{\"cmd\":\"save\"}"), "\"error\":\"busy\""));
+  EXPECT_TRUE(has(reply("{\"cmd\":\"defaults\"}"), "\"error\":\"busy\""));
+  EXPECT_TRUE(has(reply("{\"cmd\":\"get\",\"key\":\"L1\"}"), "\"ok\":true"));
+  frames(600);
+  EXPECT_TRUE(has(reply("{\"cmd\":\"pick\",\"x\":120,\"y\":80,\"id\":4}"), "{\"ok\":true,\"id\":4}"));
+  frames(2);
+  for (const char *line : {"{\"x\":120,\"y\":80}", "{\"cmd\":\"pick\",\"x\":120,\"y\":80}", "{\"cmd\":\"home\"}",
+                           "{\"cmd\":\"grip\",\"open\":true}", "{\"cmd\":\"set\",\"L1\":100}",
+                           "{\"cmd\":\"defaults\"}", "{\"cmd\":\"save\"}"}) {
+    EXPECT_TRUE(has(reply(line), "\"error\":\"busy\"")) << line;
+  }
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"state\":\"picking\""));
+  EXPECT_TRUE(has(reply("{\"cmd\":\"get\"}"), "\"ok\":true"));
+}
+
+TEST_F(Controller, PickReportsEveryStepWithItsId) {
+  EXPECT_EQ(reply("{\"cmd\":\"pick\",\"x\":120,\"y\":80,\"id\":8}"), "{\"ok\":true,\"id\":8}");
+  std::vector<std::string> events = frames(3000);
+  std::vector<std::string> expected;
+  for (const char *step : {"open", "hover", "descend", "close", "lift", "carry", "lower", "release", "raise",
+                           "home", "done"}) {
+    expected.push_back(std::string("{\"event\":\"pick\",\"step\":\"") + step + "\",\"id\":8}");
+  }
+  EXPECT_EQ(events, expected);
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"state\":\"idle\""));
+}
+
+TEST_F(Controller, UnreachablePickIsRefusedBeforeAnythingMoves) {
+  reply("{\"cmd\":\"set\",\"plate_x\":900}");
+  frames(100);
+  int writes = world.channel_writes;
+  EXPECT_TRUE(has(reply("{\"cmd\":\"pick\",\"x\":120,\"y\":80}"), "\"error\":\"unreachable\""));
+  EXPECT_TRUE(frames(100).empty());
+  EXPECT_EQ(world.channel_writes, writes);
+}
+
+TEST_F(Controller, StopHaltsAPickAtOnce) {
+  reply("{\"cmd\":\"pick\",\"x\":120,\"y\":80,\"id\":6}");
+  frames(60);
+  std::vector<std::string> out = send("{\"cmd\":\"stop\",\"id\":7}");
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_TRUE(has(out[0], "{\"ok\":true,\"id\":7,\"angles\":[")) << out[0];
+  EXPECT_EQ(out[1], "{\"event\":\"stopped\",\"id\":6}");
+  std::vector<uint16_t> held = pulses();
+  int writes = world.channel_writes;
+  EXPECT_TRUE(frames(200).empty());
+  EXPECT_EQ(pulses(), held);
+  EXPECT_EQ(world.channel_writes, writes);
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"state\":\"idle\""));
+}
+
+TEST_F(Controller, StopHaltsAMoveAndIdleStopHasNoEvent) {
+  reply("{\"x\":120,\"y\":80,\"id\":2}");
+  frames(10);
+  std::vector<std::string> out = send("{\"cmd\":\"stop\"}");
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[1], "{\"event\":\"stopped\",\"id\":2}");
+  EXPECT_TRUE(frames(100).empty());  // no arrived for a halted move
+  EXPECT_EQ(send("{\"cmd\":\"stop\"}").size(), 1u);
+}
+
+TEST_F(Controller, SetGetSaveAndReboot) {
+  EXPECT_EQ(reply("{\"cmd\":\"set\",\"L1\":110.5,\"arm_x\":-40,\"id\":2}"), "{\"ok\":true,\"id\":2}");
+  EXPECT_EQ(reply("{\"cmd\":\"get\",\"key\":\"L1\"}"), "{\"ok\":true,\"L1\":110.5}");
+  EXPECT_EQ(reply("{\"cmd\":\"get\",\"key\":\"shoulder_us_deg\"}"), "{\"ok\":true,\"shoulder_us_deg\":-11.11}");
+  EXPECT_EQ(reply("{\"cmd\":\"get\",\"key\":\"nope\"}"), "{\"ok\":false,\"error\":\"unknown_key\"}");
+  std::string all = reply("{\"cmd\":\"get\"}");
+  for (const char *key : {"\"L1\":110.5", "\"L2\":98", "\"L3\":150", "\"base_h\":70", "\"arm_x\":-40",
+                          "\"arm_y\":0", "\"arm_yaw\":0", "\"pca_addr\":64", "\"grip_ch\":5"}) {
+    EXPECT_TRUE(has(all, key)) << key;
+  }
+  EXPECT_EQ(reply("{\"cmd\":\"save\"}"), "{\"ok\":true}");
+  boot(false);
+  ASSERT_EQ(boot_lines.size(), 1u);
+  EXPECT_TRUE(has(boot_lines[0], "\"settings\":\"eeprom\"}")) << boot_lines[0];
+  EXPECT_EQ(reply("{\"cmd\":\"get\",\"key\":\"arm_x\"}"), "{\"ok\":true,\"arm_x\":-40}");
+  EXPECT_EQ(reply("{\"cmd\":\"defaults\"}"), "{\"ok\":true}");
+  EXPECT_EQ(reply("{\"cmd\":\"get\",\"key\":\"arm_x\"}"), "{\"ok\":true,\"arm_x\":0}");
+  world.eeprom[20] ^= 0x10;
+  boot(false);
+  EXPECT_TRUE(has(boot_lines[0], "\"settings\":\"defaults\",\"why\":\"bad_crc\"")) << boot_lines[0];
+}
+
+TEST_F(Controller, SetOfUnknownKeyAppliesNothing) {
+  EXPECT_EQ(reply("{\"cmd\":\"set\",\"L1\":120,\"L9\":1}"), "{\"ok\":false,\"error\":\"unknown_key\"}");
+  EXPECT_EQ(reply("{\"cmd\":\"set\",\"L1\":120,\"L2\":1000}"), "{\"ok\":false,\"error\":\"bad_value\"}");
+  EXPECT_EQ(reply("{\"cmd\":\"get\",\"key\":\"L1\"}"), "{\"ok\":true,\"L1\":105}");
+}
+
+TEST_F(Controller, CalibrationChangesTheWrittenPulseButNeverLeavesTheRange) {
+  reply("{\"cmd\":\"set\",\"elbow_max\":2000}");
+  frames(2);
+  EXPECT_EQ(pulses()[2], 2000);  // home elbow 60 deg is 2167 µs, clamped
+  EXPECT_EQ(world.channel_counts[2], 410);
+}
+
+TEST_F(Controller, MissingBoardGivesAFaultEventAndRecovers) {
+  world.reset();
+  world.i2c_present = false;
+  controller_io io = world.io();
+  controller_init(&io);
+  std::vector<std::string> lines = world.take_lines();
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[1], "{\"event\":\"fault\",\"error\":\"pwm_i2c\"}");
+  EXPECT_TRUE(controller_pwm_fault());
+  EXPECT_EQ(reply("{\"x\":120,\"y\":80}"), "{\"ok\":false,\"error\":\"pwm_fault\"}");
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"ok\":true"));
+  world.i2c_present = true;
+  frames(CONTROLLER_FAULT_RETRY_FRAMES + 1);
+  EXPECT_FALSE(controller_pwm_fault());
+  EXPECT_EQ(world.channel_counts.size(), 6u);  // all channels written again
+  EXPECT_TRUE(has(reply("{\"x\":120,\"y\":80}"), "\"ok\":true"));
+}
+
+TEST_F(Controller, BoardLostMidMoveStopsTheArmWithOneFaultEvent) {
+  reply("{\"x\":120,\"y\":80}");
+  frames(5);
+  world.i2c_present = false;
+  std::vector<std::string> events = frames(20);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0], "{\"event\":\"fault\",\"error\":\"pwm_i2c\"}");
+  EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"state\":\"idle\""));
+}
+
+TEST_F(Controller, WrongBoardAddressFaults) {
+  reply("{\"cmd\":\"set\",\"pca_addr\":66}");
+  reply("{\"cmd\":\"save\"}");
+  boot(false);
+  frames(1);
+  EXPECT_TRUE(controller_pwm_fault());
+}
