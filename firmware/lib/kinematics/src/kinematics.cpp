@@ -350,6 +350,8 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     return kin_finish(geometry, target, orientation[0].base, joint_deg, problem.iterations, result);
   }
   result->iterations = problem.iterations;
-  result->status = kin_classify_failure(geometry, target, orientation[0].reach, problem.came_close);
+  // One local search proves nothing about the joint limits: only the workspace bounds are certain.
+  status = kin_classify_failure(geometry, target, orientation[0].reach, problem.came_close);
+  result->status = status == KIN_JOINT_LIMITS ? KIN_NOT_CONVERGED : status;
   return result->status;
 }

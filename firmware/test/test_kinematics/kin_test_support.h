@@ -1,0 +1,67 @@
+// Helpers shared by the kinematics suites: seeded sampling of poses within limits.
+#ifndef HUEPICK_KIN_TEST_SUPPORT_H
+#define HUEPICK_KIN_TEST_SUPPORT_H
+
+#include <math.h>
+#include <stdint.h>
+
+#include "kinematics.h"
+
+struct KinRandom {
+  uint64_t state;
+  explicit KinRandom(uint64_t seed) : state(seed ? seed : 1) {}
+  double uniform(double low, double high)
+  {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return low + (high - low) * ((state >> 11) * (1.0 / 9007199254740992.0));
+  }
+};
+
+inline kin_geometry default_geometry()
+{
+  kin_geometry g;
+  kin_default_geometry(&g);
+  return g;
+}
+
+inline kin_pose random_pose(const kin_geometry &g, KinRandom &random)
+{
+  kin_pose pose;
+  pose.base = (float)random.uniform(g.base_min, g.base_max);
+  for (int j = 0; j < KIN_JOINTS; ++j) pose.joint[j] = (float)random.uniform(g.joint_min[j], g.joint_max[j]);
+  return pose;
+}
+
+inline kin_target target_at(float x, float y, float z)
+{
+  kin_target t;
+  t.x = x;
+  t.y = y;
+  t.z = z;
+  t.pitch = 0;
+  t.has_pitch = 0;
+  return t;
+}
+
+inline kin_target target_of(const kin_geometry &g, const kin_pose &pose)
+{
+  kin_target t = target_at(0, 0, 0);
+  kin_world_fk(&g, &pose, &t.x, &t.y, &t.z);
+  return t;
+}
+
+inline double tip_error(const kin_geometry &g, const kin_target &t, const kin_pose &pose)
+{
+  float x, y, z;
+  kin_world_fk(&g, &pose, &x, &y, &z);
+  return sqrt((x - t.x) * (x - t.x) + (y - t.y) * (y - t.y) + (z - t.z) * (z - t.z));
+}
+
+inline double pose_pitch(const kin_pose &pose) { return pose.joint[0] + pose.joint[1] + pose.joint[2] - 90.0; }
+
+// Difference of two angles in degrees, folded into [0, 180].
+inline double angle_apart(double a, double b) { return fabs(remainder(a - b, 360.0)); }
+
+#endif
