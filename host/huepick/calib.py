@@ -40,6 +40,10 @@ SUBPIX_WINDOW = (11, 11)
 SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 40, 0.001)
 FIND_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
 FILE_FORMAT_VERSION = 1
+# k3 is left at 0 by default: with it free, a few views that miss the image
+# corners let the r^6 term run away there (up to 6 mm table error measured with
+# 15 noisy views in tools/bench-host, against 1.9 mm with k3 fixed).
+DEFAULT_CALIBRATION_FLAGS = cv2.CALIB_FIX_K3
 
 
 class CalibrationError(RuntimeError):
@@ -145,7 +149,7 @@ def view_errors(model: CameraModel, board: Board, views: Sequence[BoardView], rv
 
 def calibrate_intrinsics(views: Sequence[BoardView], board: Board, image_size: Tuple[int, int],
                          min_views: int = MIN_VIEWS, max_rms: float = MAX_RMS,
-                         flags: int = 0) -> IntrinsicResult:
+                         flags: int = DEFAULT_CALIBRATION_FLAGS) -> IntrinsicResult:
     """Camera matrix and distortion from ``views``; refuses too few views or a high RMS.
 
     ``flags`` are ``cv2.calibrateCamera`` flags, e.g. ``cv2.CALIB_FIX_K3``.

@@ -95,7 +95,7 @@ def cmd_calibrate(args) -> int:
     progress(f"looking for a {board.describe()} board ({board.square:g} mm squares) in {args.source}")
     views, size = collect_views(frames, board, max_views=args.max_views,
                                 min_motion=args.min_motion if live else 0.0, progress=progress)
-    flags = cv2.CALIB_FIX_K3 if args.fix_k3 else 0
+    flags = 0 if args.free_k3 else cv2.CALIB_FIX_K3
     result = calibrate_intrinsics(views, board, size, min_views=args.min_views, max_rms=args.max_rms,
                                   flags=flags)
     print("view RMS reprojection error (px):")
@@ -205,7 +205,7 @@ def locate(detections, projector: Optional[TableProjector], height: float) -> Li
         record = detection.to_dict()
         if detection.found and projector is not None:
             try:
-                record["world"] = [round(c, 2) for c in projector.pixel_to_world(*detection.pixel, height)]
+                record["world"] = [round(c, 2) for c in projector.locate(detection, height)]
             except ProjectionError as error:
                 record["world"] = None
                 record["world_error"] = str(error)
@@ -440,7 +440,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-rms", type=float, default=1.0, help="refuse above this RMS, px")
     p.add_argument("--min-motion", type=float, default=20.0,
                    help="video/camera: skip frames whose corners moved less than this, px")
-    p.add_argument("--fix-k3", action="store_true", help="keep k3 = 0 (ordinary, non-wide lenses)")
+    p.add_argument("--free-k3", action="store_true",
+                   help="also estimate k3 (wide-angle lenses); by default k3 = 0, which keeps "
+                        "the image corners from being wildly extrapolated")
     p.set_defaults(func=cmd_calibrate)
 
     p = commands.add_parser("locate-table", help="the table pose from the board lying on it")

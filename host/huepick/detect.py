@@ -48,6 +48,7 @@ class Detection:
     area: float = 0.0
     contour: Optional[np.ndarray] = field(default=None, repr=False)
     reason: str = ""
+    center: str = CENTER_CENTROID                       # how ``pixel`` was chosen
 
     def to_dict(self) -> dict:
         if not self.found:
@@ -94,7 +95,7 @@ def measure_contour(contour: np.ndarray, color: str, center: str) -> Detection:
         color=color, found=True,
         pixel=centroid if center == CENTER_CENTROID else bbox_center,
         centroid=centroid, bbox_center=bbox_center, bbox=(x, y, w, h),
-        area=float(max(moments["m00"], 0.0)), contour=contour,
+        area=float(max(moments["m00"], 0.0)), contour=contour, center=center,
     )
 
 

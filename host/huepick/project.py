@@ -16,9 +16,11 @@ from __future__ import annotations
 
 from typing import Dict, Tuple
 
+import cv2
 import numpy as np
 
 from .camera import CameraModel, undistort_normalized
+from .detect import CENTER_CENTROID
 
 
 class ProjectionError(ValueError):
@@ -79,6 +81,40 @@ class TableProjector:
             raise ProjectionError(f"pixel ({u:.1f}, {v:.1f}) looks above the horizon: its ray meets "
                                   f"the plane z = {height:g} mm behind the camera")
         return float(world[0, 0]), float(world[0, 1])
+
+    def contour_centroid(self, contour: np.ndarray, height: float = 0.0) -> Tuple[float, float]:
+        """Centroid on the plane z = ``height`` of an object outline given in pixels.
+
+        The outline is projected onto the plane point by point and its centroid
+        taken there. Perspective and lens distortion move the centroid of the
+        image of a shape away from the image of its centroid (by ~0.2 mm for a
+        30 mm token here); the centroid of the projected outline has no such
+        bias for flat objects.
+        """
+        points = np.asarray(contour, dtype=np.float64).reshape(-1, 2)
+        world, valid = self.pixels_to_world(points, height)
+        if not valid.all():
+            raise ProjectionError("the object's outline reaches past the table's horizon or the image")
+        moments = cv2.moments(world.astype(np.float32).reshape(-1, 1, 2))
+        if len(points) < 3 or moments["m00"] <= 0:
+            raise ProjectionError("the object's outline encloses no area")
+        return moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
+
+    def locate(self, detection, height: float = 0.0) -> Tuple[float, float]:
+        """World (X, Y) of a ``detect.Detection``.
+
+        With the default centroid centre this is the centroid of the outline
+        projected onto the table (``contour_centroid``); with the paper's
+        bounding-box centre it is that pixel projected (``pixel_to_world``).
+        """
+        if not detection.found:
+            raise ProjectionError(f"{detection.color} was not found: {detection.reason}")
+        if detection.center == CENTER_CENTROID and detection.contour is not None and len(detection.contour) >= 3:
+            try:
+                return self.contour_centroid(detection.contour, height)
+            except ProjectionError:
+                pass  # a degenerate outline: its centre pixel is still meaningful
+        return self.pixel_to_world(*detection.pixel, height)
 
     def world_to_pixel(self, x: float, y: float, z: float = 0.0) -> Tuple[float, float]:
         """The (distorted) pixel where world (x, y, z) appears."""

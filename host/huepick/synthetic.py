@@ -314,30 +314,9 @@ class SyntheticCamera:
                             board_translation=np.asarray(translation, float))
         return self._finish(canvas, lighting=True, noise=noise, specks=0), truth
 
-    def random_board_pose(self, board: Board, rng: Optional[np.random.Generator] = None,
-                          margin: float = 25.0, attempts: int = 200):
+    def random_board_pose(self, board: Board, rng: Optional[np.random.Generator] = None):
         """A random, fully visible pose (board -> camera) of a board held in front of the camera."""
-        rng = rng or self.rng
-        width, height = self.model.image_size
-        square = board.square
-        outline = np.array([[x, y, 0.0] for x in (-square, board.rows * square)
-                            for y in (-square, board.columns * square)])
-        centre = np.array([(board.rows - 1) * square / 2, (board.columns - 1) * square / 2, 0.0])
-        for _ in range(attempts):
-            tilt = np.radians(rng.uniform(-40, 40, 2))
-            spin = np.radians(rng.uniform(-180, 180))
-            rotation = (cv2.Rodrigues(np.array([tilt[0], tilt[1], 0.0]))[0]
-                        @ cv2.Rodrigues(np.array([0.0, 0.0, spin]))[0])
-            # aim at any part of the image so that the views also cover its corners,
-            # where the distortion is strongest
-            aim_pixel = np.array([[rng.uniform(0.15, 0.85) * width, rng.uniform(0.15, 0.85) * height]])
-            ray = undistort_normalized(aim_pixel, self.model.matrix, self.model.distortion)[0]
-            translation = np.array([ray[0], ray[1], 1.0]) * rng.uniform(400, 800) - rotation @ centre
-            pixels = self.model.with_pose(rotation, translation).project(outline)
-            if ((pixels[:, 0] > margin).all() and (pixels[:, 0] < width - margin).all()
-                    and (pixels[:, 1] > margin).all() and (pixels[:, 1] < height - margin).all()):
-                return rotation, translation
-        raise RuntimeError("no visible board pose found; is the board larger than the view?")
+        return random_board_pose(self.model, board, rng or self.rng)
 
     def board_views(self, board: Board, count: int, seed: int = 0, noise: float = 2.0) -> Iterator:
         """``count`` rendered (frame, truth) views of a free-floating board at random poses."""
@@ -383,3 +362,31 @@ def random_objects(model: CameraModel, colors: Sequence[str], rng: np.random.Gen
         else:
             raise RuntimeError(f"could not place a {color} object in view and within reach")
     return placed
+
+
+def random_board_pose(model: CameraModel, board: Board, rng: np.random.Generator,
+                      margin: float = 25.0, attempts: int = 200):
+    """A random pose (board -> camera) of a hand-held board that ``model`` sees whole.
+
+    Tilts up to 40 deg, any spin, 400-800 mm away, aimed anywhere in the inner
+    70% of the image so that a set of views also covers the image corners,
+    where the lens distortion is strongest.
+    """
+    width, height = model.image_size
+    square = board.square
+    outline = np.array([[x, y, 0.0] for x in (-square, board.rows * square)
+                        for y in (-square, board.columns * square)])
+    centre = np.array([(board.rows - 1) * square / 2, (board.columns - 1) * square / 2, 0.0])
+    for _ in range(attempts):
+        tilt = np.radians(rng.uniform(-40, 40, 2))
+        spin = np.radians(rng.uniform(-180, 180))
+        rotation = (cv2.Rodrigues(np.array([tilt[0], tilt[1], 0.0]))[0]
+                    @ cv2.Rodrigues(np.array([0.0, 0.0, spin]))[0])
+        aim_pixel = np.array([[rng.uniform(0.15, 0.85) * width, rng.uniform(0.15, 0.85) * height]])
+        ray = undistort_normalized(aim_pixel, model.matrix, model.distortion)[0]
+        translation = np.array([ray[0], ray[1], 1.0]) * rng.uniform(400, 800) - rotation @ centre
+        pixels = model.with_pose(rotation, translation).project(outline)
+        if ((pixels[:, 0] > margin).all() and (pixels[:, 0] < width - margin).all()
+                and (pixels[:, 1] > margin).all() and (pixels[:, 1] < height - margin).all()):
+            return rotation, translation
+    raise RuntimeError("no visible board pose found; is the board larger than the view?")
