@@ -43,6 +43,7 @@ STILL_FRAMES = 5          # frames an object must stay put before the arm is sen
 STILL_MM = 2.0            # how far it may wander meanwhile
 MOVE_TIMEOUT = 30.0       # s for a move to arrive
 PICK_TIMEOUT = 90.0       # s for a whole pick-and-place
+TABLE_FRAMES = 60         # camera/video frames tried by locate-table before giving up
 
 
 def progress(message: str) -> None:
@@ -127,10 +128,20 @@ def draw_axes(image: np.ndarray, model, length: float) -> np.ndarray:
 def cmd_locate_table(args) -> int:
     model = load_model(args.calib)
     board = _board(args, model.board)
-    frame = next(iter(open_source(args.source, "table", board, limit=1, seed=args.seed)), None)
+    # a camera's first frames are often dark or blurred, so keep looking for a while
+    frames = open_source(args.source, "table", board, limit=TABLE_FRAMES if is_stream(args.source) else 1,
+                         seed=args.seed)
+    frame, result, failure = None, None, None
+    for frame in frames:
+        try:
+            result = locate_table(frame.image, model, board, max_rms=args.max_rms)
+            break
+        except CalibrationError as error:
+            failure = error
     if frame is None:
         raise SourceError(f"{args.source} gave no image; use one photo of the board lying on the table")
-    result = locate_table(frame.image, model, board, max_rms=args.max_rms)
+    if result is None:
+        raise failure
     centre = result.model.camera_center()
     print(f"table view RMS reprojection error: {result.rms:.3f} px")
     print(f"camera at world ({centre[0]:.1f}, {centre[1]:.1f}, {centre[2]:.1f}) mm, "

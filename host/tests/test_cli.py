@@ -154,3 +154,17 @@ def test_python_dash_m_runs_the_same_command_line():
     result = subprocess.run([sys.executable, "-m", "huepick", "--help"], capture_output=True, text=True,
                             timeout=60, env=env)
     assert result.returncode == 0 and "locate-table" in result.stdout
+
+
+def test_calibrate_from_a_video_skips_frames_that_did_not_move(board_views, tmp_path, capsys):
+    path = str(tmp_path / "views.avi")
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10, (640, 480))
+    if not writer.isOpened():
+        pytest.fail("this OpenCV build cannot write MJPG videos")
+    for frame, _ in board_views[:8]:
+        for _ in range(3):  # a still camera: three copies of each view
+            writer.write(frame)
+    writer.release()
+    code, out, err = run_cli(capsys, "calibrate", "--source", path, "--out", tmp_path / "v.yaml")
+    assert code == 0, err
+    assert "over 8 views" in out

@@ -54,10 +54,25 @@ def test_calibrated_pipeline_meets_the_accuracy_goal(synthetic, calibrated, rng)
         frame, truth = synthetic.render(objects)
         for detection, expected in zip(detector.detect(frame), truth.objects):
             assert detection.found
-            world = projector.pixel_to_world(*detection.pixel)
+            world = projector.locate(detection)
             errors.append(np.hypot(world[0] - expected["world"][0], world[1] - expected["world"][1]))
     assert np.median(errors) <= 0.5
     assert np.max(errors) <= 2.0
+
+
+def test_projected_outline_centroid_has_no_perspective_bias(synthetic, true_camera, rng):
+    projector = TableProjector(true_camera)
+    detector = Detector([parse_color("blue")])
+    outline_errors, pixel_errors = [], []
+    for _ in range(10):
+        [token] = random_objects(true_camera, ["blue"], rng, reach=REACH)
+        frame, truth = synthetic.render([token])
+        [detection] = detector.detect(frame)
+        for errors, world in ((outline_errors, projector.locate(detection)),
+                              (pixel_errors, projector.pixel_to_world(*detection.pixel))):
+            errors.append(np.hypot(world[0] - token.x, world[1] - token.y))
+    assert max(outline_errors) < 0.25
+    assert np.median(outline_errors) < np.median(pixel_errors)
 
 
 def test_pixels_outside_the_image_are_refused(true_camera):
