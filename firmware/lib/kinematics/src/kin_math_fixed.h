@@ -104,48 +104,48 @@ struct kin_math_fixed {
   static void dls_step(const Model *m, int32_t jacobian[2][3], uint8_t columns, const int32_t error[2],
                        int32_t step[3])
   {
-    int32_t e0 = error[0], e1 = error[1];
-    while (magnitude(e0) > m->error_limit || magnitude(e1) > m->error_limit) {
-      e0 /= 2;
-      e1 /= 2;
+    int32_t e[2] = {error[0], error[1]};
+    while (magnitude(e[0]) > m->error_limit || magnitude(e[1]) > m->error_limit) {
+      e[0] /= 2;
+      e[1] /= 2;
     }
     const uint8_t shift = m->normal_shift;
-    e0 <<= shift;
-    e1 <<= shift;
-    int32_t n[2][3];
-    int32_t s00 = 0, s01 = 0, s11 = 0;
+    e[0] <<= shift;
+    e[1] <<= shift;
+    // a = J J^T of the normalised Jacobian (entries in Q14), in Q13, damped.
+    int32_t a[3] = {0, 0, 0};
     for (uint8_t j = 0; j < columns; ++j) {
-      n[0][j] = jacobian[0][j] << shift;
-      n[1][j] = jacobian[1][j] << shift;
-      s00 += n[0][j] * n[0][j];
-      s01 += n[0][j] * n[1][j];
-      s11 += n[1][j] * n[1][j];
+      int32_t top = jacobian[0][j] << shift, bottom = jacobian[1][j] << shift;
+      jacobian[0][j] = top;
+      jacobian[1][j] = bottom;
+      a[0] += top * top;
+      a[1] += top * bottom;
+      a[2] += bottom * bottom;
     }
-    int32_t a00 = (s00 >> 15) + KIN_FIXED_DAMPING_Q13;
-    int32_t a01 = s01 >> 15;
-    int32_t a11 = (s11 >> 15) + KIN_FIXED_DAMPING_Q13;
-    int32_t det = (a00 * a11 - a01 * a01) >> 9;
+    for (uint8_t k = 0; k < 3; ++k) a[k] >>= 15;
+    a[0] += KIN_FIXED_DAMPING_Q13;
+    a[2] += KIN_FIXED_DAMPING_Q13;
+    int32_t det = (a[0] * a[2] - a[1] * a[1]) >> 9;
     if (det < 1) det = 1;
-    int32_t y0 = (a11 * e0 - a01 * e1) / det;
-    int32_t y1 = (a00 * e1 - a01 * e0) / det;
+    int32_t y[2] = {(a[2] * e[0] - a[1] * e[1]) / det, (a[0] * e[1] - a[1] * e[0]) / det};
     // Only a nearly singular, lightly damped system gets here; halving y keeps the
     // direction and lets J^T y fit 32 bits (the joint step is clamped below anyway).
-    while (magnitude(y0) > 32768L || magnitude(y1) > 32768L) {
-      y0 /= 2;
-      y1 /= 2;
+    while (magnitude(y[0]) > 32768L || magnitude(y[1]) > 32768L) {
+      y[0] /= 2;
+      y[1] /= 2;
     }
     int32_t largest = 0;
-    int32_t radians_q24[3];
     for (uint8_t j = 0; j < 3; ++j) {
-      radians_q24[j] = j < columns ? n[0][j] * y0 + n[1][j] * y1 : 0;
-      if (magnitude(radians_q24[j]) > largest) largest = magnitude(radians_q24[j]);
+      step[j] = j < columns ? jacobian[0][j] * y[0] + jacobian[1][j] * y[1] : 0;  // rad, Q24
+      if (magnitude(step[j]) > largest) largest = magnitude(step[j]);
     }
+    uint8_t halvings = 0;
     while (largest > KIN_FIXED_MAX_STEP_Q24) {
       largest /= 2;
-      for (uint8_t j = 0; j < 3; ++j) radians_q24[j] /= 2;
+      ++halvings;
     }
     // rad Q24 -> binary angle: x 2^20 / (2 pi) / 2^24, as x/64 * 2608 / 4096.
-    for (uint8_t j = 0; j < 3; ++j) step[j] = ((radians_q24[j] / 64) * 2608L) / 4096;
+    for (uint8_t j = 0; j < 3; ++j) step[j] = (((step[j] >> halvings) / 64) * 2608L) / 4096;
   }
 
   static bool within_tolerance(const Model *m, const int32_t error[2], uint8_t tolerances)

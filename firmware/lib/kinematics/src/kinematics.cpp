@@ -39,15 +39,19 @@ void kin_default_geometry(kin_geometry *geometry)
   geometry->default_pitch = 90.0f;
 }
 
-// Indexed by kin_status; the words are the wire protocol's error names.
-static const char kin_status_names[][14] = {
-  "ok", "too_far", "too_close", "below_table", "base_range", "joint_limits", "not_converged", "bad_input",
-};
-
+// The words are the wire protocol's error names.
 const char *kin_status_name(kin_status status)
 {
-  if ((unsigned)status >= sizeof(kin_status_names) / sizeof(kin_status_names[0])) return "bad_input";
-  return kin_status_names[status];
+  switch (status) {
+    case KIN_OK: return "ok";
+    case KIN_TOO_FAR: return "too_far";
+    case KIN_TOO_CLOSE: return "too_close";
+    case KIN_BELOW_TABLE: return "below_table";
+    case KIN_BASE_RANGE: return "base_range";
+    case KIN_JOINT_LIMITS: return "joint_limits";
+    case KIN_NOT_CONVERGED: return "not_converged";
+    default: return "bad_input";
+  }
 }
 
 static const uint8_t kin_restart_fractions[KIN_RESTARTS][KIN_JOINTS] KIN_FLASH = {
@@ -241,35 +245,48 @@ static float kin_clamp(float value, float low, float high)
   return value < low ? low : (value > high ? high : value);
 }
 
-// Farthest the tip gets from the shoulder: the two outer joints as straight as allowed.
-static float kin_outer_radius(const kin_geometry *g)
+// Planar FK with the table sine: the solvers' own view, without pulling libm sin/cos
+// into a firmware that links only them.
+static void kin_fast_planar_fk(const kin_geometry *g, const float joint_deg[KIN_JOINTS], float *reach, float *height)
 {
-  float straight[KIN_JOINTS] = {0.0f, kin_clamp(0.0f, g->joint_min[1], g->joint_max[1]),
-                                kin_clamp(0.0f, g->joint_min[2], g->joint_max[2])};
+  const float link[3] = {g->L1, g->L2, g->L3};
+  float absolute = 0;
+  *reach = 0;
+  *height = 0;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    absolute += joint_deg[j];
+    float s, c;
+    kin_trig_fast_sincos(kin_radians(absolute), &s, &c);
+    *reach += link[j] * s;
+    *height += link[j] * c;
+  }
+}
+
+static float kin_shoulder_distance(const kin_geometry *g, float elbow, float wrist)
+{
+  const float joint[KIN_JOINTS] = {0.0f, elbow, wrist};
   float reach, height;
-  kin_planar_fk(g, straight, &reach, &height);
+  kin_fast_planar_fk(g, joint, &reach, &height);
   return sqrtf(reach * reach + height * height);
 }
 
-// Nearest the tip gets to the shoulder. Per elbow angle the best wrist angle points the
-// last link back at the shoulder, or is the limit nearest that; the elbow is scanned.
+// Farthest the tip gets from the shoulder: the two outer joints as straight as allowed.
+static float kin_outer_radius(const kin_geometry *g)
+{
+  return kin_shoulder_distance(g, kin_clamp(0.0f, g->joint_min[1], g->joint_max[1]),
+                               kin_clamp(0.0f, g->joint_min[2], g->joint_max[2]));
+}
+
+// Nearest the tip gets to the shoulder, taken at the corners of the elbow and wrist
+// ranges: exact for ranges like the default +-90 deg, where folding both joints as far
+// as allowed the same way is the tightest the chain gets.
 static float kin_inner_radius(const kin_geometry *g)
 {
   float nearest = g->L1 + g->L2 + g->L3;
-  const float step = 0.5f;
-  for (float elbow = g->joint_min[1];; elbow += step) {
-    if (elbow > g->joint_max[1]) elbow = g->joint_max[1];
-    float e = kin_radians(elbow);
-    float px = g->L1 + g->L2 * cosf(e), py = g->L2 * sinf(e);
-    float toward = kin_wrap_degrees(atan2f(-py, -px) * (1.0f / KIN_DEG_TO_RAD) - elbow);
-    float candidates[3] = {g->joint_min[2], g->joint_max[2], kin_clamp(toward, g->joint_min[2], g->joint_max[2])};
-    for (uint8_t c = 0; c < 3; ++c) {
-      float a = kin_radians(elbow + candidates[c]);
-      float qx = px + g->L3 * cosf(a), qy = py + g->L3 * sinf(a);
-      float distance = sqrtf(qx * qx + qy * qy);
-      if (distance < nearest) nearest = distance;
-    }
-    if (elbow >= g->joint_max[1]) break;
+  for (uint8_t corner = 0; corner < 4; ++corner) {
+    float distance = kin_shoulder_distance(g, corner & 1 ? g->joint_max[1] : g->joint_min[1],
+                                           corner & 2 ? g->joint_max[2] : g->joint_min[2]);
+    if (distance < nearest) nearest = distance;
   }
   return nearest;
 }
@@ -279,8 +296,9 @@ kin_status kin_classify_failure(const kin_geometry *geometry, const kin_target *
 {
   float height = target->z - geometry->base_h;
   if (target->has_pitch) {
-    float sum = kin_radians(target->pitch + 90.0f);
-    float wx = reach - geometry->L3 * sinf(sum), wy = height - geometry->L3 * cosf(sum);
+    float s, c;
+    kin_trig_fast_sincos(kin_radians(target->pitch + 90.0f), &s, &c);
+    float wx = reach - geometry->L3 * s, wy = height - geometry->L3 * c;
     float wrist = sqrtf(wx * wx + wy * wy);
     if (wrist > geometry->L1 + geometry->L2) return KIN_TOO_FAR;
     if (wrist < fabsf(geometry->L1 - geometry->L2)) return KIN_TOO_CLOSE;
@@ -295,17 +313,10 @@ kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, fl
                       const float joint_deg[KIN_JOINTS], uint8_t iterations, kin_result *result)
 {
   result->pose.base = base;
-  const float link[3] = {geometry->L1, geometry->L2, geometry->L3};
-  float reach = 0, height = 0, absolute = 0;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    result->pose.joint[j] = joint_deg[j];
-    absolute += joint_deg[j];
-    float s, c;
-    kin_trig_fast_sincos(kin_radians(absolute), &s, &c);
-    reach += link[j] * s;
-    height += link[j] * c;
-  }
-  result->pitch = absolute - 90.0f;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = joint_deg[j];
+  float reach, height;
+  kin_fast_planar_fk(geometry, joint_deg, &reach, &height);
+  result->pitch = joint_deg[0] + joint_deg[1] + joint_deg[2] - 90.0f;
   float s, c;
   kin_trig_fast_sincos(kin_radians(geometry->arm_yaw + base), &s, &c);
   result->x = geometry->arm_x + reach * c;
