@@ -152,9 +152,10 @@ def cmd_locate_table(args) -> int:
     print(f"saved the table pose into {args.calib}. Next: "
           f"`huepick detect --source SRC --color red --calib {args.calib}`")
     if args.annotate:
-        canvas = draw_axes(frame.image, result.model, 2 * board.square)
+        canvas = frame.image.copy()
         cv2.drawChessboardCorners(canvas, board.pattern_size,
                                   result.corners.reshape(-1, 1, 2), True)
+        canvas = draw_axes(canvas, result.model, 2 * board.square)
         _write_image(args.annotate, canvas)
         print(f"wrote {args.annotate}")
     return EXIT_OK
