@@ -213,7 +213,7 @@ TEST(Parse, BadValue) {
 
 TEST(Parse, TooManySettingsInOneSet) {
   std::string line = "{\"cmd\":\"set\"";
-  for (int i = 0; i <= PROTO_MAX_SETTINGS; i++) line += ",\"k" + std::to_string(i) + "\":1";
+  for (int i = 0; i <= PROTO_MAX_SETTINGS; i++) line += std::string(",\"") + (char)('a' + i) + "\":1";
   line += "}";
   ASSERT_LE(line.size(), (size_t)PROTO_LINE_MAX);
   EXPECT_EQ(parse(line), PROTO_BAD_VALUE);

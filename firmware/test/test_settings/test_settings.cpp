@@ -114,14 +114,38 @@ TEST_F(Settings, OtherVersionLoadsDefaults) {
 
 TEST_F(Settings, ValidCrcWithValueOutOfRangeLoadsDefaults) {
   ASSERT_TRUE(settings_save(&storage));
-  // Rewrite L1 as 9999 with a matching CRC, as a build with other ranges might have.
-  float bad = 9999.0f;
-  memcpy(&storage_bytes[4], &bad, 4);
-  uint16_t crc = settings_crc16(storage_bytes, 4 + 4 * SETTINGS_COUNT, 0xFFFF);
-  storage_bytes[4 + 4 * SETTINGS_COUNT] = (uint8_t)(crc >> 8);
-  storage_bytes[5 + 4 * SETTINGS_COUNT] = (uint8_t)crc;
+  // Rewrite L1 as 999.9 mm with a matching CRC, as a build with other ranges might have.
+  int16_t bad = 9999;
+  memcpy(&storage_bytes[4], &bad, 2);
+  uint16_t crc = settings_crc16(storage_bytes, 4 + 2 * SETTINGS_COUNT, 0xFFFF);
+  storage_bytes[4 + 2 * SETTINGS_COUNT] = (uint8_t)(crc >> 8);
+  storage_bytes[5 + 2 * SETTINGS_COUNT] = (uint8_t)crc;
   EXPECT_EQ(settings_load(&storage), SETTINGS_OLD_VERSION);
   EXPECT_FLOAT_EQ(settings_get(SETTING_L1), 105.0f);
+}
+
+TEST_F(Settings, ValuesAreKeptInTheirUnit) {
+  settings_change changes[] = {{SETTING_L1, 105.37f}, {SETTING_BASE_US_DEG, -9.876f}, {SETTING_ARM_X, -1999.96f}};
+  ASSERT_TRUE(settings_apply(changes, 3));
+  EXPECT_NEAR(settings_get(SETTING_L1), 105.4f, 1e-4);
+  EXPECT_NEAR(settings_get(SETTING_BASE_US_DEG), -9.88f, 1e-4);
+  EXPECT_NEAR(settings_get(SETTING_ARM_X), -2000.0f, 1e-3);
+  EXPECT_EQ(settings_decimals(SETTING_L1), 1);
+  EXPECT_EQ(settings_decimals(SETTING_BASE_US_DEG), 2);
+  EXPECT_EQ(settings_decimals(SETTING_BASE_CH), 0);
+}
+
+TEST_F(Settings, EveryKeyHoldsItsWholeRange) {
+  const float probes[] = {-2000, -180, -50, -1, 0, 1, 10, 127, 500, 2000, 2700, 3000};
+  for (int k = 0; k < SETTINGS_COUNT; k++) {
+    for (float v : probes) {
+      settings_load_defaults();
+      settings_change change = {(setting_key)k, v};
+      if (settings_apply(&change, 1)) {
+        EXPECT_NEAR(settings_get((setting_key)k), v, 1e-3) << settings_name((setting_key)k);
+    }
+      }
+  }
 }
 
 TEST_F(Settings, LostWritesFailTheSave) {
@@ -145,7 +169,7 @@ TEST_F(Settings, RangesAndKinds) {
     bool ok;
   } cases[] = {
       {SETTING_PCA_ADDR, 64.5f, false}, {SETTING_PCA_ADDR, 63, false},   {SETTING_PCA_ADDR, 0x41, true},
-      {SETTING_SPEED, 0.0f, false},     {SETTING_SPEED, 360.0f, true},   {SETTING_ACCEL, 3601, false},
+      {SETTING_SPEED, 0.0f, false},     {SETTING_SPEED, 360.0f, true},   {SETTING_ACCEL, 3001, false},
       {SETTING_BASE_US_DEG, 0.5f, false}, {SETTING_BASE_US_DEG, -0.5f, false},
       {SETTING_BASE_US_DEG, -9.5f, true}, {SETTING_BASE_CH, 16, false},  {SETTING_ARM_YAW, -180, true},
       {SETTING_ARM_YAW, 180.5f, false}, {SETTING_L3, NAN, false},         {SETTING_HOVER_Z, INFINITY, false},

@@ -27,13 +27,13 @@ static const char step_release[] FLASH_ATTR = "release";
 static const char step_raise[] FLASH_ATTR = "raise";
 static const char step_home[] FLASH_ATTR = "home";
 static const char step_done[] FLASH_ATTR = "done";
-static const char *const step_names[] = {NULL,        step_open,  step_hover,   step_descend,
+static const char *const step_names[] FLASH_ATTR = {NULL,        step_open,  step_hover,   step_descend,
                                          step_close,  step_lift,  step_carry,   step_lower,
                                          step_release, step_raise, step_home,   step_done};
 
 const char *pick_step_name(pick_step which) {
   if (which == PICK_NONE || which > PICK_DONE) return FLASH_STR("none");
-  return step_names[which];
+  return flash_pointer(&step_names[which]);
 }
 
 static kin_status solve(const kin_geometry *geometry, float x, float y, float z,

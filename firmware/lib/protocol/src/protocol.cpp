@@ -29,9 +29,8 @@ static const char status_busy[] FLASH_ATTR = "busy";
 static const char status_eeprom[] FLASH_ATTR = "eeprom";
 static const char status_pwm_fault[] FLASH_ATTR = "pwm_fault";
 
-// Indexed by proto_status; a pointer table in RAM costs 22 bytes, acceptable for the
-// simplicity of a plain array.
-static const char *const status_names[PROTO_STATUS_COUNT] = {
+// Indexed by proto_status.
+static const char *const status_names[PROTO_STATUS_COUNT] FLASH_ATTR = {
     status_ok,          status_bad_json,      status_line_too_long, status_unknown_command,
     status_unknown_key, status_missing_value, status_bad_value,     status_unreachable,
     status_busy,        status_eeprom,        status_pwm_fault,
@@ -39,7 +38,7 @@ static const char *const status_names[PROTO_STATUS_COUNT] = {
 
 const char *proto_status_name(proto_status status) {
   if ((unsigned)status >= PROTO_STATUS_COUNT) return status_bad_value;
-  return status_names[status];
+  return flash_pointer(&status_names[status]);
 }
 
 // ---- line framing ----
@@ -180,7 +179,7 @@ static const char field_speed[] FLASH_ATTR = "speed";
 static const char field_id[] FLASH_ATTR = "id";
 static const char field_open[] FLASH_ATTR = "open";
 static const char field_key[] FLASH_ATTR = "key";
-static const char *const field_names[FIELD_COUNT] = {
+static const char *const field_names[FIELD_COUNT] FLASH_ATTR = {
     field_cmd, field_x, field_y, field_z, field_pitch, field_speed, field_id, field_open, field_key,
 };
 
@@ -202,7 +201,7 @@ static const char command_defaults[] FLASH_ATTR = "defaults";
 
 #define PLAIN (BIT(FIELD_CMD) | BIT(FIELD_ID))
 // Indexed by proto_command.
-static const command_spec command_specs[] = {
+static const command_spec command_specs[] FLASH_ATTR = {
     {NULL,
      BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_Z) | BIT(FIELD_PITCH) | BIT(FIELD_SPEED) | BIT(FIELD_ID),
      BIT(FIELD_X) | BIT(FIELD_Y)},
@@ -220,7 +219,7 @@ static const command_spec command_specs[] = {
 
 static field find_field(const char *text, uint8_t length) {
   for (uint8_t f = 0; f < FIELD_COUNT; f++) {
-    if (flash_equals(text, length, field_names[f])) return (field)f;
+    if (flash_equals(text, length, flash_pointer(&field_names[f]))) return (field)f;
   }
   return FIELD_NONE;
 }
@@ -305,7 +304,8 @@ static proto_status read_command(const parsed_object *object, proto_request *req
     const jsmntok_t *value = key + 1;
     if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
     for (uint8_t c = 1; c < COMMAND_COUNT; c++) {
-      if (flash_equals(token_text(object, value), token_length(value), command_specs[c].name)) {
+      if (flash_equals(token_text(object, value), token_length(value),
+                       flash_pointer(&command_specs[c].name))) {
         request->command = (proto_command)c;
         return PROTO_OK;
       }
@@ -427,14 +427,15 @@ proto_status proto_parse(char *line, uint8_t length, proto_request *request) {
   if (status != PROTO_OK) return status;
   if (!id_ok) return PROTO_BAD_VALUE;
 
-  const command_spec *spec = &command_specs[request->command];
+  command_spec spec;
+  flash_copy(&spec, &command_specs[request->command], sizeof(spec));
   uint16_t seen = 0;
   for (uint8_t k = 0; k < object.pair_count; k++) {
     const jsmntok_t *key = &tokens[object.keys[k]];
     field which = find_field(token_text(&object, key), token_length(key));
     if (request->command == PROTO_CMD_SET && which != FIELD_CMD && which != FIELD_ID) {
       status = read_setting(&object, key, request);
-    } else if (which == FIELD_NONE || !(spec->fields & BIT(which))) {
+    } else if (which == FIELD_NONE || !(spec.fields & BIT(which))) {
       status = PROTO_UNKNOWN_KEY;
     } else {
       seen |= BIT(which);
@@ -442,7 +443,7 @@ proto_status proto_parse(char *line, uint8_t length, proto_request *request) {
     }
     if (status != PROTO_OK) return status;
   }
-  if ((seen & spec->required) != spec->required) return PROTO_MISSING_VALUE;
+  if ((seen & spec.required) != spec.required) return PROTO_MISSING_VALUE;
   if (request->command == PROTO_CMD_SET && request->setting_count == 0) return PROTO_MISSING_VALUE;
   // Slices are relative to the line the caller holds.
   request->key.start = (uint8_t)(request->key.start + begin);

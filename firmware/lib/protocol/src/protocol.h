@@ -10,15 +10,15 @@
 
 // Longest accepted line in bytes, '\r' not counted, '\n' not included.
 #ifndef PROTO_LINE_MAX
-#define PROTO_LINE_MAX 120
+#define PROTO_LINE_MAX 96
 #endif
 // jsmn tokens for one line: a key/value pair is two tokens and needs at least 7 bytes.
 #ifndef PROTO_MAX_TOKENS
-#define PROTO_MAX_TOKENS 36
+#define PROTO_MAX_TOKENS 30
 #endif
 // Settings one `set` line may carry.
 #ifndef PROTO_MAX_SETTINGS
-#define PROTO_MAX_SETTINGS 12
+#define PROTO_MAX_SETTINGS 10
 #endif
 
 #if PROTO_LINE_MAX > 250

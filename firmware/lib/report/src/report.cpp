@@ -77,17 +77,20 @@ void report_integer(int32_t value) {
   }
 }
 
-static const float decimal_scale[] = {1.0f, 10.0f, 100.0f, 1000.0f, 10000.0f};
+static uint32_t decimal_scale(uint8_t decimals) {
+  uint32_t scale = 1;
+  while (decimals-- > 0) scale *= 10u;
+  return scale;
+}
 
 // Splits |value| into whole and fraction digits at `decimals`; false when unprintable.
 static bool split_number(float value, uint8_t decimals, bool *negative, uint32_t *whole,
                          uint32_t *fraction) {
   if (decimals > 4) decimals = 4;
-  if (!isfinite(value) || fabsf(value) > 1.0e9f) return false;
+  uint32_t scale = decimal_scale(decimals);
+  if (!isfinite(value) || fabsf(value) * (float)scale > 4.0e9f) return false;
   *negative = value < 0.0f;
-  float scaled = fabsf(value) * decimal_scale[decimals] + 0.5f;
-  uint32_t units = (uint32_t)scaled;
-  uint32_t scale = (uint32_t)decimal_scale[decimals];
+  uint32_t units = (uint32_t)(fabsf(value) * (float)scale + 0.5f);
   *whole = units / scale;
   *fraction = units % scale;
   if (*whole == 0 && *fraction == 0) *negative = false;  // no "-0.0"

@@ -5,72 +5,117 @@
 
 #include "flashstr.h"
 
+// The table in flash, compactly: the names one after the other, and per key its default
+// (an int16, hundredths for rates) and its kind and range packed in one byte.
+#define SETTINGS_NAME_ENTRY(id, name, value, range, kind) name "\0"
+static const char setting_names[] FLASH_ATTR = SETTINGS_TABLE(SETTINGS_NAME_ENTRY);
+#undef SETTINGS_NAME_ENTRY
+
+#define SETTINGS_RANGE_ENUM(name, low, high) RANGE_##name,
+typedef enum { SETTINGS_RANGES(SETTINGS_RANGE_ENUM) RANGE_COUNT } setting_range;
+#undef SETTINGS_RANGE_ENUM
+#define SETTINGS_RANGE_ENTRY(name, low, high) {low, high},
+static const int16_t range_bounds[RANGE_COUNT][2] FLASH_ATTR = {SETTINGS_RANGES(SETTINGS_RANGE_ENTRY)};
+#undef SETTINGS_RANGE_ENTRY
+
 typedef struct {
-  char name[16];
-  float value;  // default
-  int16_t low, high;
-  uint8_t kind;
+  int16_t value;
+  uint8_t kind_range;  // kind << 4 | range
 } setting_entry;
 
-#define SETTINGS_TABLE_ENTRY(id, name, value, low, high, kind) {name, (float)(value), low, high, kind},
+#define SETTINGS_TABLE_ENTRY(id, name, value, range, kind) {value, (kind) << 4 | RANGE_##range},
 static const setting_entry setting_entries[SETTINGS_COUNT] FLASH_ATTR = {
     SETTINGS_TABLE(SETTINGS_TABLE_ENTRY)};
 #undef SETTINGS_TABLE_ENTRY
 
-static float setting_values[SETTINGS_COUNT];
+// Values in RAM as int16 to halve their footprint: tenths for real values (0.1 mm,
+// 0.1 deg), hundredths for rates (0.01 µs/deg), whole units for integers.
+static int16_t setting_values[SETTINGS_COUNT];
 
 static void read_entry(setting_key key, setting_entry *entry) {
   flash_copy(entry, &setting_entries[key], sizeof(*entry));
+}
+
+static uint8_t kind_of(const setting_entry *entry) { return entry->kind_range >> 4; }
+
+static float unit_of(uint8_t kind) {
+  return kind == SETTING_RATE ? 0.01f : kind == SETTING_REAL ? 0.1f : 1.0f;
+}
+
+static uint8_t key_kind(setting_key key) {
+  setting_entry entry;
+  read_entry(key, &entry);
+  return kind_of(&entry);
+}
+
+static float decode(setting_key key, int16_t raw) { return raw * unit_of(key_kind(key)); }
+
+static int16_t encode(setting_key key, float value) {
+  float units = value / unit_of(key_kind(key));
+  return (int16_t)(units < 0.0f ? units - 0.5f : units + 0.5f);
 }
 
 void settings_load_defaults(void) {
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
     setting_entry entry;
     read_entry((setting_key)k, &entry);
-    setting_values[k] = entry.value;
+    // Defaults are whole units, rates hundredths: the table's int16 as stored.
+    setting_values[k] = kind_of(&entry) == SETTING_REAL ? (int16_t)(entry.value * 10) : entry.value;
   }
 }
 
 float settings_get(setting_key key) {
   if ((unsigned)key >= SETTINGS_COUNT) return 0.0f;
-  return setting_values[key];
+  return decode(key, setting_values[key]);
 }
 
-setting_key settings_find(const char *name, uint8_t length) {
+const char *settings_name(setting_key key) {
+  const char *name = setting_names;
+  for (uint8_t k = 0; k < key; k++) {
+    while (flash_char(name) != '\0') name++;
+    name++;
+  }
+  return name;
+}
+
+setting_key settings_find(const char *text, uint8_t length) {
+  const char *name = setting_names;
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    if (flash_equals(name, length, setting_entries[k].name)) return (setting_key)k;
+    if (flash_equals(text, length, name)) return (setting_key)k;
+    while (flash_char(name) != '\0') name++;
+    name++;
   }
   return SETTING_NONE;
 }
 
-const char *settings_name(setting_key key) { return setting_entries[key].name; }
-
 uint8_t settings_decimals(setting_key key) {
   setting_entry entry;
   read_entry(key, &entry);
-  return entry.kind == SETTING_INTEGER ? 0 : 2;
+  return kind_of(&entry) == SETTING_INTEGER ? 0 : kind_of(&entry) == SETTING_REAL ? 1 : 2;
 }
 
 static bool value_in_range(setting_key key, float value) {
   setting_entry entry;
   read_entry(key, &entry);
-  if (!(value >= entry.low && value <= entry.high)) return false;  // NaN fails too
-  if (entry.kind == SETTING_INTEGER && floorf(value) != value) return false;
-  if (entry.kind == SETTING_RATE && fabsf(value) < 1.0f) return false;
+  int16_t bounds[2];
+  flash_copy(bounds, range_bounds[entry.kind_range & 0x0F], sizeof(bounds));
+  if (!(value >= bounds[0] && value <= bounds[1])) return false;  // NaN fails too
+  if (kind_of(&entry) == SETTING_INTEGER && floorf(value) != value) return false;
+  if (kind_of(&entry) == SETTING_RATE && fabsf(value) < 1.0f) return false;
   return true;
 }
 
 // The value a key would have after the changes.
 static float value_after(setting_key key, const settings_change *changes, uint8_t count,
-                         const float *values) {
-  float value = values[key];
+                         const int16_t *values) {
+  float value = decode(key, values[key]);
   for (uint8_t i = 0; i < count; i++) {
     if (changes[i].key == key) value = changes[i].value;
   }
   return value;
 }
 
-static bool consistent(const settings_change *changes, uint8_t count, const float *values) {
+static bool consistent(const settings_change *changes, uint8_t count, const int16_t *values) {
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
     float low = value_after(settings_servo_key(servo, SERVO_MIN), changes, count, values);
     float high = value_after(settings_servo_key(servo, SERVO_MAX), changes, count, values);
@@ -92,12 +137,19 @@ static bool consistent(const settings_change *changes, uint8_t count, const floa
 }
 
 bool settings_apply(const settings_change *changes, uint8_t count) {
+  settings_change stored[SETTINGS_MAX_CHANGES] = {};
+  if (count > SETTINGS_MAX_CHANGES) return false;
   for (uint8_t i = 0; i < count; i++) {
     if ((unsigned)changes[i].key >= SETTINGS_COUNT) return false;
     if (!value_in_range(changes[i].key, changes[i].value)) return false;
+    // Checked as they will be kept: rounded to the key's unit.
+    stored[i].key = changes[i].key;
+    stored[i].value = decode(changes[i].key, encode(changes[i].key, changes[i].value));
   }
-  if (!consistent(changes, count, setting_values)) return false;
-  for (uint8_t i = 0; i < count; i++) setting_values[changes[i].key] = changes[i].value;
+  if (!consistent(stored, count, setting_values)) return false;
+  for (uint8_t i = 0; i < count; i++) {
+    setting_values[stored[i].key] = encode(stored[i].key, stored[i].value);
+  }
   return true;
 }
 
@@ -122,20 +174,6 @@ static void header_bytes(uint8_t header[HEADER_SIZE]) {
   header[3] = SETTINGS_COUNT;
 }
 
-static void value_bytes(float value, uint8_t bytes[4]) {
-  uint32_t bits;
-  memcpy(&bits, &value, sizeof(bits));
-  for (uint8_t i = 0; i < 4; i++) bytes[i] = (uint8_t)(bits >> (8 * i));
-}
-
-static float bytes_value(const uint8_t bytes[4]) {
-  uint32_t bits = 0;
-  for (uint8_t i = 0; i < 4; i++) bits |= (uint32_t)bytes[i] << (8 * i);
-  float value;
-  memcpy(&value, &bits, sizeof(value));
-  return value;
-}
-
 settings_origin settings_load(const settings_storage *storage) {
   settings_load_defaults();
   uint8_t header[HEADER_SIZE];
@@ -144,51 +182,63 @@ settings_origin settings_load(const settings_storage *storage) {
   // An older block has another length: its CRC sits elsewhere, so check the version first.
   if (header[2] != SETTINGS_VERSION || header[3] != SETTINGS_COUNT) return SETTINGS_OLD_VERSION;
 
-  float loaded[SETTINGS_COUNT];
+  int16_t loaded[SETTINGS_COUNT];
   uint16_t crc = settings_crc16(header, HEADER_SIZE, CRC_START);
   uint16_t address = SETTINGS_ADDRESS + HEADER_SIZE;
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    uint8_t bytes[4];
-    for (uint8_t i = 0; i < 4; i++) bytes[i] = storage->read(address++);
-    crc = settings_crc16(bytes, 4, crc);
-    loaded[k] = bytes_value(bytes);
+    uint8_t bytes[2] = {storage->read(address), storage->read(address + 1)};
+    address += 2;
+    crc = settings_crc16(bytes, 2, crc);
+    loaded[k] = (int16_t)(bytes[0] | bytes[1] << 8);
   }
   uint16_t stored = (uint16_t)((uint16_t)storage->read(address) << 8 | storage->read(address + 1));
   if (stored != crc) return SETTINGS_BAD_CRC;
 
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    if (!value_in_range((setting_key)k, loaded[k])) return SETTINGS_OLD_VERSION;
+    if (!value_in_range((setting_key)k, decode((setting_key)k, loaded[k]))) return SETTINGS_OLD_VERSION;
   }
   if (!consistent(NULL, 0, loaded)) return SETTINGS_OLD_VERSION;
   memcpy(setting_values, loaded, sizeof(setting_values));
   return SETTINGS_FROM_STORAGE;
 }
 
-bool settings_save(const settings_storage *storage) {
+// The block's CRC as it is in RAM (write) or as the storage holds it (read back).
+static uint16_t block_crc(const settings_storage *storage) {
   uint8_t header[HEADER_SIZE];
   header_bytes(header);
   uint16_t crc = settings_crc16(header, HEADER_SIZE, CRC_START);
+  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
+    uint8_t bytes[2];
+    if (storage) {
+      uint16_t address = SETTINGS_ADDRESS + HEADER_SIZE + 2 * k;
+      bytes[0] = storage->read(address);
+      bytes[1] = storage->read(address + 1);
+    } else {
+      bytes[0] = (uint8_t)setting_values[k];
+      bytes[1] = (uint8_t)((uint16_t)setting_values[k] >> 8);
+    }
+    crc = settings_crc16(bytes, 2, crc);
+  }
+  return crc;
+}
+
+bool settings_save(const settings_storage *storage) {
+  uint8_t header[HEADER_SIZE];
+  header_bytes(header);
   uint16_t address = SETTINGS_ADDRESS;
   for (uint8_t i = 0; i < HEADER_SIZE; i++) storage->write(address++, header[i]);
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    uint8_t bytes[4];
-    value_bytes(setting_values[k], bytes);
-    crc = settings_crc16(bytes, 4, crc);
-    for (uint8_t i = 0; i < 4; i++) storage->write(address++, bytes[i]);
+    storage->write(address++, (uint8_t)setting_values[k]);
+    storage->write(address++, (uint8_t)((uint16_t)setting_values[k] >> 8));
   }
+  uint16_t crc = block_crc(NULL);
   storage->write(address, (uint8_t)(crc >> 8));
   storage->write(address + 1, (uint8_t)crc);
 
   // Read back: a worn or write-protected EEPROM must not be reported as saved.
-  uint8_t check[HEADER_SIZE];
-  for (uint8_t i = 0; i < HEADER_SIZE; i++) check[i] = storage->read(SETTINGS_ADDRESS + i);
-  uint16_t read_crc = settings_crc16(check, HEADER_SIZE, CRC_START);
-  address = SETTINGS_ADDRESS + HEADER_SIZE;
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    uint8_t bytes[4];
-    for (uint8_t i = 0; i < 4; i++) bytes[i] = storage->read(address++);
-    read_crc = settings_crc16(bytes, 4, read_crc);
+  for (uint8_t i = 0; i < HEADER_SIZE; i++) {
+    if (storage->read(SETTINGS_ADDRESS + i) != header[i]) return false;
   }
   uint16_t stored = (uint16_t)((uint16_t)storage->read(address) << 8 | storage->read(address + 1));
-  return memcmp(check, header, HEADER_SIZE) == 0 && read_crc == crc && stored == crc;
+  return block_crc(storage) == crc && stored == crc;
 }

@@ -1,7 +1,8 @@
 // HuePick settings: one table of keys (name, default, range), the values in RAM, and
 // a versioned, CRC-checked block in a byte storage (the EEPROM on the Uno).
 //
-// Storage block: 'H' 'P' version count, count little-endian floats, CRC-16/CCITT of
+// Storage block: 'H' 'P' version count, count little-endian int16 values (in the
+// key's unit: 0.1 for real values, 0.01 for rates, 1 for integers), CRC-16/CCITT of
 // all bytes before it (high byte first).
 #ifndef HUEPICK_SETTINGS_H
 #define HUEPICK_SETTINGS_H
@@ -11,21 +12,36 @@
 #define SETTINGS_VERSION 1
 #define SETTINGS_ADDRESS 0  // first storage byte of the block
 
-// Value kinds: any number in range; an integer in range; a rate: in range and |v| >= 1.
+// Value kinds: a real kept to 0.1; an integer; a rate kept to 0.01 with |v| >= 1
+// (a rate's default is written in hundredths). |value / unit| must fit an int16.
 #define SETTING_REAL 0
 #define SETTING_INTEGER 1
 #define SETTING_RATE 2
 
-// X(enum, "name", default, low, high, kind)  -- the order is the storage order.
-#define SETTINGS_SERVO(X, ID, name, sign)                                          \
-  X(ID##_CH, name "_ch", SETTINGS_SERVO_CHANNEL_##ID, 0, 15, SETTING_INTEGER)      \
-  X(ID##_ZERO, name "_zero", 1500, 0, 3000, SETTING_INTEGER)                      \
-  X(ID##_US_DEG, name "_us_deg", sign 11.11f, -50, 50, SETTING_RATE)              \
-  X(ID##_MIN, name "_min", 500, 300, 2700, SETTING_INTEGER)                       \
-  X(ID##_MAX, name "_max", 2500, 300, 2700, SETTING_INTEGER)
-#define SETTINGS_JOINT(X, ID, name)                              \
-  X(ID##_LO, name "_lo", -90, -180, 180, SETTING_REAL)            \
-  X(ID##_HI, name "_hi", 90, -180, 180, SETTING_REAL)
+// Ranges shared by several keys: X(name, low, high).
+#define SETTINGS_RANGES(X)   \
+  X(LENGTH, 10, 500)         \
+  X(HEIGHT, 0, 500)          \
+  X(PLACE, -2000, 2000)      \
+  X(ANGLE, -180, 180)        \
+  X(SPEED, 1, 360)           \
+  X(ACCEL, 1, 3000)          \
+  X(ADDRESS, 64, 127)        \
+  X(CHANNEL, 0, 15)          \
+  X(ZERO, 0, 3000)           \
+  X(US_DEG, -50, 50)         \
+  X(PULSE, 300, 2700)
+
+// X(enum, "name", default, range, kind)  -- the order is the storage order.
+#define SETTINGS_SERVO(X, ID, name, rate)                                  \
+  X(ID##_CH, name "_ch", SETTINGS_SERVO_CHANNEL_##ID, CHANNEL, SETTING_INTEGER) \
+  X(ID##_ZERO, name "_zero", 1500, ZERO, SETTING_INTEGER)                  \
+  X(ID##_US_DEG, name "_us_deg", rate, US_DEG, SETTING_RATE)               \
+  X(ID##_MIN, name "_min", 500, PULSE, SETTING_INTEGER)                    \
+  X(ID##_MAX, name "_max", 2500, PULSE, SETTING_INTEGER)
+#define SETTINGS_JOINT(X, ID, name)                  \
+  X(ID##_LO, name "_lo", -90, ANGLE, SETTING_REAL)    \
+  X(ID##_HI, name "_hi", 90, ANGLE, SETTING_REAL)
 
 #define SETTINGS_SERVO_CHANNEL_BASE 0
 #define SETTINGS_SERVO_CHANNEL_SHOULDER 1
@@ -34,42 +50,42 @@
 #define SETTINGS_SERVO_CHANNEL_ROLL 4
 #define SETTINGS_SERVO_CHANNEL_GRIP 5
 
-#define SETTINGS_TABLE(X)                                       \
-  X(L1, "L1", 105, 10, 500, SETTING_REAL)                       \
-  X(L2, "L2", 98, 10, 500, SETTING_REAL)                        \
-  X(L3, "L3", 150, 10, 500, SETTING_REAL)                       \
-  X(BASE_H, "base_h", 70, 0, 500, SETTING_REAL)                 \
-  X(ARM_X, "arm_x", 0, -2000, 2000, SETTING_REAL)               \
-  X(ARM_Y, "arm_y", 0, -2000, 2000, SETTING_REAL)               \
-  X(ARM_YAW, "arm_yaw", 0, -180, 180, SETTING_REAL)             \
-  X(PITCH, "pitch", 90, -180, 180, SETTING_REAL)                \
-  X(GRASP_Z, "grasp_z", 15, 0, 500, SETTING_REAL)               \
-  X(HOVER_Z, "hover_z", 60, 0, 500, SETTING_REAL)               \
-  X(PLATE_X, "plate_x", 60, -2000, 2000, SETTING_REAL)          \
-  X(PLATE_Y, "plate_y", -150, -2000, 2000, SETTING_REAL)        \
-  X(PLATE_Z, "plate_z", 20, 0, 500, SETTING_REAL)               \
-  X(SPEED, "speed", 90, 1, 360, SETTING_REAL)                   \
-  X(ACCEL, "accel", 180, 1, 3600, SETTING_REAL)                 \
-  X(GRIP_OPEN, "grip_open", 60, -180, 180, SETTING_REAL)        \
-  X(GRIP_CLOSED, "grip_closed", 0, -180, 180, SETTING_REAL)     \
-  X(ROLL, "roll", 0, -180, 180, SETTING_REAL)                   \
-  X(PCA_ADDR, "pca_addr", 64, 64, 127, SETTING_INTEGER)         \
-  X(HOME_BASE, "home_base", 0, -180, 180, SETTING_REAL)         \
-  X(HOME_SHOULDER, "home_shoulder", 0, -180, 180, SETTING_REAL) \
-  X(HOME_ELBOW, "home_elbow", 60, -180, 180, SETTING_REAL)      \
-  X(HOME_WRIST, "home_wrist", 60, -180, 180, SETTING_REAL)      \
-  SETTINGS_SERVO(X, BASE, "base", +)                            \
-  SETTINGS_SERVO(X, SHOULDER, "shoulder", -)                    \
-  SETTINGS_SERVO(X, ELBOW, "elbow", +)                          \
-  SETTINGS_SERVO(X, WRIST, "wrist", -)                          \
-  SETTINGS_SERVO(X, ROLL, "roll", +)                            \
-  SETTINGS_SERVO(X, GRIP, "grip", +)                            \
-  SETTINGS_JOINT(X, BASE, "base")                               \
-  SETTINGS_JOINT(X, SHOULDER, "shoulder")                       \
-  SETTINGS_JOINT(X, ELBOW, "elbow")                             \
+#define SETTINGS_TABLE(X)                                    \
+  X(L1, "L1", 105, LENGTH, SETTING_REAL)                     \
+  X(L2, "L2", 98, LENGTH, SETTING_REAL)                      \
+  X(L3, "L3", 150, LENGTH, SETTING_REAL)                     \
+  X(BASE_H, "base_h", 70, HEIGHT, SETTING_REAL)              \
+  X(ARM_X, "arm_x", 0, PLACE, SETTING_REAL)                  \
+  X(ARM_Y, "arm_y", 0, PLACE, SETTING_REAL)                  \
+  X(ARM_YAW, "arm_yaw", 0, ANGLE, SETTING_REAL)              \
+  X(PITCH, "pitch", 90, ANGLE, SETTING_REAL)                 \
+  X(GRASP_Z, "grasp_z", 15, HEIGHT, SETTING_REAL)            \
+  X(HOVER_Z, "hover_z", 60, HEIGHT, SETTING_REAL)            \
+  X(PLATE_X, "plate_x", 60, PLACE, SETTING_REAL)             \
+  X(PLATE_Y, "plate_y", -150, PLACE, SETTING_REAL)           \
+  X(PLATE_Z, "plate_z", 20, HEIGHT, SETTING_REAL)            \
+  X(SPEED, "speed", 90, SPEED, SETTING_REAL)                 \
+  X(ACCEL, "accel", 180, ACCEL, SETTING_REAL)                \
+  X(GRIP_OPEN, "grip_open", 60, ANGLE, SETTING_REAL)         \
+  X(GRIP_CLOSED, "grip_closed", 0, ANGLE, SETTING_REAL)      \
+  X(ROLL, "roll", 0, ANGLE, SETTING_REAL)                    \
+  X(PCA_ADDR, "pca_addr", 64, ADDRESS, SETTING_INTEGER)      \
+  X(HOME_BASE, "home_base", 0, ANGLE, SETTING_REAL)          \
+  X(HOME_SHOULDER, "home_shoulder", 0, ANGLE, SETTING_REAL)  \
+  X(HOME_ELBOW, "home_elbow", 60, ANGLE, SETTING_REAL)       \
+  X(HOME_WRIST, "home_wrist", 60, ANGLE, SETTING_REAL)       \
+  SETTINGS_SERVO(X, BASE, "base", 1111)                      \
+  SETTINGS_SERVO(X, SHOULDER, "shoulder", -1111)             \
+  SETTINGS_SERVO(X, ELBOW, "elbow", 1111)                    \
+  SETTINGS_SERVO(X, WRIST, "wrist", -1111)                   \
+  SETTINGS_SERVO(X, ROLL, "roll", 1111)                      \
+  SETTINGS_SERVO(X, GRIP, "grip", 1111)                      \
+  SETTINGS_JOINT(X, BASE, "base")                            \
+  SETTINGS_JOINT(X, SHOULDER, "shoulder")                    \
+  SETTINGS_JOINT(X, ELBOW, "elbow")                          \
   SETTINGS_JOINT(X, WRIST, "wrist")
 
-#define SETTINGS_ENUM_ENTRY(id, name, value, low, high, kind) SETTING_##id,
+#define SETTINGS_ENUM_ENTRY(id, name, value, range, kind) SETTING_##id,
 typedef enum { SETTINGS_TABLE(SETTINGS_ENUM_ENTRY) SETTINGS_COUNT, SETTING_NONE = SETTINGS_COUNT } setting_key;
 #undef SETTINGS_ENUM_ENTRY
 
@@ -103,7 +119,9 @@ typedef enum {
   SETTINGS_OLD_VERSION   // a valid block of another version or with values out of range
 } settings_origin;
 
-#define SETTINGS_BLOCK_SIZE (4 + 4 * SETTINGS_COUNT + 2)
+#define SETTINGS_BLOCK_SIZE (4 + 2 * SETTINGS_COUNT + 2)
+// Changes one settings_apply() takes (a `set` line carries at most PROTO_MAX_SETTINGS).
+#define SETTINGS_MAX_CHANGES 16
 
 void settings_load_defaults(void);
 // Loads the block, or the defaults when it is missing or invalid (the result says why).
@@ -115,7 +133,7 @@ float settings_get(setting_key key);
 // SETTING_NONE when the name is not in the table.
 setting_key settings_find(const char *name, uint8_t length);
 const char *settings_name(setting_key key);  // flash string
-uint8_t settings_decimals(setting_key key);  // for reporting: 0 for integers, else 2
+uint8_t settings_decimals(setting_key key);  // the key's unit: 0 integers, 1 reals, 2 rates
 
 typedef struct {
   setting_key key;
