@@ -286,7 +286,7 @@ def _read_matrix(storage, key: str, shape: Tuple[int, ...], path: str, hint: str
     node = storage.getNode(key)
     try:
         matrix = None if node.empty() else node.mat()
-    except cv2.error:
+    except (cv2.error, SystemError):
         raise CalibrationFileError(f"{path}: {key} is not a readable matrix: {hint}") from None
     if matrix is None:
         raise CalibrationFileError(f"{path} has no {key}: {hint}")
@@ -313,7 +313,7 @@ def load_model(path: str, need_pose: bool = False) -> CameraModel:
         raise CalibrationFileError(f"calibration file {path} does not exist: {redo}")
     try:
         storage = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
-    except cv2.error:
+    except (cv2.error, SystemError):  # OpenCV 4.x wraps a parse error in SystemError
         raise CalibrationFileError(f"{path} is not a valid OpenCV YAML/XML file: {redo}") from None
     if not storage.isOpened():
         raise CalibrationFileError(f"{path} cannot be read as an OpenCV YAML/XML file: {redo}")

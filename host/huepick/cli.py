@@ -21,7 +21,6 @@ import argparse
 import json
 import os
 import sys
-import time
 from typing import List, Optional, Sequence
 
 import cv2

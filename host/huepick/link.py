@@ -106,7 +106,7 @@ class ArmLink:
         except LinkTimeout:
             pass
         try:
-            return self.request({"cmd": "status"})
+            return self.request({"cmd": "status"}, check=False)  # any reply proves it is there
         except LinkTimeout:
             raise LinkTimeout(f"no boot banner and no answer from {self.url} within "
                               f"{boot_timeout + self.reply_timeout:.1f} s: is the HuePick firmware "

@@ -5,7 +5,7 @@ import pytest
 from huepick.calib import (BoardView, CalibrationError, CalibrationFileError, calibrate_intrinsics,
                            canonical_corners, collect_views, find_board, load_model, locate_table,
                            save_model)
-from huepick.camera import Board, look_at
+from huepick.camera import look_at
 from huepick.synthetic import DEFAULT_TARGET
 
 
