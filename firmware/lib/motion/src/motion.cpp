@@ -5,16 +5,22 @@
 
 typedef enum { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
 
-static float target[MOTION_AXES];
-static float delta[MOTION_AXES];           // target - position at the plan's start
-static float start_velocity[MOTION_AXES];  // deg/s at the plan's start
-static float position[MOTION_AXES];
-static float velocity[MOTION_AXES];
+typedef struct {
+  float target;
+  float delta;           // target - position at the plan's start
+  float start_velocity;  // deg/s at the plan's start
+  float position;
+  float velocity;
+} axis_state;
+
+static axis_state axes[MOTION_AXES];
 static float plan_time, plan_duration;
 static float speed_limit, accel_limit;
 static uint8_t mode;
 static uint8_t replan;
 static uint8_t followed;
+
+#define FOR_EACH_AXIS(a) for (axis_state *a = axes; a < axes + MOTION_AXES; a++)
 
 uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
   float pulse = servo->zero + servo->us_deg * angle;
@@ -24,11 +30,8 @@ uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
 }
 
 void motion_init(const float pose[MOTION_AXES]) {
-  memcpy(position, pose, sizeof(position));
-  memcpy(target, pose, sizeof(target));
-  memset(delta, 0, sizeof(delta));
-  memset(start_velocity, 0, sizeof(start_velocity));
-  memset(velocity, 0, sizeof(velocity));
+  memset(axes, 0, sizeof(axes));
+  FOR_EACH_AXIS(a) a->target = a->position = *pose++;
   plan_time = plan_duration = 0.0f;
   speed_limit = accel_limit = 1.0f;
   mode = MODE_IDLE;
@@ -36,62 +39,71 @@ void motion_init(const float pose[MOTION_AXES]) {
   followed = 0;
 }
 
-void motion_move_to(const float new_target[MOTION_AXES], float speed, float accel) {
-  memcpy(target, new_target, sizeof(target));
+void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
+  FOR_EACH_AXIS(a) a->target = *target++;
   speed_limit = speed;
   accel_limit = accel;
   replan = 1;
 }
 
 void motion_follow(const float pose[MOTION_AXES]) {
-  for (uint8_t axis = 0; axis < MOTION_AXES; axis++) {
-    velocity[axis] = (pose[axis] - position[axis]) / MOTION_FRAME_S;
-    position[axis] = pose[axis];
+  FOR_EACH_AXIS(a) {
+    a->velocity = (*pose - a->position) / MOTION_FRAME_S;
+    a->position = a->target = *pose++;
   }
-  memcpy(target, pose, sizeof(target));
   mode = MODE_FOLLOW;
   replan = 0;
   followed = 1;
 }
 
-void motion_stop(void) {
-  memcpy(target, position, sizeof(target));
-  memset(velocity, 0, sizeof(velocity));
+static void halt_at(bool at_target) {
+  FOR_EACH_AXIS(a) {
+    if (at_target) a->position = a->target;
+    a->target = a->position;
+    a->velocity = 0.0f;
+  }
   mode = MODE_IDLE;
+}
+
+void motion_stop(void) {
+  halt_at(false);
   replan = 0;
 }
 
-// Derivatives by u of the two basis polynomials (see motion.h).
-static void basis_slopes(float u, float *s1, float *s2, float *h1, float *h2) {
-  float w = 1.0f - u;
-  *s1 = 30.0f * u * u * w * w;
-  *s2 = 60.0f * u * w * (1.0f - 2.0f * u);
-  *h1 = 1.0f + u * u * (-18.0f + u * (32.0f - 15.0f * u));
-  *h2 = u * (-36.0f + u * (96.0f - 60.0f * u));
+// The basis polynomials of motion.h and their derivatives by u:
+// rest = 1 - s, carry = h (times T), s1 = s', h1 = h', s2 = s'', h2 = h''.
+typedef struct {
+  float rest, carry, s1, h1, s2, h2;
+} basis;
+
+static void basis_at(float u, basis *b) {
+  float w = 1.0f - u, u2 = u * u;
+  b->rest = 1.0f - u2 * u * (10.0f + u * (-15.0f + 6.0f * u));
+  b->carry = u + u2 * u * (-6.0f + u * (8.0f - 3.0f * u));
+  b->s1 = 30.0f * u2 * w * w;
+  b->h1 = 1.0f + u2 * (-18.0f + u * (32.0f - 15.0f * u));
+  b->s2 = 60.0f * u * w * (1.0f - 2.0f * u);
+  b->h2 = u * (-36.0f + u * (96.0f - 60.0f * u));
 }
 
 static bool within_limits(float duration) {
   float inverse = 1.0f / duration;
+  float accel = MOTION_LIMIT_MARGIN * accel_limit;
   for (uint8_t k = 0; k <= MOTION_CHECK_SAMPLES; k++) {
-    float s1, s2, h1, h2;
-    basis_slopes((float)k / MOTION_CHECK_SAMPLES, &s1, &s2, &h1, &h2);
-    for (uint8_t axis = 0; axis < MOTION_AXES; axis++) {
-      float d = delta[axis], v0 = start_velocity[axis];
-      if (d == 0.0f && v0 == 0.0f) continue;
+    basis b;
+    basis_at((float)k / MOTION_CHECK_SAMPLES, &b);
+    FOR_EACH_AXIS(a) {
+      float d = a->delta * inverse, v0 = a->start_velocity;
       // A start faster than a new, lower limit can only be slowed down, not undone.
       float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
-      float v = d * s1 * inverse + v0 * h1;
-      float a = (d * s2 * inverse + v0 * h2) * inverse;
-      if (fabsf(v) > speed || fabsf(a) > MOTION_LIMIT_MARGIN * accel_limit) return false;
-    }
-  }
-  // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must not
-  // speed up at first, where the samples are too sparse to see it.
-  for (uint8_t axis = 0; axis < MOTION_AXES; axis++) {
-    float v0 = start_velocity[axis];
-    if (fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit &&
-        v0 * (30.0f * delta[axis] * inverse - 18.0f * v0) > 0.0f) {
-      return false;
+      if (fabsf(d * b.s1 + v0 * b.h1) > speed) return false;
+      if (fabsf((d * b.s2 + v0 * b.h2) * inverse) > accel) return false;
+      // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
+      // not speed up at first, where the samples are too sparse to see it.
+      if (k == 0 && fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit &&
+          v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
+        return false;
+      }
     }
   }
   return true;
@@ -99,11 +111,11 @@ static bool within_limits(float duration) {
 
 static void plan(void) {
   float duration = MOTION_FRAME_S;
-  for (uint8_t axis = 0; axis < MOTION_AXES; axis++) {
-    delta[axis] = target[axis] - position[axis];
-    start_velocity[axis] = velocity[axis];
+  FOR_EACH_AXIS(a) {
+    a->delta = a->target - a->position;
+    a->start_velocity = a->velocity;
     // The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the first guess.
-    float distance = fabsf(delta[axis]);
+    float distance = fabsf(a->delta);
     duration = fmaxf(duration, 1.875f * distance / speed_limit);
     duration = fmaxf(duration, sqrtf(5.7735f * distance / accel_limit));
   }
@@ -116,15 +128,12 @@ static void plan(void) {
 }
 
 static void evaluate(float time) {
-  float u = time / plan_duration;
-  float u2 = u * u, u3 = u2 * u;
-  float rest = 1.0f - u3 * (10.0f + u * (-15.0f + 6.0f * u));
-  float carry = plan_duration * (u + u3 * (-6.0f + u * (8.0f - 3.0f * u)));
-  float s1, s2, h1, h2;
-  basis_slopes(u, &s1, &s2, &h1, &h2);
-  for (uint8_t axis = 0; axis < MOTION_AXES; axis++) {
-    position[axis] = target[axis] - delta[axis] * rest + start_velocity[axis] * carry;
-    velocity[axis] = delta[axis] * s1 / plan_duration + start_velocity[axis] * h1;
+  basis b;
+  basis_at(time / plan_duration, &b);
+  float carry = plan_duration * b.carry;
+  FOR_EACH_AXIS(a) {
+    a->position = a->target - a->delta * b.rest + a->start_velocity * carry;
+    a->velocity = a->delta * b.s1 / plan_duration + a->start_velocity * b.h1;
   }
 }
 
@@ -136,24 +145,25 @@ bool motion_tick(void) {
   if (mode == MODE_PLANNED) {
     plan_time += MOTION_FRAME_S;
     if (plan_time >= plan_duration - 1e-4f) {
-      memcpy(position, target, sizeof(position));
-      memset(velocity, 0, sizeof(velocity));
-      mode = MODE_IDLE;
+      halt_at(true);
       return true;
     }
     evaluate(plan_time);
   } else if (mode == MODE_FOLLOW) {
-    if (!followed) {
-      memset(velocity, 0, sizeof(velocity));
-      mode = MODE_IDLE;
-    }
+    if (!followed) halt_at(false);
     followed = 0;
   }
   return false;
 }
 
 bool motion_busy(void) { return mode != MODE_IDLE || replan; }
-void motion_position(float pose[MOTION_AXES]) { memcpy(pose, position, sizeof(position)); }
-void motion_velocity(float out[MOTION_AXES]) { memcpy(out, velocity, sizeof(velocity)); }
-void motion_target(float out[MOTION_AXES]) { memcpy(out, target, sizeof(target)); }
+void motion_position(float pose[MOTION_AXES]) {
+  FOR_EACH_AXIS(a) *pose++ = a->position;
+}
+void motion_velocity(float velocity[MOTION_AXES]) {
+  FOR_EACH_AXIS(a) *velocity++ = a->velocity;
+}
+void motion_target(float target[MOTION_AXES]) {
+  FOR_EACH_AXIS(a) *target++ = a->target;
+}
 float motion_duration(void) { return plan_duration; }

@@ -99,18 +99,40 @@ static void axes_of(const kin_pose *pose, float grip, float roll, float axes[MOT
   axes[5] = grip;
 }
 
-static void move_to_pose(const pick_config *config, const kin_pose *pose, float grip) {
-  float axes[MOTION_AXES];
-  axes_of(pose, grip, config->roll, axes);
-  motion_move_to(axes, config->speed, config->accel);
+// What each step does, indexed by step - PICK_OPEN.
+typedef enum { ACTION_GRIP = 0, ACTION_MOVE, ACTION_LINE, ACTION_HOME } step_action;
+typedef struct {
+  uint8_t action;
+  uint8_t from, to;  // poses (lines: from -> to; moves: to)
+  uint8_t closed;    // gripper closed during the step
+} step_plan;
+
+static const step_plan step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {
+    {ACTION_GRIP, 0, 0, 0},                               // open
+    {ACTION_MOVE, 0, POSE_HOVER, 0},                      // hover
+    {ACTION_LINE, POSE_HOVER, POSE_OBJECT, 0},            // descend
+    {ACTION_GRIP, 0, 0, 1},                               // close
+    {ACTION_LINE, POSE_OBJECT, POSE_HOVER, 1},            // lift
+    {ACTION_MOVE, 0, POSE_PLATE_HOVER, 1},                // carry
+    {ACTION_LINE, POSE_PLATE_HOVER, POSE_PLATE, 1},       // lower
+    {ACTION_GRIP, 0, 0, 0},                               // release
+    {ACTION_LINE, POSE_PLATE, POSE_PLATE_HOVER, 0},       // raise
+    {ACTION_HOME, 0, 0, 0},                               // home
+};
+
+static void current_plan(step_plan *plan) {
+  flash_copy(plan, &step_plans[step - PICK_OPEN], sizeof(*plan));
 }
 
-// The arm keeps heading where it was going; only the gripper changes.
-static void move_grip(const pick_config *config, float grip) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  axes[4] = config->roll;
-  axes[5] = grip;
+// The Cartesian point of a validated pose.
+static void point_of(const pick_config *config, uint8_t which, float point[3]) {
+  bool at_plate = which == POSE_PLATE || which == POSE_PLATE_HOVER;
+  point[0] = at_plate ? config->plate_x : object_x;
+  point[1] = at_plate ? config->plate_y : object_y;
+  point[2] = which == POSE_OBJECT ? object_z : which == POSE_PLATE ? config->plate_z : config->hover_z;
+}
+
+static void move_axes(const pick_config *config, float axes[MOTION_AXES]) {
   motion_move_to(axes, config->speed, config->accel);
 }
 
@@ -118,29 +140,30 @@ static void move_grip(const pick_config *config, float grip) {
 // (1.875 D/T, 5.77 D/T^2) of the joint distances, with room for the path's curvature.
 static uint16_t line_length_frames(const pick_config *config, const kin_pose *from,
                                    const kin_pose *to) {
-  float duration = PICK_LINE_MIN_S;
   float distance = fabsf(to->base - from->base);
   for (uint8_t j = 0; j < KIN_JOINTS; j++) {
     distance = fmaxf(distance, fabsf(to->joint[j] - from->joint[j]));
   }
-  duration = fmaxf(duration, 2.5f * distance / config->speed);
+  float duration = fmaxf(PICK_LINE_MIN_S, 2.5f * distance / config->speed);
   duration = fmaxf(duration, sqrtf(8.0f * distance / config->accel));
   return (uint16_t)ceilf(duration / MOTION_FRAME_S);
 }
 
-// One frame along the vertical line from `from` to `to` at the object or plate (x, y).
-// Returns true on the frame the line ends.
-static bool follow_line(const pick_config *config, float x, float y, float z_from, float z_to,
-                        const kin_pose *from, const kin_pose *to, float grip) {
+// One frame along the line; true on the frame it ends.
+static bool follow_line(const pick_config *config, const step_plan *plan, float grip) {
   frames++;
-  float u = (float)frames / (float)line_frames;
-  if (u > 1.0f) u = 1.0f;
+  float u = fminf(1.0f, (float)frames / (float)line_frames);
   float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
+  const kin_pose *from = &poses[plan->from], *to = &poses[plan->to];
+  float start[3], end[3];
+  point_of(config, plan->from, start);
+  point_of(config, plan->to, end);
   kin_pose warm, pose;
   current_pose(&warm);
   if (u >= 1.0f) {
     pose = *to;
-  } else if (solve(config->geometry, x, y, z_from + (z_to - z_from) * s, &warm, &pose) != KIN_OK) {
+  } else if (solve(config->geometry, start[0], start[1], start[2] + (end[2] - start[2]) * s, &warm,
+                   &pose) != KIN_OK) {
     // Both ends are valid; a rare failure in between falls back to the joint-space blend.
     pose.base = from->base + (to->base - from->base) * s;
     for (uint8_t j = 0; j < KIN_JOINTS; j++) {
@@ -153,83 +176,45 @@ static bool follow_line(const pick_config *config, float x, float y, float z_fro
   return u >= 1.0f;
 }
 
-static void start_line(const pick_config *config, const kin_pose *from, const kin_pose *to) {
-  line_frames = line_length_frames(config, from, to);
+static float grip_of(const pick_config *config, const step_plan *plan) {
+  return plan->closed ? config->grip_closed : config->grip_open;
 }
 
 static void begin_step(const pick_config *config) {
+  step_plan plan;
+  current_plan(&plan);
+  float axes[MOTION_AXES];
   kin_pose home;
-  switch (step) {
-    case PICK_OPEN:
-      move_grip(config, config->grip_open);
+  switch (plan.action) {
+    case ACTION_GRIP:  // the arm keeps heading where it was going
+      motion_target(axes);
+      axes[4] = config->roll;
+      axes[5] = grip_of(config, &plan);
+      move_axes(config, axes);
       break;
-    case PICK_HOVER:
-      move_to_pose(config, &poses[POSE_HOVER], config->grip_open);
+    case ACTION_MOVE:
+      axes_of(&poses[plan.to], grip_of(config, &plan), config->roll, axes);
+      move_axes(config, axes);
       break;
-    case PICK_DESCEND:
-      start_line(config, &poses[POSE_HOVER], &poses[POSE_OBJECT]);
-      break;
-    case PICK_CLOSE:
-      move_grip(config, config->grip_closed);
-      break;
-    case PICK_LIFT:
-      start_line(config, &poses[POSE_OBJECT], &poses[POSE_HOVER]);
-      break;
-    case PICK_CARRY:
-      move_to_pose(config, &poses[POSE_PLATE_HOVER], config->grip_closed);
-      break;
-    case PICK_LOWER:
-      start_line(config, &poses[POSE_PLATE_HOVER], &poses[POSE_PLATE]);
-      break;
-    case PICK_RELEASE:
-      move_grip(config, config->grip_open);
-      break;
-    case PICK_RAISE:
-      start_line(config, &poses[POSE_PLATE], &poses[POSE_PLATE_HOVER]);
-      break;
-    case PICK_HOME:
+    case ACTION_HOME:
       home.base = config->home[0];
       for (uint8_t j = 0; j < KIN_JOINTS; j++) home.joint[j] = config->home[1 + j];
-      move_to_pose(config, &home, config->grip_open);
+      axes_of(&home, grip_of(config, &plan), config->roll, axes);
+      move_axes(config, axes);
       break;
     default:
+      line_frames = line_length_frames(config, &poses[plan.from], &poses[plan.to]);
       break;
   }
 }
 
 // One frame of the running step; true when it is finished.
 static bool run_step(const pick_config *config) {
-  switch (step) {
-    case PICK_OPEN:
-    case PICK_CLOSE:
-    case PICK_RELEASE:
-      if (motion_busy()) return false;
-      return ++frames >= PICK_GRIP_DWELL_MS / MOTION_FRAME_MS;
-    case PICK_HOVER:
-    case PICK_CARRY:
-    case PICK_HOME:
-      return !motion_busy();
-    case PICK_DESCEND:
-      return follow_line(config, object_x, object_y, config->hover_z, object_z,
-                         &poses[POSE_HOVER], &poses[POSE_OBJECT], config->grip_open);
-    case PICK_LIFT:
-      return follow_line(config, object_x, object_y, object_z, config->hover_z,
-                         &poses[POSE_OBJECT], &poses[POSE_HOVER], config->grip_closed);
-    case PICK_LOWER:
-      return follow_line(config, config->plate_x, config->plate_y, config->hover_z,
-                         config->plate_z, &poses[POSE_PLATE_HOVER], &poses[POSE_PLATE],
-                         config->grip_closed);
-    case PICK_RAISE:
-      return follow_line(config, config->plate_x, config->plate_y, config->plate_z,
-                         config->hover_z, &poses[POSE_PLATE], &poses[POSE_PLATE_HOVER],
-                         config->grip_open);
-    default:
-      return true;
-  }
-}
-
-static bool is_line(uint8_t which) {
-  return which == PICK_DESCEND || which == PICK_LIFT || which == PICK_LOWER || which == PICK_RAISE;
+  step_plan plan;
+  current_plan(&plan);
+  if (plan.action == ACTION_LINE) return follow_line(config, &plan, grip_of(config, &plan));
+  if (motion_busy()) return false;
+  return plan.action != ACTION_GRIP || ++frames >= PICK_GRIP_DWELL_MS / MOTION_FRAME_MS;
 }
 
 static pick_step enter(const pick_config *config, uint8_t next) {
@@ -242,7 +227,9 @@ static pick_step enter(const pick_config *config, uint8_t next) {
   }
   begin_step(config);
   // A line moves on its first frame already; the other steps are planned by this tick.
-  if (is_line(step)) run_step(config);
+  step_plan plan;
+  current_plan(&plan);
+  if (plan.action == ACTION_LINE) run_step(config);
   return (pick_step)step;
 }
 
