@@ -24,7 +24,9 @@ BAUDRATE = 115200
 BOOT_TIMEOUT = 4.0        # s; an Uno resets when the port opens and needs ~2 s to boot
 REPLY_TIMEOUT = 2.0       # s; every reply comes within a few ms unless the link is down
 POLL_INTERVAL = 0.02      # s; read timeout of the port, bounds the latency of a timeout check
-MAX_LINE = 4096           # bytes; a longer "line" is garbage on the wire
+MAX_LINE = 4096           # bytes; a longer incoming "line" is garbage on the wire
+MAX_REQUEST = 96          # bytes per request line the firmware accepts, newline excluded
+MAX_ID = 2147483647       # request ids are 0 .. 2^31 - 1
 
 
 class LinkError(RuntimeError):
@@ -144,7 +146,15 @@ class ArmLink:
     def send_line(self, message: dict) -> None:
         if self._port is None:
             raise LinkClosed(f"{self.url} is not open")
-        data = (json.dumps(message, separators=(",", ":")) + "\n").encode("ascii")
+        try:
+            # allow_nan=False: NaN and Infinity are not JSON and the firmware refuses them
+            text = json.dumps(message, separators=(",", ":"), allow_nan=False)
+        except ValueError:
+            raise ValueError(f"cannot send {message!r}: NaN or infinity is not a number the arm takes") from None
+        if len(text) > MAX_REQUEST:
+            raise ValueError(f"the request {text} is {len(text)} bytes; the firmware takes at most "
+                             f"{MAX_REQUEST} per line: send fewer keys (e.g. split a set)")
+        data = (text + "\n").encode("ascii")
         try:
             self._port.write(data)
             self._port.flush()
@@ -193,7 +203,7 @@ class ArmLink:
         message = dict(message)
         if "id" not in message:
             message["id"] = self._next_id
-            self._next_id += 1
+            self._next_id = self._next_id % MAX_ID + 1
         self.send_line(message)
         wait = self.reply_timeout if timeout is None else timeout
         deadline = time.monotonic() + wait

@@ -110,3 +110,13 @@ def test_an_echoing_loop_port_is_not_mistaken_for_firmware():
     # loop:// echoes every line: the status probe comes back, but without "ok" it is no reply
     with pytest.raises(LinkTimeout, match="no boot banner"):
         ArmLink.open("loop://", boot_timeout=0.2, reply_timeout=0.3)
+
+
+def test_lines_the_firmware_cannot_take_are_refused_before_sending(pty_firmware):
+    with ArmLink.open(pty_firmware.url, boot_timeout=2) as arm:
+        with pytest.raises(ValueError, match="at most 96"):
+            arm.request({"cmd": "set", **{f"key{i}": 100.5 for i in range(10)}})
+        with pytest.raises(ValueError, match="NaN"):
+            arm.request({"x": float("nan"), "y": 0})
+        assert arm.request({"cmd": "status"})["ok"]  # the link is still fine
+        assert [r["cmd"] for r in pty_firmware.arm.received] == ["status"]  # nothing else went out
