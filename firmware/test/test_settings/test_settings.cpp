@@ -143,8 +143,8 @@ TEST_F(Settings, EveryKeyHoldsItsWholeRange) {
       settings_change change = {(setting_key)k, v};
       if (settings_apply(&change, 1)) {
         EXPECT_NEAR(settings_get((setting_key)k), v, 1e-3) << settings_name((setting_key)k);
-    }
       }
+    }
   }
 }
 
