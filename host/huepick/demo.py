@@ -56,7 +56,7 @@ PICK_TIMEOUT_S = 120.0
 # Where the arm and the plate stand in the board's world frame for the demo scene:
 # the arm's base just outside the camera's view, facing +y across the table.
 ARM_SETTINGS = {"arm_x": 40.0, "arm_y": -110.0, "arm_yaw": 90.0,
-                "plate_x": -70.0, "plate_y": -60.0}
+                "plate_x": -80.0, "plate_y": -50.0}
 DEFAULT_OBJECT = (80.0, 30.0)
 
 

@@ -27,8 +27,9 @@ class FakeArm:
     """The protocol logic; transports feed it lines and send what it returns."""
 
     def __init__(self, banner: bool = True, silent: bool = False, noise: bool = False,
-                 stale_reply: bool = False):
+                 stale_reply: bool = False, hang_up_after: int = 0):
         self.banner = banner
+        self.hang_up_after = hang_up_after  # drop the connection once, after this many requests
         self.silent = silent
         self.noise = noise
         self.stale_reply = stale_reply
@@ -109,6 +110,9 @@ class _Transport:
                 raw, buffer = buffer.split(b"\n", 1)
                 for text in self.arm.handle(raw.decode("utf-8", "replace").strip()):
                     write((text + "\n").encode("utf-8"))
+                if self.arm.hang_up_after and len(self.arm.received) >= self.arm.hang_up_after:
+                    self.arm.hang_up_after = 0
+                    return
 
     def start(self):
         self._thread = threading.Thread(target=self._run, daemon=True)

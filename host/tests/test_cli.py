@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from fake_firmware import FakeArm, PtyFirmware
+from fake_firmware import FakeArm, PtyFirmware, TcpFirmware
 from huepick.calib import save_model
 from huepick.cli import StillnessTracker, main
 from huepick.synthetic import SceneObject
@@ -168,3 +168,17 @@ def test_calibrate_from_a_video_skips_frames_that_did_not_move(board_views, tmp_
     code, out, err = run_cli(capsys, "calibrate", "--source", path, "--out", tmp_path / "v.yaml")
     assert code == 0, err
     assert "over 8 views" in out
+
+
+def test_run_reconnects_when_the_firmware_goes_away(calib_file, capsys):
+    firmware = TcpFirmware(FakeArm(hang_up_after=1)).start()
+    try:
+        code, out, err = run_cli(capsys, "run", "--source", "synthetic", "--port", firmware.url,
+                                 "--calib", calib_file, "--color", "red", "--frames", "30")
+    finally:
+        firmware.close()
+    assert code == 0, err
+    assert "disconnected" in err and "reconnected" in err
+    sent = [json.loads(line) for line in out.splitlines() if '"sent"' in line]
+    assert len(sent) == 2 and all(r["reply"]["ok"] for r in sent)
+    assert firmware.connections == 2
