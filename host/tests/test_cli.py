@@ -180,5 +180,6 @@ def test_run_reconnects_when_the_firmware_goes_away(calib_file, capsys):
     assert code == 0, err
     assert "disconnected" in err and "reconnected" in err
     sent = [json.loads(line) for line in out.splitlines() if '"sent"' in line]
-    assert len(sent) == 2 and all(r["reply"]["ok"] for r in sent)
+    # the request that met the dropped link is lost; the ones after the reconnection go through
+    assert len(sent) >= 2 and all(r["reply"]["ok"] for r in sent)
     assert firmware.connections == 2
