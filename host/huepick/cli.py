@@ -407,7 +407,7 @@ def cmd_run(args) -> int:
 # -- parser ------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="huepick", description=__doc__.split("\n\n")[0],
+    parser = argparse.ArgumentParser(prog="huepick", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog="Run `huepick COMMAND --help` for a command's options.")
     parser.add_argument("--version", action="version", version=f"huepick {__version__}")

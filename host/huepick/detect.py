@@ -205,7 +205,10 @@ class Detector:
             roi_contours = external_contours(clean_mask(color_mask(roi_hsv, color), self.opening))
             if roi_contours:
                 best = max(roi_contours, key=cv2.contourArea)
-                contours.append(best + np.array([[[x0, y0]]], dtype=best.dtype))
+                best = best + np.array([[[x0, y0]]], dtype=best.dtype)
+                # two coarse pieces of one object lead to the same full-resolution outline
+                if all(cv2.boundingRect(best) != cv2.boundingRect(c) for c in contours):
+                    contours.append(best)
         return self._select(contours, color, max_objects, max(coarse_areas), cv2.countNonZero(raw))
 
 
