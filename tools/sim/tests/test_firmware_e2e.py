@@ -63,6 +63,10 @@ def simharness_period_us():
     return (121 + 1) * 4096 / 25.0
 
 
+def simharness_step_us():
+    return (121 + 1) / 25.0
+
+
 def workspace_targets(count, seed):
     rng = random.Random(seed)
     targets = []
@@ -73,14 +77,26 @@ def workspace_targets(count, seed):
     return targets
 
 
+def posed_targets(arm, count, seed):
+    """Targets with z and pitch from the FK of random poses well inside the joint limits,
+    so each one is reachable."""
+    rng = random.Random(seed)
+    targets = []
+    while len(targets) < count:
+        base, shoulder, elbow, wrist = (rng.uniform(-70, 70) for _ in range(4))
+        x, y, z = arm.tip(base, shoulder, elbow, wrist)
+        pitch = arm.pitch(shoulder, elbow, wrist)
+        if z >= 20 and math.hypot(x, y) >= 60:
+            targets.append({"x": round(x, 1), "y": round(y, 1), "z": round(z, 1), "pitch": round(pitch, 1)})
+    return targets
+
+
 def test_moves_put_the_tip_within_2mm_of_the_target(start_sim, firmware_elf):
     sim = start_sim(firmware_elf)
     arm = boot(sim)
     s = arm.settings
     requests = [dict(t, id=i) for i, t in enumerate(workspace_targets(10, seed=11))]
-    requests += [{"x": 140, "y": 30, "z": 60, "pitch": 60, "id": 100},
-                 {"x": 120, "y": -80, "z": 40, "pitch": 90, "id": 101},
-                 {"x": 200, "y": 0, "z": 120, "pitch": 20, "id": 102}]
+    requests += [dict(t, id=100 + i) for i, t in enumerate(posed_targets(arm, 4, seed=12))]
     results = []
     for request in requests:
         reply, arrived, _, t_arrived = move_and_wait(sim, request)
@@ -96,22 +112,17 @@ def test_moves_put_the_tip_within_2mm_of_the_target(start_sim, firmware_elf):
         error = math.dist(tip, target)
         assert error <= TIP_TOLERANCE_MM, (request, tip, error)
         pitch = arm.pitch(angles["shoulder"], angles["elbow"], angles["wrist"])
-        assert abs(pitch - request.get("pitch", s["pitch"])) <= 1.5, (request, pitch)
+        # without a requested pitch the firmware picks the feasible one closest to the default
+        wanted = request.get("pitch", reply["pitch"])
+        assert abs(pitch - wanted) <= 1.5, (request, pitch, reply)
+        if "pitch" not in request:
+            assert abs(reply["pitch"] - s["pitch"]) <= 30, reply
         for joint, commanded in zip(JOINTS, reply["angles"]):
             assert abs(angles[joint] - commanded) <= arm.step_deg(joint) + 0.06, (request, joint)
 
 
-def crossing_time(events, t_start, start_pulse, final_pulse, fraction):
-    """Simulated time the pulse first covers `fraction` of its travel, interpolated."""
-    level = start_pulse + fraction * (final_pulse - start_pulse)
-    previous_t, previous_p = t_start, start_pulse
-    for t, p in events:
-        if (p - level) * (final_pulse - start_pulse) >= 0:
-            if p == previous_p:
-                return t
-            return previous_t + (t - previous_t) * (level - previous_p) / (p - previous_p)
-        previous_t, previous_p = t, p
-    return None
+def progress(arm, history, joint, t_us, start, final):
+    return (history.at(joint, t_us) - start[joint]) / (final[joint] - start[joint])
 
 
 def test_motion_respects_speed_limit_and_joints_arrive_together(start_sim, firmware_elf):
@@ -128,27 +139,35 @@ def test_motion_respects_speed_limit_and_joints_arrive_together(start_sim, firmw
     assert sim.close() == 0
     history = PulseHistory(arm, sim.trace())
     synchronized_moves = 0
-    for t_reply, t_arrived, limit in spans:
+    next_replies = [span[0] for span in spans[1:]] + [history.last_change() + 1]
+    for (t_reply, t_arrived, limit), t_next in zip(spans, next_replies):
         start = history.pulses_at(t_reply, JOINTS)
         final = history.pulses_at(t_arrived, JOINTS)
-        assert history.pulses_at(t_arrived + 5 * frame, JOINTS) == final  # nothing moves after arrival
+        for joint in JOINTS:  # nothing moves after arrival, until the next move
+            assert history.changes_between(joint, t_arrived, t_next - 1) == [], joint
         for joint in JOINTS:
             # what a servo sees: one pulse per PWM frame
             samples = [history.at(joint, t) for t in range(int(t_reply), int(t_arrived + 2 * frame), int(frame))]
             allowed = limit * frame / 1e6 + arm.step_deg(joint) + 0.01
             for a, b in zip(samples, samples[1:]):
                 assert abs(arm.angle(joint, b) - arm.angle(joint, a)) <= allowed, (joint, limit, a, b)
-        travelling = [j for j in JOINTS if abs(arm.angle(j, final[j]) - arm.angle(j, start[j])) >= 10]
+        # Arriving together, seen through 12-bit pulses: every joint covers the same fraction
+        # of its travel at every frame, to within one PCA9685 count of each joint. (The last
+        # count of a short-travel joint flips earlier than that of a long one, so comparing
+        # raw last-change times would blame the quantization, not the motion.)
+        steps = {j: abs(final[j] - start[j]) / simharness_step_us() for j in JOINTS}
+        travelling = [j for j in JOINTS if steps[j] >= 5]
         if len(travelling) < 2:
             continue
         synchronized_moves += 1
-        for fraction in (0.5, 0.9):
-            times = [crossing_time(history.changes_between(j, t_reply, t_arrived), t_reply, start[j], final[j],
-                                   fraction) for j in travelling]
-            assert None not in times
-            assert max(times) - min(times) <= frame, (fraction, travelling, times)
-        last_changes = [history.changes_between(j, t_reply, t_arrived)[-1][0] for j in travelling]
-        assert max(last_changes) <= t_arrived
+        last_change = {j: history.changes_between(j, t_reply, t_arrived)[-1][0] for j in travelling}
+        checkpoints = list(range(int(t_reply), int(t_arrived), int(frame))) + list(last_change.values())
+        for t in checkpoints:
+            done = {j: progress(arm, history, j, t, start, final) for j in travelling}
+            for j in travelling:
+                for k in travelling:
+                    assert abs(done[j] - done[k]) <= 1 / steps[j] + 1 / steps[k] + 0.01, (t, done)
+        assert max(last_change.values()) <= t_arrived
     assert synchronized_moves >= 2  # the check above really ran
 
 
@@ -293,7 +312,11 @@ def test_stop_halts_a_move_midway(start_sim, firmware_elf):
 def random_request(rng):
     roll = rng.random()
     if roll < 0.70:
-        request = {"x": round(rng.uniform(-350, 350), 1), "y": round(rng.uniform(-350, 350), 1)}
+        if rng.random() < 0.6:  # mostly where the arm can go, so that it does move
+            reach, heading = rng.uniform(40, 220), math.radians(rng.uniform(-110, 110))
+            request = {"x": round(reach * math.cos(heading), 1), "y": round(reach * math.sin(heading), 1)}
+        else:
+            request = {"x": round(rng.uniform(-350, 350), 1), "y": round(rng.uniform(-350, 350), 1)}
         if rng.random() < 0.3:
             request["z"] = round(rng.uniform(-20, 250), 1)
         if rng.random() < 0.3:
@@ -324,9 +347,12 @@ def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, fi
         reply, _ = sim.reply_to({"cmd": "set", **servo_range})
         assert reply["ok"] is True, reply
         narrow.update(servo_range)
+    reply, _ = sim.reply_to({"cmd": "set", "speed": 360, "accel": 3000})  # quick moves: more of them
+    assert reply["ok"] is True, reply
+    narrowed_at = sim.time_of(reply)
     rng = random.Random(2024)
     refused = accepted = 0
-    for _ in range(2500):
+    for _ in range(2000):
         request = random_request(rng)
         if isinstance(request, dict) and request.get("cmd") == "pick" and rng.random() < 0.5:
             sim.reply_to(request)
@@ -334,18 +360,23 @@ def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, fi
         reply, _ = sim.reply_to(request)
         accepted += reply["ok"] is True
         refused += reply["ok"] is False
+        if reply["ok"] and isinstance(request, dict) and "x" in request and "cmd" not in request \
+                and rng.random() < 0.15:
+            sim.wait_event("arrived")  # some moves run to the end, most are retargeted midway
     assert accepted > 300 and refused > 300
     sim.reply_to({"cmd": "stop"})
     assert sim.close() == 0
     assert len([m for m in sim.lines if m.get("event") == "boot"]) == 1
-    trace = sim.trace()
-    assert len(trace) > 500  # the arm really moved
-    step = 121 / 25.0
-    for t_us, channel, pulse in trace:
-        servo = arm.servo_of_channel.get(channel)
-        if servo is None or pulse == 0:
-            continue
+    step = simharness_step_us()
+    checked = [(t, arm.servo_of_channel[ch], p) for t, ch, p in sim.trace()
+               if t > narrowed_at and ch in arm.servo_of_channel and p != 0]
+    for t_us, servo, pulse in checked:
         assert narrow[f"{servo}_min"] - step <= pulse <= narrow[f"{servo}_max"] + step, (t_us, servo, pulse)
+    # the check above had something to bite on: the arm moved a lot and went to its limits
+    assert len(checked) > 1000, len(checked)
+    at_limit = {servo for _, servo, p in checked
+                if min(abs(p - narrow[f"{servo}_min"]), abs(p - narrow[f"{servo}_max"])) <= 60}
+    assert len(at_limit) >= 3, at_limit
 
 
 def test_pwm_board_loss_is_reported_as_a_fault(start_sim, firmware_elf):
