@@ -209,14 +209,15 @@ def _detector(args, colors) -> Detector:
     return Detector(colors, min_area=args.min_area, center=args.center, scale=args.scale)
 
 
-def locate(detections, projector: Optional[TableProjector], height: float) -> List[dict]:
+def locate(detections, projector: Optional[TableProjector], height: float,
+           top_only: bool = False) -> List[dict]:
     """Detections as JSON-ready dicts with their world position (or why there is none)."""
     records = []
     for detection in detections:
         record = detection.to_dict()
         if detection.found and projector is not None:
             try:
-                record["world"] = [round(c, 2) for c in projector.locate(detection, height)]
+                record["world"] = [round(c, 2) for c in projector.locate(detection, height, top_only)]
             except ProjectionError as error:
                 record["world"] = None
                 record["world_error"] = str(error)
@@ -262,7 +263,7 @@ def cmd_detect(args) -> int:
     any_found = False
     for frame in frames:
         detections = detector.detect(frame.image, max_objects=args.count)
-        records = locate(detections, projector, args.height)
+        records = locate(detections, projector, args.height, args.top_only)
         any_found |= any(r["found"] for r in records)
         if args.json:
             emit(frame_record(frame, records))
@@ -367,7 +368,7 @@ def cmd_run(args) -> int:
     try:
         for frame in open_source(args.source, "scene", colors=[c.name for c in colors],
                                  limit=args.frames, seed=args.seed):
-            records = locate(detector.detect(frame.image), projector, args.height)
+            records = locate(detector.detect(frame.image), projector, args.height, args.top_only)
             located = [r for r in records if r["found"] and r.get("world")]
             target = max(located, key=lambda r: r["area"]) if located else None
             still = tracker.update(target["world"] if target else None)
@@ -378,8 +379,8 @@ def cmd_run(args) -> int:
                 continue  # already there
             x, y = (round(float(c), 1) for c in still)
             message = {"cmd": "pick", "x": x, "y": y} if args.pick else {"x": x, "y": y}
-            if args.height:
-                message["z"] = round(args.height, 1)
+            if args.z is not None:
+                message["z"] = round(args.z, 1)
             try:
                 reply = link.request(message, check=False)
                 emit({"frame": frame.index, "sent": message, "reply": reply})
@@ -432,7 +433,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--scale", type=int, default=DEFAULT_SCALE,
                        help="coarse search downscale (1 = full resolution only)")
         p.add_argument("--height", type=float, default=0.0,
-                       help="height of the object's top above the table, mm")
+                       help="height of the object, mm: a solid object is located at half its height")
+        p.add_argument("--top-only", action="store_true",
+                       help="only the object's top face has the colour: locate it at --height")
         p.add_argument("--frames", type=int, default=0, help="stop after this many frames")
 
     def link_options(p):
@@ -494,6 +497,8 @@ def build_parser() -> argparse.ArgumentParser:
     link_options(p)
     p.add_argument("--calib", required=True, metavar="FILE")
     p.add_argument("--pick", action="store_true", help="pick the object and put it on the plate")
+    p.add_argument("--z", type=float, help="tip height sent with each move or pick, mm "
+                                           "(default: the firmware's grasp_z)")
     p.add_argument("--still-frames", type=int, default=STILL_FRAMES)
     p.add_argument("--still-mm", type=float, default=STILL_MM)
     p.add_argument("--reconnect-timeout", type=float, default=30.0)

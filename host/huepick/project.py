@@ -100,21 +100,32 @@ class TableProjector:
             raise ProjectionError("the object's outline encloses no area")
         return moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
 
-    def locate(self, detection, height: float = 0.0) -> Tuple[float, float]:
-        """World (X, Y) of a ``detect.Detection``.
+    def locate(self, detection, height: float = 0.0, top_only: bool = False) -> Tuple[float, float]:
+        """World (X, Y) of a ``detect.Detection`` of an object ``height`` mm tall.
 
-        With the default centroid centre this is the centroid of the outline
-        projected onto the table (``contour_centroid``); with the paper's
-        bounding-box centre it is that pixel projected (``pixel_to_world``).
+        * Flat objects (``height`` 0), and objects whose colour covers only
+          their top face (``top_only``): the outline is projected onto the
+          plane z = ``height`` and its centroid taken there (``contour_centroid``).
+        * Solid objects coloured all over: the mask holds the top and the
+          visible sides, whose image centroid lies close to the image of the
+          object's middle, so that pixel is projected onto z = ``height`` / 2.
+          (Projecting such an outline onto its top plane is off by ~6 mm for
+          a 20 mm tall cylinder here; mid-height gives ~0.3 mm.)
+
+        With the paper's bounding-box centre the box centre pixel is projected
+        onto the same plane.
         """
         if not detection.found:
             raise ProjectionError(f"{detection.color} was not found: {detection.reason}")
-        if detection.center == CENTER_CENTROID and detection.contour is not None and len(detection.contour) >= 3:
+        flat = height == 0 or top_only
+        plane = height if flat else height / 2.0
+        if flat and detection.center == CENTER_CENTROID and detection.contour is not None \
+                and len(detection.contour) >= 3:
             try:
-                return self.contour_centroid(detection.contour, height)
+                return self.contour_centroid(detection.contour, plane)
             except ProjectionError:
                 pass  # a degenerate outline: its centre pixel is still meaningful
-        return self.pixel_to_world(*detection.pixel, height)
+        return self.pixel_to_world(*detection.pixel, plane)
 
     def world_to_pixel(self, x: float, y: float, z: float = 0.0) -> Tuple[float, float]:
         """The (distorted) pixel where world (x, y, z) appears."""

@@ -59,6 +59,7 @@ class SceneObject:
     shape: str = "disc"
     angle: float = 0.0            # deg, turns a square about its vertical axis
     bgr: Optional[Tuple[int, int, int]] = None
+    side_bgr: Optional[Tuple[int, int, int]] = None   # default: the top colour in shadow
 
     def color_bgr(self) -> Tuple[int, int, int]:
         return self.bgr if self.bgr is not None else parse_color(self.color).swatch_bgr()
@@ -204,7 +205,9 @@ class SyntheticCamera:
             for z in np.linspace(0.0, obj.height, max(4, int(obj.height)) + 1)[:-1]:
                 x, y, valid = self._hit_plane(rays, *self._table_pose(model, z))
                 side |= valid & self._inside(obj, x, y)
-            region[side] = color * SIDE_SHADE
+            side_color = (np.array(obj.side_bgr, dtype=np.float32) if obj.side_bgr is not None
+                          else color * SIDE_SHADE)
+            region[side] = side_color
         x, y, valid = self._hit_plane(rays, *self._table_pose(model, obj.height))
         top = valid & self._inside(obj, x, y)
         # a faint surface texture keeps the top from being a perfectly flat colour

@@ -106,3 +106,27 @@ def test_a_model_without_table_pose_is_refused(true_camera):
     bare = CameraModel(true_camera.matrix, true_camera.distortion, true_camera.image_size)
     with pytest.raises(ProjectionError, match="locate-table"):
         TableProjector(bare)
+
+
+def test_solid_objects_are_located_at_half_their_height(synthetic, true_camera, rng):
+    projector = TableProjector(true_camera)
+    detector = Detector([parse_color("blue")])
+    for _ in range(5):
+        [token] = random_objects(true_camera, ["blue"], rng, reach=REACH)
+        token.height, token.shape = 25.0, "disc"
+        frame, _ = synthetic.render([token])
+        [detection] = detector.detect(frame)
+        x, y = projector.locate(detection, height=25.0)
+        assert np.hypot(x - token.x, y - token.y) < 1.0
+
+
+def test_objects_coloured_on_top_only_are_located_on_their_top_plane(synthetic, true_camera, rng):
+    projector = TableProjector(true_camera)
+    detector = Detector([parse_color("green")])
+    for _ in range(5):
+        [token] = random_objects(true_camera, ["green"], rng, reach=REACH)
+        token.height, token.side_bgr = 40.0, (90, 90, 90)  # grey sides, green top
+        frame, _ = synthetic.render([token])
+        [detection] = detector.detect(frame)
+        x, y = projector.locate(detection, height=40.0, top_only=True)
+        assert np.hypot(x - token.x, y - token.y) < 0.3
