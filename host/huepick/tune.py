@@ -35,7 +35,8 @@ class Suggestion:
 def circular_mean_hue(hue: np.ndarray) -> float:
     angle = hue.astype(np.float64) * (2 * np.pi / HUE_PERIOD)
     mean = np.arctan2(np.sin(angle).mean(), np.cos(angle).mean())
-    return float(mean * HUE_PERIOD / (2 * np.pi)) % HUE_PERIOD
+    hue = float(mean * HUE_PERIOD / (2 * np.pi)) % HUE_PERIOD
+    return 0.0 if hue > HUE_PERIOD - 1e-9 else hue  # -0.0 % 180 would give 180
 
 
 def suggest_range(image: np.ndarray, roi: Tuple[int, int, int, int], margin: int = 8,
