@@ -90,8 +90,8 @@ TEST_F(Pick, VerticalStepsAreStraightLines) {
     if (!at_object && !at_plate) continue;
     float x, y, z;
     tip(frames[k], &x, &y, &z);
-    EXPECT_NEAR(x, at_object ? 120 : 60, 1.0) << k;
-    EXPECT_NEAR(y, at_object ? 80 : -150, 1.0) << k;
+    EXPECT_NEAR(x, at_object ? 120 : 60, 0.5) << k;
+    EXPECT_NEAR(y, at_object ? 80 : -150, 0.5) << k;
     EXPECT_GE(z, (at_object ? 15 : 20) - 1.0) << k;
     EXPECT_LE(z, 60 + 1.0) << k;
     checked++;

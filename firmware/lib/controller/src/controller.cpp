@@ -164,8 +164,11 @@ static proto_status unreachable(kin_status status) {
 }
 
 // ---- commands: each returns an error, or writes its one success reply ----
+// Kept out of line: inlined into one frame, the locals of all commands would add up
+// on the stack under the IK solve (the deepest path of the firmware).
+#define COMMAND __attribute__((noinline)) static
 
-static proto_status command_move(const proto_request *request) {
+COMMAND proto_status command_move(const proto_request *request) {
   if (pick_active()) return PROTO_BUSY;
   if (pwm_fault) return PROTO_PWM_FAULT;
   kin_geometry geometry;
@@ -183,7 +186,7 @@ static proto_status command_move(const proto_request *request) {
   for (uint8_t j = 0; j < KIN_JOINTS; j++) warm.joint[j] = axes[1 + j];
   kin_result result;
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_status status = kin_solve(&geometry, &target, &warm, &result);
+  kin_status status = PICK_KIN_SOLVE(&geometry, &target, &warm, &result);
   CYCLE_MARK_END(CYCLE_MARK_IK);
   if (status != KIN_OK) return unreachable(status);
 
@@ -206,7 +209,7 @@ static proto_status command_move(const proto_request *request) {
   return PROTO_OK;
 }
 
-static proto_status command_pick(const proto_request *request) {
+COMMAND proto_status command_pick(const proto_request *request) {
   if (pick_active()) return PROTO_BUSY;
   if (pwm_fault) return PROTO_PWM_FAULT;
   kin_geometry geometry;
@@ -224,7 +227,7 @@ static proto_status command_pick(const proto_request *request) {
   return PROTO_OK;
 }
 
-static proto_status command_grip(const proto_request *request) {
+COMMAND proto_status command_grip(const proto_request *request) {
   if (pick_active()) return PROTO_BUSY;
   if (pwm_fault) return PROTO_PWM_FAULT;
   float axes[MOTION_AXES];
@@ -235,7 +238,7 @@ static proto_status command_grip(const proto_request *request) {
   return PROTO_OK;
 }
 
-static proto_status command_home(const proto_request *request) {
+COMMAND proto_status command_home(const proto_request *request) {
   if (pick_active()) return PROTO_BUSY;
   if (pwm_fault) return PROTO_PWM_FAULT;
   float axes[MOTION_AXES];
@@ -251,7 +254,7 @@ static proto_status command_home(const proto_request *request) {
   return PROTO_OK;
 }
 
-static proto_status command_stop(const proto_request *request) {
+COMMAND proto_status command_stop(const proto_request *request) {
   bool halted = false, halted_has_id = false;
   int32_t halted_id = 0;
   if (pick_active()) {
@@ -282,7 +285,7 @@ static proto_status command_stop(const proto_request *request) {
   return PROTO_OK;
 }
 
-static proto_status command_status(const proto_request *request) {
+COMMAND proto_status command_status(const proto_request *request) {
   float axes[MOTION_AXES];
   motion_position(axes);
   report_reply_begin(true, request->has_id, request->id);
@@ -299,7 +302,7 @@ static proto_status command_status(const proto_request *request) {
   return PROTO_OK;
 }
 
-static proto_status command_get(const proto_request *request, const char *line) {
+COMMAND proto_status command_get(const proto_request *request, const char *line) {
   if (request->has & PROTO_HAS_KEY) {
     setting_key key = settings_find(line + request->key.start, request->key.length);
     if (key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
@@ -331,7 +334,7 @@ static void settings_changed(bool was_open) {
 
 static bool idle(void) { return !pick_active() && !motion_busy(); }
 
-static proto_status command_set(const proto_request *request, const char *line) {
+COMMAND proto_status command_set(const proto_request *request, const char *line) {
   if (!idle()) return PROTO_BUSY;
   settings_change changes[PROTO_MAX_SETTINGS];
   for (uint8_t i = 0; i < request->setting_count; i++) {
@@ -347,14 +350,14 @@ static proto_status command_set(const proto_request *request, const char *line) 
   return PROTO_OK;
 }
 
-static proto_status command_save(const proto_request *request) {
+COMMAND proto_status command_save(const proto_request *request) {
   if (!idle()) return PROTO_BUSY;
   if (!settings_save(&io.storage)) return PROTO_EEPROM;
   reply_ok(request);
   return PROTO_OK;
 }
 
-static proto_status command_defaults(const proto_request *request) {
+COMMAND proto_status command_defaults(const proto_request *request) {
   if (!idle()) return PROTO_BUSY;
   bool was_open = grip_is_open();
   settings_load_defaults();

@@ -15,6 +15,8 @@ static uint8_t step;
 static uint8_t step_started;   // the step's action has been issued
 static uint16_t frames;        // in the current step (dwell, line progress)
 static uint16_t line_frames;   // length of the current line
+static kin_pose segment_start, segment_end;  // solved ends of the line's current segment
+static uint16_t segment_start_frame, segment_end_frame;
 
 static const char step_open[] FLASH_ATTR = "open";
 static const char step_hover[] FLASH_ATTR = "hover";
@@ -48,7 +50,7 @@ static kin_status solve(const kin_geometry *geometry, float x, float y, float z,
   target.has_pitch = 0;
   kin_result result;
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_status status = kin_solve(geometry, &target, warm, &result);
+  kin_status status = PICK_KIN_SOLVE(geometry, &target, warm, &result);
   CYCLE_MARK_END(CYCLE_MARK_IK);
   if (status == KIN_OK) *pose = result.pose;
   return status;
@@ -61,27 +63,36 @@ static void current_pose(kin_pose *pose) {
   for (uint8_t j = 0; j < KIN_JOINTS; j++) pose->joint[j] = axes[1 + j];
 }
 
+// The Cartesian point of a pose the pick needs (see pick_pose).
+static void point_of(const pick_config *config, uint8_t which, float point[3]) {
+  bool at_plate = which == POSE_PLATE || which == POSE_PLATE_HOVER;
+  point[0] = at_plate ? config->plate_x : object_x;
+  point[1] = at_plate ? config->plate_y : object_y;
+  point[2] = which == POSE_OBJECT ? object_z : which == POSE_PLATE ? config->plate_z : config->hover_z;
+}
+
+// Solve order: each pose warm-starts from the one before (the first from the arm).
+static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOVER, POSE_PLATE_HOVER,
+                                                           POSE_PLATE};
+
 kin_status pick_start(const pick_config *config, float x, float y, float grasp_z) {
-  const kin_geometry *geometry = config->geometry;
-  kin_pose warm, solved[POSE_COUNT];
-  current_pose(&warm);
-  kin_status status = solve(geometry, x, y, grasp_z, &warm, &solved[POSE_OBJECT]);
-  if (status == KIN_OK) {
-    status = solve(geometry, x, y, config->hover_z, &solved[POSE_OBJECT], &solved[POSE_HOVER]);
-  }
-  if (status == KIN_OK) {
-    status = solve(geometry, config->plate_x, config->plate_y, config->hover_z,
-                   &solved[POSE_HOVER], &solved[POSE_PLATE_HOVER]);
-  }
-  if (status == KIN_OK) {
-    status = solve(geometry, config->plate_x, config->plate_y, config->plate_z,
-                   &solved[POSE_PLATE_HOVER], &solved[POSE_PLATE]);
-  }
-  if (status != KIN_OK) return status;
-  memcpy(poses, solved, sizeof(poses));
+  // Solved straight into place (no pick runs, see pick.h): no second set on the stack.
+  step = PICK_NONE;
   object_x = x;
   object_y = y;
   object_z = grasp_z;
+  kin_pose warm;
+  current_pose(&warm);
+  const kin_pose *last = &warm;
+  for (uint8_t i = 0; i < POSE_COUNT; i++) {
+    uint8_t which;
+    flash_copy(&which, &solve_order[i], 1);
+    float point[3];
+    point_of(config, which, point);
+    kin_status status = solve(config->geometry, point[0], point[1], point[2], last, &poses[which]);
+    if (status != KIN_OK) return status;
+    last = &poses[which];
+  }
   step = PICK_OPEN;
   step_started = 0;
   frames = 0;
@@ -124,14 +135,6 @@ static void current_plan(step_plan *plan) {
   flash_copy(plan, &step_plans[step - PICK_OPEN], sizeof(*plan));
 }
 
-// The Cartesian point of a validated pose.
-static void point_of(const pick_config *config, uint8_t which, float point[3]) {
-  bool at_plate = which == POSE_PLATE || which == POSE_PLATE_HOVER;
-  point[0] = at_plate ? config->plate_x : object_x;
-  point[1] = at_plate ? config->plate_y : object_y;
-  point[2] = which == POSE_OBJECT ? object_z : which == POSE_PLATE ? config->plate_z : config->hover_z;
-}
-
 static void move_axes(const pick_config *config, float axes[MOTION_AXES]) {
   motion_move_to(axes, config->speed, config->accel);
 }
@@ -149,31 +152,47 @@ static uint16_t line_length_frames(const pick_config *config, const kin_pose *fr
   return (uint16_t)ceilf(duration / MOTION_FRAME_S);
 }
 
-// One frame along the line; true on the frame it ends.
+static void blend(const kin_pose *from, const kin_pose *to, float s, kin_pose *pose) {
+  pose->base = from->base + (to->base - from->base) * s;
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) {
+    pose->joint[j] = from->joint[j] + (to->joint[j] - from->joint[j]) * s;
+  }
+}
+
+// One frame along the line; true on the frame it ends. The IK runs once per segment
+// of PICK_IK_FRAMES frames, one segment ahead, and the frames in between blend the
+// segment's ends: an AVR solve takes about a frame, so a solve every frame would
+// stretch every frame of the line.
 static bool follow_line(const pick_config *config, const step_plan *plan, float grip) {
   frames++;
-  float u = fminf(1.0f, (float)frames / (float)line_frames);
-  float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
-  const kin_pose *from = &poses[plan->from], *to = &poses[plan->to];
-  float start[3], end[3];
-  point_of(config, plan->from, start);
-  point_of(config, plan->to, end);
-  kin_pose warm, pose;
-  current_pose(&warm);
-  if (u >= 1.0f) {
-    pose = *to;
-  } else if (solve(config->geometry, start[0], start[1], start[2] + (end[2] - start[2]) * s, &warm,
-                   &pose) != KIN_OK) {
-    // Both ends are valid; a rare failure in between falls back to the joint-space blend.
-    pose.base = from->base + (to->base - from->base) * s;
-    for (uint8_t j = 0; j < KIN_JOINTS; j++) {
-      pose.joint[j] = from->joint[j] + (to->joint[j] - from->joint[j]) * s;
+  if (frames > segment_end_frame) {
+    segment_start = segment_end;
+    segment_start_frame = segment_end_frame;
+    segment_end_frame = segment_end_frame + PICK_IK_FRAMES;
+    if (segment_end_frame > line_frames) segment_end_frame = line_frames;
+    const kin_pose *from = &poses[plan->from], *to = &poses[plan->to];
+    if (segment_end_frame == line_frames) {
+      segment_end = *to;
+    } else {
+      float u = (float)segment_end_frame / (float)line_frames;
+      float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
+      float start[3], end[3];
+      point_of(config, plan->from, start);
+      point_of(config, plan->to, end);
+      if (solve(config->geometry, start[0], start[1], start[2] + (end[2] - start[2]) * s,
+                &segment_start, &segment_end) != KIN_OK) {
+        // Both ends are valid; a rare failure in between falls back to the joint-space blend.
+        blend(from, to, s, &segment_end);
+      }
     }
   }
+  kin_pose pose;
+  blend(&segment_start, &segment_end,
+        (float)(frames - segment_start_frame) / (float)(segment_end_frame - segment_start_frame), &pose);
   float axes[MOTION_AXES];
   axes_of(&pose, grip, config->roll, axes);
   motion_follow(axes);
-  return u >= 1.0f;
+  return frames >= line_frames;
 }
 
 static float grip_of(const pick_config *config, const step_plan *plan) {
@@ -204,6 +223,8 @@ static void begin_step(const pick_config *config) {
       break;
     default:
       line_frames = line_length_frames(config, &poses[plan.from], &poses[plan.to]);
+      segment_end = poses[plan.from];
+      segment_end_frame = 0;
       break;
   }
 }

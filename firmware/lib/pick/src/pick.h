@@ -1,7 +1,7 @@
 // Pick-and-place as a non-blocking sequence, advanced once per PWM frame:
 //   open, hover, descend, close, lift, carry, lower, release, raise, home, done.
 // The vertical steps (descend, lift, lower, raise) follow a straight line in
-// Cartesian space with one warm-started IK solve per frame; the others are joint moves.
+// Cartesian space, warm-started IK every PICK_IK_FRAMES frames; the others are joint moves.
 // Every pose the pick needs is solved in pick_start(), before anything moves.
 #ifndef HUEPICK_PICK_H
 #define HUEPICK_PICK_H
@@ -9,6 +9,15 @@
 #include <stdint.h>
 
 #include "kinematics.h"
+
+// The IK solver of the firmware: fixed point by default (on the AVR about twice as fast
+// as float, ~19 ms against ~35 ms, which keeps a move's reply near one 20 ms frame),
+// float with -D HUEPICK_IK_FLOAT. Tests and fuzzing use the same choice.
+#ifdef HUEPICK_IK_FLOAT
+#define PICK_KIN_SOLVE kin_solve
+#else
+#define PICK_KIN_SOLVE kin_solve_fixed
+#endif
 
 typedef enum {
   PICK_NONE = 0,  // no pick running / no new step this frame
@@ -29,6 +38,10 @@ typedef enum {
 #ifndef PICK_GRIP_DWELL_MS
 #define PICK_GRIP_DWELL_MS 300
 #endif
+// Frames per IK solve along a Cartesian line (joint-space blend in between).
+#ifndef PICK_IK_FRAMES
+#define PICK_IK_FRAMES 4
+#endif
 // Shortest Cartesian line (s); longer ones are paced by the joint limits.
 #define PICK_LINE_MIN_S 0.4f
 
@@ -44,7 +57,8 @@ typedef struct {
 } pick_config;
 
 // Validates every pose (object, hover, plate, plate hover) and starts the sequence.
-// Anything but KIN_OK means nothing was started.
+// Anything but KIN_OK means nothing was started. Not to be called while a pick runs
+// (the controller answers `busy` first).
 kin_status pick_start(const pick_config *config, float x, float y, float grasp_z);
 // One frame: drives the motion module. Returns the step entered this frame, or PICK_NONE.
 pick_step pick_tick(const pick_config *config);

@@ -392,7 +392,9 @@ static proto_status unframe(char *line, uint8_t length, uint8_t *first, uint8_t 
   return PROTO_OK;
 }
 
-proto_status proto_parse(char *line, uint8_t length, proto_request *request) {
+// Out of line so that its token array is gone from the stack before a command runs.
+__attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
+                                                   proto_request *request) {
   memset(request, 0, sizeof(*request));
   uint8_t begin, end;
   proto_status status = unframe(line, length, &begin, &end);
