@@ -369,7 +369,8 @@ def cmd_run(args) -> int:
         for frame in open_source(args.source, "scene", colors=[c.name for c in colors],
                                  limit=args.frames, seed=args.seed):
             records = locate(detector.detect(frame.image), projector, args.height, args.top_only)
-            located = [r for r in records if r["found"] and r.get("world")]
+            # an object cut by the image edge has a wrong centre: wait until it is all in view
+            located = [r for r in records if r["found"] and r.get("world") and not r["at_border"]]
             target = max(located, key=lambda r: r["area"]) if located else None
             still = tracker.update(target["world"] if target else None)
             if still is None:

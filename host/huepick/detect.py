@@ -49,6 +49,7 @@ class Detection:
     contour: Optional[np.ndarray] = field(default=None, repr=False)
     reason: str = ""
     center: str = CENTER_CENTROID                       # how ``pixel`` was chosen
+    at_border: bool = False                             # cut by the image edge: centre unreliable
 
     def to_dict(self) -> dict:
         if not self.found:
@@ -56,7 +57,7 @@ class Detection:
         return {
             "color": self.color, "found": True,
             "pixel": [round(self.pixel[0], 2), round(self.pixel[1], 2)],
-            "bbox": list(self.bbox), "area": round(self.area, 1),
+            "bbox": list(self.bbox), "area": round(self.area, 1), "at_border": self.at_border,
         }
 
 
@@ -162,11 +163,15 @@ class Detector:
                       f"the minimum area {self.min_area:.0f} px")
         return Detection(color=color.name, found=False, reason=reason)
 
-    def _select(self, contours, color: ColorRange, max_objects: int,
-                largest_area: float, raw_pixels: int) -> List[Detection]:
+    def _select(self, contours, color: ColorRange, max_objects: int, largest_area: float,
+                raw_pixels: int, size: Tuple[int, int]) -> List[Detection]:
+        width, height = size
         measured = [measure_contour(c, color.name, self.center) for c in contours]
         kept = sorted((d for d in measured if d.area >= self.min_area),
                       key=lambda d: d.area, reverse=True)[:max_objects]
+        for detection in kept:
+            x, y, w, h = detection.bbox
+            detection.at_border = x <= 0 or y <= 0 or x + w >= width or y + h >= height
         if not kept:
             largest = max([largest_area] + [d.area for d in measured])
             return [self._not_found(color, largest, raw_pixels)]
@@ -175,7 +180,8 @@ class Detector:
     def _full_resolution(self, hsv, color, max_objects) -> List[Detection]:
         raw = color_mask(hsv, color)
         contours = external_contours(clean_mask(raw, self.opening))
-        return self._select(contours, color, max_objects, 0.0, cv2.countNonZero(raw))
+        return self._select(contours, color, max_objects, 0.0, cv2.countNonZero(raw),
+                            (hsv.shape[1], hsv.shape[0]))
 
     def _coarse_to_fine(self, frame, small_hsv, color, max_objects) -> List[Detection]:
         raw = color_mask(small_hsv, color)
@@ -209,7 +215,8 @@ class Detector:
                 # two coarse pieces of one object lead to the same full-resolution outline
                 if all(cv2.boundingRect(best) != cv2.boundingRect(c) for c in contours):
                     contours.append(best)
-        return self._select(contours, color, max_objects, max(coarse_areas), cv2.countNonZero(raw))
+        return self._select(contours, color, max_objects, max(coarse_areas), cv2.countNonZero(raw),
+                            (width, height))
 
 
 def annotate(frame: np.ndarray, detections: Sequence[Detection], mask: Optional[np.ndarray] = None,

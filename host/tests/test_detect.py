@@ -108,3 +108,18 @@ def test_annotation_puts_the_mask_beside_the_frame(synthetic):
     assert out.shape == (frame.shape[0], 2 * frame.shape[1], 3)
     assert (out[:, frame.shape[1]:] > 0).any()
     assert not np.array_equal(out[:, :frame.shape[1]], frame)
+
+
+def test_an_object_cut_by_the_image_edge_is_flagged(synthetic):
+    u_edge = synthetic.model.image_size[0] - 1
+    # find a world point on the right image edge by walking along the table
+    for y in np.linspace(-300, 300, 601):
+        u, _ = synthetic.model.project(np.array([[60.0, y, 0.0]]))[0]
+        if abs(u - u_edge) < 1.0:
+            break
+    frame, _ = synthetic.render([SceneObject("blue", 60.0, float(y), 15)])
+    for scale in (1, 2):
+        blue = detect_one(frame, "blue", scale=scale)
+        assert blue.found and blue.at_border and blue.to_dict()["at_border"] is True
+    frame, _ = synthetic.render([SceneObject("blue", 0.0, 0.0, 15)])
+    assert not detect_one(frame, "blue").at_border
