@@ -185,9 +185,7 @@ COMMAND proto_status command_move(const proto_request *request) {
   warm.base = axes[0];
   for (uint8_t j = 0; j < KIN_JOINTS; j++) warm.joint[j] = axes[1 + j];
   kin_result result;
-  CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_status status = PICK_KIN_SOLVE(&geometry, &target, &warm, &result);
-  CYCLE_MARK_END(CYCLE_MARK_IK);
+  kin_status status = pick_solve(&geometry, &target, &warm, &result);
   if (status != KIN_OK) return unreachable(status);
 
   motion_target(axes);  // the gripper and roll keep their targets

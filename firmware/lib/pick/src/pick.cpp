@@ -49,11 +49,20 @@ static kin_status solve(const kin_geometry *geometry, float x, float y, float z,
   target.pitch = geometry->default_pitch;
   target.has_pitch = 0;
   kin_result result;
-  CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_status status = PICK_KIN_SOLVE(geometry, &target, warm, &result);
-  CYCLE_MARK_END(CYCLE_MARK_IK);
+  kin_status status = pick_solve(geometry, &target, warm, &result);
   if (status == KIN_OK) *pose = result.pose;
   return status;
+}
+
+kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
+                      const kin_pose *warm, kin_result *result) {
+  CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
+  kin_status status = PICK_KIN_SOLVE(geometry, target, warm, result);
+  CYCLE_MARK_END(CYCLE_MARK_IK);
+  if (status != KIN_OK) return status;
+  bool finite = isfinite(result->pose.base) && isfinite(result->pitch);
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) finite = finite && isfinite(result->pose.joint[j]);
+  return finite ? KIN_OK : KIN_NOT_CONVERGED;
 }
 
 static void current_pose(kin_pose *pose) {

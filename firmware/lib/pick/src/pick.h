@@ -45,6 +45,11 @@ typedef enum {
 // Shortest Cartesian line (s); longer ones are paced by the joint limits.
 #define PICK_LINE_MIN_S 0.4f
 
+// The firmware's one IK call (the move command uses it too): the solver chosen above,
+// between the IK cycle marks, and never an OK with a non-finite angle.
+kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
+                      const kin_pose *warm, kin_result *result);
+
 // Everything the pick reads from the settings; rebuilt by the caller every frame
 // (settings cannot change during a pick).
 typedef struct {
