@@ -12,6 +12,7 @@ struct SolverCase {
   Solver solve;
   double error_mm;   // the goal of the issue
   double pitch_deg;  // how closely a requested pitch is met
+  double model_mm;   // how far the solver's own forward kinematics (residual) may be off
 };
 
 class KinSolve : public ::testing::TestWithParam<SolverCase> {};
@@ -43,7 +44,7 @@ TEST_P(KinSolve, RoundTripsOfRandomReachableTargets)
     EXPECT_EQ(result.status, KIN_OK);
     double error = tip_error(g, target, result.pose);
     EXPECT_LE(error, c.error_mm);
-    EXPECT_NEAR(result.residual, error, 0.05);
+    EXPECT_NEAR(result.residual, error, c.model_mm);
     EXPECT_NEAR(result.pitch, pose_pitch(result.pose), 1e-3);
     expect_within_limits(g, result.pose);
   }
@@ -196,8 +197,8 @@ TEST_P(KinSolve, ColdStartsNeedFewIterations)
 }
 
 INSTANTIATE_TEST_SUITE_P(Solvers, KinSolve,
-                         ::testing::Values(SolverCase{"float", kin_solve, 0.1, 0.05},
-                                           SolverCase{"fixed", kin_solve_fixed, 0.5, 0.2}),
+                         ::testing::Values(SolverCase{"float", kin_solve, 0.1, 0.05, 0.02},
+                                           SolverCase{"fixed", kin_solve_fixed, 0.5, 0.2, 0.1}),
                          [](const ::testing::TestParamInfo<SolverCase> &info) { return std::string(info.param.name); });
 
 TEST(KinSolveAgreement, FloatAndFixedAgreeOnTheTable)

@@ -17,8 +17,9 @@
 
 // The planar problem of one base orientation.
 typedef struct {
-  float base;    // deg
-  float reach;   // signed: negative leans back over the base
+  float base;               // deg
+  float reach;              // signed: negative leans back over the base
+  float toward_x, toward_y; // world direction of positive reach (unit vector)
 } kin_orientation;
 
 // Validates geometry, target and warm pose, and finds up to two base orientations
@@ -31,10 +32,12 @@ kin_status kin_prepare(const kin_geometry *geometry, const kin_target *target, c
 kin_status kin_classify_failure(const kin_geometry *geometry, const kin_target *target, float reach,
                                 uint8_t came_close);
 
-// Fills the result from solved angles: achieved position, pitch, residual; demotes a
-// solution that misses the target by more than KIN_ACCEPT_MM.
-kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, float base,
-                      const float joint_deg[KIN_JOINTS], uint8_t iterations, kin_result *result);
+// Fills the result from solved angles and the tip's achieved reach and height (the
+// solver's own forward kinematics): world position, pitch, residual. Demotes a solution
+// that misses the target by more than KIN_ACCEPT_MM.
+kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, const kin_orientation *orientation,
+                      const float joint_deg[KIN_JOINTS], float reach, float height, uint8_t iterations,
+                      kin_result *result);
 
 float kin_goal_pitch(const kin_geometry *geometry, const kin_target *target);
 
@@ -53,6 +56,20 @@ static void kin_make_problem(const typename M::Model *model, const kin_geometry 
     problem->has_warm = 1;
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) problem->warm[j] = M::angle_from_degrees(warm->joint[j]);
   }
+}
+
+template <class M>
+static kin_status kin_report(const typename M::Model *model, const kin_geometry *geometry, const kin_target *target,
+                             const kin_orientation *orientation, const typename M::Angle joint[KIN_JOINTS],
+                             uint8_t iterations, kin_result *result)
+{
+  typename M::Length position[2];
+  typename M::Length jacobian[2][3];
+  M::chain(model, joint, 3, position, jacobian);
+  float joint_deg[KIN_JOINTS];
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint_deg[j] = M::angle_to_degrees(joint[j]);
+  return kin_finish(geometry, target, orientation, joint_deg, M::length_to_mm(position[0]),
+                    M::length_to_mm(position[1]), iterations, result);
 }
 
 template <class M>
@@ -78,11 +95,7 @@ static kin_status kin_solve_with(const kin_geometry *geometry, const kin_target 
     bool solved = kin_planar<M>::solve(&problem, joint);
     iterations = (uint8_t)(iterations + problem.iterations < 255 ? iterations + problem.iterations : 255);
     came_close |= problem.came_close;
-    if (solved) {
-      float joint_deg[KIN_JOINTS];
-      for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint_deg[j] = M::angle_to_degrees(joint[j]);
-      return kin_finish(geometry, target, orientation[i].base, joint_deg, iterations, result);
-    }
+    if (solved) return kin_report<M>(&model, geometry, target, &orientation[i], joint, iterations, result);
   }
   result->iterations = iterations;
   result->status = kin_classify_failure(geometry, target, orientation[0].reach, came_close);

@@ -36,16 +36,11 @@ struct kin_math_fixed {
   static int32_t limit_slack() { return 29; }  // 0.01 deg: seed rounding at a limit
   static int32_t pitch_scan_step() { return KIN_FIXED_PITCH_SCAN; }
 
-  static int32_t angle_from_degrees(float degrees)
-  {
-    return kin_trig_angle_from_radians(degrees * 0.017453292519943f);
-  }
+  static int32_t round_to_integer(float value) { return (int32_t)(value < 0 ? value - 0.5f : value + 0.5f); }
+  static int32_t angle_from_degrees(float degrees) { return round_to_integer(degrees * KIN_TRIG_UNITS_PER_DEGREE); }
+  static float length_to_mm(int32_t length) { return (float)length * (1.0f / (1L << KIN_FIXED_LENGTH_BITS)); }
   static float angle_to_degrees(int32_t angle) { return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE); }
-  static int32_t length_from_mm(float mm)
-  {
-    float q = mm * (float)(1L << KIN_FIXED_LENGTH_BITS);
-    return (int32_t)(q < 0 ? q - 0.5f : q + 0.5f);
-  }
+  static int32_t length_from_mm(float mm) { return round_to_integer(mm * (float)(1L << KIN_FIXED_LENGTH_BITS)); }
 
   static bool init(Model *m, const kin_geometry *g)
   {
@@ -62,11 +57,12 @@ struct kin_math_fixed {
       m->sum_lower += m->lower[j];
       m->sum_upper += m->upper[j];
     }
+    const int32_t total_q = m->link[0] + m->link[1] + m->link[2];
     uint8_t k = 0;
-    while ((float)(1L << k) < total) ++k;
+    while ((1L << (k + KIN_FIXED_LENGTH_BITS)) < total_q) ++k;
     m->normal_shift = (uint8_t)(9 - k);
     m->error_limit = 1L << (k + 1);  // 2^k / 16 mm
-    int32_t tolerance = length_from_mm(KIN_FIXED_TOLERANCE_MM);
+    const int32_t tolerance = (int32_t)(KIN_FIXED_TOLERANCE_MM * (1L << KIN_FIXED_LENGTH_BITS) + 0.5f);
     m->tolerance_squared = tolerance * tolerance;
     return true;
   }

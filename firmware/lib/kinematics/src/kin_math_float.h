@@ -42,6 +42,7 @@ struct kin_math_float {
   static float angle_from_degrees(float degrees) { return degrees * KIN_DEG_TO_RAD; }
   static float angle_to_degrees(float radians) { return radians * (1.0f / KIN_DEG_TO_RAD); }
   static float length_from_mm(float mm) { return mm; }
+  static float length_to_mm(float length) { return length; }
 
   static bool init(Model *m, const kin_geometry *g)
   {

@@ -17,7 +17,6 @@
 #define KIN_READ_BYTE(address) (*(address))
 #endif
 
-#define KIN_ABSURD 1.0e5f        // mm or deg beyond which an input is nonsense
 #define KIN_RANGE_SLACK_DEG 1e-3f
 #define KIN_REACH_SLACK_MM 1e-3f
 
@@ -111,7 +110,14 @@ void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOI
   }
 }
 
-static bool kin_sane(float value) { return value == value && value < KIN_ABSURD && value > -KIN_ABSURD; }
+// Finite and below 2^17 in magnitude, from the exponent bits: a float compare costs
+// ~60 cycles on the AVR and a solve checks some twenty values.
+static bool kin_sane(float value)
+{
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return (uint8_t)(bits >> 23) < 127 + 17;  // the exponent byte; 255 is NaN or infinity
+}
 
 static float kin_wrap_degrees(float degrees)
 {
@@ -172,21 +178,23 @@ static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_
     kin_trig_fast_sincos(kin_radians(g->arm_yaw + base), &s, &c);
     orientation[0].base = base;
     orientation[0].reach = dx * c + dy * s;
+    orientation[0].toward_x = c;
+    orientation[0].toward_y = s;
     *count = 1;
     return KIN_OK;
   }
+  float inverse_reach = 1.0f / reach;
   // Integer atan2 on 1/64 mm: exact signs in all four quadrants, no libm.
   int32_t angle = kin_trig_atan2((int32_t)(dy * 64.0f), (int32_t)(dx * 64.0f));
   float facing = kin_wrap_degrees((float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE) - g->arm_yaw);
   float base;
-  if (kin_fit_base_range(g, facing, &base)) {
-    orientation[*count].base = base;
-    orientation[*count].reach = reach;
-    ++*count;
-  }
-  if (kin_fit_base_range(g, kin_wrap_degrees(facing + 180.0f), &base)) {
-    orientation[*count].base = base;
-    orientation[*count].reach = -reach;
+  for (uint8_t turned = 0; turned < 2; ++turned) {
+    if (!kin_fit_base_range(g, turned ? kin_wrap_degrees(facing + 180.0f) : facing, &base)) continue;
+    kin_orientation *o = &orientation[*count];
+    o->base = base;
+    o->reach = turned ? -reach : reach;
+    o->toward_x = turned ? -dx * inverse_reach : dx * inverse_reach;
+    o->toward_y = turned ? -dy * inverse_reach : dy * inverse_reach;
     ++*count;
   }
   if (*count == 0) {
@@ -309,18 +317,15 @@ kin_status kin_classify_failure(const kin_geometry *geometry, const kin_target *
   return came_close ? KIN_NOT_CONVERGED : KIN_JOINT_LIMITS;
 }
 
-kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, float base,
-                      const float joint_deg[KIN_JOINTS], uint8_t iterations, kin_result *result)
+kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, const kin_orientation *orientation,
+                      const float joint_deg[KIN_JOINTS], float reach, float height, uint8_t iterations,
+                      kin_result *result)
 {
-  result->pose.base = base;
+  result->pose.base = orientation->base;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = joint_deg[j];
-  float reach, height;
-  kin_fast_planar_fk(geometry, joint_deg, &reach, &height);
   result->pitch = joint_deg[0] + joint_deg[1] + joint_deg[2] - 90.0f;
-  float s, c;
-  kin_trig_fast_sincos(kin_radians(geometry->arm_yaw + base), &s, &c);
-  result->x = geometry->arm_x + reach * c;
-  result->y = geometry->arm_y + reach * s;
+  result->x = geometry->arm_x + reach * orientation->toward_x;
+  result->y = geometry->arm_y + reach * orientation->toward_y;
   result->z = geometry->base_h + height;
   float ex = result->x - target->x, ey = result->y - target->y, ez = result->z - target->z;
   result->residual = sqrtf(ex * ex + ey * ey + ez * ez);
@@ -355,11 +360,8 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
   if (start)
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) begin[j] = M::angle_from_degrees(start->joint[j]);
   float joint[KIN_JOINTS];
-  if (kin_planar<M>::solve_dls_only(&problem, begin, max_iterations, joint)) {
-    float joint_deg[KIN_JOINTS];
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint_deg[j] = M::angle_to_degrees(joint[j]);
-    return kin_finish(geometry, target, orientation[0].base, joint_deg, problem.iterations, result);
-  }
+  if (kin_planar<M>::solve_dls_only(&problem, begin, max_iterations, joint))
+    return kin_report<M>(&model, geometry, target, &orientation[0], joint, problem.iterations, result);
   result->iterations = problem.iterations;
   // One local search proves nothing about the joint limits: only the workspace bounds are certain.
   status = kin_classify_failure(geometry, target, orientation[0].reach, problem.came_close);
