@@ -65,6 +65,7 @@ class IntrinsicResult:
     model: CameraModel
     rms: float
     view_rms: List[Tuple[str, float]] = field(default_factory=list)
+    coverage: float = 0.0            # share of the image the views' boards covered
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -147,6 +148,26 @@ def view_errors(model: CameraModel, board: Board, views: Sequence[BoardView], rv
     return errors
 
 
+COVERAGE_GRID = (8, 6)        # cells across and down the image for the coverage measure
+
+
+def view_coverage(views: Sequence[BoardView], image_size: Tuple[int, int]) -> float:
+    """Share of the image's 8x6 cells that hold at least one found corner.
+
+    Distortion is strongest near the image's edges and corners; where no view
+    put a corner, the lens model is extrapolated.
+    """
+    columns, rows = COVERAGE_GRID
+    width, height = image_size
+    covered = np.zeros((rows, columns), dtype=bool)
+    for view in views:
+        points = view.corners.reshape(-1, 2)
+        cell_x = np.clip((points[:, 0] * columns / width).astype(int), 0, columns - 1)
+        cell_y = np.clip((points[:, 1] * rows / height).astype(int), 0, rows - 1)
+        covered[cell_y, cell_x] = True
+    return float(covered.mean())
+
+
 def calibrate_intrinsics(views: Sequence[BoardView], board: Board, image_size: Tuple[int, int],
                          min_views: int = MIN_VIEWS, max_rms: float = MAX_RMS,
                          flags: int = DEFAULT_CALIBRATION_FLAGS) -> IntrinsicResult:
@@ -165,7 +186,8 @@ def calibrate_intrinsics(views: Sequence[BoardView], board: Board, image_size: T
         object_points, image_points, tuple(image_size), None, None, flags=flags)
     model = CameraModel(matrix, distortion, image_size, rms=float(rms), board=board)
     result = IntrinsicResult(model=model, rms=float(rms),
-                             view_rms=view_errors(model, board, views, rvecs, tvecs))
+                             view_rms=view_errors(model, board, views, rvecs, tvecs),
+                             coverage=view_coverage(views, image_size))
     if rms > max_rms:
         worst = sorted(result.view_rms, key=lambda e: -e[1])[:3]
         names = ", ".join(f"{n} ({e:.2f} px)" for n, e in worst)

@@ -42,6 +42,7 @@ STILL_FRAMES = 5          # frames an object must stay put before the arm is sen
 STILL_MM = 2.0            # how far it may wander meanwhile
 MOVE_TIMEOUT = 30.0       # s for a move to arrive
 PICK_TIMEOUT = 90.0       # s for a whole pick-and-place
+LOW_COVERAGE = 0.6        # below this share of the image, suggest more views near the edges
 TABLE_FRAMES = 60         # camera/video frames tried by locate-table before giving up
 
 
@@ -102,6 +103,10 @@ def cmd_calibrate(args) -> int:
     for name, error in result.view_rms:
         print(f"  {name:<28} {error:.3f}")
     print(f"RMS: {result.rms:.3f} px over {len(views)} views")
+    print(f"the boards covered {100 * result.coverage:.0f}% of the image")
+    if result.coverage < LOW_COVERAGE:
+        print("  add views with the board near the image's corners and edges, where the lens "
+              "distortion is strongest")
     print("camera matrix:\n" + np.array2string(result.model.matrix, precision=2, suppress_small=True))
     print("distortion coefficients: " + np.array2string(result.model.distortion.ravel(), precision=5))
     save_model(args.out, result.model)

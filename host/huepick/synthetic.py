@@ -371,25 +371,31 @@ def random_board_pose(model: CameraModel, board: Board, rng: np.random.Generator
                       margin: float = 25.0, attempts: int = 200):
     """A random pose (board -> camera) of a hand-held board that ``model`` sees whole.
 
-    Tilts up to 40 deg, any spin, 400-800 mm away, aimed anywhere in the inner
-    70% of the image so that a set of views also covers the image corners,
-    where the lens distortion is strongest.
+    Tilts up to 40 deg, any spin, 400-800 mm away, anywhere in the image: a
+    set of views also covers the image's edges and corners, where the lens
+    distortion is strongest.
     """
     width, height = model.image_size
     square = board.square
     outline = np.array([[x, y, 0.0] for x in (-square, board.rows * square)
                         for y in (-square, board.columns * square)])
     centre = np.array([(board.rows - 1) * square / 2, (board.columns - 1) * square / 2, 0.0])
+    image_centre = np.array([width / 2.0, height / 2.0])
     for _ in range(attempts):
         tilt = np.radians(rng.uniform(-40, 40, 2))
         spin = np.radians(rng.uniform(-180, 180))
         rotation = (cv2.Rodrigues(np.array([tilt[0], tilt[1], 0.0]))[0]
                     @ cv2.Rodrigues(np.array([0.0, 0.0, spin]))[0])
-        aim_pixel = np.array([[rng.uniform(0.15, 0.85) * width, rng.uniform(0.15, 0.85) * height]])
-        ray = undistort_normalized(aim_pixel, model.matrix, model.distortion)[0]
-        translation = np.array([ray[0], ray[1], 1.0]) * rng.uniform(400, 800) - rotation @ centre
-        pixels = model.with_pose(rotation, translation).project(outline)
-        if ((pixels[:, 0] > margin).all() and (pixels[:, 0] < width - margin).all()
-                and (pixels[:, 1] > margin).all() and (pixels[:, 1] < height - margin).all()):
-            return rotation, translation
+        distance = rng.uniform(400, 800)
+        aim = np.array([rng.uniform(0, 1) * width, rng.uniform(0, 1) * height])
+        # slide the board from the aimed spot towards the middle until it is all in view,
+        # so that the views reach the image's edges and corners like a careful user's do
+        for _ in range(20):
+            ray = undistort_normalized(aim.reshape(1, 2), model.matrix, model.distortion)[0]
+            translation = np.array([ray[0], ray[1], 1.0]) * distance - rotation @ centre
+            pixels = model.with_pose(rotation, translation).project(outline)
+            if ((pixels[:, 0] > margin).all() and (pixels[:, 0] < width - margin).all()
+                    and (pixels[:, 1] > margin).all() and (pixels[:, 1] < height - margin).all()):
+                return rotation, translation
+            aim = image_centre + 0.9 * (aim - image_centre)
     raise RuntimeError("no visible board pose found; is the board larger than the view?")

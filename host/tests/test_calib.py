@@ -4,7 +4,7 @@ import pytest
 
 from huepick.calib import (BoardView, CalibrationError, CalibrationFileError, calibrate_intrinsics,
                            canonical_corners, collect_views, find_board, load_model, locate_table,
-                           save_model)
+                           save_model, view_coverage)
 from huepick.camera import look_at
 from huepick.synthetic import DEFAULT_TARGET
 
@@ -38,6 +38,13 @@ def test_corners_come_back_as_n_by_2_whatever_the_opencv_version(board_views, bo
     # a free-floating view may be reported in any of the grid's orders, so match nearest corners
     nearest = np.linalg.norm(truth[:, None, :] - corners[None, :, :], axis=2).min(axis=1)
     assert nearest.max() < 0.5
+
+
+def test_coverage_counts_the_image_cells_the_boards_reached(intrinsics, board):
+    assert 0.7 < intrinsics.coverage <= 1.0
+    in_one_cell = BoardView("tiny", np.array([[x, y] for y in (0, 5, 10, 15, 20, 25)
+                                              for x in range(0, 45, 5)], np.float32))
+    assert view_coverage([in_one_cell], (640, 480)) == pytest.approx(1 / 48)
 
 
 def test_too_few_views_are_refused(board_views, board):
