@@ -73,7 +73,11 @@ class ArmLink:
     @classmethod
     def open(cls, url: str, boot_timeout: float = BOOT_TIMEOUT, **kwargs) -> "ArmLink":
         link = cls(url, **kwargs)
-        link.connect(boot_timeout)
+        try:
+            link.connect(boot_timeout)
+        except LinkError:
+            link.close()  # do not leave the port held when the firmware did not answer
+            raise
         return link
 
     def __enter__(self) -> "ArmLink":

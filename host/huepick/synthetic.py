@@ -24,8 +24,8 @@ import numpy as np
 from .camera import Board, CameraModel, look_at, undistort_normalized
 from .colors import NAMED_COLORS, parse_color
 
-# A 640x480 camera ~560 mm from the middle of the table, looking down ~30 deg
-# from the vertical: the view covers about 400x300 mm of the table.
+# A 640x480 camera 470 mm above the table, ~540 mm from the middle of its view,
+# looking down ~32 deg from the vertical: it sees about 400x300 mm of the table.
 DEFAULT_SIZE = (640, 480)
 DEFAULT_MATRIX = ((820.0, 0.0, 323.5), (0.0, 818.0, 238.2), (0.0, 0.0, 1.0))
 DEFAULT_DISTORTION = (-0.12, 0.09, 0.0008, -0.0006, 0.0)
