@@ -243,6 +243,10 @@ def locate_table(image: np.ndarray, model: CameraModel, board: Optional[Board] =
                  max_rms: float = MAX_TABLE_RMS) -> TableResult:
     """The table pose from one view of the board lying on the table (defines the world frame)."""
     board = board or model.board
+    if board.columns == board.rows:
+        raise CalibrationError(f"a square {board.describe()} board looks the same turned by 90 deg, so "
+                               "it cannot fix the world axes: use one with an odd and an even "
+                               "corner count, e.g. 9x6")
     size = (image.shape[1], image.shape[0])
     if size != tuple(model.image_size):
         raise CalibrationError(

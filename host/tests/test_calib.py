@@ -5,7 +5,7 @@ import pytest
 from huepick.calib import (BoardView, CalibrationError, CalibrationFileError, calibrate_intrinsics,
                            canonical_corners, collect_views, find_board, load_model, locate_table,
                            save_model, view_coverage)
-from huepick.camera import look_at
+from huepick.camera import Board, look_at
 from huepick.synthetic import DEFAULT_TARGET
 
 
@@ -152,3 +152,9 @@ def test_table_image_must_match_the_calibrated_size(synthetic, intrinsics, board
     frame, _ = synthetic.render([], board=board)
     with pytest.raises(CalibrationError, match="same camera resolution"):
         locate_table(cv2.resize(frame, (800, 600)), intrinsics.model, board)
+
+
+def test_a_square_board_cannot_define_the_world_axes(synthetic, intrinsics):
+    frame, _ = synthetic.render([])
+    with pytest.raises(CalibrationError, match="square 7x7 board"):
+        locate_table(frame, intrinsics.model, Board(7, 7, 25.0))
