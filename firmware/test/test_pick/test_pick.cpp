@@ -8,39 +8,35 @@
 #include "kinematics.h"
 #include "motion.h"
 #include "pick.h"
+#include "settings.h"
 
 namespace {
 
 class Pick : public ::testing::Test {
  protected:
   kin_geometry geometry;
-  pick_config config;
   std::vector<std::vector<float>> frames;  // motion position after every tick
   std::vector<pick_step> steps_at;         // pick_current() at every tick
 
+  // The pick reads its heights, plate, gripper and home pose from the settings; the
+  // defaults are hover 60, plate (60, -150, 20), gripper 60/0, home (0, 0, 60, 60).
   void SetUp() override {
+    settings_load_defaults();
     kin_default_geometry(&geometry);
-    config.geometry = &geometry;
-    config.hover_z = 60;
-    config.plate_x = 60;
-    config.plate_y = -150;
-    config.plate_z = 20;
-    config.grip_open = 60;
-    config.grip_closed = 0;
-    config.roll = 0;
-    const float home[4] = {0, 0, 60, 60};
-    std::copy(home, home + 4, config.home);
-    config.speed = 90;
-    config.accel = 180;
     float start[MOTION_AXES] = {0, 0, 60, 60, 0, 0};
     motion_init(start);
     pick_abort();
   }
 
+  void set(setting_key key, float value) {
+    settings_change change = {key, value};
+    ASSERT_TRUE(settings_apply(&change, 1));
+  }
+
   std::vector<pick_step> run(int max_frames) {
     std::vector<pick_step> events;
     for (int frame = 0; frame < max_frames && pick_active(); frame++) {
-      pick_step step = pick_tick(&config);
+      pick_step step = pick_tick(&geometry);
       if (step != PICK_NONE) events.push_back(step);
       motion_tick();
       std::vector<float> axes(MOTION_AXES);
@@ -62,7 +58,7 @@ class Pick : public ::testing::Test {
 }  // namespace
 
 TEST_F(Pick, RunsEveryStepInOrder) {
-  ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
   EXPECT_TRUE(pick_active());
   std::vector<pick_step> events = run(5000);
   std::vector<pick_step> expected = {PICK_OPEN, PICK_HOVER, PICK_DESCEND, PICK_CLOSE,
@@ -80,7 +76,7 @@ TEST_F(Pick, RunsEveryStepInOrder) {
 }
 
 TEST_F(Pick, VerticalStepsAreStraightLines) {
-  ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
   run(5000);
   int checked = 0;
   for (size_t k = 0; k < frames.size(); k++) {
@@ -100,7 +96,7 @@ TEST_F(Pick, VerticalStepsAreStraightLines) {
 }
 
 TEST_F(Pick, GripperClosesOnTheObjectAndOpensOnThePlate) {
-  ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
   run(5000);
   for (size_t k = 0; k < frames.size(); k++) {
     if (steps_at[k] == PICK_LIFT || steps_at[k] == PICK_CARRY || steps_at[k] == PICK_LOWER) {
@@ -113,7 +109,7 @@ TEST_F(Pick, GripperClosesOnTheObjectAndOpensOnThePlate) {
 }
 
 TEST_F(Pick, JointMotionStaysNearTheLimits) {
-  ASSERT_EQ(pick_start(&config, 150, -60, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 150, -60, 15), KIN_OK);
   run(5000);
   for (size_t k = 1; k < frames.size(); k++) {
     for (int axis = 0; axis < MOTION_AXES; axis++) {
@@ -124,31 +120,31 @@ TEST_F(Pick, JointMotionStaysNearTheLimits) {
 }
 
 TEST_F(Pick, UnreachablePicksMoveNothing) {
-  EXPECT_EQ(pick_start(&config, 900, 0, 15), KIN_TOO_FAR);
+  EXPECT_EQ(pick_start(&geometry, 900, 0, 15), KIN_TOO_FAR);
   EXPECT_FALSE(pick_active());
   EXPECT_FALSE(motion_busy());
-  EXPECT_EQ(pick_start(&config, 120, 80, -5), KIN_BELOW_TABLE);
+  EXPECT_EQ(pick_start(&geometry, 120, 80, -5), KIN_BELOW_TABLE);
   EXPECT_FALSE(pick_active());
-  config.plate_x = 1000;  // the object is fine, the plate is not
-  EXPECT_NE(pick_start(&config, 120, 80, 15), KIN_OK);
+  set(SETTING_PLATE_X, 1000);  // the object is fine, the plate is not
+  EXPECT_NE(pick_start(&geometry, 120, 80, 15), KIN_OK);
   EXPECT_FALSE(pick_active());
-  config.plate_x = 60;
-  config.hover_z = 400;  // hover out of reach
-  EXPECT_NE(pick_start(&config, 120, 80, 15), KIN_OK);
+  set(SETTING_PLATE_X, 60);
+  set(SETTING_HOVER_Z, 400);  // hover out of reach
+  EXPECT_NE(pick_start(&geometry, 120, 80, 15), KIN_OK);
   EXPECT_FALSE(pick_active());
-  EXPECT_EQ(pick_tick(&config), PICK_NONE);
+  EXPECT_EQ(pick_tick(&geometry), PICK_NONE);
   EXPECT_FALSE(motion_busy());
 }
 
 TEST_F(Pick, AbortEndsTheSequenceAnywhere) {
   for (int stop_after = 1; stop_after < 400; stop_after += 37) {
     SetUp();
-    ASSERT_EQ(pick_start(&config, 120, 80, 15), KIN_OK);
+    ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
     run(stop_after);
     pick_abort();
     motion_stop();
     EXPECT_FALSE(pick_active());
-    EXPECT_EQ(pick_tick(&config), PICK_NONE);
+    EXPECT_EQ(pick_tick(&geometry), PICK_NONE);
     std::vector<float> here(MOTION_AXES), later(MOTION_AXES);
     motion_position(here.data());
     for (int i = 0; i < 20; i++) motion_tick();

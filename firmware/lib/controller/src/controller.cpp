@@ -47,20 +47,6 @@ static void build_geometry(kin_geometry *geometry) {
 static float move_speed(void) { return settings_get(SETTING_SPEED); }
 static float move_accel(void) { return settings_get(SETTING_ACCEL); }
 
-static void build_pick_config(pick_config *config, const kin_geometry *geometry) {
-  config->geometry = geometry;
-  config->hover_z = settings_get(SETTING_HOVER_Z);
-  config->plate_x = settings_get(SETTING_PLATE_X);
-  config->plate_y = settings_get(SETTING_PLATE_Y);
-  config->plate_z = settings_get(SETTING_PLATE_Z);
-  config->grip_open = settings_get(SETTING_GRIP_OPEN);
-  config->grip_closed = settings_get(SETTING_GRIP_CLOSED);
-  config->roll = settings_get(SETTING_ROLL);
-  for (uint8_t j = 0; j < 4; j++) config->home[j] = settings_get(settings_home_key(j));
-  config->speed = move_speed();
-  config->accel = move_accel();
-}
-
 static void home_axes(float axes[MOTION_AXES], float grip) {
   for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
   axes[4] = settings_get(SETTING_ROLL);
@@ -212,10 +198,8 @@ COMMAND proto_status command_pick(const proto_request *request) {
   if (pwm_fault) return PROTO_PWM_FAULT;
   kin_geometry geometry;
   build_geometry(&geometry);
-  pick_config config;
-  build_pick_config(&config, &geometry);
   float z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
-  kin_status status = pick_start(&config, request->x, request->y, z);
+  kin_status status = pick_start(&geometry, request->x, request->y, z);
   if (status != KIN_OK) return unreachable(status);
   move_pending = 0;  // a move under way is taken over by the pick
   write_next_frame = 1;
@@ -430,9 +414,7 @@ void controller_tick(void) {
   if (pick_active()) {
     kin_geometry geometry;
     build_geometry(&geometry);
-    pick_config config;
-    build_pick_config(&config, &geometry);
-    pick_step step = pick_tick(&config);
+    pick_step step = pick_tick(&geometry);
     if (step != PICK_NONE) report_pick_step(step);
   }
   bool arrived = motion_tick();

@@ -6,6 +6,7 @@
 #include "cyclemark.h"
 #include "flashstr.h"
 #include "motion.h"
+#include "settings.h"
 
 typedef enum { POSE_OBJECT = 0, POSE_HOVER, POSE_PLATE, POSE_PLATE_HOVER, POSE_COUNT } pick_pose;
 
@@ -73,18 +74,20 @@ static void current_pose(kin_pose *pose) {
 }
 
 // The Cartesian point of a pose the pick needs (see pick_pose).
-static void point_of(const pick_config *config, uint8_t which, float point[3]) {
+static void point_of(uint8_t which, float point[3]) {
   bool at_plate = which == POSE_PLATE || which == POSE_PLATE_HOVER;
-  point[0] = at_plate ? config->plate_x : object_x;
-  point[1] = at_plate ? config->plate_y : object_y;
-  point[2] = which == POSE_OBJECT ? object_z : which == POSE_PLATE ? config->plate_z : config->hover_z;
+  point[0] = at_plate ? settings_get(SETTING_PLATE_X) : object_x;
+  point[1] = at_plate ? settings_get(SETTING_PLATE_Y) : object_y;
+  point[2] = which == POSE_OBJECT  ? object_z
+             : which == POSE_PLATE ? settings_get(SETTING_PLATE_Z)
+                                   : settings_get(SETTING_HOVER_Z);
 }
 
 // Solve order: each pose warm-starts from the one before (the first from the arm).
 static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOVER, POSE_PLATE_HOVER,
                                                            POSE_PLATE};
 
-kin_status pick_start(const pick_config *config, float x, float y, float grasp_z) {
+kin_status pick_start(const kin_geometry *geometry, float x, float y, float grasp_z) {
   // Solved straight into place (no pick runs, see pick.h): no second set on the stack.
   step = PICK_NONE;
   object_x = x;
@@ -97,8 +100,8 @@ kin_status pick_start(const pick_config *config, float x, float y, float grasp_z
     uint8_t which;
     flash_copy(&which, &solve_order[i], 1);
     float point[3];
-    point_of(config, which, point);
-    kin_status status = solve(config->geometry, point[0], point[1], point[2], last, &poses[which]);
+    point_of(which, point);
+    kin_status status = solve(geometry, point[0], point[1], point[2], last, &poses[which]);
     if (status != KIN_OK) return status;
     last = &poses[which];
   }
@@ -144,20 +147,20 @@ static void current_plan(step_plan *plan) {
   flash_copy(plan, &step_plans[step - PICK_OPEN], sizeof(*plan));
 }
 
-static void move_axes(const pick_config *config, float axes[MOTION_AXES]) {
-  motion_move_to(axes, config->speed, config->accel);
+static void move_axes(float axes[MOTION_AXES]) {
+  motion_move_to(axes, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
 }
 
 // Frames for a Cartesian line between two solved poses: the rest-to-rest peaks
 // (1.875 D/T, 5.77 D/T^2) of the joint distances, with room for the path's curvature.
-static uint16_t line_length_frames(const pick_config *config, const kin_pose *from,
+static uint16_t line_length_frames(const kin_pose *from,
                                    const kin_pose *to) {
   float distance = fabsf(to->base - from->base);
   for (uint8_t j = 0; j < KIN_JOINTS; j++) {
     distance = fmaxf(distance, fabsf(to->joint[j] - from->joint[j]));
   }
-  float duration = fmaxf(PICK_LINE_MIN_S, 2.5f * distance / config->speed);
-  duration = fmaxf(duration, sqrtf(8.0f * distance / config->accel));
+  float duration = fmaxf(PICK_LINE_MIN_S, 2.5f * distance / settings_get(SETTING_SPEED));
+  duration = fmaxf(duration, sqrtf(8.0f * distance / settings_get(SETTING_ACCEL)));
   return (uint16_t)ceilf(duration / MOTION_FRAME_S);
 }
 
@@ -172,7 +175,7 @@ static void blend(const kin_pose *from, const kin_pose *to, float s, kin_pose *p
 // of PICK_IK_FRAMES frames, one segment ahead, and the frames in between blend the
 // segment's ends: an AVR solve takes about a frame, so a solve every frame would
 // stretch every frame of the line.
-static bool follow_line(const pick_config *config, const step_plan *plan, float grip) {
+static bool follow_line(const kin_geometry *geometry, const step_plan *plan, float grip) {
   frames++;
   if (frames > segment_end_frame) {
     segment_start = segment_end;
@@ -185,30 +188,35 @@ static bool follow_line(const pick_config *config, const step_plan *plan, float 
     } else {
       float u = (float)segment_end_frame / (float)line_frames;
       float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
-      float start[3], end[3];
-      point_of(config, plan->from, start);
-      point_of(config, plan->to, end);
-      if (solve(config->geometry, start[0], start[1], start[2] + (end[2] - start[2]) * s,
+      float point[3];
+      point_of(plan->to, point);
+      float z_to = point[2];
+      point_of(plan->from, point);  // the line is vertical: same x, y at both ends
+      if (solve(geometry, point[0], point[1], point[2] + (z_to - point[2]) * s,
                 &segment_start, &segment_end) != KIN_OK) {
         // Both ends are valid; a rare failure in between falls back to the joint-space blend.
         blend(from, to, s, &segment_end);
       }
     }
   }
-  kin_pose pose;
+  union {  // a kin_pose is the first four axes: one buffer less on the stack under the IK
+    kin_pose pose;
+    float axes[MOTION_AXES];
+  } frame;
   blend(&segment_start, &segment_end,
-        (float)(frames - segment_start_frame) / (float)(segment_end_frame - segment_start_frame), &pose);
-  float axes[MOTION_AXES];
-  axes_of(&pose, grip, config->roll, axes);
-  motion_follow(axes);
+        (float)(frames - segment_start_frame) / (float)(segment_end_frame - segment_start_frame),
+        &frame.pose);
+  frame.axes[4] = settings_get(SETTING_ROLL);
+  frame.axes[5] = grip;
+  motion_follow(frame.axes);
   return frames >= line_frames;
 }
 
-static float grip_of(const pick_config *config, const step_plan *plan) {
-  return plan->closed ? config->grip_closed : config->grip_open;
+static float grip_of(const step_plan *plan) {
+  return plan->closed ? settings_get(SETTING_GRIP_CLOSED) : settings_get(SETTING_GRIP_OPEN);
 }
 
-static void begin_step(const pick_config *config) {
+static void begin_step(void) {
   step_plan plan;
   current_plan(&plan);
   float axes[MOTION_AXES];
@@ -216,22 +224,22 @@ static void begin_step(const pick_config *config) {
   switch (plan.action) {
     case ACTION_GRIP:  // the arm keeps heading where it was going
       motion_target(axes);
-      axes[4] = config->roll;
-      axes[5] = grip_of(config, &plan);
-      move_axes(config, axes);
+      axes[4] = settings_get(SETTING_ROLL);
+      axes[5] = grip_of(&plan);
+      move_axes(axes);
       break;
     case ACTION_MOVE:
-      axes_of(&poses[plan.to], grip_of(config, &plan), config->roll, axes);
-      move_axes(config, axes);
+      axes_of(&poses[plan.to], grip_of(&plan), settings_get(SETTING_ROLL), axes);
+      move_axes(axes);
       break;
     case ACTION_HOME:
-      home.base = config->home[0];
-      for (uint8_t j = 0; j < KIN_JOINTS; j++) home.joint[j] = config->home[1 + j];
-      axes_of(&home, grip_of(config, &plan), config->roll, axes);
-      move_axes(config, axes);
+      home.base = settings_get(settings_home_key(0));
+      for (uint8_t j = 0; j < KIN_JOINTS; j++) home.joint[j] = settings_get(settings_home_key(1 + j));
+      axes_of(&home, grip_of(&plan), settings_get(SETTING_ROLL), axes);
+      move_axes(axes);
       break;
     default:
-      line_frames = line_length_frames(config, &poses[plan.from], &poses[plan.to]);
+      line_frames = line_length_frames(&poses[plan.from], &poses[plan.to]);
       segment_end = poses[plan.from];
       segment_end_frame = 0;
       break;
@@ -239,15 +247,15 @@ static void begin_step(const pick_config *config) {
 }
 
 // One frame of the running step; true when it is finished.
-static bool run_step(const pick_config *config) {
+static bool run_step(const kin_geometry *geometry) {
   step_plan plan;
   current_plan(&plan);
-  if (plan.action == ACTION_LINE) return follow_line(config, &plan, grip_of(config, &plan));
+  if (plan.action == ACTION_LINE) return follow_line(geometry, &plan, grip_of(&plan));
   if (motion_busy()) return false;
   return plan.action != ACTION_GRIP || ++frames >= PICK_GRIP_DWELL_MS / MOTION_FRAME_MS;
 }
 
-static pick_step enter(const pick_config *config, uint8_t next) {
+static pick_step enter(const kin_geometry *geometry, uint8_t next) {
   step = next;
   step_started = 1;
   frames = 0;
@@ -255,18 +263,18 @@ static pick_step enter(const pick_config *config, uint8_t next) {
     step = PICK_NONE;
     return PICK_DONE;
   }
-  begin_step(config);
+  begin_step();
   // A line moves on its first frame already; the other steps are planned by this tick.
   step_plan plan;
   current_plan(&plan);
-  if (plan.action == ACTION_LINE) run_step(config);
+  if (plan.action == ACTION_LINE) run_step(geometry);
   return (pick_step)step;
 }
 
-pick_step pick_tick(const pick_config *config) {
+pick_step pick_tick(const kin_geometry *geometry) {
   if (step == PICK_NONE) return PICK_NONE;
-  if (!step_started) return enter(config, step);
+  if (!step_started) return enter(geometry, step);
   // The next step begins in the same frame, so the arm never idles between steps.
-  if (run_step(config)) return enter(config, step + 1);
+  if (run_step(geometry)) return enter(geometry, step + 1);
   return PICK_NONE;
 }

@@ -2,7 +2,9 @@
 //   open, hover, descend, close, lift, carry, lower, release, raise, home, done.
 // The vertical steps (descend, lift, lower, raise) follow a straight line in
 // Cartesian space, warm-started IK every PICK_IK_FRAMES frames; the others are joint moves.
-// Every pose the pick needs is solved in pick_start(), before anything moves.
+// Every pose the pick needs is solved in pick_start(), before anything moves. Heights,
+// plate, gripper angles, roll, home pose, speed and accel come from the settings, read
+// as needed (they cannot change during a pick: `set` is refused while the arm moves).
 #ifndef HUEPICK_PICK_H
 #define HUEPICK_PICK_H
 
@@ -50,23 +52,12 @@ typedef enum {
 kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
                       const kin_pose *warm, kin_result *result);
 
-// Everything the pick reads from the settings; rebuilt by the caller every frame
-// (settings cannot change during a pick).
-typedef struct {
-  const kin_geometry *geometry;
-  float hover_z;
-  float plate_x, plate_y, plate_z;
-  float grip_open, grip_closed, roll;
-  float home[4];  // base, shoulder, elbow, wrist
-  float speed, accel;
-} pick_config;
-
 // Validates every pose (object, hover, plate, plate hover) and starts the sequence.
 // Anything but KIN_OK means nothing was started. Not to be called while a pick runs
 // (the controller answers `busy` first).
-kin_status pick_start(const pick_config *config, float x, float y, float grasp_z);
+kin_status pick_start(const kin_geometry *geometry, float x, float y, float grasp_z);
 // One frame: drives the motion module. Returns the step entered this frame, or PICK_NONE.
-pick_step pick_tick(const pick_config *config);
+pick_step pick_tick(const kin_geometry *geometry);
 void pick_abort(void);
 bool pick_active(void);
 pick_step pick_current(void);
