@@ -59,17 +59,14 @@ static void kin_make_problem(const typename M::Model *model, const kin_geometry 
 }
 
 template <class M>
-static kin_status kin_report(const typename M::Model *model, const kin_geometry *geometry, const kin_target *target,
-                             const kin_orientation *orientation, const typename M::Angle joint[KIN_JOINTS],
-                             uint8_t iterations, kin_result *result)
+static kin_status kin_report(const typename kin_planar<M>::problem *problem, const kin_geometry *geometry,
+                             const kin_target *target, const kin_orientation *orientation,
+                             const typename M::Angle joint[KIN_JOINTS], uint8_t iterations, kin_result *result)
 {
-  typename M::Length position[2];
-  typename M::Length jacobian[2][3];
-  M::chain(model, joint, 3, position, jacobian);
   float joint_deg[KIN_JOINTS];
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint_deg[j] = M::angle_to_degrees(joint[j]);
-  return kin_finish(geometry, target, orientation, joint_deg, M::length_to_mm(position[0]),
-                    M::length_to_mm(position[1]), iterations, result);
+  return kin_finish(geometry, target, orientation, joint_deg, M::length_to_mm(problem->tip[0]),
+                    M::length_to_mm(problem->tip[1]), iterations, result);
 }
 
 template <class M>
@@ -95,7 +92,7 @@ static kin_status kin_solve_with(const kin_geometry *geometry, const kin_target 
     bool solved = kin_planar<M>::solve(&problem, joint);
     iterations = (uint8_t)(iterations + problem.iterations < 255 ? iterations + problem.iterations : 255);
     came_close |= problem.came_close;
-    if (solved) return kin_report<M>(&model, geometry, target, &orientation[i], joint, iterations, result);
+    if (solved) return kin_report<M>(&problem, geometry, target, &orientation[i], joint, iterations, result);
   }
   result->iterations = iterations;
   result->status = kin_classify_failure(geometry, target, orientation[0].reach, came_close);

@@ -16,7 +16,7 @@
 #define KIN_FIXED_MAX_ARM_MM 512.0f
 #define KIN_FIXED_DAMPING_Q13 2          // lambda^2 of the normalised Jacobian: 2.4e-4 (8 mm at 512 mm)
 #define KIN_FIXED_MAX_STEP_Q24 5872026L  // 0.35 rad
-#define KIN_FIXED_PITCH_SCAN 8738L       // 3 deg in binary angle units
+#define KIN_FIXED_PITCH_SCAN 14564L      // 5 deg in binary angle units
 
 struct kin_math_fixed {
   typedef int32_t Angle;
@@ -162,8 +162,9 @@ struct kin_math_fixed {
   // Half-angle form: with A = (l1 + l2)^2 - d^2 and B = d^2 - (l1 - l2)^2 the elbow is
   // 2 atan2(sqrt A, sqrt B). Exact integers, no division, and well conditioned at full
   // stretch and full fold, where acos of the cosine rule loses half its digits.
-  static bool two_link(const Model *m, int32_t reach, int32_t height, bool positive_elbow,
-                       int32_t *shoulder, int32_t *elbow)
+  // Positive elbow: shoulder = aim - offset; the other branch mirrors both signs.
+  static bool two_link(const Model *m, int32_t reach, int32_t height, int32_t *aim, int32_t *offset,
+                       int32_t *elbow)
   {
     const int32_t l1 = m->link[0], l2 = m->link[1];
     if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
@@ -178,11 +179,10 @@ struct kin_math_fixed {
     int32_t to_fold = distance_squared - shortest * shortest;
     if (to_stretch < 0) to_stretch = 0;
     if (to_fold < 0) to_fold = 0;
-    int32_t half = kin_trig_atan2((int32_t)kin_trig_isqrt((uint32_t)to_stretch),
-                                  (int32_t)kin_trig_isqrt((uint32_t)to_fold));
-    *elbow = positive_elbow ? 2 * half : -2 * half;
-    int32_t beta = kin_trig_atan2(l2 * kin_trig_sin_q15(*elbow), l1 * 32768L + l2 * kin_trig_cos_q15(*elbow));
-    *shoulder = kin_trig_atan2(reach, height) - beta;
+    *elbow = 2 * kin_trig_atan2((int32_t)kin_trig_isqrt((uint32_t)to_stretch),
+                                (int32_t)kin_trig_isqrt((uint32_t)to_fold));
+    *offset = kin_trig_atan2(l2 * kin_trig_sin_q15(*elbow), l1 * 32768L + l2 * kin_trig_cos_q15(*elbow));
+    *aim = kin_trig_atan2(reach, height);
     return true;
   }
 };

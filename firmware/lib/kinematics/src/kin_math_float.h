@@ -17,7 +17,7 @@
 #define KIN_MAX_STEP_RAD 0.35f       // largest joint change per iteration (20 deg)
 #endif
 #ifndef KIN_PITCH_SCAN_DEG
-#define KIN_PITCH_SCAN_DEG 3.0f
+#define KIN_PITCH_SCAN_DEG 5.0f
 #endif
 
 #define KIN_DEG_TO_RAD 0.017453292519943f
@@ -135,8 +135,8 @@ struct kin_math_float {
   // Closed-form 2-link solution for the wrist point (angles from vertical), in the
   // half-angle form of the cosine rule: elbow = 2 atan2(sqrt A, sqrt B) with
   // A = (l1 + l2)^2 - d^2, B = d^2 - (l1 - l2)^2, well conditioned at stretch and fold.
-  static bool two_link(const Model *m, float reach, float height, bool positive_elbow,
-                       float *shoulder, float *elbow)
+  // Positive elbow: shoulder = aim - offset; the other branch mirrors both signs.
+  static bool two_link(const Model *m, float reach, float height, float *aim, float *offset, float *elbow)
   {
     float l1 = m->link[0], l2 = m->link[1];
     float distance_squared = reach * reach + height * height;
@@ -147,9 +147,11 @@ struct kin_math_float {
     if (to_stretch < -slack || to_fold < -slack) return false;
     if (to_stretch < 0) to_stretch = 0;
     if (to_fold < 0) to_fold = 0;
-    float half = atan2f(sqrtf(to_stretch), sqrtf(to_fold));
-    *elbow = positive_elbow ? 2 * half : -2 * half;
-    *shoulder = atan2f(reach, height) - atan2f(l2 * sinf(*elbow), l1 + l2 * cosf(*elbow));
+    *elbow = 2 * atan2f(sqrtf(to_stretch), sqrtf(to_fold));
+    float s, c;
+    kin_trig_fast_sincos(*elbow, &s, &c);
+    *offset = atan2f(l2 * s, l1 + l2 * c);
+    *aim = atan2f(reach, height);
     return true;
   }
 };

@@ -23,7 +23,7 @@
 #define KIN_RESTART_ITERATIONS 24  // DLS iterations per restart seed
 #endif
 #ifndef KIN_PITCH_BISECTIONS
-#define KIN_PITCH_BISECTIONS 8     // halvings of the scan step onto the feasibility boundary
+#define KIN_PITCH_BISECTIONS 7     // halvings of the scan step onto the feasibility boundary
 #endif
 
 // Restart seed `restart` (< KIN_RESTARTS) for `joint`, as a fraction of its range in 1/256.
@@ -48,6 +48,7 @@ struct kin_planar {
     uint8_t has_near_miss;     // the closed-form seed that came nearest to the limits
     Angle near_miss[3];
     Angle near_miss_excess;
+    Length tip[2];             // reach and height of the solution's tip, as the solver computed it
     uint8_t iterations;        // all DLS iterations, saturating
     uint8_t came_close;        // some DLS run ended within a few tolerances
   };
@@ -125,7 +126,11 @@ struct kin_planar {
       Length jacobian[2][3];
       M::chain(m, joint, 2, position, jacobian);
       Length error[2] = {wrist[0] - position[0], wrist[1] - position[1]};  // goal minus current
-      if (M::within_tolerance(m, error, 1)) return complete_wrist(m, sum, joint) ? SOLVED : FAILED;
+      if (M::within_tolerance(m, error, 1)) {
+        p->tip[0] = position[0] + offset_reach;
+        p->tip[1] = position[1] + offset_height;
+        return complete_wrist(m, sum, joint) ? SOLVED : FAILED;
+      }
       if (n == max_iterations) {
         if (M::within_tolerance(m, error, 8)) p->came_close = 1;
         return FAILED;
@@ -137,27 +142,36 @@ struct kin_planar {
     }
   }
 
-  // Closed-form joints at a sum for one elbow branch. False when the wrist point is out
-  // of reach; otherwise *excess is how far the joints overshoot their limits in total
-  // (0: feasible, and the joints are clamped onto their ranges).
-  static bool seed_at_sum(const problem *p, Angle sum, bool positive_elbow, Angle joint[3], Angle *excess)
+  // The closed-form 2-link solution for the wrist point at a sum, both branches at once:
+  // shoulder = aim -+ offset, elbow = +-elbow. False when the wrist point is out of reach.
+  struct two_link_solution {
+    Angle aim, offset, elbow;
+  };
+
+  static bool solve_two_link(const problem *p, Angle sum, two_link_solution *solution)
+  {
+    Length offset_reach, offset_height;
+    M::wrist_offset(p->model, sum, &offset_reach, &offset_height);
+    return M::two_link(p->model, p->reach - offset_reach, p->height - offset_height, &solution->aim,
+                       &solution->offset, &solution->elbow);
+  }
+
+  // The joints of one branch, clamped onto their ranges; returns how far they overshot
+  // the limits in total (0: feasible).
+  static Angle branch_joints(const problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
+                             Angle joint[3])
   {
     const Model *m = p->model;
-    Length offset_reach, offset_height;
-    M::wrist_offset(m, sum, &offset_reach, &offset_height);
-    if (!M::two_link(m, p->reach - offset_reach, p->height - offset_height, positive_elbow,
-                     &joint[0], &joint[1]))
-      return false;
-    joint[0] = wrap(joint[0]);
-    joint[1] = wrap(joint[1]);
+    joint[0] = wrap(positive_elbow ? solution->aim - solution->offset : solution->aim + solution->offset);
+    joint[1] = wrap(positive_elbow ? solution->elbow : -solution->elbow);
     joint[2] = wrap(sum - joint[0] - joint[1]);
-    *excess = 0;
+    Angle excess = 0;
     for (uint8_t j = 0; j < 3; ++j) {
-      if (joint[j] < m->lower[j] - M::limit_slack()) *excess += m->lower[j] - joint[j];
-      if (joint[j] > m->upper[j] + M::limit_slack()) *excess += joint[j] - m->upper[j];
+      if (joint[j] < m->lower[j] - M::limit_slack()) excess += m->lower[j] - joint[j];
+      if (joint[j] > m->upper[j] + M::limit_slack()) excess += joint[j] - m->upper[j];
       joint[j] = clamp(m, j, joint[j]);
     }
-    return true;
+    return excess;
   }
 
   static bool preferred_elbow(const problem *p)
@@ -178,10 +192,11 @@ struct kin_planar {
   // Feasible at this sum with either elbow.
   static bool feasible_sum(problem *p, Angle sum)
   {
+    two_link_solution solution;
+    if (!solve_two_link(p, sum, &solution)) return false;
     Angle joint[3];
-    Angle excess;
     for (uint8_t branch = 0; branch < 2; ++branch) {
-      if (!seed_at_sum(p, sum, branch == 0, joint, &excess)) continue;
+      Angle excess = branch_joints(p, sum, &solution, branch == 0, joint);
       if (excess == 0) return true;
       note_near_miss(p, joint, excess);
     }
@@ -190,10 +205,11 @@ struct kin_planar {
 
   static bool solve_at_sum(problem *p, Angle sum, Angle joint[3])
   {
+    two_link_solution solution;
+    if (!solve_two_link(p, sum, &solution)) return false;
     bool elbow = preferred_elbow(p);
-    Angle excess;
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
-      if (!seed_at_sum(p, sum, elbow, joint, &excess)) continue;
+      Angle excess = branch_joints(p, sum, &solution, elbow, joint);
       if (excess != 0) {
         note_near_miss(p, joint, excess);
         continue;
@@ -255,7 +271,11 @@ struct kin_planar {
       Length jacobian[2][3];
       M::chain(m, joint, 3, position, jacobian);
       Length error[2] = {p->reach - position[0], p->height - position[1]};
-      if (M::within_tolerance(m, error, 1)) return SOLVED;
+      if (M::within_tolerance(m, error, 1)) {
+        p->tip[0] = position[0];
+        p->tip[1] = position[1];
+        return SOLVED;
+      }
       if (n == max_iterations) {
         if (M::within_tolerance(m, error, 8)) p->came_close = 1;
         return FAILED;

@@ -43,15 +43,14 @@ static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 1] = {
   2810, 2478, 2140, 1796, 1447, 1093, 734, 370, 0,
 };
 
-// Linear interpolation in a table; position is Q(fraction_bits) in table steps.
-static int32_t kin_trig_interpolate(const uint16_t *table, uint32_t position, uint8_t fraction_bits)
+// Linear interpolation between entries index and index + 1; fraction in 1/256 steps.
+// 16 x 16 -> 32-bit products and constant shifts: cheap on the AVR.
+static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint8_t fraction)
 {
-  uint16_t index = (uint16_t)(position >> fraction_bits);
-  int32_t low = (int32_t)KIN_TRIG_READ(table, index);
+  uint16_t low = KIN_TRIG_READ(table, index);
   if (index >= KIN_TRIG_SEGMENTS) return low;
-  int32_t high = (int32_t)KIN_TRIG_READ(table, index + 1);
-  int32_t fraction = (int32_t)(position & ((1UL << fraction_bits) - 1));
-  return low + (((high - low) * fraction) >> fraction_bits);
+  int16_t rise = (int16_t)(KIN_TRIG_READ(table, index + 1) - low);
+  return (int32_t)low + (((int32_t)rise * fraction) >> 8);
 }
 
 int32_t kin_trig_sin_q15(int32_t angle)
@@ -60,7 +59,10 @@ int32_t kin_trig_sin_q15(int32_t angle)
   uint8_t quadrant = (uint8_t)(turn_position >> 18);
   uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
   if (quadrant & 1) in_quadrant = KIN_TRIG_QUARTER - in_quadrant;
-  int32_t value = kin_trig_interpolate(kin_trig_sine, in_quadrant, 11);
+  // 18 bits in the quadrant: 7 for the segment, the next 8 for the fraction (the last
+  // 3 bits, 2e-6 rad, are below the table's accuracy).
+  uint16_t position = (uint16_t)(in_quadrant >> 3);
+  int32_t value = kin_trig_interpolate(kin_trig_sine, position >> 8, (uint8_t)position);
   return (quadrant & 2) ? -value : value;
 }
 
@@ -72,7 +74,8 @@ int32_t kin_trig_cos_q15(int32_t angle)
 // atan of ratio in [0, 1] given in Q15, as a binary angle in [0, 1/8 turn].
 static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
 {
-  return (int32_t)(ratio_q15 << 2) + kin_trig_interpolate(kin_trig_atan_bow, ratio_q15, 8);
+  return (int32_t)(ratio_q15 << 2) + kin_trig_interpolate(kin_trig_atan_bow, (uint16_t)(ratio_q15 >> 8),
+                                                         (uint8_t)ratio_q15);
 }
 
 int32_t kin_trig_atan2(int32_t y, int32_t x)

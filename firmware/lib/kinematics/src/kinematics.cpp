@@ -126,17 +126,16 @@ static float kin_wrap_degrees(float degrees)
   return degrees;
 }
 
-// The base servo angle equal to `heading` modulo a turn, if one is within range.
+// The base servo angle equal to `heading` (in (-180, 180]) modulo a turn, if one is
+// within range: the range spans at most a turn, so one shift by a turn is enough.
 static bool kin_fit_base_range(const kin_geometry *g, float heading, float *base)
 {
-  for (int8_t turns = -1; turns <= 1; ++turns) {
-    float candidate = heading + 360.0f * turns;
-    if (candidate >= g->base_min - KIN_RANGE_SLACK_DEG && candidate <= g->base_max + KIN_RANGE_SLACK_DEG) {
-      *base = candidate;
-      return true;
-    }
-  }
-  return false;
+  float low = g->base_min - KIN_RANGE_SLACK_DEG, high = g->base_max + KIN_RANGE_SLACK_DEG;
+  if (heading < low) heading += 360.0f;
+  else if (heading > high) heading -= 360.0f;
+  if (heading < low || heading > high) return false;
+  *base = heading;
+  return true;
 }
 
 static float kin_clamp_base(const kin_geometry *g, float base)
@@ -361,7 +360,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) begin[j] = M::angle_from_degrees(start->joint[j]);
   float joint[KIN_JOINTS];
   if (kin_planar<M>::solve_dls_only(&problem, begin, max_iterations, joint))
-    return kin_report<M>(&model, geometry, target, &orientation[0], joint, problem.iterations, result);
+    return kin_report<M>(&problem, geometry, target, &orientation[0], joint, problem.iterations, result);
   result->iterations = problem.iterations;
   // One local search proves nothing about the joint limits: only the workspace bounds are certain.
   status = kin_classify_failure(geometry, target, orientation[0].reach, problem.came_close);
