@@ -165,15 +165,16 @@ COMMAND proto_status command_move(const proto_request *request) {
   target.z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
   target.pitch = request->pitch;
   target.has_pitch = (request->has & PROTO_HAS_PITCH) != 0;
-  float axes[MOTION_AXES];
-  motion_position(axes);
-  kin_pose warm;
-  warm.base = axes[0];
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) warm.joint[j] = axes[1 + j];
+  union {  // a kin_pose is the first four axes: one buffer less on the stack under the IK
+    kin_pose warm;
+    float axes[MOTION_AXES];
+  } current;
+  motion_position(current.axes);
   kin_result result;
-  kin_status status = pick_solve(&geometry, &target, &warm, &result);
+  kin_status status = pick_solve(&geometry, &target, &current.warm, &result);
   if (status != KIN_OK) return unreachable(status);
 
+  float *axes = current.axes;
   motion_target(axes);  // the gripper and roll keep their targets
   axes[0] = result.pose.base;
   for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = result.pose.joint[j];
