@@ -149,8 +149,13 @@ def test_motion_respects_speed_limit_and_joints_arrive_together(start_sim, firmw
             # what a servo sees: one pulse per PWM frame
             samples = [history.at(joint, t) for t in range(int(t_reply), int(t_arrived + 2 * frame), int(frame))]
             allowed = limit * frame / 1e6 + arm.step_deg(joint) + 0.01
-            for a, b in zip(samples, samples[1:]):
-                assert abs(arm.angle(joint, b) - arm.angle(joint, a)) <= allowed, (joint, limit, a, b)
+            for k, (a, b) in enumerate(zip(samples, samples[1:])):
+                moved = abs(arm.angle(joint, b) - arm.angle(joint, a))
+                # (a motion tick shorter than the PWM frame now and then puts two updates
+                # into one frame: the servo then sees a double step)
+                assert moved <= allowed, (f"{joint} moved {moved:.2f} deg in the PWM frame at "
+                                          f"t={t_reply + (k + 1) * frame:.0f} us; limit {limit} deg/s "
+                                          f"allows {allowed:.2f}")
         # Arriving together, seen through 12-bit pulses: every joint covers the same fraction
         # of its travel at every frame, to within one PCA9685 count of each joint. (The last
         # count of a short-travel joint flips earlier than that of a long one, so comparing
