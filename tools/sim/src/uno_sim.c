@@ -288,7 +288,8 @@ static void usage(FILE *out) {
           "  --no-wait-reply      stdin mode: do not hold each line until the firmware's reply\n"
           "  --reply-timeout-ms MS  longest hold for a reply (default 1000)\n"
           "  --boot-wait-ms MS    hold input until the first output line, at most MS (default 1500)\n"
-          "  --realtime / --fast  pace to the wall clock (default with --pty) / run flat out\n"
+          "  --realtime / --fast  pace to the wall clock (default with --pty or a terminal on\n"
+          "                       stdin) / run flat out\n"
           "  --flash-kb N         pretend the chip has N KB of flash (to debug firmware that does not\n"
           "                       fit yet; an Uno has 32)\n"
           "  -v, --verbose        simavr's log on stderr\n"
@@ -343,7 +344,7 @@ static int parse_options(int argc, char **argv, sim_options *opt) {
   }
   if (optind != argc - 1) return -1;
   opt->firmware_path = argv[optind];
-  if (opt->realtime < 0) opt->realtime = opt->use_pty;
+  if (opt->realtime < 0) opt->realtime = opt->use_pty || isatty(STDIN_FILENO);  // a human is typing
   return 0;
 }
 
