@@ -114,6 +114,14 @@ TEST(Parse, NumbersFollowTheJsonGrammar) {
   EXPECT_FLOAT_EQ(r.y, -0.2f);
   ASSERT_EQ(parse("{\"x\":0,\"y\":-0.25}", &r), PROTO_OK);
   EXPECT_FLOAT_EQ(r.y, -0.25f);
+  ASSERT_EQ(parse("{\"x\":0.05,\"y\":4999.999999999}", &r), PROTO_OK);
+  EXPECT_FLOAT_EQ(r.x, 0.05f);
+  EXPECT_FLOAT_EQ(r.y, 5000.0f);
+  ASSERT_EQ(parse("{\"x\":12.5e-1,\"y\":0.000000000000000001e18}", &r), PROTO_OK);
+  EXPECT_FLOAT_EQ(r.x, 1.25f);
+  EXPECT_FLOAT_EQ(r.y, 1.0f);
+  ASSERT_EQ(parse("{\"x\":-0,\"y\":1,\"id\":1000000000}", &r), PROTO_OK);
+  EXPECT_EQ(r.id, 1000000000);
   for (const char *bad : {"01", "1.", ".5", "-", "1e", "1e+", "+1", "1.2.3", "--1", "0x10", "1ee2"}) {
     EXPECT_EQ(parse(std::string("{\"x\":") + bad + ",\"y\":1}"), PROTO_BAD_JSON) << bad;
   }

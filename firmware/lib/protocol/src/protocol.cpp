@@ -72,77 +72,68 @@ proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
 
 // ---- values ----
 
+static bool is_digit(char c) { return c >= '0' && c <= '9'; }
+
 // Strict JSON number grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?
-// Overflow yields infinity, which every range check refuses.
-static bool parse_number(const char *text, uint8_t length, float *value) {
+// The digits are gathered in an integer (exact to 9 significant digits, later ones
+// only scale) and converted once. Overflow yields infinity, which every range check
+// refuses. `integer` gets the value when it is a plain non-negative integer that fits
+// an int32 (ids), else -1.
+static bool parse_number(const char *text, uint8_t length, float *value, int32_t *integer) {
   uint8_t i = 0;
-  bool negative = false;
-  if (i < length && text[i] == '-') {
-    negative = true;
-    i++;
-  }
-  if (i >= length || text[i] < '0' || text[i] > '9') return false;
-  float mantissa = 0.0f;
+  bool negative = length > 0 && text[0] == '-';
+  if (negative) i++;
+  if (i >= length || !is_digit(text[i])) return false;
+  if (text[i] == '0' && i + 1 < length && is_digit(text[i + 1])) return false;
+  uint32_t digits = 0;
+  uint8_t significant = 0;
   int16_t exponent = 0;
-  if (text[i] == '0') {
-    i++;
-  } else {
-    while (i < length && text[i] >= '0' && text[i] <= '9') {
-      mantissa = mantissa * 10.0f + (float)(text[i] - '0');
-      i++;
+  bool plain = !negative;  // so far a plain integer
+  bool fraction = false;
+  for (; i < length; i++) {
+    char c = text[i];
+    if (is_digit(c)) {
+      if (significant < 9 || (plain && significant < 10 && digits <= 429496729u &&
+                              digits * 10u + (uint32_t)(c - '0') >= digits * 10u)) {
+        if (digits != 0 || c != '0') significant++;
+        digits = digits * 10u + (uint32_t)(c - '0');
+        if (fraction) exponent--;
+      } else {
+        plain = false;
+        if (!fraction) exponent++;
+      }
+    } else if (c == '.' && !fraction) {
+      if (i + 1 >= length || !is_digit(text[i + 1])) return false;
+      fraction = true;
+      plain = false;
+    } else {
+      break;
     }
   }
-  if (i < length && text[i] == '.') {
-    i++;
-    if (i >= length || text[i] < '0' || text[i] > '9') return false;
-    while (i < length && text[i] >= '0' && text[i] <= '9') {
-      mantissa = mantissa * 10.0f + (float)(text[i] - '0');
-      exponent--;
-      i++;
-    }
-  }
-  if (i < length && (text[i] == 'e' || text[i] == 'E')) {
+  if (i < length) {  // only an exponent may follow
+    if (text[i] != 'e' && text[i] != 'E') return false;
+    plain = false;
     i++;
     bool exponent_negative = false;
     if (i < length && (text[i] == '+' || text[i] == '-')) {
       exponent_negative = text[i] == '-';
       i++;
     }
-    if (i >= length || text[i] < '0' || text[i] > '9') return false;
+    if (i >= length) return false;
     int16_t written = 0;
-    while (i < length && text[i] >= '0' && text[i] <= '9') {
+    for (; i < length; i++) {
+      if (!is_digit(text[i])) return false;
       if (written < 1000) written = (int16_t)(written * 10 + (text[i] - '0'));
-      i++;
     }
     exponent = (int16_t)(exponent + (exponent_negative ? -written : written));
   }
-  if (i != length) return false;
+  *integer = plain && digits <= (uint32_t)PROTO_ID_MAX ? (int32_t)digits : -1;
+  float mantissa = (float)digits;
   // Scaling one decade at a time is exact enough for the few digits a request carries.
-  while (exponent > 0 && mantissa < 1e38f) {
-    mantissa *= 10.0f;
-    exponent--;
-  }
+  for (; exponent > 0 && mantissa < 1e38f; exponent--) mantissa *= 10.0f;
   if (exponent > 0) mantissa = INFINITY;
-  while (exponent < 0 && mantissa != 0.0f) {
-    mantissa /= 10.0f;
-    exponent++;
-  }
+  for (; exponent < 0 && mantissa != 0.0f; exponent++) mantissa /= 10.0f;
   *value = negative ? -mantissa : mantissa;
-  return true;
-}
-
-// A JSON integer 0 .. PROTO_ID_MAX (no fraction, no exponent, no sign).
-static bool parse_id(const char *text, uint8_t length, int32_t *id) {
-  if (length == 0 || length > 10) return false;
-  if (length > 1 && text[0] == '0') return false;
-  int32_t value = 0;
-  for (uint8_t i = 0; i < length; i++) {
-    if (text[i] < '0' || text[i] > '9') return false;
-    int32_t digit = text[i] - '0';
-    if (value > (PROTO_ID_MAX - digit) / 10) return false;
-    value = value * 10 + digit;
-  }
-  *id = value;
   return true;
 }
 
@@ -238,9 +229,10 @@ static const char *token_text(const parsed_object *object, const jsmntok_t *toke
   return object->line + token->start;
 }
 
-static bool value_is_number(const parsed_object *object, const jsmntok_t *value, float *number) {
+static bool value_is_number(const parsed_object *object, const jsmntok_t *value, float *number,
+                            int32_t *integer) {
   if (value->type != JSMN_PRIMITIVE) return false;
-  return parse_number(token_text(object, value), token_length(value), number);
+  return parse_number(token_text(object, value), token_length(value), number, integer);
 }
 
 static int skip_blanks(const char *line, int position) {
@@ -277,9 +269,10 @@ static proto_status index_pairs(parsed_object *object, int token_count) {
     const jsmntok_t *value = &tokens[index + 1];
     if (value->type == JSMN_PRIMITIVE) {
       float ignored;
+      int32_t ignored_integer;
       const char *text = token_text(object, value);
       if (!primitive_is_literal(text, token_length(value)) &&
-          !parse_number(text, token_length(value), &ignored)) {
+          !parse_number(text, token_length(value), &ignored, &ignored_integer)) {
         return PROTO_BAD_JSON;
       }
     }
@@ -318,7 +311,8 @@ static proto_status read_command(const parsed_object *object, proto_request *req
 static proto_status read_number_field(const parsed_object *object, const jsmntok_t *value,
                                       float low, float high, float *out) {
   float number;
-  if (!value_is_number(object, value, &number)) return PROTO_BAD_VALUE;
+  int32_t integer;
+  if (!value_is_number(object, value, &number, &integer)) return PROTO_BAD_VALUE;
   if (!(number >= low && number <= high)) return PROTO_BAD_VALUE;  // NaN fails too
   *out = number;
   return PROTO_OK;
@@ -367,7 +361,10 @@ static proto_status read_field(const parsed_object *object, field which, const j
 static proto_status read_setting(const parsed_object *object, const jsmntok_t *key,
                                  proto_request *request) {
   float number;
-  if (!value_is_number(object, key + 1, &number) || !isfinite(number)) return PROTO_BAD_VALUE;
+  int32_t integer;
+  if (!value_is_number(object, key + 1, &number, &integer) || !isfinite(number)) {
+    return PROTO_BAD_VALUE;
+  }
   if (request->setting_count >= PROTO_MAX_SETTINGS) return PROTO_BAD_VALUE;
   proto_setting *setting = &request->settings[request->setting_count++];
   setting->name.start = (uint8_t)key->start;
@@ -420,9 +417,8 @@ __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
   for (uint8_t k = 0; k < object.pair_count; k++) {
     const jsmntok_t *key = &tokens[object.keys[k]];
     if (!flash_equals(token_text(&object, key), token_length(key), field_id)) continue;
-    const jsmntok_t *value = key + 1;
-    id_ok = value->type == JSMN_PRIMITIVE &&
-            parse_id(token_text(&object, value), token_length(value), &request->id);
+    float number;
+    id_ok = value_is_number(&object, key + 1, &number, &request->id) && request->id >= 0;
     request->has_id = id_ok;
   }
   status = read_command(&object, request);
