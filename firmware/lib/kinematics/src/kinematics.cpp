@@ -182,19 +182,21 @@ static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_
     *count = 1;
     return KIN_OK;
   }
-  float inverse_reach = 1.0f / reach;
   // Integer atan2 on 1/64 mm: exact signs in all four quadrants, no libm.
   int32_t angle = kin_trig_atan2((int32_t)(dy * 64.0f), (int32_t)(dx * 64.0f));
   float facing = kin_wrap_degrees((float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE) - g->arm_yaw);
-  float base;
+  // Facing the target, then turned half a turn with the arm leaning back.
+  float heading = facing, sign = 1.0f / reach;
   for (uint8_t turned = 0; turned < 2; ++turned) {
-    if (!kin_fit_base_range(g, turned ? kin_wrap_degrees(facing + 180.0f) : facing, &base)) continue;
     kin_orientation *o = &orientation[*count];
-    o->base = base;
-    o->reach = turned ? -reach : reach;
-    o->toward_x = turned ? -dx * inverse_reach : dx * inverse_reach;
-    o->toward_y = turned ? -dy * inverse_reach : dy * inverse_reach;
-    ++*count;
+    if (kin_fit_base_range(g, heading, &o->base)) {
+      o->reach = reach * sign * reach;
+      o->toward_x = dx * sign;
+      o->toward_y = dy * sign;
+      ++*count;
+    }
+    heading = kin_wrap_degrees(heading + 180.0f);
+    sign = -sign;
   }
   if (*count == 0) {
     orientation[0].base = facing;
