@@ -3,6 +3,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "flashstr.h"
+
 typedef enum { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
 
 typedef struct {
@@ -86,18 +88,34 @@ static void basis_at(float u, basis *b) {
   b->h2 = u * (-36.0f + u * (96.0f - 60.0f * u));
 }
 
+// The slopes s', h', s'', h'' at the check points u = k / 16, computed by the compiler:
+// planning tries several durations, and evaluating the polynomials at every point of
+// every try took most of a frame on the AVR.
+static constexpr float slope_s1(float u) { return 30.0f * u * u * (1.0f - u) * (1.0f - u); }
+static constexpr float slope_h1(float u) { return 1.0f + u * u * (-18.0f + u * (32.0f - 15.0f * u)); }
+static constexpr float slope_s2(float u) { return 60.0f * u * (1.0f - u) * (1.0f - 2.0f * u); }
+static constexpr float slope_h2(float u) { return u * (-36.0f + u * (96.0f - 60.0f * u)); }
+#define CHECK_POINT(k) \
+  {slope_s1((k) / 16.0f), slope_h1((k) / 16.0f), slope_s2((k) / 16.0f), slope_h2((k) / 16.0f)}
+static const float check_points[MOTION_CHECK_SAMPLES + 1][4] FLASH_ATTR = {
+    CHECK_POINT(0),  CHECK_POINT(1),  CHECK_POINT(2),  CHECK_POINT(3),  CHECK_POINT(4),  CHECK_POINT(5),
+    CHECK_POINT(6),  CHECK_POINT(7),  CHECK_POINT(8),  CHECK_POINT(9),  CHECK_POINT(10), CHECK_POINT(11),
+    CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15), CHECK_POINT(16)};
+#undef CHECK_POINT
+
 static bool within_limits(float duration) {
   float inverse = 1.0f / duration;
   float accel = MOTION_LIMIT_MARGIN * accel_limit;
   for (uint8_t k = 0; k <= MOTION_CHECK_SAMPLES; k++) {
-    basis b;
-    basis_at((float)k / MOTION_CHECK_SAMPLES, &b);
+    float slope[4];  // s', h', s'', h''
+    flash_copy(slope, check_points[k], sizeof(slope));
     FOR_EACH_AXIS(a) {
       float d = a->delta * inverse, v0 = a->start_velocity;
+      if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
       // A start faster than a new, lower limit can only be slowed down, not undone.
       float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
-      if (fabsf(d * b.s1 + v0 * b.h1) > speed) return false;
-      if (fabsf((d * b.s2 + v0 * b.h2) * inverse) > accel) return false;
+      if (fabsf(d * slope[0] + v0 * slope[1]) > speed) return false;
+      if (fabsf((d * slope[2] + v0 * slope[3]) * inverse) > accel) return false;
       // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
       // not speed up at first, where the samples are too sparse to see it.
       if (k == 0 && fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit &&

@@ -18,10 +18,8 @@
 #define MOTION_AXES 6
 #define MOTION_FRAME_MS 20
 #define MOTION_FRAME_S 0.02f
-// Points per plan at which the limits are checked.
-#ifndef MOTION_CHECK_SAMPLES
+// Intervals per plan at whose ends the limits are checked (the table in motion.cpp).
 #define MOTION_CHECK_SAMPLES 16
-#endif
 // The check aims this far below the limits so the peaks between samples stay inside.
 #define MOTION_LIMIT_MARGIN 0.97f
 
