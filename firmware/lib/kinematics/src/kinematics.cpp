@@ -147,17 +147,27 @@ static float kin_clamp_base(const kin_geometry *g, float base)
   return to_min < to_max ? g->base_min : g->base_max;
 }
 
+// A key that orders like the float it comes from, so that range checks are integer
+// compares (float compares cost ~80 cycles each on the AVR).
+static int32_t kin_order_key(float value)
+{
+  int32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return bits >= 0 ? bits : -(bits & 0x7FFFFFFFL);
+}
+
 static bool kin_geometry_sane(const kin_geometry *g)
 {
-  const float links[3] = {g->L1, g->L2, g->L3};
-  for (uint8_t k = 0; k < 3; ++k)
-    if (!kin_sane(links[k]) || links[k] <= 0.0f) return false;
-  if (!kin_sane(g->base_h) || !kin_sane(g->arm_x) || !kin_sane(g->arm_y) || !kin_sane(g->arm_yaw)) return false;
-  if (!kin_sane(g->default_pitch) || !kin_sane(g->base_min) || !kin_sane(g->base_max)) return false;
-  if (g->base_min > g->base_max || g->base_max - g->base_min > 360.0f) return false;
+  static_assert(sizeof(kin_geometry) == 16 * sizeof(float), "kin_geometry is all floats");
+  const float *field = &g->L1;
+  for (uint8_t k = 0; k < sizeof(kin_geometry) / sizeof(float); ++k)
+    if (!kin_sane(field[k])) return false;
+  if (kin_order_key(g->L1) <= 0 || kin_order_key(g->L2) <= 0 || kin_order_key(g->L3) <= 0) return false;
+  if (kin_order_key(g->base_min) > kin_order_key(g->base_max) || g->base_max - g->base_min > 360.0f) return false;
+  const int32_t half_turn = kin_order_key(180.0f), minus_half_turn = kin_order_key(-180.0f);
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    if (!kin_sane(g->joint_min[j]) || !kin_sane(g->joint_max[j])) return false;
-    if (g->joint_min[j] > g->joint_max[j] || g->joint_min[j] < -180.0f || g->joint_max[j] > 180.0f) return false;
+    int32_t low = kin_order_key(g->joint_min[j]), high = kin_order_key(g->joint_max[j]);
+    if (low > high || low < minus_half_turn || high > half_turn) return false;
   }
   return true;
 }
