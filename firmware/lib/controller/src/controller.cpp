@@ -132,6 +132,7 @@ static void report_setting(setting_key key) {
   report_number(settings_get(key), settings_decimals(key));
 }
 
+// kin_status_name()'s words, kept in flash (a string literal would sit in RAM).
 static const char *why_of(kin_status status) {
   switch (status) {
     case KIN_TOO_FAR: return FLASH_STR("too_far");
