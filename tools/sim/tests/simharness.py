@@ -65,7 +65,9 @@ class UnoSim:
     def next_line(self, timeout=WALL_TIMEOUT_S):
         raw = self._incoming.get(timeout=timeout)
         if raw is None:
-            raise EOFError("simulator output ended")
+            code = self.process.wait(timeout=WALL_TIMEOUT_S)
+            self._stderr.flush()
+            raise EOFError(f"simulator output ended (exit {code}): {self.stderr_path.read_text()[-600:]}")
         self.raw_lines.append(raw)
         message = json.loads(raw)
         self.lines.append(message)
