@@ -7,6 +7,7 @@ Usage:
     huepick detect --source SRC --color C [--calib FILE] [--json] [--annotate OUT]
     huepick send --port P '{"x":120,"y":80}' [--wait]
     huepick run --source SRC --port P --calib FILE --color C [--pick]
+    huepick demo [...]            (needs matplotlib: pip install -e 'host[demo]')
 
 SRC is a camera index (0), a video file, an image file, a folder or a quoted
 glob ('views/*.png'), or 'synthetic' (a rendered camera; see docs/readme/50-host.md).
@@ -509,10 +510,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--still-mm", type=float, default=STILL_MM)
     p.add_argument("--reconnect-timeout", type=float, default=30.0)
     p.set_defaults(func=cmd_run)
+
+    # listed for --help only: main() hands `huepick demo ...` to huepick.demo before parsing
+    commands.add_parser("demo", help="the whole chain on a simulated Uno (huepick demo --help)")
     return parser
 
 
+def run_demo(argv: Sequence[str]) -> int:
+    """``huepick demo ...``: handed to ``huepick.demo`` whole, imported only here because
+    the demo needs matplotlib (``pip install -e 'host[demo]'``) and the core does not."""
+    try:
+        from . import demo
+    except ImportError as error:
+        print(f"huepick demo: not available ({error}); install it with pip install -e 'host[demo]'",
+              file=sys.stderr)
+        return EXIT_ERROR
+    return demo.main(list(argv))
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["demo"]:
+        return run_demo(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
