@@ -53,12 +53,11 @@ static void home_axes(float axes[MOTION_AXES], float grip) {
   axes[5] = grip;
 }
 
-// The gripper counts as open when it heads nearer the open angle than the closed one.
+// The gripper only ever heads for the two angles of the settings; closed is the one.
 static bool grip_is_open(void) {
   float axes[MOTION_AXES];
   motion_target(axes);
-  return fabsf(axes[5] - settings_get(SETTING_GRIP_OPEN)) <=
-         fabsf(axes[5] - settings_get(SETTING_GRIP_CLOSED));
+  return axes[5] != settings_get(SETTING_GRIP_CLOSED);
 }
 
 // ---- PWM output ----
