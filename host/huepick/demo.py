@@ -65,6 +65,7 @@ class Report:
     """What the demo prints, step by step, with the time each step took."""
 
     lines: List[str] = field(default_factory=list)
+    results: Dict[str, object] = field(default_factory=dict)   # the numbers, for scripts and tests
     started: float = field(default_factory=time.monotonic)
 
     def step(self, title: str) -> float:
@@ -258,6 +259,7 @@ def report_refusal(uno: SimulatedUno, report: Report) -> int:
     uno.close()
     booted = min(t for t, message in uno.events() if message.get("event") == "boot")
     moved = [row for row in uno.pulses() if row[0] > booted]
+    report.results.update(refused=True, pulses_after_boot=len(moved))
     if moved:
         print(f"\nFAILED: the pick was refused but {len(moved)} pulse(s) changed after the boot",
               file=sys.stderr)
@@ -303,6 +305,9 @@ def judge(uno: SimulatedUno, settings, truth, out: pathlib.Path, report: Report)
     report.say(f"pictures: {out / 'camera.png'}, {out / 'grasp.png'}, {out / 'joints.png'}")
 
     placed = grasp_error <= GRASP_TOLERANCE_MM and place_error <= PLACE_TOLERANCE_MM
+    report.results.update(grasp_error_mm=grasp_error, place_error_mm=place_error,
+                          steps=[name for _, name in steps], placed=placed,
+                          grip_closed_us=closed, grip_open_us=opened)
     verdict = "the object is on the plate" if placed else "the arm missed"
     print(f"\nRESULT: {verdict}: grasp error {grasp_error:.2f} mm, placing error {place_error:.2f} mm "
           f"(tolerance {GRASP_TOLERANCE_MM} mm); total {time.monotonic() - report.started:.1f} s")
@@ -328,10 +333,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pace the simulated Uno to the wall clock, like a real board")
 
 
-def run(args) -> int:
+def run(args, report: Optional[Report] = None) -> int:
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = Report()
+    report = report or Report()
     board = Board()
     camera = SyntheticCamera(default_camera(), seed=7)
     objects = [] if args.empty else [SceneObject(args.color, x=args.object[0], y=args.object[1],
@@ -339,6 +344,7 @@ def run(args) -> int:
     try:
         model = synthetic_calibration(camera, board, out, report)
         world, truth = detect_object(camera, model, args.color, objects, out, report)
+        report.results["world"] = world
         if world is None:
             print(f"\nRESULT: no {args.color} object in view: the arm did not move")
             return 1
@@ -348,10 +354,10 @@ def run(args) -> int:
         return 2
 
 
-def main(argv=None) -> int:
+def main(argv=None, report: Optional[Report] = None) -> int:
     parser = argparse.ArgumentParser(prog="huepick demo", description=__doc__.split("\n\n")[0])
     add_arguments(parser)
-    return run(parser.parse_args(argv))
+    return run(parser.parse_args(argv), report)
 
 
 if __name__ == "__main__":

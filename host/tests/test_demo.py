@@ -1,0 +1,64 @@
+"""The demo end to end: synthetic camera -> host -> the real firmware in the simulated Uno.
+
+Needs the firmware ELF and the simulator; tools/test builds the firmware before the
+pytest step, and tools/uno-sim builds the simulator when it is missing.
+"""
+import pathlib
+import subprocess
+
+import pytest
+
+from huepick import demo
+
+FIRMWARE = demo.REPO / "build" / "firmware" / "firmware.elf"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def firmware():
+    if not FIRMWARE.exists():
+        # over the flash budget still leaves an ELF the simulator can run
+        subprocess.run([str(demo.REPO / "tools" / "build-firmware")], check=False)
+    assert FIRMWARE.exists(), "tools/build-firmware did not produce the firmware ELF"
+
+
+def run_demo(tmp_path, *options):
+    report = demo.Report()
+    code = demo.main(["--out", str(tmp_path), *options], report)
+    return code, report.results
+
+
+def is_png(path: pathlib.Path) -> bool:
+    return path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_object_ends_on_the_plate(tmp_path):
+    code, results = run_demo(tmp_path)
+    assert code == 0
+    assert results["placed"] is True
+    assert results["grasp_error_mm"] <= demo.GRASP_TOLERANCE_MM
+    assert results["place_error_mm"] <= demo.PLACE_TOLERANCE_MM
+    assert results["steps"] == ["open", "hover", "descend", "close", "lift", "carry", "lower",
+                                "release", "raise", "home", "done"]
+    # the gripper closed on the object and opened again over the plate
+    assert results["grip_closed_us"] != results["grip_open_us"]
+    for picture in ("camera.png", "grasp.png", "joints.png"):
+        assert is_png(tmp_path / picture), picture
+    assert (tmp_path / "camera.yaml").is_file()
+
+
+def test_an_object_out_of_reach_moves_nothing(tmp_path):
+    # in view of the camera, but inside the hole the joint limits leave next to the base
+    x = demo.ARM_SETTINGS["arm_x"]
+    y = demo.ARM_SETTINGS["arm_y"] + 70.0
+    code, results = run_demo(tmp_path, "--object", f"{x},{y}")
+    assert code == 1
+    assert results["refused"] is True
+    assert results["pulses_after_boot"] == 0
+
+
+def test_no_object_in_view_sends_nothing(tmp_path):
+    code, results = run_demo(tmp_path, "--empty")
+    assert code == 1
+    assert results["world"] is None
+    assert not (tmp_path / "trace.csv").exists()
+    assert is_png(tmp_path / "camera.png")
