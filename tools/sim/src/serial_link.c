@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <stdio.h>
+#include <sys/inotify.h>
 #include <stdlib.h>
 #include <string.h>
 #include <termios.h>
@@ -17,7 +18,7 @@ static void set_nonblocking(int fd) {
 
 static void reset_link(serial_link *link) {
   memset(link, 0, sizeof *link);
-  link->in_fd = link->out_fd = link->pty_master = -1;
+  link->in_fd = link->out_fd = link->pty_master = link->open_watch = -1;
 }
 
 int serial_open_stdio(serial_link *link, int stdout_fd) {
@@ -55,17 +56,35 @@ int serial_open_pty(serial_link *link) {
     cfsetospeed(&tio, B115200);
     tcsetattr(slave, TCSANOW, &tio);
   }
-  // Not kept open: the master then sees POLLHUP exactly while no client holds the port.
   close(slave);
+  // Watching opens, not POLLHUP: a client that closes and reopens between two polls
+  // would otherwise go unnoticed.
+  link->open_watch = inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  if (link->open_watch < 0 || inotify_add_watch(link->open_watch, link->pty_path, IN_OPEN | IN_CLOSE) < 0) {
+    close(master);
+    return -1;
+  }
   set_nonblocking(master);
   link->pty_master = link->in_fd = link->out_fd = master;
   return 0;
 }
 
-int serial_client_connected(const serial_link *link) {
-  struct pollfd pfd = {.fd = link->pty_master, .events = POLLOUT};
-  if (poll(&pfd, 1, 0) < 0) return 0;
-  return !(pfd.revents & POLLHUP);
+int serial_poll_connection(serial_link *link) {
+  char events[4096] __attribute__((aligned(__alignof__(struct inotify_event))));
+  int fresh = 0;
+  ssize_t got;
+  while ((got = read(link->open_watch, events, sizeof events)) > 0) {
+    for (char *at = events; at < events + got;) {
+      const struct inotify_event *event = (const struct inotify_event *)at;
+      if (event->mask & IN_OPEN) {
+        if (link->clients++ == 0) fresh = 1;
+      } else if ((event->mask & IN_CLOSE) && link->clients > 0) {
+        link->clients--;
+      }
+      at += sizeof *event + event->len;
+    }
+  }
+  return fresh;
 }
 
 void serial_discard_input(serial_link *link) {
@@ -75,7 +94,8 @@ void serial_discard_input(serial_link *link) {
 void serial_close(serial_link *link) {
   serial_flush(link);
   if (link->pty_master >= 0) close(link->pty_master);
-  link->pty_master = -1;
+  if (link->open_watch >= 0) close(link->open_watch);
+  link->pty_master = link->open_watch = -1;
 }
 
 void serial_poll_input(serial_link *link, int timeout_ms) {

@@ -10,6 +10,8 @@
 typedef struct {
   int in_fd, out_fd;
   int pty_master;               // -1 unless in pty mode
+  int open_watch;               // inotify on the terminal side: counts the clients' open/close
+  int clients;                  // programs holding the terminal side open
   char pty_path[64];
   int input_closed;             // stdin reached EOF (never in pty mode)
   uint8_t queue[SERIAL_QUEUE_BYTES];  // host bytes not yet given to the AVR
@@ -23,8 +25,9 @@ typedef struct {
 int serial_open_stdio(serial_link *link, int stdout_fd);
 // Creates the pty; returns 0 or -1 (errno set).
 int serial_open_pty(serial_link *link);
-// In pty mode: whether some program holds the terminal side open right now.
-int serial_client_connected(const serial_link *link);
+// In pty mode: reads the open/close events of the terminal side; returns 1 when a client
+// opened it with nobody else holding it since the last call (even if it closed again).
+int serial_poll_connection(serial_link *link);
 void serial_discard_input(serial_link *link);
 void serial_close(serial_link *link);
 

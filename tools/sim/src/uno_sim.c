@@ -80,7 +80,8 @@ typedef struct {
   avr_cycle_count_t last_activity_cycle;
   avr_cycle_count_t rx_enabled_cycle;
   int banner_seen;              // the firmware finished its first output line
-  int awaiting_reply;           // a line was sent, its {"ok":..} has not come back
+  // Replies are counted, not paired: a firmware may answer an overlong line before its '\n'.
+  unsigned long lines_sent, replies_seen;
   avr_cycle_count_t line_sent_cycle;
   char out_line[256];
   size_t out_line_len;
@@ -181,7 +182,7 @@ static void log_uart_line(simulator *sim, const char *direction, const char *tex
 static void on_output_line(simulator *sim) {
   log_uart_line(sim, "tx", sim->out_line, sim->out_line_len);
   if (!sim->banner_seen) sim->banner_seen = 1;
-  if (sim->out_line_has_ok) sim->awaiting_reply = 0;
+  if (sim->out_line_has_ok) sim->replies_seen++;
   sim->out_line_len = 0;
   sim->out_line_has_ok = 0;
 }
@@ -227,6 +228,10 @@ static avr_cycle_count_t uart_byte_cycles(const simulator *sim) {
   return (avr_cycle_count_t)(sim->avr->frequency * 11.0 / baud) + 1;
 }
 
+static int awaiting_reply(const simulator *sim) {
+  return sim->opt.wait_reply && !sim->link.pty_path[0] && sim->replies_seen < sim->lines_sent;
+}
+
 static int input_allowed(simulator *sim) {
   avr_t *avr = sim->avr;
   if (!(avr->data[UCSR0B_ADDR] & (1 << RXEN0_BIT))) {
@@ -237,9 +242,9 @@ static int input_allowed(simulator *sim) {
   if (!sim->banner_seen && avr->cycle - sim->rx_enabled_cycle < ms_to_cycles(sim, sim->opt.boot_wait_ms))
     return 0;
   if (sim->uart_xoff) return 0;
-  if (sim->awaiting_reply) {
+  if (awaiting_reply(sim)) {
     if (avr->cycle - sim->line_sent_cycle < ms_to_cycles(sim, sim->opt.reply_timeout_ms)) return 0;
-    sim->awaiting_reply = 0;  // no reply in time: do not stall the host forever
+    sim->replies_seen = sim->lines_sent;  // no reply in time: do not stall the host forever
   }
   return 1;
 }
@@ -257,7 +262,7 @@ static avr_cycle_count_t feed_uart(avr_t *avr, avr_cycle_count_t when, void *par
       sim->rx_line_len = 0;
       sim->line_sent_cycle = avr->cycle;
       sim->latency_pending = 1;
-      if (sim->opt.wait_reply && !sim->link.pty_path[0]) sim->awaiting_reply = 1;
+      sim->lines_sent++;
     }
   }
   return when + uart_byte_cycles(sim);
@@ -458,7 +463,7 @@ static void auto_reset(simulator *sim, int first_connection) {
   if (!first_connection) avr_reset(sim->avr);
   serial_discard_input(&sim->link);
   sim->banner_seen = 0;
-  sim->awaiting_reply = 0;
+  sim->replies_seen = sim->lines_sent;
   sim->uart_xoff = 0;
   sim->latency_pending = 0;
   sim->rx_enabled_cycle = 0;
@@ -466,7 +471,7 @@ static void auto_reset(simulator *sim, int first_connection) {
 }
 
 static int wait_for_first_client(simulator *sim) {
-  while (!serial_client_connected(&sim->link)) {
+  while (!serial_poll_connection(&sim->link)) {
     if (stop_signal) return EXIT_SIGNAL_BASE + stop_signal;
     sleep_ms(5);
   }
@@ -516,14 +521,13 @@ static int run(simulator *sim) {
     if (time_limit && avr->cycle >= time_limit) return EXIT_TIME_LIMIT;
 
     if (pty) {
-      int now_connected = serial_client_connected(&sim->link);
-      if (now_connected && !connected) {
+      if (serial_poll_connection(&sim->link)) {
         auto_reset(sim, 0);
         started = 0;
         clock_gettime(CLOCK_MONOTONIC, &wall_start);
         pace_origin_cycle = avr->cycle;
       }
-      connected = now_connected;
+      connected = sim->link.clients > 0;
     }
     int wait_ms = 0;
     if (sim->opt.realtime) {
@@ -537,7 +541,7 @@ static int run(simulator *sim) {
     }
     serial_flush(&sim->link);
 
-    if (sim->link.input_closed && !sim->link.queue_count && !sim->awaiting_reply &&
+    if (sim->link.input_closed && !sim->link.queue_count && !awaiting_reply(sim) &&
         avr->cycle - sim->last_activity_cycle >= idle_cycles)
       return sim->resets ? EXIT_FIRMWARE_CRASH : EXIT_IDLE;
   }
