@@ -2,6 +2,7 @@
 checked only through what a user could observe: serial replies and the PCA9685 pulses."""
 import json
 import math
+import os
 import random
 import signal
 import subprocess
@@ -401,7 +402,8 @@ def test_pwm_board_loss_is_reported_as_a_fault(start_sim, firmware_elf):
 
 def test_demo_flow_over_a_pty_with_the_wrapper(firmware_elf, tmp_path):
     trace_path = tmp_path / "demo.csv"
-    process = subprocess.Popen([str(simharness.ROOT / "tools" / "uno-sim"), "--pty", "--trace", str(trace_path)],
+    extra = os.environ.get("UNO_SIM_EXTRA", "").split()
+    process = subprocess.Popen([str(simharness.ROOT / "tools" / "uno-sim"), "--pty", "--trace", str(trace_path), *extra],
                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     try:
         port = json.loads(process.stdout.readline())["port"]
