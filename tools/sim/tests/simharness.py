@@ -94,6 +94,17 @@ class UnoSim:
             if predicate(message):
                 return seen
 
+    def collect_replies(self, count, timeout=WALL_TIMEOUT_S):
+        """Every message up to and including the count-th reply (a line with "ok")."""
+        seen = []
+        deadline = time.monotonic() + timeout
+        replies = 0
+        while replies < count:
+            message = self.next_line(timeout=max(0.01, deadline - time.monotonic()))
+            seen.append(message)
+            replies += "ok" in message
+        return seen
+
     def reply_to(self, line, timeout=WALL_TIMEOUT_S):
         """Send one line; return (reply, events that came before it)."""
         self.send(line)

@@ -209,7 +209,7 @@ def test_bad_input_gets_one_refusal_per_line_and_moves_nothing(start_sim, firmwa
     payload_bytes = [b for b in range(256) if b not in (0x0A, 0x0D)]
     burst = [bytes(rng.choice(payload_bytes) for _ in range(rng.randint(1, 150))) for _ in range(150)]
     sim.send_raw(b"".join(line + b"\n" for line in burst))
-    replies = sim.wait_for(lambda m, n=[0]: "ok" in m and n.__setitem__(0, n[0] + 1) is None and n[0] == len(burst))
+    replies = sim.collect_replies(len(burst))
     assert all(m["ok"] is False for m in replies)
     assert len(replies) == len(burst)  # no events, one reply per line
     last = sim.reply_to({"cmd": "status"})[0]

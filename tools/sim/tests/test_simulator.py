@@ -97,7 +97,7 @@ def test_burst_of_lines_loses_nothing(start_sim, probe_elf):
     sim.next_line()
     count = 300
     sim.send_raw(b"".join(f"P {n % 16} {800 + n}\n".encode() for n in range(count)))
-    replies = sim.wait_for(lambda m, seen=[0]: seen.__setitem__(0, seen[0] + 1) or seen[0] == count)
+    replies = sim.collect_replies(count)
     assert replies == [{"ok": True}] * count
     assert sim.close() == 0
     assert sim.stats()["summary"]["uart_rx_bytes"] == sum(len(f"P {n % 16} {800 + n}\n") for n in range(count))
