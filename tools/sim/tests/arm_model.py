@@ -5,7 +5,8 @@ import math
 
 SERVOS = ("base", "shoulder", "elbow", "wrist", "roll", "grip")
 JOINTS = SERVOS[:4]
-PCA_STEP_US = (121 + 1) / 25.0  # one 12-bit count at 50 Hz: 4.88 us
+PCA_STEP_US = (121 + 1) / 25.0  # one 12-bit count at 50 Hz (PRESCALE 121): 4.88 us
+PCA_FRAME_US = 4096 * PCA_STEP_US  # one PWM frame: 19.988 ms
 
 
 class Arm:

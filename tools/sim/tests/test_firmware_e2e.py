@@ -12,7 +12,7 @@ import pytest
 import serial
 
 import simharness
-from arm_model import JOINTS, SERVOS, Arm, PulseHistory
+from arm_model import JOINTS, PCA_FRAME_US, PCA_STEP_US, SERVOS, Arm, PulseHistory
 
 PICK_STEPS = ["open", "hover", "descend", "close", "lift", "carry", "lower", "release", "raise",
               "home", "done"]
@@ -60,14 +60,6 @@ def move_and_wait(sim, request):
     return reply, arrived, sim.time_of(reply), sim.time_of(arrived)
 
 
-def simharness_period_us():
-    return (121 + 1) * 4096 / 25.0
-
-
-def simharness_step_us():
-    return (121 + 1) / 25.0
-
-
 def workspace_targets(count, seed):
     rng = random.Random(seed)
     targets = []
@@ -104,7 +96,10 @@ def test_moves_put_the_tip_within_2mm_of_the_target(start_sim, firmware_elf):
         assert arrived.get("id") == request["id"]
         results.append((request, reply, arrived, t_arrived))
     assert sim.close() == 0
-    history = PulseHistory(arm, sim.trace())
+    trace = sim.trace()
+    # every pulse is a whole number of counts at 50 Hz: the frame and step used below are right
+    assert all(abs(p / PCA_STEP_US - round(p / PCA_STEP_US)) < 1e-3 for _, _, p in trace)
+    history = PulseHistory(arm, trace)
     for request, reply, arrived, t_arrived in results:
         pulses = history.pulses_at(t_arrived, JOINTS)
         angles = arm.angles_from_pulses(pulses)
@@ -130,7 +125,7 @@ def test_motion_respects_speed_limit_and_joints_arrive_together(start_sim, firmw
     sim = start_sim(firmware_elf)
     arm = boot(sim)
     s = arm.settings
-    frame = simharness_period_us()
+    frame = PCA_FRAME_US
     moves = [({"x": 100, "y": 120}, s["speed"]), ({"x": 170, "y": -60, "speed": 45}, 45),
              ({"x": 60, "y": -140, "z": 80}, s["speed"]), ({"x": 150, "y": 90, "pitch": 70, "speed": 120}, 120)]
     spans = []
@@ -161,7 +156,7 @@ def test_motion_respects_speed_limit_and_joints_arrive_together(start_sim, firmw
         # of its travel at every frame, to within one PCA9685 count of each joint. (The last
         # count of a short-travel joint flips earlier than that of a long one, so comparing
         # raw last-change times would blame the quantization, not the motion.)
-        steps = {j: abs(final[j] - start[j]) / simharness_step_us() for j in JOINTS}
+        steps = {j: abs(final[j] - start[j]) / PCA_STEP_US for j in JOINTS}
         travelling = [j for j in JOINTS if steps[j] >= 5]
         if len(travelling) < 2:
             continue
@@ -268,7 +263,7 @@ def test_pick_and_place_closes_on_the_object_and_opens_over_the_plate(start_sim,
 def test_stop_halts_a_pick_midway(start_sim, firmware_elf):
     sim = start_sim(firmware_elf)
     arm = boot(sim)
-    frame = simharness_period_us()
+    frame = PCA_FRAME_US
     reply, _ = sim.reply_to({"cmd": "pick", "x": 140, "y": -70, "id": 3})
     assert reply["ok"] is True
     sim.wait_event("pick", step="descend")
@@ -293,7 +288,7 @@ def test_stop_halts_a_pick_midway(start_sim, firmware_elf):
 def test_stop_halts_a_move_midway(start_sim, firmware_elf):
     sim = start_sim(firmware_elf)
     arm = boot(sim)
-    frame = simharness_period_us()
+    frame = PCA_FRAME_US
     start = wait_idle(sim)["pulses"]
     sim.reply_to({"x": 60, "y": 160, "speed": 30, "id": 4})
     while True:
@@ -373,7 +368,7 @@ def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, fi
     sim.reply_to({"cmd": "stop"})
     assert sim.close() == 0
     assert len([m for m in sim.lines if m.get("event") == "boot"]) == 1
-    step = simharness_step_us()
+    step = PCA_STEP_US
     checked = [(t, arm.servo_of_channel[ch], p) for t, ch, p in sim.trace()
                if t > narrowed_at and ch in arm.servo_of_channel and p != 0]
     for t_us, servo, pulse in checked:
