@@ -245,18 +245,21 @@ def test_pick_and_place_closes_on_the_object_and_opens_over_the_plate(start_sim,
     assert sim.close() == 0
     history = PulseHistory(arm, sim.trace())
 
-    closing = tip_during_grip_changes(arm, history, step_time["close"] - 1, step_time["lift"], closing=True)
+    # Whatever the events mark (a step's start or its end), the gripper may only close at the
+    # object and, once it holds it, only open again over the plate.
+    t_done = step_time["done"]
+    closing = tip_during_grip_changes(arm, history, t_pick, t_done, closing=True)
     assert closing, "the gripper never closed"
     for t, (x, y, z) in closing:
-        assert math.dist((x, y), target) <= GRIP_TOLERANCE_MM and abs(z - s["grasp_z"]) <= GRIP_TOLERANCE_MM, (t, x, y, z)
-    opening = tip_during_grip_changes(arm, history, step_time["release"] - 1, step_time["raise"], closing=False)
-    assert opening, "the gripper never opened over the plate"
+        assert math.dist((x, y), target) <= GRIP_TOLERANCE_MM, ("closed away from the object", t, x, y, z)
+        assert abs(z - s["grasp_z"]) <= GRIP_TOLERANCE_MM, ("closed at the wrong height", t, x, y, z)
+    holding_from = closing[-1][0]
+    opening = tip_during_grip_changes(arm, history, holding_from, t_done, closing=False)
+    assert opening, "the gripper never let go"
     for t, (x, y, z) in opening:
-        assert math.dist((x, y), (s["plate_x"], s["plate_y"])) <= GRIP_TOLERANCE_MM, (t, x, y, z)
-        assert abs(z - s["plate_z"]) <= GRIP_TOLERANCE_MM, (t, x, y, z)
-    # nothing else touches the gripper mid-carry
-    carrying = history.changes_between("grip", step_time["lift"], step_time["release"] - 1)
-    assert carrying == []
+        assert math.dist((x, y), (s["plate_x"], s["plate_y"])) <= GRIP_TOLERANCE_MM, ("let go off the plate", t, x, y, z)
+        assert abs(z - s["plate_z"]) <= GRIP_TOLERANCE_MM, ("let go at the wrong height", t, x, y, z)
+    assert step_time["descend"] <= closing[0][0] and opening[-1][0] <= step_time["raise"] + PCA_FRAME_US
     assert t_pick < step_time["open"]
 
 
