@@ -13,6 +13,7 @@
 #include <jsmn.h>
 #endif
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "flashstr.h"
@@ -215,20 +216,40 @@ static field find_field(const char *text, uint8_t length) {
   return FIELD_NONE;
 }
 
+// The number fields x, y, z, pitch, speed (in field order): where they go and their range.
+typedef struct {
+  uint8_t offset;  // in proto_request
+  uint8_t has;     // PROTO_HAS_* bit, 0 for x and y
+  float low, high;
+} number_field;
+
+static const number_field number_fields[FIELD_SPEED - FIELD_X + 1] FLASH_ATTR = {
+    {offsetof(proto_request, x), 0, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT},
+    {offsetof(proto_request, y), 0, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT},
+    {offsetof(proto_request, z), PROTO_HAS_Z, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT},
+    {offsetof(proto_request, pitch), PROTO_HAS_PITCH, -PROTO_PITCH_LIMIT, PROTO_PITCH_LIMIT},
+    {offsetof(proto_request, speed), PROTO_HAS_SPEED, PROTO_SPEED_MIN, PROTO_SPEED_MAX},
+};
+
 // ---- parsing ----
 
 typedef struct {
   const char *line;
   const jsmntok_t *tokens;
   uint8_t pair_count;
-  uint8_t keys[PROTO_MAX_TOKENS / 2];  // token index of every top-level key
+  uint8_t keys[PROTO_MAX_TOKENS / 2];    // token index of every top-level key
+  uint8_t fields[PROTO_MAX_TOKENS / 2];  // and which field it names
 } parsed_object;
 
 static uint8_t token_length(const jsmntok_t *token) { return (uint8_t)(token->end - token->start); }
 static const char *token_text(const parsed_object *object, const jsmntok_t *token) {
   return object->line + token->start;
 }
+static bool token_is(const parsed_object *object, const jsmntok_t *token, const char *flash_text) {
+  return flash_equals(token_text(object, token), token_length(token), flash_text);
+}
 
+// A number value; `integer` as parse_number() gives it.
 static bool value_is_number(const parsed_object *object, const jsmntok_t *value, float *number,
                             int32_t *integer) {
   if (value->type != JSMN_PRIMITIVE) return false;
@@ -247,7 +268,7 @@ static int value_end(const jsmntok_t *value) {
 
 // Walks the top-level pairs, checking what jsmn leaves to the caller: string keys,
 // one comma between pairs and none after the last, well-formed primitives, no key
-// given twice.
+// given twice. Notes which field every key names.
 static proto_status index_pairs(parsed_object *object, int token_count) {
   const jsmntok_t *tokens = object->tokens;
   const char *line = object->line;
@@ -265,16 +286,14 @@ static proto_status index_pairs(parsed_object *object, int token_count) {
         return PROTO_BAD_JSON;
       }
     }
-    object->keys[object->pair_count++] = (uint8_t)index;
+    object->keys[object->pair_count] = (uint8_t)index;
+    object->fields[object->pair_count++] = (uint8_t)find_field(token_text(object, key), token_length(key));
     const jsmntok_t *value = &tokens[index + 1];
-    if (value->type == JSMN_PRIMITIVE) {
-      float ignored;
-      int32_t ignored_integer;
-      const char *text = token_text(object, value);
-      if (!primitive_is_literal(text, token_length(value)) &&
-          !parse_number(text, token_length(value), &ignored, &ignored_integer)) {
-        return PROTO_BAD_JSON;
-      }
+    float ignored;
+    int32_t ignored_integer;
+    if (value->type == JSMN_PRIMITIVE && !primitive_is_literal(token_text(object, value), token_length(value)) &&
+        !value_is_number(object, value, &ignored, &ignored_integer)) {
+      return PROTO_BAD_JSON;
     }
     position = skip_blanks(line, value_end(value));
     bool last = pair + 1 == tokens[0].size;
@@ -289,73 +308,46 @@ static proto_status index_pairs(parsed_object *object, int token_count) {
   return index == token_count ? PROTO_OK : PROTO_BAD_JSON;
 }
 
-static proto_status read_command(const parsed_object *object, proto_request *request) {
-  request->command = PROTO_CMD_MOVE;
-  for (uint8_t k = 0; k < object->pair_count; k++) {
-    const jsmntok_t *key = &object->tokens[object->keys[k]];
-    if (!flash_equals(token_text(object, key), token_length(key), field_cmd)) continue;
-    const jsmntok_t *value = key + 1;
-    if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
-    for (uint8_t c = 1; c < COMMAND_COUNT; c++) {
-      if (flash_equals(token_text(object, value), token_length(value),
-                       flash_pointer(&command_specs[c].name))) {
-        request->command = (proto_command)c;
-        return PROTO_OK;
-      }
+static proto_status read_command(const parsed_object *object, const jsmntok_t *value,
+                                 proto_request *request) {
+  if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
+  for (uint8_t c = 1; c < COMMAND_COUNT; c++) {
+    if (token_is(object, value, flash_pointer(&command_specs[c].name))) {
+      request->command = (proto_command)c;
+      return PROTO_OK;
     }
-    return PROTO_UNKNOWN_COMMAND;
   }
-  return PROTO_OK;
+  return PROTO_UNKNOWN_COMMAND;
 }
 
-static proto_status read_number_field(const parsed_object *object, const jsmntok_t *value,
-                                      float low, float high, float *out) {
-  float number;
-  int32_t integer;
-  if (!value_is_number(object, value, &number, &integer)) return PROTO_BAD_VALUE;
-  if (!(number >= low && number <= high)) return PROTO_BAD_VALUE;  // NaN fails too
-  *out = number;
-  return PROTO_OK;
-}
-
-static proto_status read_field(const parsed_object *object, field which, const jsmntok_t *value,
+static proto_status read_field(const parsed_object *object, uint8_t which, const jsmntok_t *value,
                                proto_request *request) {
-  switch (which) {
-    case FIELD_X:
-      return read_number_field(object, value, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT, &request->x);
-    case FIELD_Y:
-      return read_number_field(object, value, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT, &request->y);
-    case FIELD_Z:
-      request->has |= PROTO_HAS_Z;
-      return read_number_field(object, value, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT, &request->z);
-    case FIELD_PITCH:
-      request->has |= PROTO_HAS_PITCH;
-      return read_number_field(object, value, -PROTO_PITCH_LIMIT, PROTO_PITCH_LIMIT,
-                               &request->pitch);
-    case FIELD_SPEED:
-      request->has |= PROTO_HAS_SPEED;
-      return read_number_field(object, value, PROTO_SPEED_MIN, PROTO_SPEED_MAX, &request->speed);
-    case FIELD_OPEN:
-      if (value->type == JSMN_PRIMITIVE) {
-        if (flash_equals(token_text(object, value), token_length(value), FLASH_STR("true"))) {
-          request->open = 1;
-          return PROTO_OK;
-        }
-        if (flash_equals(token_text(object, value), token_length(value), FLASH_STR("false"))) {
-          request->open = 0;
-          return PROTO_OK;
-        }
-      }
-      return PROTO_BAD_VALUE;
-    case FIELD_KEY:
-      if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
-      request->has |= PROTO_HAS_KEY;
-      request->key.start = (uint8_t)value->start;
-      request->key.length = token_length(value);
-      return PROTO_OK;
-    default:  // cmd and id were read before
-      return PROTO_OK;
+  if (which >= FIELD_X && which <= FIELD_SPEED) {
+    number_field spec;
+    flash_copy(&spec, &number_fields[which - FIELD_X], sizeof(spec));
+    float number;
+    int32_t integer;
+    if (!value_is_number(object, value, &number, &integer)) return PROTO_BAD_VALUE;
+    if (!(number >= spec.low && number <= spec.high)) return PROTO_BAD_VALUE;  // NaN fails too
+    memcpy((char *)request + spec.offset, &number, sizeof(number));
+    request->has |= spec.has;
+    return PROTO_OK;
   }
+  if (which == FIELD_OPEN) {
+    bool yes = token_is(object, value, FLASH_STR("true"));
+    if (value->type != JSMN_PRIMITIVE || (!yes && !token_is(object, value, FLASH_STR("false")))) {
+      return PROTO_BAD_VALUE;
+    }
+    request->open = yes;
+    return PROTO_OK;
+  }
+  if (which == FIELD_KEY) {
+    if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
+    request->has |= PROTO_HAS_KEY;
+    request->key.start = (uint8_t)value->start;
+    request->key.length = token_length(value);
+  }
+  return PROTO_OK;  // cmd and id were read before
 }
 
 static proto_status read_setting(const parsed_object *object, const jsmntok_t *key,
@@ -412,25 +404,28 @@ __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
   status = index_pairs(&object, count);
   if (status != PROTO_OK) return status;
 
-  // The id first, so that every later error can still be echoed with it.
-  bool id_ok = true;
+  // The id first, so that every later error can still be echoed with it; then the
+  // command, which decides what the other keys may be.
+  proto_status id_status = PROTO_OK, command_status = PROTO_OK;
   for (uint8_t k = 0; k < object.pair_count; k++) {
-    const jsmntok_t *key = &tokens[object.keys[k]];
-    if (!flash_equals(token_text(&object, key), token_length(key), field_id)) continue;
-    float number;
-    id_ok = value_is_number(&object, key + 1, &number, &request->id) && request->id >= 0;
-    request->has_id = id_ok;
+    const jsmntok_t *value = &tokens[object.keys[k] + 1];
+    if (object.fields[k] == FIELD_ID) {
+      float number;
+      request->has_id = value_is_number(&object, value, &number, &request->id) && request->id >= 0;
+      if (!request->has_id) id_status = PROTO_BAD_VALUE;
+    } else if (object.fields[k] == FIELD_CMD) {
+      command_status = read_command(&object, value, request);
+    }
   }
-  status = read_command(&object, request);
-  if (status != PROTO_OK) return status;
-  if (!id_ok) return PROTO_BAD_VALUE;
+  if (command_status != PROTO_OK) return command_status;
+  if (id_status != PROTO_OK) return id_status;
 
   command_spec spec;
   flash_copy(&spec, &command_specs[request->command], sizeof(spec));
   uint16_t seen = 0;
   for (uint8_t k = 0; k < object.pair_count; k++) {
     const jsmntok_t *key = &tokens[object.keys[k]];
-    field which = find_field(token_text(&object, key), token_length(key));
+    uint8_t which = object.fields[k];
     if (request->command == PROTO_CMD_SET && which != FIELD_CMD && which != FIELD_ID) {
       status = read_setting(&object, key, request);
     } else if (which == FIELD_NONE || !(spec.fields & BIT(which))) {
