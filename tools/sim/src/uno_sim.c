@@ -73,7 +73,7 @@ typedef struct {
   avr_irq_t *uart_input, *twi_input;
   FILE *trace;
   FILE *uart_log;
-  char rx_line[256];
+  char rx_line[1024];
   size_t rx_line_len;
 
   int uart_xoff;
@@ -83,7 +83,7 @@ typedef struct {
   // Replies are counted, not paired: a firmware may answer an overlong line before its '\n'.
   unsigned long lines_sent, replies_seen;
   avr_cycle_count_t line_sent_cycle;
-  char out_line[256];
+  char out_line[2048];  // the longest reply, {"cmd":"get"}, is about 1 KB
   size_t out_line_len;
   int out_line_has_ok;
 
