@@ -213,3 +213,17 @@ def test_pty_mode_talks_to_pyserial_and_leaves_nothing(simulator_binary, probe_e
     assert first.wait(timeout=10) == 128 + signal.SIGTERM
     assert second.wait(timeout=10) == 128 + signal.SIGTERM
     assert not os.path.exists(first_port) and not os.path.exists(second_port)
+
+
+def test_uart_log_has_every_line_with_its_simulated_time(start_sim, probe_elf):
+    sim = start_sim(probe_elf)
+    sim.next_line()
+    sim.reply_to(b'P 1 1000 "\\\x01\xff')
+    sim.close()
+    log = sim.uart_log()
+    assert [entry["dir"] for entry in log] == ["tx", "rx", "tx"]
+    assert log[1]["line"] == 'P 1 1000 "\\\x01\xff'  # quotes, backslash and raw bytes survive
+    assert log[2]["line"] == '{"ok":true}'
+    times = [entry["t_us"] for entry in log]
+    assert times == sorted(times) and times[0] > 0
+    assert sim.trace()[0][0] > log[1]["t_us"]  # the pulse changed after the line arrived
