@@ -195,10 +195,63 @@ int count_false_success(const std::vector<Unreachable> &targets, Solver solver)
   return false_success;
 }
 
+// Every pose of a grid over the three joint ranges (base turned to `base`), tip on or
+// above the table, solved cold with the pitch left free: one JSON line per solver.
+void grid_round_trips(const kin_geometry &g, int steps, float base)
+{
+  struct Named {
+    const char *name;
+    Solver solver;
+    double error_goal;
+  } solvers[] = {{"float", kin_solve, 0.1}, {"fixed", kin_solve_fixed, 0.5}};
+  for (const Named &n : solvers) {
+    long targets = 0, solved = 0;
+    std::vector<int> iterations;
+    double worst = 0;
+    kin_pose truth;
+    truth.base = base;
+    for (int a = 0; a < steps; ++a)
+      for (int b = 0; b < steps; ++b)
+        for (int c = 0; c < steps; ++c) {
+          const int index[KIN_JOINTS] = {a, b, c};
+          for (int j = 0; j < KIN_JOINTS; ++j)
+            truth.joint[j] = (float)(g.joint_min[j] + (g.joint_max[j] - g.joint_min[j]) * index[j] / (steps - 1));
+          kin_target target;
+          kin_world_fk(&g, &truth, &target.x, &target.y, &target.z);
+          if (target.z < 0) continue;
+          target.has_pitch = 0;
+          target.pitch = 0;
+          ++targets;
+          kin_result result;
+          kin_status status = n.solver(&g, &target, nullptr, &result);
+          double error = status == KIN_OK ? tip_error(g, target, result.pose) : -1;
+          iterations.push_back(result.iterations);
+          if (status == KIN_OK && error <= n.error_goal && within_limits(g, result.pose)) {
+            ++solved;
+            if (error > worst) worst = error;
+          } else if (getenv("BENCH_IK_FAILURES")) {
+            fprintf(stderr, "%s failed: target %.3f %.3f %.3f from joints %.3f %.3f %.3f: %s, error %.3f mm\n",
+                    n.name, target.x, target.y, target.z, truth.joint[0], truth.joint[1], truth.joint[2],
+                    kin_status_name(status), error);
+          }
+        }
+    printf("{\"solver\":\"%s\",\"grid_steps\":%d,\"targets\":%ld,\"success_rate\":%.6f,\"failed\":%ld,"
+           "\"iterations_p99\":%d,\"iterations_max\":%d,\"error_mm_max\":%.4f}\n",
+           n.name, steps, targets, (double)solved / targets, targets - solved, percentile(iterations, 0.99),
+           percentile(iterations, 1.0), worst);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char **argv)
 {
+  if (argc > 1 && strcmp(argv[1], "grid") == 0) {
+    kin_geometry g;
+    kin_default_geometry(&g);
+    grid_round_trips(g, argc > 2 ? atoi(argv[2]) : 87, 30.0f);
+    return 0;
+  }
   int count = argc > 1 ? atoi(argv[1]) : 10000;
   int unreachable_count = argc > 2 ? atoi(argv[2]) : 1000;
   kin_geometry g;

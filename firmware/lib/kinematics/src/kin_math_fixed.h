@@ -29,11 +29,13 @@ struct kin_math_fixed {
     uint8_t normal_shift;   // Q5 mm -> Q14 of length / 2^k, with 2^k mm >= the arm
     int32_t error_limit;    // Q5, keeps the normalised error within 2^10
     int32_t tolerance_squared;  // Q10
+    int32_t wrist_far_squared, wrist_near_squared;  // Q10: shoulder-wrist distance range the elbow limits allow
   };
 
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
-  static int32_t limit_slack() { return 29; }  // 0.01 deg: seed rounding at a limit
+  static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (clamped, then refined)
+  static int32_t boundary_slack() { return 2913; }  // 1 deg
   static int32_t pitch_scan_step() { return KIN_FIXED_PITCH_SCAN; }
 
   static int32_t round_to_integer(float value) { return (int32_t)(value < 0 ? value - 0.5f : value + 0.5f); }
@@ -64,7 +66,38 @@ struct kin_math_fixed {
     m->error_limit = 1L << (k + 1);  // 2^k / 16 mm
     const int32_t tolerance = (int32_t)(KIN_FIXED_TOLERANCE_MM * (1L << KIN_FIXED_LENGTH_BITS) + 0.5f);
     m->tolerance_squared = tolerance * tolerance;
+    elbow_reach(m, m->lower[1], m->upper[1]);
     return true;
+  }
+
+  // l1^2 + l2^2 + 2 l1 l2 cos(elbow) at the straightest and the most bent elbow allowed.
+  static void elbow_reach(Model *m, int32_t lower, int32_t upper)
+  {
+    int32_t straightest = lower > 0 ? lower : (upper < 0 ? -upper : 0);
+    int32_t most_bent = magnitude(lower) > magnitude(upper) ? magnitude(lower) : magnitude(upper);
+    if (most_bent > half_turn()) most_bent = half_turn();
+    m->wrist_far_squared = elbow_distance_squared(m, straightest);
+    m->wrist_near_squared = elbow_distance_squared(m, most_bent);
+  }
+
+  static int32_t distance(int32_t reach, int32_t height)
+  {
+    return (int32_t)kin_trig_isqrt((uint32_t)(reach * reach) + (uint32_t)(height * height));
+  }
+
+  // |delta| at which the wrist point, L3 back from a target `distance` away along a
+  // direction delta off the target's, is sqrt(squared) from the shoulder (half-angle form
+  // of the cosine rule); -1: farther at every delta; a half turn: nearer at every delta.
+  static int32_t pitch_bound(const Model *m, int32_t distance, int32_t squared)
+  {
+    const int32_t shorter = distance - m->link[2], longer = distance + m->link[2];
+    int32_t above = squared - shorter * shorter;
+    // Within rounding of touching (the stretched arm on the target): delta 0.
+    if (above < 0 && above >= -4 * (magnitude(shorter) + 1)) above = 0;
+    if (above < 0) return -1;
+    const int32_t below = longer * longer - squared;
+    if (below <= 0) return half_turn();
+    return 2 * kin_trig_atan2((int32_t)kin_trig_isqrt((uint32_t)above), (int32_t)kin_trig_isqrt((uint32_t)below));
   }
 
   static int32_t scale_q15(int32_t length, int32_t unit_q15)
@@ -153,20 +186,32 @@ struct kin_math_fixed {
 
   static int32_t aim(int32_t reach, int32_t height) { return kin_trig_atan2(reach, height); }
 
+  // The point `length` out along `angle` (from vertical): (reach, height).
+  static void polar(int32_t length, int32_t angle, int32_t *reach, int32_t *height)
+  {
+    *reach = scale_q15(length, kin_trig_sin_q15(angle));
+    *height = scale_q15(length, kin_trig_cos_q15(angle));
+  }
+
   static void wrist_offset(const Model *m, int32_t sum, int32_t *reach, int32_t *height)
   {
-    *reach = scale_q15(m->link[2], kin_trig_sin_q15(sum));
-    *height = scale_q15(m->link[2], kin_trig_cos_q15(sum));
+    polar(m->link[2], sum, reach, height);
+  }
+
+  // Squared shoulder-wrist distance (Q10) with the elbow at `elbow`.
+  static int32_t elbow_distance_squared(const Model *m, int32_t elbow)
+  {
+    const int32_t l1 = m->link[0], l2 = m->link[1];
+    return l1 * l1 + l2 * l2 + 2 * l1 * ((l2 * kin_trig_cos_q15(elbow) + (1L << 14)) >> 15);
   }
 
   // Half-angle form: with A = (l1 + l2)^2 - d^2 and B = d^2 - (l1 - l2)^2 the elbow is
   // 2 atan2(sqrt A, sqrt B). Exact integers, no division, and well conditioned at full
   // stretch and full fold, where acos of the cosine rule loses half its digits.
   // Positive elbow: shoulder = aim - offset; the other branch mirrors both signs.
-  static bool two_link(const Model *m, int32_t reach, int32_t height, int32_t *aim, int32_t *offset,
-                       int32_t *elbow)
+  static bool two_link_lengths(int32_t l1, int32_t l2, int32_t reach, int32_t height, int32_t *aim,
+                               int32_t *offset, int32_t *elbow)
   {
-    const int32_t l1 = m->link[0], l2 = m->link[1];
     if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
     int32_t distance_squared = (int32_t)((uint32_t)(reach * reach) + (uint32_t)(height * height));
     if (distance_squared < 0) return false;  // beyond 2^31: far out of reach
@@ -184,6 +229,12 @@ struct kin_math_fixed {
     *offset = kin_trig_atan2(l2 * kin_trig_sin_q15(*elbow), l1 * 32768L + l2 * kin_trig_cos_q15(*elbow));
     *aim = kin_trig_atan2(reach, height);
     return true;
+  }
+
+  static bool two_link(const Model *m, int32_t reach, int32_t height, int32_t *aim, int32_t *offset,
+                       int32_t *elbow)
+  {
+    return two_link_lengths(m->link[0], m->link[1], reach, height, aim, offset, elbow);
   }
 };
 

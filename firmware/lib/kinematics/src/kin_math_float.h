@@ -32,11 +32,13 @@ struct kin_math_float {
     float sum_lower, sum_upper;
     float damping_squared;
     float error_limit;  // task-space error per step, so far targets do not overshoot
+    float wrist_far_squared, wrist_near_squared;  // shoulder-wrist distance range the elbow limits allow
   };
 
   static float turn() { return 6.2831853f; }
   static float half_turn() { return 3.14159265f; }
-  static float limit_slack() { return 1e-4f; }
+  static float limit_slack() { return 5e-4f; }  // closed-form rounding at a limit (clamped, then refined)
+  static float boundary_slack() { return 0.01745f; }  // 1 deg
   static float pitch_scan_step() { return KIN_PITCH_SCAN_DEG * KIN_DEG_TO_RAD; }
 
   static float angle_from_degrees(float degrees) { return degrees * KIN_DEG_TO_RAD; }
@@ -60,7 +62,29 @@ struct kin_math_float {
     float total = g->L1 + g->L2 + g->L3;
     m->damping_squared = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total);
     m->error_limit = total / 8;
+    const float lower = m->lower[1], upper = m->upper[1];
+    const float straightest = lower > 0 ? lower : (upper < 0 ? -upper : 0.0f);
+    const float most_bent = fminf(fmaxf(fabsf(lower), fabsf(upper)), half_turn());
+    m->wrist_far_squared = elbow_distance_squared(m, straightest);
+    m->wrist_near_squared = elbow_distance_squared(m, most_bent);
     return true;
+  }
+
+  static float distance(float reach, float height) { return sqrtf(reach * reach + height * height); }
+
+  // |delta| at which the wrist point, L3 back from a target `distance` away along a
+  // direction delta off the target's, is sqrt(squared) from the shoulder (half-angle form
+  // of the cosine rule); -1: farther at every delta; a half turn: nearer at every delta.
+  static float pitch_bound(const Model *m, float distance, float squared)
+  {
+    const float shorter = distance - m->link[2], longer = distance + m->link[2];
+    float above = squared - shorter * shorter;
+    // Within rounding of touching (the stretched arm on the target): delta 0.
+    if (above < 0 && above >= -1e-4f * squared) above = 0;
+    if (above < 0) return -1;
+    const float below = longer * longer - squared;
+    if (below <= 0) return half_turn();
+    return 2 * atan2f(sqrtf(above), sqrtf(below));
   }
 
   // Tip of the first `links` links (reach, height) and its Jacobian per radian (eq. 41-46).
@@ -124,26 +148,40 @@ struct kin_math_float {
   // Angle from vertical of the direction to (reach, height).
   static float aim(float reach, float height) { return atan2f(reach, height); }
 
+  // The point `length` out along `angle` (from vertical): (reach, height).
+  // libm here, not the table: at full stretch the table's 1e-5 mm-scale error would put
+  // the wrist point beyond reach.
+  static void polar(float length, float angle, float *reach, float *height)
+  {
+    *reach = length * sinf(angle);
+    *height = length * cosf(angle);
+  }
+
   static void wrist_offset(const Model *m, float sum, float *reach, float *height)
   {
+    polar(m->link[2], sum, reach, height);
+  }
+
+  // Squared shoulder-wrist distance with the elbow at `elbow`.
+  static float elbow_distance_squared(const Model *m, float elbow)
+  {
     float s, c;
-    kin_trig_fast_sincos(sum, &s, &c);
-    *reach = m->link[2] * s;
-    *height = m->link[2] * c;
+    kin_trig_fast_sincos(elbow, &s, &c);
+    return m->link[0] * m->link[0] + m->link[1] * m->link[1] + 2 * m->link[0] * m->link[1] * c;
   }
 
   // Closed-form 2-link solution for the wrist point (angles from vertical), in the
   // half-angle form of the cosine rule: elbow = 2 atan2(sqrt A, sqrt B) with
   // A = (l1 + l2)^2 - d^2, B = d^2 - (l1 - l2)^2, well conditioned at stretch and fold.
   // Positive elbow: shoulder = aim - offset; the other branch mirrors both signs.
-  static bool two_link(const Model *m, float reach, float height, float *aim, float *offset, float *elbow)
+  static bool two_link_lengths(float l1, float l2, float reach, float height, float *aim, float *offset,
+                               float *elbow)
   {
-    float l1 = m->link[0], l2 = m->link[1];
     float distance_squared = reach * reach + height * height;
     float to_stretch = (l1 + l2) * (l1 + l2) - distance_squared;
     float to_fold = distance_squared - (l1 - l2) * (l1 - l2);
     // Rounding may put a fully stretched (or folded) wrist point a hair beyond reach.
-    const float slack = 1e-5f * l1 * l2;
+    const float slack = 1e-5f * (l1 + l2) * (l1 + l2);
     if (to_stretch < -slack || to_fold < -slack) return false;
     if (to_stretch < 0) to_stretch = 0;
     if (to_fold < 0) to_fold = 0;
@@ -153,6 +191,11 @@ struct kin_math_float {
     *offset = atan2f(l2 * s, l1 + l2 * c);
     *aim = atan2f(reach, height);
     return true;
+  }
+
+  static bool two_link(const Model *m, float reach, float height, float *aim, float *offset, float *elbow)
+  {
+    return two_link_lengths(m->link[0], m->link[1], reach, height, aim, offset, elbow);
   }
 };
 

@@ -1,12 +1,13 @@
 // The planar 3-link solver, written once for any number type.
 //
-// Order of attack, cheapest first:
-//   1. closed-form seed at the goal pitch (2-link solution for the wrist point, both
-//      elbow branches) refined by a few damped-least-squares iterations on the wrist;
-//   2. without a requested pitch: the feasible pitch closest to the goal, found by an
-//      outward scan and a bisection onto the feasibility boundary, then as in 1;
-//   3. position-only DLS (paper eq. 41-46, full chain) from the warm pose and from
-//      restart seeds spread over the joint ranges, for the thin slivers the scan misses.
+// Closed form first, iterations only to polish:
+//   1. the 2-link solution for the wrist point at the goal sum (pitch + 90 deg), both
+//      elbow branches, refined by a few damped-least-squares iterations on the wrist;
+//   2. without a requested pitch, when the goal sum fails: the sum moved onto the nearer
+//      end of the interval the wrist's distance allows (closed form), then as in 1;
+//   3. when a joint limit still fails there: the feasible sums nearest the goal lie where
+//      some joint sits at a limit, and pinning one joint leaves a 2-link problem in closed
+//      form, so every boundary sum is a candidate, tried nearest first.
 // Joint limits are applied after every iteration, angles wrapped to one turn.
 //
 // The number policy M supplies the types and the arithmetic kernels (kin_math_float.h,
@@ -19,16 +20,11 @@
 #ifndef KIN_REFINE_ITERATIONS
 #define KIN_REFINE_ITERATIONS 6    // DLS iterations after a closed-form seed
 #endif
-#ifndef KIN_RESTART_ITERATIONS
-#define KIN_RESTART_ITERATIONS 24  // DLS iterations per restart seed
-#endif
-#ifndef KIN_PITCH_BISECTIONS
-#define KIN_PITCH_BISECTIONS 7     // halvings of the scan step onto the feasibility boundary
-#endif
+#define KIN_BOUNDARY_SUMS 14  // 2 solutions each: 3 joints x 2 limits, and the straight elbow
 
-// Restart seed `restart` (< KIN_RESTARTS) for `joint`, as a fraction of its range in 1/256.
-#define KIN_RESTARTS 8
-uint8_t kin_restart_fraction(uint8_t restart, uint8_t joint);
+#ifdef KIN_COUNT_FALLBACKS
+extern long kin_fallbacks;
+#endif
 
 template <class M>
 struct kin_planar {
@@ -45,9 +41,6 @@ struct kin_planar {
     uint8_t has_pitch;         // the goal sum is a requirement, not a preference
     uint8_t has_warm;
     Angle warm[3];
-    uint8_t has_near_miss;     // the closed-form seed that came nearest to the limits
-    Angle near_miss[3];
-    Angle near_miss_excess;
     Length tip[2];             // reach and height of the solution's tip, as the solver computed it
     uint8_t iterations;        // all DLS iterations, saturating
     uint8_t came_close;        // some DLS run ended within a few tolerances
@@ -157,9 +150,9 @@ struct kin_planar {
   }
 
   // The joints of one branch, clamped onto their ranges; returns how far they overshot
-  // the limits in total (0: feasible).
+  // the limits in total, not counting overshoots within `slack` (0: feasible).
   static Angle branch_joints(const problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
-                             Angle joint[3])
+                             Angle slack, Angle joint[3])
   {
     const Model *m = p->model;
     joint[0] = wrap(positive_elbow ? solution->aim - solution->offset : solution->aim + solution->offset);
@@ -167,8 +160,8 @@ struct kin_planar {
     joint[2] = wrap(sum - joint[0] - joint[1]);
     Angle excess = 0;
     for (uint8_t j = 0; j < 3; ++j) {
-      if (joint[j] < m->lower[j] - M::limit_slack()) excess += m->lower[j] - joint[j];
-      if (joint[j] > m->upper[j] + M::limit_slack()) excess += joint[j] - m->upper[j];
+      if (joint[j] < m->lower[j] - slack) excess += m->lower[j] - joint[j];
+      if (joint[j] > m->upper[j] + slack) excess += joint[j] - m->upper[j];
       joint[j] = clamp(m, j, joint[j]);
     }
     return excess;
@@ -180,85 +173,19 @@ struct kin_planar {
     return p->reach >= 0;  // elbow up on either side of the base
   }
 
-  // A seed just outside the limits, clamped, is the best start for the DLS fallback.
-  static void note_near_miss(problem *p, const Angle joint[3], Angle excess)
-  {
-    if (p->has_near_miss && excess >= p->near_miss_excess) return;
-    for (uint8_t j = 0; j < 3; ++j) p->near_miss[j] = joint[j];
-    p->near_miss_excess = excess;
-    p->has_near_miss = 1;
-  }
-
-  // Feasible at this sum with either elbow.
-  static bool feasible_sum(problem *p, Angle sum)
-  {
-    two_link_solution solution;
-    if (!solve_two_link(p, sum, &solution)) return false;
-    Angle joint[3];
-    for (uint8_t branch = 0; branch < 2; ++branch) {
-      Angle excess = branch_joints(p, sum, &solution, branch == 0, joint);
-      if (excess == 0) return true;
-      note_near_miss(p, joint, excess);
-    }
-    return false;
-  }
-
-  static bool solve_at_sum(problem *p, Angle sum, Angle joint[3])
+  // Both branches at a sum, the preferred elbow first. A branch within `slack` of its
+  // limits is clamped onto them and left to the refinement to prove or refute.
+  static bool solve_at_sum(problem *p, Angle sum, Angle joint[3], Angle slack = M::limit_slack())
   {
     two_link_solution solution;
     if (!solve_two_link(p, sum, &solution)) return false;
     bool elbow = preferred_elbow(p);
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
-      Angle excess = branch_joints(p, sum, &solution, elbow, joint);
-      if (excess != 0) {
-        note_near_miss(p, joint, excess);
-        continue;
-      }
+      Angle excess = branch_joints(p, sum, &solution, elbow, slack, joint);
+      if (excess != 0) continue;
       if (refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED) return true;
     }
     return false;
-  }
-
-  // From an infeasible sum toward a feasible one, the feasible sum nearest the boundary.
-  static Angle bisect_boundary(problem *p, Angle infeasible, Angle feasible)
-  {
-    for (uint8_t n = 0; n < KIN_PITCH_BISECTIONS; ++n) {
-      Angle middle = infeasible + (feasible - infeasible) / 2;
-      if (feasible_sum(p, middle)) feasible = middle;
-      else infeasible = middle;
-    }
-    return feasible;
-  }
-
-  // Scan outward from the goal sum; the nearest feasible sum on either side wins.
-  static bool solve_near_sum(problem *p, Angle joint[3])
-  {
-    const Model *m = p->model;
-    const Angle step = M::pitch_scan_step();
-    for (int16_t k = 1;; ++k) {
-      bool in_range = false;
-      bool found = false;
-      Angle best = p->goal_sum;
-      Angle best_distance = 0;
-      Angle grid_point = p->goal_sum;
-      for (int8_t side = 1; side >= -1; side -= 2) {
-        Angle offset = step * k * side;
-        Angle sum = p->goal_sum + offset;
-        if (sum < m->sum_lower - step || sum > m->sum_upper + step) continue;
-        in_range = true;
-        if (!feasible_sum(p, sum)) continue;
-        Angle boundary = bisect_boundary(p, sum - step * side, sum);
-        Angle distance = boundary > p->goal_sum ? boundary - p->goal_sum : p->goal_sum - boundary;
-        if (!found || distance < best_distance) {
-          best = boundary;
-          best_distance = distance;
-          grid_point = sum;
-          found = true;
-        }
-      }
-      if (found) return solve_at_sum(p, best, joint) || solve_at_sum(p, grid_point, joint);
-      if (!in_range) return false;
-    }
   }
 
   // Position-only DLS over all three joints, pitch left free.
@@ -287,33 +214,99 @@ struct kin_planar {
     }
   }
 
-  static void restart_seed(const Model *m, uint8_t index, Angle seed[3])
+  // The default pitch out of reach: the distance from the wrist point to the shoulder
+  // depends on the sum only through its angle delta to the target's direction, so the sums
+  // within the elbow's reach are |delta| in [near, far], two arcs bounded in closed form.
+  // The goal moves onto the nearer end; false when the distance was not what failed.
+  static bool clamp_to_reach(const problem *p, Angle *sum)
   {
-    for (uint8_t j = 0; j < 3; ++j)
-      seed[j] = m->lower[j] + (m->upper[j] - m->lower[j]) * (int16_t)kin_restart_fraction(index, j) / 256;
+    const Model *m = p->model;
+    Length distance = M::distance(p->reach, p->height);
+    Angle aim = M::aim(p->reach, p->height);
+    Angle delta = wrap(p->goal_sum - aim);
+    bool negative = delta < 0;
+    Angle size = negative ? -delta : delta;
+    Angle far = M::pitch_bound(m, distance, m->wrist_far_squared);
+    if (far < 0) return false;
+    if (size > far) {
+      size = far - M::limit_slack();
+    } else {
+      Angle near = M::pitch_bound(m, distance, m->wrist_near_squared);
+      if (size >= near) return false;
+      size = near + M::limit_slack();
+      if (size > far) return false;
+    }
+    if (size < 0) size = 0;
+    *sum = aim + (negative ? -size : size);
+    return true;
   }
 
-  // DLS from the nearest miss of the pitch scan, the warm pose, then every restart seed;
-  // honours a required pitch.
-  static bool solve_by_restarts(problem *p, Angle joint[3])
+  struct boundary_sums {
+    Angle sum[KIN_BOUNDARY_SUMS];
+    uint8_t count;
+  };
+
+  static void add_pair(boundary_sums *b, Angle middle, Angle spread)
   {
-    Angle seed[3];
-    for (uint8_t index = 0; index < KIN_RESTARTS + 2; ++index) {
-      if (index == 0) {
-        if (!p->has_near_miss) continue;
-        for (uint8_t j = 0; j < 3; ++j) seed[j] = p->near_miss[j];
-      } else if (index == 1) {
-        if (!p->has_warm) continue;
-        for (uint8_t j = 0; j < 3; ++j) seed[j] = p->warm[j];
-      } else {
-        restart_seed(p->model, (uint8_t)(index - 2), seed);
-      }
-      if (p->has_pitch) {
-        for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(p->model, j, wrap(seed[j]));
-        if (refine_at_sum(p, p->goal_sum, joint, KIN_RESTART_ITERATIONS) == SOLVED) return true;
-      } else if (free_dls(p, seed, joint, KIN_RESTART_ITERATIONS) == SOLVED) {
-        return true;
-      }
+    b->sum[b->count++] = wrap(middle + spread);
+    b->sum[b->count++] = wrap(middle - spread);
+  }
+
+  // Every sum at which one joint sits at one of its limits (or the elbow is as straight
+  // as it gets) and the tip on the target.
+  static void find_boundary_sums(const problem *p, boundary_sums *b)
+  {
+    const Model *m = p->model;
+    const Length distance = M::distance(p->reach, p->height);
+    const Angle aim = M::aim(p->reach, p->height);
+    b->count = 0;
+    Angle spread = M::pitch_bound(m, distance, m->wrist_far_squared);
+    if (spread >= 0) add_pair(b, aim, spread);
+    for (uint8_t side = 0; side < 2; ++side) {
+      // Shoulder pinned: the elbow point is fixed, links 2 and 3 reach from it.
+      Angle pinned = side ? m->upper[0] : m->lower[0];
+      Length elbow_reach, elbow_height;
+      M::polar(m->link[0], pinned, &elbow_reach, &elbow_height);
+      Angle two_aim, offset, bend;
+      if (M::two_link_lengths(m->link[1], m->link[2], p->reach - elbow_reach, p->height - elbow_height, &two_aim,
+                              &offset, &bend))
+        add_pair(b, two_aim, bend - offset);  // sum = link 2's direction + wrist, either branch
+      // Elbow pinned: the wrist's distance is fixed, and with it |sum - aim|.
+      pinned = side ? m->upper[1] : m->lower[1];
+      spread = M::pitch_bound(m, distance, M::elbow_distance_squared(m, pinned));
+      if (spread >= 0) add_pair(b, aim, spread);
+      // Wrist pinned: links 2 and 3 are one rigid link from the elbow to the tip.
+      pinned = side ? m->upper[2] : m->lower[2];
+      Length rigid_across, rigid_along;
+      M::polar(m->link[2], pinned, &rigid_across, &rigid_along);
+      rigid_along += m->link[1];
+      const Angle rigid_turn = M::aim(rigid_across, rigid_along);
+      if (M::two_link_lengths(m->link[0], M::distance(rigid_across, rigid_along), p->reach, p->height, &two_aim,
+                              &offset, &bend))
+        add_pair(b, wrap(two_aim + pinned - rigid_turn), bend - offset);
+    }
+  }
+
+  static Angle apart(Angle a, Angle b)
+  {
+    Angle difference = wrap(a - b);
+    return difference < 0 ? -difference : difference;
+  }
+
+  // The boundary sums nearest the goal first; the first that solves is the closest
+  // feasible pitch. Near full stretch a boundary sum's rounding moves the joints by
+  // tenths of a degree, hence the wider slack there.
+  static bool solve_at_nearest_boundary(problem *p, Angle joint[3])
+  {
+    boundary_sums b;
+    find_boundary_sums(p, &b);
+    while (b.count > 0) {
+      uint8_t nearest = 0;
+      for (uint8_t k = 1; k < b.count; ++k)
+        if (apart(b.sum[k], p->goal_sum) < apart(b.sum[nearest], p->goal_sum)) nearest = k;
+      const Angle sum = b.sum[nearest];
+      b.sum[nearest] = b.sum[--b.count];
+      if (solve_at_sum(p, sum, joint, M::boundary_slack())) return true;
     }
     return false;
   }
@@ -321,13 +314,13 @@ struct kin_planar {
   static bool solve(problem *p, Angle joint[3])
   {
     if (solve_at_sum(p, p->goal_sum, joint)) return true;
-    if (!p->has_pitch) {
-      if (solve_near_sum(p, joint)) return true;
-      // Near full stretch the feasible pitches shrink around the one aiming at the
-      // target, too narrow for the scan to land on.
-      if (solve_at_sum(p, M::aim(p->reach, p->height), joint)) return true;
-    }
-    return solve_by_restarts(p, joint);
+    if (p->has_pitch) return false;
+    Angle clamped;
+    if (clamp_to_reach(p, &clamped) && solve_at_sum(p, clamped, joint)) return true;
+#ifdef KIN_COUNT_FALLBACKS
+    ++kin_fallbacks;
+#endif
+    return solve_at_nearest_boundary(p, joint);
   }
 
   // Plain robust DLS from one start, no seeding: the paper's method, for comparison.

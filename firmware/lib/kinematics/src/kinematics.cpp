@@ -8,15 +8,6 @@
 #include "kin_math_float.h"
 #include "kin_trig.h"
 
-#ifdef __AVR__
-#include <avr/pgmspace.h>
-#define KIN_FLASH PROGMEM
-#define KIN_READ_BYTE(address) pgm_read_byte(address)
-#else
-#define KIN_FLASH
-#define KIN_READ_BYTE(address) (*(address))
-#endif
-
 #define KIN_RANGE_SLACK_DEG 1e-3f
 #define KIN_REACH_SLACK_MM 1e-3f
 
@@ -51,16 +42,6 @@ const char *kin_status_name(kin_status status)
     case KIN_NOT_CONVERGED: return "not_converged";
     default: return "bad_input";
   }
-}
-
-static const uint8_t kin_restart_fractions[KIN_RESTARTS][KIN_JOINTS] KIN_FLASH = {
-  {90, 220, 220}, {166, 36, 36}, {40, 230, 160}, {216, 26, 96},
-  {128, 230, 230}, {128, 26, 26}, {20, 150, 240}, {236, 106, 16},
-};
-
-uint8_t kin_restart_fraction(uint8_t restart, uint8_t joint)
-{
-  return KIN_READ_BYTE(&kin_restart_fractions[restart][joint]);
 }
 
 static float kin_radians(float degrees) { return degrees * KIN_DEG_TO_RAD; }
