@@ -12,7 +12,7 @@
 // A PCA9685 transaction takes ~150 µs at 400 kHz; 5 ms means the bus is wedged.
 #define I2C_TIMEOUT_US 5000UL
 
-static uint32_t next_frame_ms;
+static uint32_t next_frame_us;
 
 static void serial_put(char c) { Serial.write((uint8_t)c); }
 
@@ -40,7 +40,7 @@ void setup() {
   io.bus.write = i2c_write;
   io.bus.wait_us = wait_us;
   controller_init(&io);
-  next_frame_ms = millis() + MOTION_FRAME_MS;
+  next_frame_us = micros() + MOTION_FRAME_MS * 1000UL;
 }
 
 void loop() {
@@ -49,12 +49,12 @@ void loop() {
   while (Serial.available() > 0) {
     if (controller_receive((uint8_t)Serial.read())) break;
   }
-  uint32_t now = millis();
-  if ((int32_t)(now - next_frame_ms) >= 0) {
-    next_frame_ms += MOTION_FRAME_MS;
-    // After a long stall (a full `get` reply, an EEPROM save) skip the lost frames
-    // instead of replaying them back to back.
-    if ((int32_t)(now - next_frame_ms) > 2 * MOTION_FRAME_MS) next_frame_ms = now + MOTION_FRAME_MS;
+  uint32_t now = micros();
+  if ((int32_t)(now - next_frame_us) >= 0) {
+    // The next frame is a whole frame after this one, also when this one is late (an
+    // IK solve, a long reply): late frames are not replayed, since two steps inside one
+    // PWM period would reach the servo as one double step, twice the speed limit.
+    next_frame_us = now + MOTION_FRAME_MS * 1000UL;
     controller_tick();
   }
 }
