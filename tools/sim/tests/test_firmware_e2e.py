@@ -395,6 +395,9 @@ def test_pwm_board_loss_is_reported_as_a_fault(start_sim, firmware_elf):
         lines += sim.wait_event("fault", timeout=10)
     fault = next(m for m in lines if m.get("event") == "fault")
     assert fault.get("error") == "pwm_i2c" and "ok" not in fault
+    reply, _ = sim.reply_to({"x": 150, "y": 0})
+    assert reply == {"ok": False, "error": "pwm_fault"}  # nothing can move without the board
+    assert sim.reply_to({"cmd": "status"})[0]["ok"] is True  # but the firmware still answers
     sim.close()
 
 
