@@ -30,9 +30,9 @@ static const char step_release[] FLASH_ATTR = "release";
 static const char step_raise[] FLASH_ATTR = "raise";
 static const char step_home[] FLASH_ATTR = "home";
 static const char step_done[] FLASH_ATTR = "done";
-static const char *const step_names[] FLASH_ATTR = {NULL,        step_open,  step_hover,   step_descend,
-                                         step_close,  step_lift,  step_carry,   step_lower,
-                                         step_release, step_raise, step_home,   step_done};
+static const char *const step_names[] FLASH_ATTR = {
+    NULL,       step_open,  step_hover,   step_descend, step_close, step_lift,
+    step_carry, step_lower, step_release, step_raise,   step_home,  step_done};
 
 const char *pick_step_name(pick_step which) {
   if (which == PICK_NONE || which > PICK_DONE) return FLASH_STR("none");
@@ -131,16 +131,16 @@ typedef struct {
 } step_plan;
 
 static const step_plan step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {
-    {ACTION_GRIP, 0, 0, 0},                               // open
-    {ACTION_MOVE, 0, POSE_HOVER, 0},                      // hover
-    {ACTION_LINE, POSE_HOVER, POSE_OBJECT, 0},            // descend
-    {ACTION_GRIP, 0, 0, 1},                               // close
-    {ACTION_LINE, POSE_OBJECT, POSE_HOVER, 1},            // lift
-    {ACTION_MOVE, 0, POSE_PLATE_HOVER, 1},                // carry
-    {ACTION_LINE, POSE_PLATE_HOVER, POSE_PLATE, 1},       // lower
-    {ACTION_GRIP, 0, 0, 0},                               // release
-    {ACTION_LINE, POSE_PLATE, POSE_PLATE_HOVER, 0},       // raise
-    {ACTION_HOME, 0, 0, 0},                               // home
+    {ACTION_GRIP, 0, 0, 0},                          // open
+    {ACTION_MOVE, 0, POSE_HOVER, 0},                 // hover
+    {ACTION_LINE, POSE_HOVER, POSE_OBJECT, 0},       // descend
+    {ACTION_GRIP, 0, 0, 1},                          // close
+    {ACTION_LINE, POSE_OBJECT, POSE_HOVER, 1},       // lift
+    {ACTION_MOVE, 0, POSE_PLATE_HOVER, 1},           // carry
+    {ACTION_LINE, POSE_PLATE_HOVER, POSE_PLATE, 1},  // lower
+    {ACTION_GRIP, 0, 0, 0},                          // release
+    {ACTION_LINE, POSE_PLATE, POSE_PLATE_HOVER, 0},  // raise
+    {ACTION_HOME, 0, 0, 0},                          // home
 };
 
 static void current_plan(step_plan *plan) {
@@ -153,8 +153,7 @@ static void move_axes(float axes[MOTION_AXES]) {
 
 // Frames for a Cartesian line between two solved poses: the rest-to-rest peaks
 // (1.875 D/T, 5.77 D/T^2) of the joint distances, with room for the path's curvature.
-static uint16_t line_length_frames(const kin_pose *from,
-                                   const kin_pose *to) {
+static uint16_t line_length_frames(const kin_pose *from, const kin_pose *to) {
   float distance = fabsf(to->base - from->base);
   for (uint8_t j = 0; j < KIN_JOINTS; j++) {
     distance = fmaxf(distance, fabsf(to->joint[j] - from->joint[j]));
