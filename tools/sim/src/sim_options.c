@@ -1,0 +1,82 @@
+#include "sim_options.h"
+
+#include <getopt.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+void sim_usage(FILE *out) {
+  fprintf(out,
+          "usage: uno-sim-bin [options] FIRMWARE.elf\n"
+          "  --pty                UART0 on a new pseudo-terminal; first stdout line is {\"port\":PATH}\n"
+          "  --trace FILE         CSV 't_us,channel,pulse_us' of every PCA9685 output change\n"
+          "  --uart-log FILE      JSON lines {t_us, dir: rx|tx, line} of every UART line\n"
+          "  --stats FILE         JSON lines at exit: cycle-mark regions, line_to_pulse, summary\n"
+          "                       (default: regions to stderr when the firmware marked any)\n"
+          "  --eeprom FILE        keep the EEPROM in FILE (1024 bytes) from run to run\n"
+          "  --pca-addr N         PCA9685 7-bit I2C address (default 0x40)\n"
+          "  --pca-absent-after MS  the PCA9685 stops answering after MS simulated ms\n"
+          "  --time-limit S       stop after S simulated seconds (exit 5)\n"
+          "  --idle-ms MS         after input EOF, stop once MS simulated ms pass without UART\n"
+          "                       output or pulse change (default 300; exit 0)\n"
+          "  --no-wait-reply      stdin mode: do not hold each line until the firmware's reply\n"
+          "  --reply-timeout-ms MS  longest hold for a reply (default 1000)\n"
+          "  --boot-wait-ms MS    hold input until the first output line, at most MS (default 1500)\n"
+          "  --realtime / --fast  pace to the wall clock (default with --pty or a terminal on\n"
+          "                       stdin) / run flat out\n"
+          "  --flash-kb N         pretend the chip has N KB of flash (to debug firmware that does not\n"
+          "                       fit yet; an Uno has 32)\n"
+          "  -v, --verbose        simavr's log on stderr\n"
+          "exit: 0 idle after input end (or firmware halted), 2 usage, 3 ELF load, 4 firmware\n"
+          "      crashed or reset, 5 time limit, 6 I/O setup, 128+N signal N\n");
+}
+
+int sim_parse_options(int argc, char **argv, sim_options *opt) {
+  static const struct option long_options[] = {
+      {"pty", no_argument, 0, 'p'},          {"trace", required_argument, 0, 't'},
+      {"eeprom", required_argument, 0, 'E'}, {"stats", required_argument, 0, 's'},  {"uart-log", required_argument, 0, 'u'},  {"pca-addr", required_argument, 0, 'a'},
+      {"pca-absent-after", required_argument, 0, 'A'},
+      {"time-limit", required_argument, 0, 'l'},
+      {"idle-ms", required_argument, 0, 'i'}, {"no-wait-reply", no_argument, 0, 'n'},
+      {"reply-timeout-ms", required_argument, 0, 'r'},
+      {"boot-wait-ms", required_argument, 0, 'b'},
+      {"realtime", no_argument, 0, 'R'},     {"fast", no_argument, 0, 'F'},
+      {"flash-kb", required_argument, 0, 'K'}, {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
+      {0, 0, 0, 0}};
+  *opt = (sim_options){.pca_address = 0x40, .pca_absent_after_ms = -1, .idle_ms = 300,
+                       .reply_timeout_ms = 1000, .boot_wait_ms = 1500, .wait_reply = 1,
+                       .realtime = -1};
+  int c;
+  char *end;
+  while ((c = getopt_long(argc, argv, "vh", long_options, NULL)) != -1) {
+    switch (c) {
+      case 'p': opt->use_pty = 1; break;
+      case 't': opt->trace_path = optarg; break;
+      case 's': opt->stats_path = optarg; break;
+      case 'u': opt->uart_log_path = optarg; break;
+      case 'E': opt->eeprom_path = optarg; break;
+      case 'a':
+        opt->pca_address = (int)strtol(optarg, &end, 0);
+        if (*end || opt->pca_address < 1 || opt->pca_address > 0x7F) return -1;
+        break;
+      case 'A': opt->pca_absent_after_ms = strtod(optarg, &end); if (*end) return -1; break;
+      case 'l': opt->time_limit_s = strtod(optarg, &end); if (*end) return -1; break;
+      case 'i': opt->idle_ms = strtod(optarg, &end); if (*end || opt->idle_ms <= 0) return -1; break;
+      case 'n': opt->wait_reply = 0; break;
+      case 'r': opt->reply_timeout_ms = strtod(optarg, &end); if (*end) return -1; break;
+      case 'b': opt->boot_wait_ms = strtod(optarg, &end); if (*end) return -1; break;
+      case 'R': opt->realtime = 1; break;
+      case 'F': opt->realtime = 0; break;
+      case 'v': opt->verbose = 1; break;
+      case 'K':
+        opt->flash_kb = (unsigned)strtoul(optarg, &end, 10);
+        if (*end || opt->flash_kb < 1 || opt->flash_kb > 128) return -1;
+        break;
+      case 'h': sim_usage(stdout); exit(0);
+      default: return -1;
+    }
+  }
+  if (optind != argc - 1) return -1;
+  opt->firmware_path = argv[optind];
+  if (opt->realtime < 0) opt->realtime = opt->use_pty || isatty(STDIN_FILENO);  // a human is typing
+  return 0;
+}

@@ -1,0 +1,30 @@
+// Command line of uno-sim-bin.
+#ifndef UNO_SIM_OPTIONS_H
+#define UNO_SIM_OPTIONS_H
+
+#include <stdio.h>
+
+typedef struct {
+  const char *firmware_path;
+  const char *trace_path;
+  const char *stats_path;
+  const char *uart_log_path;
+  const char *eeprom_path;
+  int use_pty;
+  int pca_address;
+  double pca_absent_after_ms;  // < 0: always present
+  double time_limit_s;         // <= 0: none
+  double idle_ms;
+  double reply_timeout_ms;
+  double boot_wait_ms;
+  int wait_reply;
+  int realtime;                // -1 auto: on with --pty
+  int verbose;
+  unsigned flash_kb;           // 0: the MCU's own size
+} sim_options;
+
+void sim_usage(FILE *out);
+// 0, or -1 on a usage error. -h prints the usage and exits.
+int sim_parse_options(int argc, char **argv, sim_options *opt);
+
+#endif
