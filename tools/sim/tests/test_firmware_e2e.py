@@ -356,7 +356,7 @@ def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, fi
     narrowed_at = sim.time_of(reply)
     rng = random.Random(2024)
     refused = accepted = 0
-    for _ in range(2000):
+    for _ in range(3000):
         request = random_request(rng)
         if isinstance(request, dict) and request.get("cmd") == "pick" and rng.random() < 0.5:
             sim.reply_to(request)
