@@ -294,10 +294,9 @@ def test_stop_halts_a_move_midway(start_sim, firmware_elf):
     frame = PCA_FRAME_US
     start = wait_idle(sim)["pulses"]
     sim.reply_to({"x": 60, "y": 160, "speed": 30, "id": 4})
-    while True:
-        status = sim.reply_to({"cmd": "status"})[0]
-        if status["pulses"] != start:
-            break
+    deadline = time.monotonic() + 30
+    while sim.reply_to({"cmd": "status"})[0]["pulses"] == start:
+        assert time.monotonic() < deadline, "the move never started"
     stop_reply, events = sim.reply_to({"cmd": "stop"})
     assert stop_reply["ok"] is True
     stopped = [m for m in events if m.get("event") == "stopped"] or [sim.wait_event("stopped")[-1]]
