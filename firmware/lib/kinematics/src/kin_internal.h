@@ -22,7 +22,14 @@ typedef struct {
   float toward_x, toward_y; // world direction of positive reach (unit vector)
 } kin_orientation;
 
-// Validates geometry, target and warm pose, and finds up to two base orientations
+// Validates geometry, target and warm pose (KIN_BAD_INPUT), then the table (KIN_BELOW_TABLE).
+kin_status kin_check_input(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm);
+
+// The base angle over the axis, where every angle faces the target: the warm pose's
+// (or 0), moved into the base range.
+float kin_axis_base(const kin_geometry *geometry, const kin_pose *warm);
+
+// Validates as kin_check_input, and finds up to two base orientations
 // (facing the target, or turned half a turn and leaning back). Returns KIN_OK or the
 // refusal; on KIN_OK, *count is 1 or 2, the preferred orientation first.
 kin_status kin_prepare(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
@@ -52,10 +59,7 @@ static void kin_make_problem(const typename M::Model *model, const kin_geometry 
   problem->height = M::length_from_mm(target->z - geometry->base_h);
   problem->goal_sum = M::angle_from_degrees(kin_goal_pitch(geometry, target) + 90.0f);
   problem->has_pitch = target->has_pitch ? 1 : 0;
-  if (warm) {
-    problem->has_warm = 1;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) problem->warm[j] = M::angle_from_degrees(warm->joint[j]);
-  }
+  if (warm) problem->warm_elbow = warm->joint[1] >= 0 ? 1 : -1;
 }
 
 template <class M>

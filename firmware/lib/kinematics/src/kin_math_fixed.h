@@ -16,7 +16,6 @@
 #define KIN_FIXED_MAX_ARM_MM 512.0f
 #define KIN_FIXED_DAMPING_Q13 2          // lambda^2 of the normalised Jacobian: 2.4e-4 (8 mm at 512 mm)
 #define KIN_FIXED_MAX_STEP_Q24 5872026L  // 0.35 rad
-#define KIN_FIXED_PITCH_SCAN 14564L      // 5 deg in binary angle units
 
 struct kin_math_fixed {
   typedef int32_t Angle;
@@ -25,7 +24,6 @@ struct kin_math_fixed {
   struct Model {
     int32_t link[3];
     int32_t lower[3], upper[3];
-    int32_t sum_lower, sum_upper;
     uint8_t normal_shift;   // Q5 mm -> Q14 of length / 2^k, with 2^k mm >= the arm
     int32_t error_limit;    // Q5, keeps the normalised error within 2^10
     int32_t tolerance_squared;  // Q10
@@ -35,8 +33,6 @@ struct kin_math_fixed {
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
   static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (clamped, then refined)
-  static int32_t boundary_slack() { return 2913; }  // 1 deg
-  static int32_t pitch_scan_step() { return KIN_FIXED_PITCH_SCAN; }
 
   static int32_t round_to_integer(float value) { return (int32_t)(value < 0 ? value - 0.5f : value + 0.5f); }
   static int32_t angle_from_degrees(float degrees) { return round_to_integer(degrees * KIN_TRIG_UNITS_PER_DEGREE); }
@@ -51,13 +47,9 @@ struct kin_math_fixed {
     m->link[0] = length_from_mm(g->L1);
     m->link[1] = length_from_mm(g->L2);
     m->link[2] = length_from_mm(g->L3);
-    m->sum_lower = 0;
-    m->sum_upper = 0;
     for (uint8_t j = 0; j < 3; ++j) {
       m->lower[j] = angle_from_degrees(g->joint_min[j]);
       m->upper[j] = angle_from_degrees(g->joint_max[j]);
-      m->sum_lower += m->lower[j];
-      m->sum_upper += m->upper[j];
     }
     const int32_t total_q = m->link[0] + m->link[1] + m->link[2];
     uint8_t k = 0;
@@ -80,25 +72,16 @@ struct kin_math_fixed {
     m->wrist_near_squared = elbow_distance_squared(m, most_bent);
   }
 
+  static int32_t square_sum(int32_t reach, int32_t height) { return reach * reach + height * height; }
+
+  // Rounded: the root of 4 x the Q10 square is Q6.
   static int32_t distance(int32_t reach, int32_t height)
   {
-    return (int32_t)kin_trig_isqrt((uint32_t)(reach * reach) + (uint32_t)(height * height));
+    return (int32_t)((kin_trig_isqrt(((uint32_t)(reach * reach) + (uint32_t)(height * height)) * 4) + 1) / 2);
   }
 
-  // |delta| at which the wrist point, L3 back from a target `distance` away along a
-  // direction delta off the target's, is sqrt(squared) from the shoulder (half-angle form
-  // of the cosine rule); -1: farther at every delta; a half turn: nearer at every delta.
-  static int32_t pitch_bound(const Model *m, int32_t distance, int32_t squared)
-  {
-    const int32_t shorter = distance - m->link[2], longer = distance + m->link[2];
-    int32_t above = squared - shorter * shorter;
-    // Within rounding of touching (the stretched arm on the target): delta 0.
-    if (above < 0 && above >= -4 * (magnitude(shorter) + 1)) above = 0;
-    if (above < 0) return -1;
-    const int32_t below = longer * longer - squared;
-    if (below <= 0) return half_turn();
-    return 2 * kin_trig_atan2((int32_t)kin_trig_isqrt((uint32_t)above), (int32_t)kin_trig_isqrt((uint32_t)below));
-  }
+  static bool refines() { return false; }  // the closed form is within the tolerance: no DLS linked
+
 
   static int32_t scale_q15(int32_t length, int32_t unit_q15)
   {

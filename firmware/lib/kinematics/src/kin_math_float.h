@@ -16,9 +16,6 @@
 #ifndef KIN_MAX_STEP_RAD
 #define KIN_MAX_STEP_RAD 0.35f       // largest joint change per iteration (20 deg)
 #endif
-#ifndef KIN_PITCH_SCAN_DEG
-#define KIN_PITCH_SCAN_DEG 5.0f
-#endif
 
 #define KIN_DEG_TO_RAD 0.017453292519943f
 
@@ -29,7 +26,6 @@ struct kin_math_float {
   struct Model {
     float link[3];
     float lower[3], upper[3];
-    float sum_lower, sum_upper;
     float damping_squared;
     float error_limit;  // task-space error per step, so far targets do not overshoot
     float wrist_far_squared, wrist_near_squared;  // shoulder-wrist distance range the elbow limits allow
@@ -38,8 +34,6 @@ struct kin_math_float {
   static float turn() { return 6.2831853f; }
   static float half_turn() { return 3.14159265f; }
   static float limit_slack() { return 5e-4f; }  // closed-form rounding at a limit (clamped, then refined)
-  static float boundary_slack() { return 0.01745f; }  // 1 deg
-  static float pitch_scan_step() { return KIN_PITCH_SCAN_DEG * KIN_DEG_TO_RAD; }
 
   static float angle_from_degrees(float degrees) { return degrees * KIN_DEG_TO_RAD; }
   static float angle_to_degrees(float radians) { return radians * (1.0f / KIN_DEG_TO_RAD); }
@@ -51,13 +45,9 @@ struct kin_math_float {
     m->link[0] = g->L1;
     m->link[1] = g->L2;
     m->link[2] = g->L3;
-    m->sum_lower = 0;
-    m->sum_upper = 0;
     for (uint8_t j = 0; j < 3; ++j) {
       m->lower[j] = angle_from_degrees(g->joint_min[j]);
       m->upper[j] = angle_from_degrees(g->joint_max[j]);
-      m->sum_lower += m->lower[j];
-      m->sum_upper += m->upper[j];
     }
     float total = g->L1 + g->L2 + g->L3;
     m->damping_squared = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total);
@@ -70,22 +60,10 @@ struct kin_math_float {
     return true;
   }
 
+  static float square_sum(float reach, float height) { return reach * reach + height * height; }
   static float distance(float reach, float height) { return sqrtf(reach * reach + height * height); }
+  static bool refines() { return true; }  // the table sine in the chain can leave a closed-form pose just outside the tolerance
 
-  // |delta| at which the wrist point, L3 back from a target `distance` away along a
-  // direction delta off the target's, is sqrt(squared) from the shoulder (half-angle form
-  // of the cosine rule); -1: farther at every delta; a half turn: nearer at every delta.
-  static float pitch_bound(const Model *m, float distance, float squared)
-  {
-    const float shorter = distance - m->link[2], longer = distance + m->link[2];
-    float above = squared - shorter * shorter;
-    // Within rounding of touching (the stretched arm on the target): delta 0.
-    if (above < 0 && above >= -1e-4f * squared) above = 0;
-    if (above < 0) return -1;
-    const float below = longer * longer - squared;
-    if (below <= 0) return half_turn();
-    return 2 * atan2f(sqrtf(above), sqrtf(below));
-  }
 
   // Tip of the first `links` links (reach, height) and its Jacobian per radian (eq. 41-46).
   static void chain(const Model *m, const float joint[3], uint8_t links, float position[2],

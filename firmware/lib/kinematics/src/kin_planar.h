@@ -1,13 +1,13 @@
 // The planar 3-link solver, written once for any number type.
 //
-// Closed form first, iterations only to polish:
+// Closed form first, iterations only to polish (and only in policies that refine):
 //   1. the 2-link solution for the wrist point at the goal sum (pitch + 90 deg), both
-//      elbow branches, refined by a few damped-least-squares iterations on the wrist;
-//   2. without a requested pitch, when the goal sum fails: the sum moved onto the nearer
-//      end of the interval the wrist's distance allows (closed form), then as in 1;
-//   3. when a joint limit still fails there: the feasible sums nearest the goal lie where
-//      some joint sits at a limit, and pinning one joint leaves a 2-link problem in closed
-//      form, so every boundary sum is a candidate, tried nearest first.
+//      elbow branches, checked by the chain's forward kinematics;
+//   2. without a requested pitch, when the goal sum fails: the feasible sums closest to
+//      it lie on an edge where a joint sits at a limit (or the elbow is straightest), and
+//      pinning that joint leaves a 2-link problem in closed form. The wrist too far or too
+//      near for the goal sum points at the elbow edge; else every edge is a candidate,
+//      nearest first.
 // Joint limits are applied after every iteration, angles wrapped to one turn.
 //
 // The number policy M supplies the types and the arithmetic kernels (kin_math_float.h,
@@ -19,11 +19,6 @@
 
 #ifndef KIN_REFINE_ITERATIONS
 #define KIN_REFINE_ITERATIONS 6    // DLS iterations after a closed-form seed
-#endif
-#define KIN_BOUNDARY_SUMS 14  // 2 solutions each: 3 joints x 2 limits, and the straight elbow
-
-#ifdef KIN_COUNT_FALLBACKS
-extern long kin_fallbacks;
 #endif
 
 template <class M>
@@ -39,8 +34,7 @@ struct kin_planar {
     Length reach, height;      // signed reach, height above the shoulder axis
     Angle goal_sum;            // j1 + j2 + j3 wanted (pitch + 90 deg)
     uint8_t has_pitch;         // the goal sum is a requirement, not a preference
-    uint8_t has_warm;
-    Angle warm[3];
+    int8_t warm_elbow;         // sign of the warm pose's elbow, 0 on a cold start
     Length tip[2];             // reach and height of the solution's tip, as the solver computed it
     uint8_t iterations;        // all DLS iterations, saturating
     uint8_t came_close;        // some DLS run ended within a few tolerances
@@ -124,7 +118,7 @@ struct kin_planar {
         p->tip[1] = position[1] + offset_height;
         return complete_wrist(m, sum, joint) ? SOLVED : FAILED;
       }
-      if (n == max_iterations) {
+      if (n == max_iterations || !M::refines()) {
         if (M::within_tolerance(m, error, 8)) p->came_close = 1;
         return FAILED;
       }
@@ -150,9 +144,9 @@ struct kin_planar {
   }
 
   // The joints of one branch, clamped onto their ranges; returns how far they overshot
-  // the limits in total, not counting overshoots within `slack` (0: feasible).
+  // the limits in total (0: feasible).
   static Angle branch_joints(const problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
-                             Angle slack, Angle joint[3])
+                             Angle joint[3])
   {
     const Model *m = p->model;
     joint[0] = wrap(positive_elbow ? solution->aim - solution->offset : solution->aim + solution->offset);
@@ -160,8 +154,8 @@ struct kin_planar {
     joint[2] = wrap(sum - joint[0] - joint[1]);
     Angle excess = 0;
     for (uint8_t j = 0; j < 3; ++j) {
-      if (joint[j] < m->lower[j] - slack) excess += m->lower[j] - joint[j];
-      if (joint[j] > m->upper[j] + slack) excess += joint[j] - m->upper[j];
+      if (joint[j] < m->lower[j] - M::limit_slack()) excess += m->lower[j] - joint[j];
+      if (joint[j] > m->upper[j] + M::limit_slack()) excess += joint[j] - m->upper[j];
       joint[j] = clamp(m, j, joint[j]);
     }
     return excess;
@@ -169,19 +163,18 @@ struct kin_planar {
 
   static bool preferred_elbow(const problem *p)
   {
-    if (p->has_warm) return p->warm[1] >= 0;
+    if (p->warm_elbow) return p->warm_elbow > 0;
     return p->reach >= 0;  // elbow up on either side of the base
   }
 
-  // Both branches at a sum, the preferred elbow first. A branch within `slack` of its
-  // limits is clamped onto them and left to the refinement to prove or refute.
-  static bool solve_at_sum(problem *p, Angle sum, Angle joint[3], Angle slack = M::limit_slack())
+  // Both branches at a sum, the preferred elbow first.
+  static bool solve_at_sum(problem *p, Angle sum, Angle joint[3])
   {
     two_link_solution solution;
     if (!solve_two_link(p, sum, &solution)) return false;
     bool elbow = preferred_elbow(p);
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
-      Angle excess = branch_joints(p, sum, &solution, elbow, slack, joint);
+      Angle excess = branch_joints(p, sum, &solution, elbow, joint);
       if (excess != 0) continue;
       if (refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED) return true;
     }
@@ -214,77 +207,56 @@ struct kin_planar {
     }
   }
 
-  // The default pitch out of reach: the distance from the wrist point to the shoulder
-  // depends on the sum only through its angle delta to the target's direction, so the sums
-  // within the elbow's reach are |delta| in [near, far], two arcs bounded in closed form.
-  // The goal moves onto the nearer end; false when the distance was not what failed.
-  static bool clamp_to_reach(const problem *p, Angle *sum)
+  // Where the closest feasible sum lies when the goal sum fails: on the edge of the
+  // feasible sums, where some joint sits at a limit (or the elbow is straightest). With
+  // one joint pinned the other two form a 2-link problem with a closed-form answer, so
+  // each edge comes with its exact pose, no iteration needed.
+  enum { PIN_STRAIGHT_ELBOW = 6 };  // pins 0..5: joint * 2 + (0 lower, 1 upper limit)
+
+  static Angle straightest_elbow(const Model *m)
   {
-    const Model *m = p->model;
-    Length distance = M::distance(p->reach, p->height);
-    Angle aim = M::aim(p->reach, p->height);
-    Angle delta = wrap(p->goal_sum - aim);
-    bool negative = delta < 0;
-    Angle size = negative ? -delta : delta;
-    Angle far = M::pitch_bound(m, distance, m->wrist_far_squared);
-    if (far < 0) return false;
-    if (size > far) {
-      size = far - M::limit_slack();
-    } else {
-      Angle near = M::pitch_bound(m, distance, m->wrist_near_squared);
-      if (size >= near) return false;
-      size = near + M::limit_slack();
-      if (size > far) return false;
-    }
-    if (size < 0) size = 0;
-    *sum = aim + (negative ? -size : size);
-    return true;
+    return m->lower[1] > 0 ? m->lower[1] : (m->upper[1] < 0 ? m->upper[1] : 0);
   }
 
-  struct boundary_sums {
-    Angle sum[KIN_BOUNDARY_SUMS];
-    uint8_t count;
-  };
-
-  static void add_pair(boundary_sums *b, Angle middle, Angle spread)
+  static Angle pin_value(const Model *m, uint8_t pin)
   {
-    b->sum[b->count++] = wrap(middle + spread);
-    b->sum[b->count++] = wrap(middle - spread);
+    if (pin == PIN_STRAIGHT_ELBOW) return straightest_elbow(m);
+    return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1];
   }
 
-  // Every sum at which one joint sits at one of its limits (or the elbow is as straight
-  // as it gets) and the tip on the target.
-  static void find_boundary_sums(const problem *p, boundary_sums *b)
+  // The pose with joint `pinned` at `value` and the tip on the target, on branch
+  // `branch` (the sign of the remaining 2-link problem's bend); false when out of reach.
+  static bool pinned_pose(const problem *p, uint8_t pinned, Angle value, bool branch, Angle pose[3])
   {
     const Model *m = p->model;
-    const Length distance = M::distance(p->reach, p->height);
-    const Angle aim = M::aim(p->reach, p->height);
-    b->count = 0;
-    Angle spread = M::pitch_bound(m, distance, m->wrist_far_squared);
-    if (spread >= 0) add_pair(b, aim, spread);
-    for (uint8_t side = 0; side < 2; ++side) {
-      // Shoulder pinned: the elbow point is fixed, links 2 and 3 reach from it.
-      Angle pinned = side ? m->upper[0] : m->lower[0];
+    Length reach = p->reach, height = p->height, first, second;
+    Angle turn = 0;
+    if (pinned == 0) {
       Length elbow_reach, elbow_height;
-      M::polar(m->link[0], pinned, &elbow_reach, &elbow_height);
-      Angle two_aim, offset, bend;
-      if (M::two_link_lengths(m->link[1], m->link[2], p->reach - elbow_reach, p->height - elbow_height, &two_aim,
-                              &offset, &bend))
-        add_pair(b, two_aim, bend - offset);  // sum = link 2's direction + wrist, either branch
-      // Elbow pinned: the wrist's distance is fixed, and with it |sum - aim|.
-      pinned = side ? m->upper[1] : m->lower[1];
-      spread = M::pitch_bound(m, distance, M::elbow_distance_squared(m, pinned));
-      if (spread >= 0) add_pair(b, aim, spread);
-      // Wrist pinned: links 2 and 3 are one rigid link from the elbow to the tip.
-      pinned = side ? m->upper[2] : m->lower[2];
-      Length rigid_across, rigid_along;
-      M::polar(m->link[2], pinned, &rigid_across, &rigid_along);
-      rigid_along += m->link[1];
-      const Angle rigid_turn = M::aim(rigid_across, rigid_along);
-      if (M::two_link_lengths(m->link[0], M::distance(rigid_across, rigid_along), p->reach, p->height, &two_aim,
-                              &offset, &bend))
-        add_pair(b, wrap(two_aim + pinned - rigid_turn), bend - offset);
+      M::polar(m->link[0], value, &elbow_reach, &elbow_height);
+      reach -= elbow_reach;
+      height -= elbow_height;
+      first = m->link[1];
+      second = m->link[2];
+    } else {
+      // Two links at a fixed angle are one rigid link, turned from the first one's direction.
+      Length across, along;
+      M::polar(m->link[pinned], value, &across, &along);
+      along += m->link[pinned - 1];
+      turn = M::aim(across, along);
+      const Length rigid = M::distance(across, along);
+      first = pinned == 1 ? rigid : m->link[0];
+      second = pinned == 1 ? m->link[2] : rigid;
     }
+    Angle aim, offset, bend;
+    if (!M::two_link_lengths(first, second, reach, height, &aim, &offset, &bend)) return false;
+    const Angle start = branch ? aim - offset : aim + offset;  // the 2-link's first link, from vertical
+    const Angle knee = branch ? bend : -bend;
+    pose[0] = pinned == 0 ? value : (pinned == 1 ? start - turn : start);
+    pose[1] = pinned == 0 ? start - value : (pinned == 1 ? value : knee - turn);
+    pose[2] = pinned == 0 ? knee : (pinned == 1 ? knee + turn - value : value);
+    for (uint8_t j = 0; j < 3; ++j) pose[j] = wrap(pose[j]);
+    return true;
   }
 
   static Angle apart(Angle a, Angle b)
@@ -293,34 +265,101 @@ struct kin_planar {
     return difference < 0 ? -difference : difference;
   }
 
-  // The boundary sums nearest the goal first; the first that solves is the closest
-  // feasible pitch. Near full stretch a boundary sum's rounding moves the joints by
-  // tenths of a degree, hence the wider slack there.
-  static bool solve_at_nearest_boundary(problem *p, Angle joint[3])
+  // A closed-form pose within the limits (up to rounding, clamped) whose tip the chain
+  // confirms on the target. Policies that refine check (and polish) it as the goal sum's
+  // poses are, from the wrist, so that the residual means the same on every path.
+  static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3])
   {
-    boundary_sums b;
-    find_boundary_sums(p, &b);
-    while (b.count > 0) {
+    const Model *m = p->model;
+    for (uint8_t j = 0; j < 3; ++j) {
+      if (!within_limits(m, j, pose[j])) return false;
+      joint[j] = clamp(m, j, pose[j]);
+    }
+    if (M::refines())
+      return refine_at_sum(p, wrap(joint[0] + joint[1] + joint[2]), joint, KIN_REFINE_ITERATIONS) == SOLVED;
+    Length position[2], jacobian[2][3];
+    M::chain(m, joint, 3, position, jacobian);
+    const Length error[2] = {p->reach - position[0], p->height - position[1]};
+    if (!M::within_tolerance(m, error, 1)) return false;
+    p->tip[0] = position[0];
+    p->tip[1] = position[1];
+    return true;
+  }
+
+  struct edge {
+    Angle sum;
+    uint8_t pin;
+    uint8_t branch;
+  };
+
+  struct edges {
+    edge list[2 * (PIN_STRAIGHT_ELBOW + 1)];
+    uint8_t count;
+  };
+
+  static void add_edges(const problem *p, uint8_t pin, edges *e)
+  {
+    for (uint8_t branch = 0; branch < 2; ++branch) {
+      Angle pose[3];
+      if (!pinned_pose(p, pin < PIN_STRAIGHT_ELBOW ? pin >> 1 : 1, pin_value(p->model, pin), branch, pose)) return;
+      edge *added = &e->list[e->count++];
+      added->sum = wrap(pose[0] + pose[1] + pose[2]);
+      added->pin = pin;
+      added->branch = branch;
+    }
+  }
+
+  // Edges nearest the goal first, while no farther than `within` beyond the nearest.
+  static bool solve_at_nearest_edge(problem *p, edges *e, Angle within, Angle joint[3])
+  {
+    Angle limit = 0;
+    for (uint8_t tried = 0; e->count > 0; ++tried) {
       uint8_t nearest = 0;
-      for (uint8_t k = 1; k < b.count; ++k)
-        if (apart(b.sum[k], p->goal_sum) < apart(b.sum[nearest], p->goal_sum)) nearest = k;
-      const Angle sum = b.sum[nearest];
-      b.sum[nearest] = b.sum[--b.count];
-      if (solve_at_sum(p, sum, joint, M::boundary_slack())) return true;
+      for (uint8_t k = 1; k < e->count; ++k)
+        if (apart(e->list[k].sum, p->goal_sum) < apart(e->list[nearest].sum, p->goal_sum)) nearest = k;
+      const edge chosen = e->list[nearest];
+      e->list[nearest] = e->list[--e->count];
+      const Angle distance = apart(chosen.sum, p->goal_sum);
+      if (tried == 0) limit = distance + within;
+      if (distance > limit) return false;
+      Angle pose[3];
+      const uint8_t pin = chosen.pin;
+      if (pinned_pose(p, pin < PIN_STRAIGHT_ELBOW ? pin >> 1 : 1, pin_value(p->model, pin), chosen.branch, pose) &&
+          accept_pose(p, pose, joint))
+        return true;
     }
     return false;
+  }
+
+  // Without a required pitch. A goal sum the elbow cannot span (the wrist too far or too
+  // near) moves to the nearest sum it can: the elbow straightest or most bent. If that
+  // pose breaks a limit, every edge is a candidate, nearest first.
+  static bool solve_free(problem *p, Angle joint[3])
+  {
+    const Model *m = p->model;
+    Length offset_reach, offset_height;
+    M::wrist_offset(m, p->goal_sum, &offset_reach, &offset_height);
+    const Length wrist_squared = M::square_sum(p->reach - offset_reach, p->height - offset_height);
+    edges e;
+    e.count = 0;
+    if (wrist_squared > m->wrist_far_squared) {
+      add_edges(p, PIN_STRAIGHT_ELBOW, &e);
+    } else if (wrist_squared < m->wrist_near_squared) {
+      const Angle lower = m->lower[1], upper = m->upper[1];
+      if (-lower >= upper) add_edges(p, 2, &e);
+      if (upper >= -lower) add_edges(p, 3, &e);
+    }
+    if (e.count > 0 && solve_at_nearest_edge(p, &e, M::limit_slack(), joint)) return true;
+    e.count = 0;
+    for (uint8_t pin = 0; pin <= PIN_STRAIGHT_ELBOW; ++pin) add_edges(p, pin, &e);
+    return solve_at_nearest_edge(p, &e, M::half_turn(), joint);
   }
 
   static bool solve(problem *p, Angle joint[3])
   {
     if (solve_at_sum(p, p->goal_sum, joint)) return true;
     if (p->has_pitch) return false;
-    Angle clamped;
-    if (clamp_to_reach(p, &clamped) && solve_at_sum(p, clamped, joint)) return true;
-#ifdef KIN_COUNT_FALLBACKS
-    ++kin_fallbacks;
-#endif
-    return solve_at_nearest_boundary(p, joint);
+    return solve_free(p, joint);
   }
 
   // Plain robust DLS from one start, no seeding: the paper's method, for comparison.

@@ -1,10 +1,180 @@
-// The fixed-point solver: the same algorithm as kin_solve, iterations in integers.
+// The fixed-point solver: the algorithm of kin_solve (kin_planar.h), and integers from the
+// interface in. Floats appear only where the caller's numbers come in (one multiply and
+// one conversion each) and where the result goes out; base angle, reach, range checks,
+// the failure reasons and the residual are integer work.
+#include <string.h>
+
 #include "kinematics.h"
 #include "kin_internal.h"
 #include "kin_math_fixed.h"
 
+typedef kin_math_fixed kin_fixed;
+typedef kin_planar<kin_fixed> kin_fixed_planar;
+
+#define KIN_FIXED_AXIS_SQUARED 2     // (0.05 mm)^2 in Q10: closer to the base axis the base keeps its angle
+#define KIN_FIXED_RANGE_SLACK 3      // binary angle units (0.001 deg) of slack at the base range ends
+#define KIN_FIXED_ACCEPT_Q7 64       // KIN_ACCEPT_MM (0.5 mm) in 1/128 mm
+#define KIN_FIXED_EXPONENT_1024 137  // float exponent byte of 1024: |value| below it fits Q5 in 16 bits
+
+// Beyond 1024 mm (or NaN) a coordinate is far out of reach of any arm the solver takes.
+static bool kin_fixed_near(float value)
+{
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return (uint8_t)(bits >> 23) < KIN_FIXED_EXPONENT_1024;
+}
+
+static float kin_fixed_degrees(int32_t angle) { return kin_fixed::angle_to_degrees(angle); }
+
+// The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
+static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
+{
+  if (heading < low) heading += (int32_t)KIN_TRIG_TURN;
+  else if (heading > high) heading -= (int32_t)KIN_TRIG_TURN;
+  if (heading < low || heading > high) return false;
+  *base = heading;
+  return true;
+}
+
+// One base orientation: the angle and the signed planar reach (Q5).
+struct kin_fixed_orientation {
+  int32_t base;
+  int32_t reach;
+};
+
+// Why the planar problem has no solution, from the chain's own forward kinematics.
+static kin_status kin_fixed_classify(const kin_fixed_planar::problem *p)
+{
+  const kin_fixed::Model *m = p->model;
+  int32_t position[2], jacobian[2][3];
+  if (p->has_pitch) {
+    int32_t offset_reach, offset_height;
+    kin_fixed::wrist_offset(m, p->goal_sum, &offset_reach, &offset_height);
+    const int32_t wrist = kin_fixed::distance(p->reach - offset_reach, p->height - offset_height);
+    if (wrist > m->link[0] + m->link[1]) return KIN_TOO_FAR;
+    if (wrist < kin_fixed::magnitude(m->link[0] - m->link[1])) return KIN_TOO_CLOSE;
+  }
+  const int32_t distance = kin_fixed::distance(p->reach, p->height);
+  // Farthest: elbow and wrist as straight as allowed. Nearest: at the corners of their
+  // ranges (exact for ranges like the default +-90 deg).
+  int32_t joint[3] = {0, kin_fixed_planar::clamp(m, 1, 0), kin_fixed_planar::clamp(m, 2, 0)};
+  kin_fixed::chain(m, joint, 3, position, jacobian);
+  if (distance > kin_fixed::distance(position[0], position[1]) + 1) return KIN_TOO_FAR;
+  int32_t nearest = m->link[0] + m->link[1] + m->link[2];
+  for (uint8_t corner = 0; corner < 4; ++corner) {
+    joint[1] = corner & 1 ? m->upper[1] : m->lower[1];
+    joint[2] = corner & 2 ? m->upper[2] : m->lower[2];
+    kin_fixed::chain(m, joint, 3, position, jacobian);
+    const int32_t reach = kin_fixed::distance(position[0], position[1]);
+    if (reach < nearest) nearest = reach;
+  }
+  if (distance + 1 < nearest) return KIN_TOO_CLOSE;
+  return p->came_close ? KIN_NOT_CONVERGED : KIN_JOINT_LIMITS;
+}
+
+// Fills the result from the solved joints and the tip the chain computed; the world
+// position follows the target's direction from the axis scaled by achieved / wanted reach.
+static kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_planar::problem *p,
+                                   float base, const int32_t joint[3], float toward_x, float toward_y,
+                                   kin_result *result)
+{
+  result->pose.base = base;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
+  result->pitch = kin_fixed_degrees(joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER);
+  const float tip_reach = kin_fixed::length_to_mm(p->tip[0]);
+  result->x = g->arm_x + tip_reach * toward_x;
+  result->y = g->arm_y + tip_reach * toward_y;
+  result->z = g->base_h + kin_fixed::length_to_mm(p->tip[1]);
+  // The miss is in the plane (the reach is along the target's direction): Q5 squared
+  // times 16 is Q14, its root Q7.
+  const int32_t miss_reach = p->tip[0] - p->reach, miss_height = p->tip[1] - p->height;
+  const uint32_t miss_q7 = kin_trig_isqrt((uint32_t)(miss_reach * miss_reach + miss_height * miss_height) * 16);
+  result->residual = (float)miss_q7 * (1.0f / 128.0f);
+  result->status = miss_q7 <= KIN_FIXED_ACCEPT_Q7 ? KIN_OK : KIN_NOT_CONVERGED;
+  return result->status;
+}
+
+static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+                                  kin_result *result)
+{
+  kin_status status = kin_check_input(g, target, warm);
+  if (status != KIN_OK) return status;
+  kin_fixed::Model model;
+  if (!kin_fixed::init(&model, g)) return KIN_BAD_INPUT;
+  const float dx = target->x - g->arm_x, dy = target->y - g->arm_y, dz = target->z - g->base_h;
+  if (!kin_fixed_near(dx) || !kin_fixed_near(dy) || !kin_fixed_near(dz)) return KIN_TOO_FAR;
+  const int32_t x = kin_fixed::length_from_mm(dx), y = kin_fixed::length_from_mm(dy);
+  const int32_t height = kin_fixed::length_from_mm(dz);
+  const int32_t total = model.link[0] + model.link[1] + model.link[2] + 1;
+  const uint32_t across_squared = (uint32_t)(x * x) + (uint32_t)(y * y);
+  if (across_squared + (uint32_t)(height * height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
+
+  kin_fixed_planar::problem problem;
+  memset(&problem, 0, sizeof(problem));
+  problem.model = &model;
+  problem.height = height;
+  problem.goal_sum = kin_fixed::angle_from_degrees(kin_goal_pitch(g, target) + 90.0f);
+  problem.has_pitch = target->has_pitch ? 1 : 0;
+  if (warm) problem.warm_elbow = warm->joint[1] >= 0 ? 1 : -1;
+
+  const int32_t yaw = kin_fixed::angle_from_degrees(g->arm_yaw);
+  kin_fixed_orientation orientation[2];
+  uint8_t count = 0;
+  float toward_x, toward_y, kept_base = 0;
+  const bool on_axis = across_squared <= KIN_FIXED_AXIS_SQUARED;
+  if (on_axis) {
+    // Above the axis every base angle is right: keep the current one and reach along it.
+    kept_base = kin_axis_base(g, warm);
+    orientation[0].base = kin_fixed::angle_from_degrees(kept_base);
+    const int32_t heading = yaw + orientation[0].base;
+    const int32_t cosine = kin_trig_cos_q15(heading), sine = kin_trig_sin_q15(heading);
+    orientation[0].reach = (x * cosine + y * sine + (1L << 14)) >> 15;
+    toward_x = (float)cosine * (1.0f / 32768.0f);
+    toward_y = (float)sine * (1.0f / 32768.0f);
+    count = 1;
+  } else {
+    // Rounded root: Q5 squared times 4 is Q12, its root Q6.
+    const int32_t reach = (int32_t)((kin_trig_isqrt(across_squared * 4) + 1) / 2);
+    const int32_t low = kin_fixed::angle_from_degrees(g->base_min) - KIN_FIXED_RANGE_SLACK;
+    const int32_t high = kin_fixed::angle_from_degrees(g->base_max) + KIN_FIXED_RANGE_SLACK;
+    // Facing the target, then turned half a turn with the arm leaning back.
+    int32_t heading = kin_fixed_planar::wrap(kin_trig_atan2(y, x) - yaw);
+    for (uint8_t turned = 0; turned < 2; ++turned) {
+      if (kin_fixed_fit_base(low, high, heading, &orientation[count].base)) {
+        orientation[count].reach = turned ? -reach : reach;
+        ++count;
+      }
+      heading = kin_fixed_planar::wrap(heading + (int32_t)KIN_TRIG_HALF);
+    }
+    if (count == 0) return KIN_BASE_RANGE;
+    const float inverse = 1.0f / (float)reach;
+    toward_x = (float)x * inverse;
+    toward_y = (float)y * inverse;
+  }
+
+  uint8_t iterations = 0;
+  for (uint8_t i = 0; i < count; ++i) {
+    problem.reach = orientation[i].reach;
+    int32_t joint[3];
+    const bool solved = kin_fixed_planar::solve(&problem, joint);
+    iterations = problem.iterations;
+    if (!solved) continue;
+    const float base = on_axis ? kept_base : kin_fixed_degrees(orientation[i].base);
+    // Off the axis `toward` points at the target, and a negative reach leans away from it.
+    const float sign = !on_axis && orientation[i].reach < 0 ? -1.0f : 1.0f;
+    result->iterations = iterations;
+    return kin_fixed_report(g, &problem, base, joint, toward_x * sign, toward_y * sign, result);
+  }
+  result->iterations = iterations;
+  problem.reach = orientation[0].reach;
+  return kin_fixed_classify(&problem);
+}
+
 kin_status kin_solve_fixed(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                            kin_result *result)
 {
-  return kin_solve_with<kin_math_fixed>(geometry, target, warm, result);
+  memset(result, 0, sizeof(*result));
+  kin_status status = kin_fixed_solve(geometry, target, warm, result);
+  result->status = status;
+  return status;
 }

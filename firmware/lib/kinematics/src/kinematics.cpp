@@ -163,7 +163,7 @@ static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_
   if (reach < KIN_AXIS_RADIUS_MM) {
     // Straight above or below the axis every base angle is right: do not turn, and reach
     // along the kept heading (the miss across it is below KIN_AXIS_RADIUS_MM).
-    float base = kin_clamp_base(g, warm ? warm->base : 0.0f);
+    float base = kin_axis_base(g, warm);
     float s, c;
     kin_trig_fast_sincos(kin_radians(g->arm_yaw + base), &s, &c);
     orientation[0].base = base;
@@ -218,15 +218,27 @@ static bool kin_pose_sane(const kin_pose *pose)
   return true;
 }
 
-kin_status kin_prepare(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
-                       kin_orientation orientation[2], uint8_t *count)
+kin_status kin_check_input(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm)
 {
-  *count = 0;
   if (!geometry || !target || !kin_geometry_sane(geometry)) return KIN_BAD_INPUT;
   if (!kin_sane(target->x) || !kin_sane(target->y) || !kin_sane(target->z)) return KIN_BAD_INPUT;
   if (target->has_pitch && !kin_sane(target->pitch)) return KIN_BAD_INPUT;
   if (warm && !kin_pose_sane(warm)) return KIN_BAD_INPUT;
-  if (target->z < 0.0f) return KIN_BELOW_TABLE;
+  if (kin_order_key(target->z) < 0) return KIN_BELOW_TABLE;
+  return KIN_OK;
+}
+
+float kin_axis_base(const kin_geometry *geometry, const kin_pose *warm)
+{
+  return kin_clamp_base(geometry, warm ? warm->base : 0.0f);
+}
+
+kin_status kin_prepare(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
+                       kin_orientation orientation[2], uint8_t *count)
+{
+  *count = 0;
+  kin_status status = kin_check_input(geometry, target, warm);
+  if (status != KIN_OK) return status;
   float dx = target->x - geometry->arm_x, dy = target->y - geometry->arm_y;
   float height = target->z - geometry->base_h;
   float total = geometry->L1 + geometry->L2 + geometry->L3;
