@@ -16,7 +16,6 @@
 
 static controller_io io;
 static proto_framer framer;
-static uint16_t pulses[SETTINGS_SERVOS];   // last computed, µs
 static uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)
 static uint8_t pwm_address;
 static uint8_t pwm_fault;
@@ -66,7 +65,8 @@ static bool grip_is_open(void) {
 
 // ---- PWM output ----
 
-static void compute_pulses(void) {
+// The pulses of the current pose (µs), always inside each servo's calibrated range.
+static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
   float axes[MOTION_AXES];
   motion_position(axes);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
@@ -92,7 +92,7 @@ static void enter_fault(void) {
 }
 
 // Writes the channels whose counts changed; a failed write puts the arm in fault.
-static void write_pulses(void) {
+static void write_pulses(const uint16_t pulses[SETTINGS_SERVOS]) {
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
     uint16_t counts = pca_counts_from_us(pulses[servo], PCA_PRESCALE_50HZ);
     if (counts == written[servo]) continue;
@@ -281,6 +281,8 @@ COMMAND proto_status command_status(const proto_request *request) {
                 : motion_busy() ? FLASH_STR("moving")
                                 : FLASH_STR("idle"));
   report_angles(axes);
+  uint16_t pulses[SETTINGS_SERVOS];
+  compute_pulses(pulses);
   report_key(FLASH_STR("pulses"));
   report_integer_array(pulses, SETTINGS_SERVOS);
   report_key(FLASH_STR("grip"));
@@ -369,7 +371,9 @@ static proto_status dispatch(const proto_request *request, const char *line) {
   return PROTO_UNKNOWN_COMMAND;
 }
 
-static void handle_line(char *line, uint8_t length) {
+// Out of line, like run_pick_frame(): the sketch's loop() would otherwise hold the
+// request and the tick's geometry in one frame, both under every IK solve.
+__attribute__((noinline)) static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
   proto_request request;
   error_why = NULL;
@@ -414,16 +418,10 @@ static void retry_pwm(void) {
   if (start_pwm()) pwm_fault = 0;
 }
 
-void controller_tick(void) {
-  CYCLE_MARK_BEGIN(CYCLE_MARK_MOTION);
-  if (pick_active()) {
-    kin_geometry geometry;
-    build_geometry(&geometry);
-    pick_step step = pick_tick(&geometry);
-    if (step != PICK_NONE) report_pick_step(step);
-  }
-  bool arrived = motion_tick();
-  compute_pulses();
+// Out of line: its buffer is not on the stack while the pick's IK runs.
+__attribute__((noinline)) static void output_frame(void) {
+  uint16_t pulses[SETTINGS_SERVOS];
+  compute_pulses(pulses);
   if (write_next_frame) {
     write_next_frame = 0;
     rewrite_all_channels();
@@ -431,8 +429,22 @@ void controller_tick(void) {
   if (pwm_fault) {
     retry_pwm();
   } else {
-    write_pulses();
+    write_pulses(pulses);
   }
+}
+
+__attribute__((noinline)) static void run_pick_frame(void) {
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  pick_step step = pick_tick(&geometry);
+  if (step != PICK_NONE) report_pick_step(step);
+}
+
+void controller_tick(void) {
+  CYCLE_MARK_BEGIN(CYCLE_MARK_MOTION);
+  if (pick_active()) run_pick_frame();
+  bool arrived = motion_tick();
+  output_frame();
   if (arrived && move_pending && !pick_active()) {
     move_pending = 0;
     float axes[MOTION_AXES];
@@ -448,7 +460,8 @@ void controller_tick(void) {
   CYCLE_MARK_END(CYCLE_MARK_MOTION);
 }
 
-void controller_init(const controller_io *new_io) {
+// Out of line for the same reason as settings_load(): main() calls it once.
+__attribute__((noinline)) void controller_init(const controller_io *new_io) {
   io = *new_io;
   report_init(io.output);
   proto_framer_init(&framer);
@@ -480,13 +493,14 @@ void controller_init(const controller_io *new_io) {
   float axes[MOTION_AXES];
   home_axes(axes, settings_get(SETTING_GRIP_OPEN));
   motion_init(axes);
-  compute_pulses();
   if (!start_pwm()) {
     enter_fault();
     return;
   }
-  write_pulses();
+  uint16_t pulses[SETTINGS_SERVOS];
+  compute_pulses(pulses);
+  write_pulses(pulses);
 }
 
 bool controller_pwm_fault(void) { return pwm_fault != 0; }
-void controller_pulses(uint16_t out[SETTINGS_SERVOS]) { memcpy(out, pulses, sizeof(pulses)); }
+void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]) { compute_pulses(pulses); }

@@ -30,6 +30,6 @@ void controller_tick(void);
 
 // Introspection for tests and the fuzzer.
 bool controller_pwm_fault(void);
-void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]);  // as last computed
+void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]);  // of the current pose
 
 #endif

@@ -93,9 +93,9 @@ kin_status pick_start(const kin_geometry *geometry, float x, float y, float gras
   object_x = x;
   object_y = y;
   object_z = grasp_z;
-  kin_pose warm;
-  current_pose(&warm);
-  const kin_pose *last = &warm;
+  // The arm's pose warm-starts the first solve from the hover slot, solved only later.
+  current_pose(&poses[POSE_HOVER]);
+  const kin_pose *last = &poses[POSE_HOVER];
   for (uint8_t i = 0; i < POSE_COUNT; i++) {
     uint8_t which;
     flash_copy(&which, &solve_order[i], 1);

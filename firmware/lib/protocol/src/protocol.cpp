@@ -439,9 +439,12 @@ __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
   if ((seen & spec.required) != spec.required) return PROTO_MISSING_VALUE;
   if (request->command == PROTO_CMD_SET && request->setting_count == 0) return PROTO_MISSING_VALUE;
   // Slices are relative to the line the caller holds.
-  request->key.start = (uint8_t)(request->key.start + begin);
-  for (uint8_t s = 0; s < request->setting_count; s++) {
-    request->settings[s].name.start = (uint8_t)(request->settings[s].name.start + begin);
+  if (request->command == PROTO_CMD_SET) {
+    for (uint8_t s = 0; s < request->setting_count; s++) {
+      request->settings[s].name.start = (uint8_t)(request->settings[s].name.start + begin);
+    }
+  } else {
+    request->key.start = (uint8_t)(request->key.start + begin);
   }
   return PROTO_OK;
 }

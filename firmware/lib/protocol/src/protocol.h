@@ -84,11 +84,19 @@ typedef struct {
   uint8_t has;  // PROTO_HAS_*
   uint8_t has_id;
   int32_t id;
-  float x, y, z, pitch, speed;
-  uint8_t open;      // grip
-  proto_slice key;   // get
-  uint8_t setting_count;
-  proto_setting settings[PROTO_MAX_SETTINGS];  // set: names not yet checked against the table
+  // A set line carries only settings, any other line none: the two share the space
+  // (the request sits on the stack under the IK solve).
+  union {
+    struct {
+      float x, y, z, pitch, speed;
+      uint8_t open;     // grip
+      proto_slice key;  // get
+    };
+    struct {
+      uint8_t setting_count;
+      proto_setting settings[PROTO_MAX_SETTINGS];  // names not yet checked against the table
+    };
+  };
 } proto_request;
 
 // Parses one line (without its '\n'). The line may be rewritten in place (angle-bracket

@@ -174,7 +174,9 @@ static void header_bytes(uint8_t header[HEADER_SIZE]) {
   header[3] = SETTINGS_COUNT;
 }
 
-settings_origin settings_load(const settings_storage *storage) {
+// Out of line: inlined into the sketch's setup(), and with it into main(), its buffer
+// would stay on the stack for good.
+__attribute__((noinline)) settings_origin settings_load(const settings_storage *storage) {
   settings_load_defaults();
   uint8_t header[HEADER_SIZE];
   for (uint8_t i = 0; i < HEADER_SIZE; i++) header[i] = storage->read(SETTINGS_ADDRESS + i);
