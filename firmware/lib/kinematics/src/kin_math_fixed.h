@@ -1,7 +1,7 @@
 // Fixed-point number policy for kin_planar: binary angles (kin_trig.h) and lengths in
 // Q5 millimetres (1/32 mm) in int32_t. Every product fits 32 bits for arms up to 512 mm
-// in total; DLS works on the Jacobian normalised by a power of two above the arm length.
-// Divisions: two per DLS step, a handful per closed-form seed.
+// in total. Closed form only (no DLS): the table trigonometry keeps a pose within the
+// tolerance without polishing. Divisions: the three atan2 of each 2-link solution.
 // Internal header: included by the solver sources only.
 #ifndef HUEPICK_KIN_MATH_FIXED_H
 #define HUEPICK_KIN_MATH_FIXED_H
@@ -13,26 +13,23 @@
 #define KIN_FIXED_TOLERANCE_MM 0.1f
 #endif
 #define KIN_FIXED_LENGTH_BITS 5
-#define KIN_FIXED_MAX_ARM_MM 512.0f
-#define KIN_FIXED_DAMPING_Q13 2          // lambda^2 of the normalised Jacobian: 2.4e-4 (8 mm at 512 mm)
-#define KIN_FIXED_MAX_STEP_Q24 5872026L  // 0.35 rad
+#define KIN_FIXED_MAX_ARM_MM 512
+#define KIN_FIXED_TOLERANCE_Q5 ((int32_t)(KIN_FIXED_TOLERANCE_MM * (1L << KIN_FIXED_LENGTH_BITS) + 0.5f))
 
 struct kin_math_fixed {
   typedef int32_t Angle;
+  typedef kin_closed_form Settling;  // within the tolerance as it is: no DLS
   typedef int32_t Length;
 
   struct Model {
     int32_t link[3];
     int32_t lower[3], upper[3];
-    uint8_t normal_shift;   // Q5 mm -> Q14 of length / 2^k, with 2^k mm >= the arm
-    int32_t error_limit;    // Q5, keeps the normalised error within 2^10
-    int32_t tolerance_squared;  // Q10
     int32_t wrist_far_squared, wrist_near_squared;  // Q10: shoulder-wrist distance range the elbow limits allow
   };
 
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
-  static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (clamped, then refined)
+  static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (then clamped)
 
   static int32_t round_to_integer(float value) { return (int32_t)(value < 0 ? value - 0.5f : value + 0.5f); }
   static int32_t angle_from_degrees(float degrees) { return round_to_integer(degrees * KIN_TRIG_UNITS_PER_DEGREE); }
@@ -40,24 +37,18 @@ struct kin_math_fixed {
   static float angle_to_degrees(int32_t angle) { return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE); }
   static int32_t length_from_mm(float mm) { return round_to_integer(mm * (float)(1L << KIN_FIXED_LENGTH_BITS)); }
 
-  static bool init(Model *m, const kin_geometry *g)
+  KIN_NOINLINE static bool init(Model *m, const kin_geometry *g)
   {
-    float total = g->L1 + g->L2 + g->L3;
-    if (!(total <= KIN_FIXED_MAX_ARM_MM) || g->L1 < 1.0f || g->L2 < 1.0f || g->L3 < 1.0f) return false;
     m->link[0] = length_from_mm(g->L1);
     m->link[1] = length_from_mm(g->L2);
     m->link[2] = length_from_mm(g->L3);
+    const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
+    if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
+    if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
     for (uint8_t j = 0; j < 3; ++j) {
       m->lower[j] = angle_from_degrees(g->joint_min[j]);
       m->upper[j] = angle_from_degrees(g->joint_max[j]);
     }
-    const int32_t total_q = m->link[0] + m->link[1] + m->link[2];
-    uint8_t k = 0;
-    while ((1L << (k + KIN_FIXED_LENGTH_BITS)) < total_q) ++k;
-    m->normal_shift = (uint8_t)(9 - k);
-    m->error_limit = 1L << (k + 1);  // 2^k / 16 mm
-    const int32_t tolerance = (int32_t)(KIN_FIXED_TOLERANCE_MM * (1L << KIN_FIXED_LENGTH_BITS) + 0.5f);
-    m->tolerance_squared = tolerance * tolerance;
     elbow_reach(m, m->lower[1], m->upper[1]);
     return true;
   }
@@ -75,12 +66,11 @@ struct kin_math_fixed {
   static int32_t square_sum(int32_t reach, int32_t height) { return reach * reach + height * height; }
 
   // Rounded: the root of 4 x the Q10 square is Q6.
-  static int32_t distance(int32_t reach, int32_t height)
+  KIN_NOINLINE static int32_t distance(int32_t reach, int32_t height)
   {
     return (int32_t)((kin_trig_isqrt(((uint32_t)(reach * reach) + (uint32_t)(height * height)) * 4) + 1) / 2);
   }
 
-  static bool refines() { return false; }  // the closed form is within the tolerance: no DLS linked
 
 
   static int32_t scale_q15(int32_t length, int32_t unit_q15)
@@ -88,7 +78,7 @@ struct kin_math_fixed {
     return (length * unit_q15 + (1L << 14)) >> 15;
   }
 
-  static void chain(const Model *m, const int32_t joint[3], uint8_t links, int32_t position[2],
+  KIN_NOINLINE static void chain(const Model *m, const int32_t joint[3], uint8_t links, int32_t position[2],
                     int32_t jacobian[2][3])
   {
     int32_t along_sin[3], along_cos[3];
@@ -111,66 +101,17 @@ struct kin_math_fixed {
 
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
 
-  // J^T (J J^T + lambda^2 I)^-1 e with J and e divided by 2^k mm: the 2x2 system then
-  // has entries below 3 in Q13, its determinant fits 32 bits, and y = A^-1 e is kept in Q10.
-  static void dls_step(const Model *m, int32_t jacobian[2][3], uint8_t columns, const int32_t error[2],
-                       int32_t step[3])
-  {
-    int32_t e[2] = {error[0], error[1]};
-    while (magnitude(e[0]) > m->error_limit || magnitude(e[1]) > m->error_limit) {
-      e[0] /= 2;
-      e[1] /= 2;
-    }
-    const uint8_t shift = m->normal_shift;
-    e[0] <<= shift;
-    e[1] <<= shift;
-    // a = J J^T of the normalised Jacobian (entries in Q14), in Q13, damped.
-    int32_t a[3] = {0, 0, 0};
-    for (uint8_t j = 0; j < columns; ++j) {
-      int32_t top = jacobian[0][j] << shift, bottom = jacobian[1][j] << shift;
-      jacobian[0][j] = top;
-      jacobian[1][j] = bottom;
-      a[0] += top * top;
-      a[1] += top * bottom;
-      a[2] += bottom * bottom;
-    }
-    for (uint8_t k = 0; k < 3; ++k) a[k] >>= 15;
-    a[0] += KIN_FIXED_DAMPING_Q13;
-    a[2] += KIN_FIXED_DAMPING_Q13;
-    int32_t det = (a[0] * a[2] - a[1] * a[1]) >> 9;
-    if (det < 1) det = 1;
-    int32_t y[2] = {(a[2] * e[0] - a[1] * e[1]) / det, (a[0] * e[1] - a[1] * e[0]) / det};
-    // Only a nearly singular, lightly damped system gets here; halving y keeps the
-    // direction and lets J^T y fit 32 bits (the joint step is clamped below anyway).
-    while (magnitude(y[0]) > 32768L || magnitude(y[1]) > 32768L) {
-      y[0] /= 2;
-      y[1] /= 2;
-    }
-    int32_t largest = 0;
-    for (uint8_t j = 0; j < 3; ++j) {
-      step[j] = j < columns ? jacobian[0][j] * y[0] + jacobian[1][j] * y[1] : 0;  // rad, Q24
-      if (magnitude(step[j]) > largest) largest = magnitude(step[j]);
-    }
-    uint8_t halvings = 0;
-    while (largest > KIN_FIXED_MAX_STEP_Q24) {
-      largest /= 2;
-      ++halvings;
-    }
-    // rad Q24 -> binary angle: x 2^20 / (2 pi) / 2^24, as x/64 * 2608 / 4096.
-    for (uint8_t j = 0; j < 3; ++j) step[j] = (((step[j] >> halvings) / 64) * 2608L) / 4096;
-  }
-
-  static bool within_tolerance(const Model *m, const int32_t error[2], uint8_t tolerances)
+  KIN_NOINLINE static bool within_tolerance(const Model *, const int32_t error[2], uint8_t tolerances)
   {
     if (magnitude(error[0]) > 4096 || magnitude(error[1]) > 4096) return false;
     int32_t squared = error[0] * error[0] + error[1] * error[1];
-    return squared <= m->tolerance_squared * tolerances * tolerances;
+    return squared <= KIN_FIXED_TOLERANCE_Q5 * KIN_FIXED_TOLERANCE_Q5 * tolerances * tolerances;
   }
 
   static int32_t aim(int32_t reach, int32_t height) { return kin_trig_atan2(reach, height); }
 
   // The point `length` out along `angle` (from vertical): (reach, height).
-  static void polar(int32_t length, int32_t angle, int32_t *reach, int32_t *height)
+  KIN_NOINLINE static void polar(int32_t length, int32_t angle, int32_t *reach, int32_t *height)
   {
     *reach = scale_q15(length, kin_trig_sin_q15(angle));
     *height = scale_q15(length, kin_trig_cos_q15(angle));
@@ -182,7 +123,7 @@ struct kin_math_fixed {
   }
 
   // Squared shoulder-wrist distance (Q10) with the elbow at `elbow`.
-  static int32_t elbow_distance_squared(const Model *m, int32_t elbow)
+  KIN_NOINLINE static int32_t elbow_distance_squared(const Model *m, int32_t elbow)
   {
     const int32_t l1 = m->link[0], l2 = m->link[1];
     return l1 * l1 + l2 * l2 + 2 * l1 * ((l2 * kin_trig_cos_q15(elbow) + (1L << 14)) >> 15);
@@ -192,7 +133,7 @@ struct kin_math_fixed {
   // 2 atan2(sqrt A, sqrt B). Exact integers, no division, and well conditioned at full
   // stretch and full fold, where acos of the cosine rule loses half its digits.
   // Positive elbow: shoulder = aim - offset; the other branch mirrors both signs.
-  static bool two_link_lengths(int32_t l1, int32_t l2, int32_t reach, int32_t height, int32_t *aim,
+  KIN_NOINLINE static bool two_link_lengths(int32_t l1, int32_t l2, int32_t reach, int32_t height, int32_t *aim,
                                int32_t *offset, int32_t *elbow)
   {
     if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;

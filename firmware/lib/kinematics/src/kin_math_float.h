@@ -21,6 +21,7 @@
 
 struct kin_math_float {
   typedef float Angle;
+  typedef kin_refining Settling;  // the table sine in the chain can leave a closed-form pose just outside the tolerance
   typedef float Length;
 
   struct Model {
@@ -62,7 +63,6 @@ struct kin_math_float {
 
   static float square_sum(float reach, float height) { return reach * reach + height * height; }
   static float distance(float reach, float height) { return sqrtf(reach * reach + height * height); }
-  static bool refines() { return true; }  // the table sine in the chain can leave a closed-form pose just outside the tolerance
 
 
   // Tip of the first `links` links (reach, height) and its Jacobian per radian (eq. 41-46).

@@ -17,9 +17,17 @@
 
 #include <stdint.h>
 
+#include "kin_trig.h"
+
 #ifndef KIN_REFINE_ITERATIONS
 #define KIN_REFINE_ITERATIONS 6    // DLS iterations after a closed-form seed
 #endif
+
+// How a policy settles a clamped closed-form pose: polished by damped least squares on
+// the wrist (kin_refining), or confirmed as it is by the chain's forward kinematics
+// (kin_closed_form, which links no DLS at all).
+struct kin_refining {};
+struct kin_closed_form {};
 
 template <class M>
 struct kin_planar {
@@ -40,7 +48,7 @@ struct kin_planar {
     uint8_t came_close;        // some DLS run ended within a few tolerances
   };
 
-  static Angle wrap(Angle a)
+  KIN_NOINLINE static Angle wrap(Angle a)
   {
     while (a > M::half_turn()) a -= M::turn();
     while (a <= -M::half_turn()) a += M::turn();
@@ -101,7 +109,7 @@ struct kin_planar {
 
   // DLS on shoulder and elbow with the wrist following the fixed sum: the wrist point is
   // the target, so the pitch stays exact while the position converges.
-  static outcome refine_at_sum(problem *p, Angle sum, Angle joint[3], uint8_t max_iterations)
+  KIN_NOINLINE static outcome refine_at_sum(problem *p, Angle sum, Angle joint[3], uint8_t max_iterations)
   {
     const Model *m = p->model;
     Length offset_reach, offset_height;
@@ -118,7 +126,7 @@ struct kin_planar {
         p->tip[1] = position[1] + offset_height;
         return complete_wrist(m, sum, joint) ? SOLVED : FAILED;
       }
-      if (n == max_iterations || !M::refines()) {
+      if (n == max_iterations) {
         if (M::within_tolerance(m, error, 8)) p->came_close = 1;
         return FAILED;
       }
@@ -145,7 +153,7 @@ struct kin_planar {
 
   // The joints of one branch, clamped onto their ranges; returns how far they overshot
   // the limits in total (0: feasible).
-  static Angle branch_joints(const problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
+  KIN_NOINLINE static Angle branch_joints(const problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
                              Angle joint[3])
   {
     const Model *m = p->model;
@@ -168,7 +176,7 @@ struct kin_planar {
   }
 
   // Both branches at a sum, the preferred elbow first.
-  static bool solve_at_sum(problem *p, Angle sum, Angle joint[3])
+  KIN_NOINLINE static bool solve_at_sum(problem *p, Angle sum, Angle joint[3])
   {
     two_link_solution solution;
     if (!solve_two_link(p, sum, &solution)) return false;
@@ -176,7 +184,7 @@ struct kin_planar {
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
       Angle excess = branch_joints(p, sum, &solution, elbow, joint);
       if (excess != 0) continue;
-      if (refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED) return true;
+      if (settle(p, sum, joint, typename M::Settling())) return true;
     }
     return false;
   }
@@ -226,7 +234,7 @@ struct kin_planar {
 
   // The pose with joint `pinned` at `value` and the tip on the target, on branch
   // `branch` (the sign of the remaining 2-link problem's bend); false when out of reach.
-  static bool pinned_pose(const problem *p, uint8_t pinned, Angle value, bool branch, Angle pose[3])
+  KIN_NOINLINE static bool pinned_pose(const problem *p, uint8_t pinned, Angle value, bool branch, Angle pose[3])
   {
     const Model *m = p->model;
     Length reach = p->reach, height = p->height, first, second;
@@ -265,9 +273,26 @@ struct kin_planar {
     return difference < 0 ? -difference : difference;
   }
 
-  // A closed-form pose within the limits (up to rounding, clamped) whose tip the chain
-  // confirms on the target. Policies that refine check (and polish) it as the goal sum's
-  // poses are, from the wrist, so that the residual means the same on every path.
+  // The tip of clamped closed-form joints, confirmed on the target by the chain.
+  static bool settle(problem *p, Angle, Angle joint[3], kin_closed_form)
+  {
+    Length position[2], jacobian[2][3];
+    M::chain(p->model, joint, 3, position, jacobian);
+    const Length error[2] = {p->reach - position[0], p->height - position[1]};
+    if (!M::within_tolerance(p->model, error, 1)) return false;
+    p->tip[0] = position[0];
+    p->tip[1] = position[1];
+    return true;
+  }
+
+  // Checked (and polished) from the wrist, as the goal sum's poses are, so that the
+  // residual means the same on every path.
+  static bool settle(problem *p, Angle sum, Angle joint[3], kin_refining)
+  {
+    return refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED;
+  }
+
+  // A closed-form pose within the limits (up to rounding, then clamped) that settles.
   static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3])
   {
     const Model *m = p->model;
@@ -275,15 +300,7 @@ struct kin_planar {
       if (!within_limits(m, j, pose[j])) return false;
       joint[j] = clamp(m, j, pose[j]);
     }
-    if (M::refines())
-      return refine_at_sum(p, wrap(joint[0] + joint[1] + joint[2]), joint, KIN_REFINE_ITERATIONS) == SOLVED;
-    Length position[2], jacobian[2][3];
-    M::chain(m, joint, 3, position, jacobian);
-    const Length error[2] = {p->reach - position[0], p->height - position[1]};
-    if (!M::within_tolerance(m, error, 1)) return false;
-    p->tip[0] = position[0];
-    p->tip[1] = position[1];
-    return true;
+    return settle(p, wrap(joint[0] + joint[1] + joint[2]), joint, typename M::Settling());
   }
 
   struct edge {
@@ -297,7 +314,7 @@ struct kin_planar {
     uint8_t count;
   };
 
-  static void add_edges(const problem *p, uint8_t pin, edges *e)
+  KIN_NOINLINE static void add_edges(const problem *p, uint8_t pin, edges *e)
   {
     for (uint8_t branch = 0; branch < 2; ++branch) {
       Angle pose[3];
@@ -310,7 +327,7 @@ struct kin_planar {
   }
 
   // Edges nearest the goal first, while no farther than `within` beyond the nearest.
-  static bool solve_at_nearest_edge(problem *p, edges *e, Angle within, Angle joint[3])
+  KIN_NOINLINE static bool solve_at_nearest_edge(problem *p, edges *e, Angle within, Angle joint[3])
   {
     Angle limit = 0;
     for (uint8_t tried = 0; e->count > 0; ++tried) {
@@ -334,7 +351,7 @@ struct kin_planar {
   // Without a required pitch. A goal sum the elbow cannot span (the wrist too far or too
   // near) moves to the nearest sum it can: the elbow straightest or most bent. If that
   // pose breaks a limit, every edge is a candidate, nearest first.
-  static bool solve_free(problem *p, Angle joint[3])
+  KIN_NOINLINE static bool solve_free(problem *p, Angle joint[3])
   {
     const Model *m = p->model;
     Length offset_reach, offset_height;

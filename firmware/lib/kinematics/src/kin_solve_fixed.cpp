@@ -43,7 +43,7 @@ struct kin_fixed_orientation {
 };
 
 // Why the planar problem has no solution, from the chain's own forward kinematics.
-static kin_status kin_fixed_classify(const kin_fixed_planar::problem *p)
+KIN_NOINLINE static kin_status kin_fixed_classify(const kin_fixed_planar::problem *p)
 {
   const kin_fixed::Model *m = p->model;
   int32_t position[2], jacobian[2][3];
@@ -74,7 +74,7 @@ static kin_status kin_fixed_classify(const kin_fixed_planar::problem *p)
 
 // Fills the result from the solved joints and the tip the chain computed; the world
 // position follows the target's direction from the axis scaled by achieved / wanted reach.
-static kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_planar::problem *p,
+KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_planar::problem *p,
                                    float base, const int32_t joint[3], float toward_x, float toward_y,
                                    kin_result *result)
 {

@@ -8,6 +8,9 @@
 
 #include <stdint.h>
 
+// For helpers called from several places: LTO would otherwise copy them into each.
+#define KIN_NOINLINE __attribute__((noinline))
+
 #define KIN_TRIG_TURN (1UL << 20)
 #define KIN_TRIG_HALF (1UL << 19)
 #define KIN_TRIG_QUARTER (1UL << 18)

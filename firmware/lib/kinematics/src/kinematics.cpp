@@ -218,7 +218,7 @@ static bool kin_pose_sane(const kin_pose *pose)
   return true;
 }
 
-kin_status kin_check_input(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm)
+KIN_NOINLINE kin_status kin_check_input(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm)
 {
   if (!geometry || !target || !kin_geometry_sane(geometry)) return KIN_BAD_INPUT;
   if (!kin_sane(target->x) || !kin_sane(target->y) || !kin_sane(target->z)) return KIN_BAD_INPUT;
@@ -228,7 +228,7 @@ kin_status kin_check_input(const kin_geometry *geometry, const kin_target *targe
   return KIN_OK;
 }
 
-float kin_axis_base(const kin_geometry *geometry, const kin_pose *warm)
+KIN_NOINLINE float kin_axis_base(const kin_geometry *geometry, const kin_pose *warm)
 {
   return kin_clamp_base(geometry, warm ? warm->base : 0.0f);
 }
