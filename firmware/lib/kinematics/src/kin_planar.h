@@ -6,8 +6,8 @@
 //   2. without a requested pitch, when the goal sum fails: the feasible sums closest to
 //      it lie on an edge where a joint sits at a limit (or the elbow is straightest), and
 //      pinning that joint leaves a 2-link problem in closed form. The wrist too far or too
-//      near for the goal sum points at the elbow edge; else every edge is a candidate,
-//      nearest first.
+//      near for the goal sum points at the elbow's edge; a limit its pose breaks, at that
+//      limit's edge; else every edge is a candidate, nearest first.
 // Joint limits are applied after every iteration, angles wrapped to one turn.
 //
 // The number policy M supplies the types and the arithmetic kernels (kin_math_float.h,
@@ -232,11 +232,13 @@ struct kin_planar {
     return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1];
   }
 
-  // The pose with joint `pinned` at `value` and the tip on the target, on branch
-  // `branch` (the sign of the remaining 2-link problem's bend); false when out of reach.
-  KIN_NOINLINE static bool pinned_pose(const problem *p, uint8_t pinned, Angle value, bool branch, Angle pose[3])
+  // The two poses (the branches of the 2-link problem left) with the pin's joint at its
+  // value and the tip on the target; false when the other two joints cannot reach.
+  KIN_NOINLINE static bool pinned_poses(const problem *p, uint8_t pin, Angle pose[2][3])
   {
     const Model *m = p->model;
+    const uint8_t pinned = pin == PIN_STRAIGHT_ELBOW ? 1 : pin >> 1;
+    const Angle value = pin_value(m, pin);
     Length reach = p->reach, height = p->height, first, second;
     Angle turn = 0;
     if (pinned == 0) {
@@ -258,14 +260,19 @@ struct kin_planar {
     }
     Angle aim, offset, bend;
     if (!M::two_link_lengths(first, second, reach, height, &aim, &offset, &bend)) return false;
-    const Angle start = branch ? aim - offset : aim + offset;  // the 2-link's first link, from vertical
-    const Angle knee = branch ? bend : -bend;
-    pose[0] = pinned == 0 ? value : (pinned == 1 ? start - turn : start);
-    pose[1] = pinned == 0 ? start - value : (pinned == 1 ? value : knee - turn);
-    pose[2] = pinned == 0 ? knee : (pinned == 1 ? knee + turn - value : value);
-    for (uint8_t j = 0; j < 3; ++j) pose[j] = wrap(pose[j]);
+    for (uint8_t branch = 0; branch < 2; ++branch) {
+      const Angle start = branch ? aim - offset : aim + offset;  // the 2-link's first link, from vertical
+      const Angle knee = branch ? bend : -bend;
+      Angle *joint = pose[branch];
+      joint[0] = pinned == 0 ? value : (pinned == 1 ? start - turn : start);
+      joint[1] = pinned == 0 ? start - value : (pinned == 1 ? value : knee - turn);
+      joint[2] = pinned == 0 ? knee : (pinned == 1 ? knee + turn - value : value);
+      for (uint8_t j = 0; j < 3; ++j) joint[j] = wrap(joint[j]);
+    }
     return true;
   }
+
+  static Angle pose_sum(const Angle pose[3]) { return wrap(pose[0] + pose[1] + pose[2]); }
 
   static Angle apart(Angle a, Angle b)
   {
@@ -292,15 +299,34 @@ struct kin_planar {
     return refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED;
   }
 
-  // A closed-form pose within the limits (up to rounding, then clamped) that settles.
-  static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3])
+  enum { NO_PIN = 255 };
+
+  // A closed-form pose within the limits (up to rounding, then clamped) that settles;
+  // `broken` gets the pin of the first limit it breaks.
+  static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3], uint8_t *broken)
   {
     const Model *m = p->model;
     for (uint8_t j = 0; j < 3; ++j) {
-      if (!within_limits(m, j, pose[j])) return false;
+      if (!within_limits(m, j, pose[j])) {
+        *broken = (uint8_t)(2 * j + (pose[j] > m->upper[j] ? 1 : 0));
+        return false;
+      }
       joint[j] = clamp(m, j, pose[j]);
     }
-    return settle(p, wrap(joint[0] + joint[1] + joint[2]), joint, typename M::Settling());
+    return settle(p, pose_sum(joint), joint, typename M::Settling());
+  }
+
+  // The pin's two poses, the one nearer the goal sum first. `broken`: as accept_pose, for
+  // the nearer one.
+  KIN_NOINLINE static bool solve_at_pin(problem *p, uint8_t pin, Angle joint[3], uint8_t *broken)
+  {
+    Angle pose[2][3];
+    *broken = NO_PIN;
+    if (!pinned_poses(p, pin, pose)) return false;
+    uint8_t branch = apart(pose_sum(pose[1]), p->goal_sum) < apart(pose_sum(pose[0]), p->goal_sum) ? 1 : 0;
+    if (accept_pose(p, pose[branch], joint, broken)) return true;
+    uint8_t ignored;
+    return accept_pose(p, pose[1 - branch], joint, &ignored);
   }
 
   struct edge {
@@ -309,67 +335,53 @@ struct kin_planar {
     uint8_t branch;
   };
 
-  struct edges {
+  // Every edge's sum, then the edges nearest the goal first.
+  KIN_NOINLINE static bool solve_at_nearest_edge(problem *p, Angle joint[3])
+  {
     edge list[2 * (PIN_STRAIGHT_ELBOW + 1)];
-    uint8_t count;
-  };
-
-  KIN_NOINLINE static void add_edges(const problem *p, uint8_t pin, edges *e)
-  {
-    for (uint8_t branch = 0; branch < 2; ++branch) {
-      Angle pose[3];
-      if (!pinned_pose(p, pin < PIN_STRAIGHT_ELBOW ? pin >> 1 : 1, pin_value(p->model, pin), branch, pose)) return;
-      edge *added = &e->list[e->count++];
-      added->sum = wrap(pose[0] + pose[1] + pose[2]);
-      added->pin = pin;
-      added->branch = branch;
+    uint8_t count = 0;
+    Angle pose[2][3];
+    for (uint8_t pin = 0; pin <= PIN_STRAIGHT_ELBOW; ++pin) {
+      if (!pinned_poses(p, pin, pose)) continue;
+      for (uint8_t branch = 0; branch < 2; ++branch) {
+        list[count].sum = pose_sum(pose[branch]);
+        list[count].pin = pin;
+        list[count].branch = branch;
+        ++count;
+      }
     }
-  }
-
-  // Edges nearest the goal first, while no farther than `within` beyond the nearest.
-  KIN_NOINLINE static bool solve_at_nearest_edge(problem *p, edges *e, Angle within, Angle joint[3])
-  {
-    Angle limit = 0;
-    for (uint8_t tried = 0; e->count > 0; ++tried) {
+    while (count > 0) {
       uint8_t nearest = 0;
-      for (uint8_t k = 1; k < e->count; ++k)
-        if (apart(e->list[k].sum, p->goal_sum) < apart(e->list[nearest].sum, p->goal_sum)) nearest = k;
-      const edge chosen = e->list[nearest];
-      e->list[nearest] = e->list[--e->count];
-      const Angle distance = apart(chosen.sum, p->goal_sum);
-      if (tried == 0) limit = distance + within;
-      if (distance > limit) return false;
-      Angle pose[3];
-      const uint8_t pin = chosen.pin;
-      if (pinned_pose(p, pin < PIN_STRAIGHT_ELBOW ? pin >> 1 : 1, pin_value(p->model, pin), chosen.branch, pose) &&
-          accept_pose(p, pose, joint))
-        return true;
+      for (uint8_t k = 1; k < count; ++k)
+        if (apart(list[k].sum, p->goal_sum) < apart(list[nearest].sum, p->goal_sum)) nearest = k;
+      const edge chosen = list[nearest];
+      list[nearest] = list[--count];
+      uint8_t broken;
+      if (pinned_poses(p, chosen.pin, pose) && accept_pose(p, pose[chosen.branch], joint, &broken)) return true;
     }
     return false;
   }
 
   // Without a required pitch. A goal sum the elbow cannot span (the wrist too far or too
-  // near) moves to the nearest sum it can: the elbow straightest or most bent. If that
-  // pose breaks a limit, every edge is a candidate, nearest first.
+  // near) moves to the nearest sums it can: the elbow straightest, or most bent. If that
+  // pose breaks a limit, to the edge of that limit; failing both, to the nearest edge.
   KIN_NOINLINE static bool solve_free(problem *p, Angle joint[3])
   {
     const Model *m = p->model;
     Length offset_reach, offset_height;
     M::wrist_offset(m, p->goal_sum, &offset_reach, &offset_height);
     const Length wrist_squared = M::square_sum(p->reach - offset_reach, p->height - offset_height);
-    edges e;
-    e.count = 0;
+    uint8_t broken = NO_PIN;
     if (wrist_squared > m->wrist_far_squared) {
-      add_edges(p, PIN_STRAIGHT_ELBOW, &e);
+      if (solve_at_pin(p, PIN_STRAIGHT_ELBOW, joint, &broken)) return true;
     } else if (wrist_squared < m->wrist_near_squared) {
       const Angle lower = m->lower[1], upper = m->upper[1];
-      if (-lower >= upper) add_edges(p, 2, &e);
-      if (upper >= -lower) add_edges(p, 3, &e);
+      if (-lower >= upper && solve_at_pin(p, 2, joint, &broken)) return true;
+      if (upper >= -lower && solve_at_pin(p, 3, joint, &broken)) return true;
     }
-    if (e.count > 0 && solve_at_nearest_edge(p, &e, M::limit_slack(), joint)) return true;
-    e.count = 0;
-    for (uint8_t pin = 0; pin <= PIN_STRAIGHT_ELBOW; ++pin) add_edges(p, pin, &e);
-    return solve_at_nearest_edge(p, &e, M::half_turn(), joint);
+    uint8_t ignored;
+    if (broken != NO_PIN && solve_at_pin(p, broken, joint, &ignored)) return true;
+    return solve_at_nearest_edge(p, joint);
   }
 
   static bool solve(problem *p, Angle joint[3])
