@@ -10,10 +10,6 @@
 #include "pick.h"
 #include "protocol.h"
 
-#if PROTO_MAX_SETTINGS > SETTINGS_MAX_CHANGES
-#error "a set line may carry more settings than settings_apply() takes"
-#endif
-
 static controller_io io;
 static proto_framer framer;
 static uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)

@@ -105,51 +105,39 @@ static bool value_in_range(setting_key key, float value) {
   return true;
 }
 
-// The value a key would have after the changes.
-static float value_after(setting_key key, const settings_change *changes, uint8_t count,
-                         const int16_t *values) {
-  float value = decode(key, values[key]);
-  for (uint8_t i = 0; i < count; i++) {
-    if (changes[i].key == key) value = changes[i].value;
-  }
-  return value;
-}
-
-static bool consistent(const settings_change *changes, uint8_t count, const int16_t *values) {
+// Raw values compare like the values: a servo's min and max share their unit, and so
+// do a joint's limits and its home angle.
+static bool consistent(const int16_t *values) {
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    float low = value_after(settings_servo_key(servo, SERVO_MIN), changes, count, values);
-    float high = value_after(settings_servo_key(servo, SERVO_MAX), changes, count, values);
-    if (!(low < high)) return false;
-    float channel = value_after(settings_servo_key(servo, SERVO_CH), changes, count, values);
+    if (values[settings_servo_key(servo, SERVO_MIN)] >= values[settings_servo_key(servo, SERVO_MAX)]) {
+      return false;
+    }
     for (uint8_t other = 0; other < servo; other++) {
-      if (value_after(settings_servo_key(other, SERVO_CH), changes, count, values) == channel) {
+      if (values[settings_servo_key(other, SERVO_CH)] == values[settings_servo_key(servo, SERVO_CH)]) {
         return false;
       }
     }
   }
   for (uint8_t joint = 0; joint < SETTINGS_JOINTS; joint++) {
-    float low = value_after(settings_joint_low_key(joint), changes, count, values);
-    float high = value_after(settings_joint_high_key(joint), changes, count, values);
-    float home = value_after(settings_home_key(joint), changes, count, values);
-    if (!(low < high) || home < low || home > high) return false;
+    int16_t low = values[settings_joint_low_key(joint)];
+    int16_t high = values[settings_joint_high_key(joint)];
+    int16_t home = values[settings_home_key(joint)];
+    if (low >= high || home < low || home > high) return false;
   }
   return true;
 }
 
 bool settings_apply(const settings_change *changes, uint8_t count) {
-  settings_change stored[SETTINGS_MAX_CHANGES] = {};
-  if (count > SETTINGS_MAX_CHANGES) return false;
+  // Checked as they will be kept: rounded to each key's unit, all together.
+  int16_t candidate[SETTINGS_COUNT];
+  memcpy(candidate, setting_values, sizeof(candidate));
   for (uint8_t i = 0; i < count; i++) {
     if ((unsigned)changes[i].key >= SETTINGS_COUNT) return false;
     if (!value_in_range(changes[i].key, changes[i].value)) return false;
-    // Checked as they will be kept: rounded to the key's unit.
-    stored[i].key = changes[i].key;
-    stored[i].value = decode(changes[i].key, encode(changes[i].key, changes[i].value));
+    candidate[changes[i].key] = encode(changes[i].key, changes[i].value);
   }
-  if (!consistent(stored, count, setting_values)) return false;
-  for (uint8_t i = 0; i < count; i++) {
-    setting_values[stored[i].key] = encode(stored[i].key, stored[i].value);
-  }
+  if (!consistent(candidate)) return false;
+  memcpy(setting_values, candidate, sizeof(setting_values));
   return true;
 }
 
@@ -165,82 +153,60 @@ uint16_t settings_crc16(const uint8_t *bytes, uint16_t length, uint16_t crc) {
 
 #define CRC_START 0xFFFFu
 #define HEADER_SIZE 4
-static const uint8_t block_magic[2] = {'H', 'P'};
+#define CRC_ADDRESS (SETTINGS_ADDRESS + HEADER_SIZE + sizeof(setting_values))
+static const uint8_t block_header[HEADER_SIZE] = {'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT};
 
-static void header_bytes(uint8_t header[HEADER_SIZE]) {
-  header[0] = block_magic[0];
-  header[1] = block_magic[1];
-  header[2] = SETTINGS_VERSION;
-  header[3] = SETTINGS_COUNT;
+// Both the AVR and the hosts the tests run on are little-endian: the values' bytes in
+// RAM are the block's bytes.
+static uint16_t crc_in_storage(const settings_storage *storage) {
+  uint16_t crc = CRC_START;
+  for (uint16_t address = SETTINGS_ADDRESS; address < CRC_ADDRESS; address++) {
+    uint8_t byte = storage->read(address);
+    crc = settings_crc16(&byte, 1, crc);
+  }
+  return crc;
+}
+
+static uint16_t stored_crc(const settings_storage *storage) {
+  return (uint16_t)((uint16_t)storage->read(CRC_ADDRESS) << 8 | storage->read(CRC_ADDRESS + 1));
 }
 
 // Out of line: inlined into the sketch's setup(), and with it into main(), its buffer
 // would stay on the stack for good.
 __attribute__((noinline)) settings_origin settings_load(const settings_storage *storage) {
   settings_load_defaults();
-  uint8_t header[HEADER_SIZE];
-  for (uint8_t i = 0; i < HEADER_SIZE; i++) header[i] = storage->read(SETTINGS_ADDRESS + i);
-  if (header[0] != block_magic[0] || header[1] != block_magic[1]) return SETTINGS_BLANK;
+  if (storage->read(SETTINGS_ADDRESS) != block_header[0] ||
+      storage->read(SETTINGS_ADDRESS + 1) != block_header[1]) {
+    return SETTINGS_BLANK;
+  }
   // An older block has another length: its CRC sits elsewhere, so check the version first.
-  if (header[2] != SETTINGS_VERSION || header[3] != SETTINGS_COUNT) return SETTINGS_OLD_VERSION;
+  if (storage->read(SETTINGS_ADDRESS + 2) != block_header[2] ||
+      storage->read(SETTINGS_ADDRESS + 3) != block_header[3]) {
+    return SETTINGS_OLD_VERSION;
+  }
+  if (crc_in_storage(storage) != stored_crc(storage)) return SETTINGS_BAD_CRC;
 
   int16_t loaded[SETTINGS_COUNT];
-  uint16_t crc = settings_crc16(header, HEADER_SIZE, CRC_START);
-  uint16_t address = SETTINGS_ADDRESS + HEADER_SIZE;
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    uint8_t bytes[2] = {storage->read(address), storage->read(address + 1)};
-    address += 2;
-    crc = settings_crc16(bytes, 2, crc);
-    loaded[k] = (int16_t)(bytes[0] | bytes[1] << 8);
-  }
-  uint16_t stored = (uint16_t)((uint16_t)storage->read(address) << 8 | storage->read(address + 1));
-  if (stored != crc) return SETTINGS_BAD_CRC;
-
+  uint8_t *bytes = (uint8_t *)loaded;
+  for (uint16_t i = 0; i < sizeof(loaded); i++) bytes[i] = storage->read(SETTINGS_ADDRESS + HEADER_SIZE + i);
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
     if (!value_in_range((setting_key)k, decode((setting_key)k, loaded[k]))) return SETTINGS_OLD_VERSION;
   }
-  if (!consistent(NULL, 0, loaded)) return SETTINGS_OLD_VERSION;
+  if (!consistent(loaded)) return SETTINGS_OLD_VERSION;
   memcpy(setting_values, loaded, sizeof(setting_values));
   return SETTINGS_FROM_STORAGE;
 }
 
-// The block's CRC as it is in RAM (write) or as the storage holds it (read back).
-static uint16_t block_crc(const settings_storage *storage) {
-  uint8_t header[HEADER_SIZE];
-  header_bytes(header);
-  uint16_t crc = settings_crc16(header, HEADER_SIZE, CRC_START);
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    uint8_t bytes[2];
-    if (storage) {
-      uint16_t address = SETTINGS_ADDRESS + HEADER_SIZE + 2 * k;
-      bytes[0] = storage->read(address);
-      bytes[1] = storage->read(address + 1);
-    } else {
-      bytes[0] = (uint8_t)setting_values[k];
-      bytes[1] = (uint8_t)((uint16_t)setting_values[k] >> 8);
-    }
-    crc = settings_crc16(bytes, 2, crc);
-  }
-  return crc;
-}
-
 bool settings_save(const settings_storage *storage) {
-  uint8_t header[HEADER_SIZE];
-  header_bytes(header);
-  uint16_t address = SETTINGS_ADDRESS;
-  for (uint8_t i = 0; i < HEADER_SIZE; i++) storage->write(address++, header[i]);
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    storage->write(address++, (uint8_t)setting_values[k]);
-    storage->write(address++, (uint8_t)((uint16_t)setting_values[k] >> 8));
+  const uint8_t *values = (const uint8_t *)setting_values;
+  uint16_t crc = settings_crc16(block_header, HEADER_SIZE, CRC_START);
+  crc = settings_crc16(values, sizeof(setting_values), crc);
+  for (uint8_t i = 0; i < HEADER_SIZE; i++) storage->write(SETTINGS_ADDRESS + i, block_header[i]);
+  for (uint16_t i = 0; i < sizeof(setting_values); i++) {
+    storage->write(SETTINGS_ADDRESS + HEADER_SIZE + i, values[i]);
   }
-  uint16_t crc = block_crc(NULL);
-  storage->write(address, (uint8_t)(crc >> 8));
-  storage->write(address + 1, (uint8_t)crc);
-
+  storage->write(CRC_ADDRESS, (uint8_t)(crc >> 8));
+  storage->write(CRC_ADDRESS + 1, (uint8_t)crc);
   // Read back: a worn or write-protected EEPROM must not be reported as saved.
-  for (uint8_t i = 0; i < HEADER_SIZE; i++) {
-    if (storage->read(SETTINGS_ADDRESS + i) != header[i]) return false;
-  }
-  uint16_t stored = (uint16_t)((uint16_t)storage->read(address) << 8 | storage->read(address + 1));
-  return block_crc(storage) == crc && stored == crc;
+  return crc_in_storage(storage) == crc && stored_crc(storage) == crc;
 }

@@ -120,8 +120,6 @@ typedef enum {
 } settings_origin;
 
 #define SETTINGS_BLOCK_SIZE (4 + 2 * SETTINGS_COUNT + 2)
-// Changes one settings_apply() takes (a `set` line carries at most PROTO_MAX_SETTINGS).
-#define SETTINGS_MAX_CHANGES 16
 
 void settings_load_defaults(void);
 // Loads the block, or the defaults when it is missing or invalid (the result says why).
