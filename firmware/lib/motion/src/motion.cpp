@@ -72,10 +72,10 @@ void motion_stop(void) {
   replan = 0;
 }
 
-// The basis polynomials of motion.h and their derivatives by u:
-// rest = 1 - s, carry = h (times T), s1 = s', h1 = h', s2 = s'', h2 = h''.
+// The basis polynomials of motion.h and their slopes by u, for one frame:
+// rest = 1 - s, carry = h (times T), s1 = s', h1 = h'.
 typedef struct {
-  float rest, carry, s1, h1, s2, h2;
+  float rest, carry, s1, h1;
 } basis;
 
 static void basis_at(float u, basis *b) {
@@ -84,8 +84,6 @@ static void basis_at(float u, basis *b) {
   b->carry = u + u2 * u * (-6.0f + u * (8.0f - 3.0f * u));
   b->s1 = 30.0f * u2 * w * w;
   b->h1 = 1.0f + u2 * (-18.0f + u * (32.0f - 15.0f * u));
-  b->s2 = 60.0f * u * w * (1.0f - 2.0f * u);
-  b->h2 = u * (-36.0f + u * (96.0f - 60.0f * u));
 }
 
 // The slopes s', h', s'', h'' at the check points u = k / 16, computed by the compiler:
