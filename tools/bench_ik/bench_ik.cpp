@@ -196,8 +196,9 @@ int count_false_success(const std::vector<Unreachable> &targets, Solver solver)
 }
 
 // Every pose of a grid over the three joint ranges (base turned to `base`), tip on or
-// above the table, solved cold with the pitch left free: one JSON line per solver.
-void grid_round_trips(const kin_geometry &g, int steps, float base)
+// above the table, solved cold, the pitch left free or given (the pose's): one JSON line
+// per solver and pitch mode.
+void grid_round_trips(const kin_geometry &g, int steps, float base, bool pitch_given)
 {
   struct Named {
     const char *name;
@@ -219,14 +220,15 @@ void grid_round_trips(const kin_geometry &g, int steps, float base)
           kin_target target;
           kin_world_fk(&g, &truth, &target.x, &target.y, &target.z);
           if (target.z < 0) continue;
-          target.has_pitch = 0;
-          target.pitch = 0;
+          target.has_pitch = pitch_given;
+          target.pitch = truth.joint[0] + truth.joint[1] + truth.joint[2] - 90.0f;
           ++targets;
           kin_result result;
           kin_status status = n.solver(&g, &target, nullptr, &result);
           double error = status == KIN_OK ? tip_error(g, target, result.pose) : -1;
           iterations.push_back(result.iterations);
-          if (status == KIN_OK && error <= n.error_goal && within_limits(g, result.pose)) {
+          const bool pitch_met = !pitch_given || fabs(remainder(result.pitch - target.pitch, 360.0)) <= 0.2;
+          if (status == KIN_OK && error <= n.error_goal && within_limits(g, result.pose) && pitch_met) {
             ++solved;
             if (error > worst) worst = error;
           } else if (getenv("BENCH_IK_FAILURES")) {
@@ -235,9 +237,9 @@ void grid_round_trips(const kin_geometry &g, int steps, float base)
                     kin_status_name(status), error);
           }
         }
-    printf("{\"solver\":\"%s\",\"grid_steps\":%d,\"targets\":%ld,\"success_rate\":%.6f,\"failed\":%ld,"
+    printf("{\"solver\":\"%s\",\"pitch\":\"%s\",\"grid_steps\":%d,\"targets\":%ld,\"success_rate\":%.6f,\"failed\":%ld,"
            "\"iterations_p99\":%d,\"iterations_max\":%d,\"error_mm_max\":%.4f}\n",
-           n.name, steps, targets, (double)solved / targets, targets - solved, percentile(iterations, 0.99),
+           n.name, pitch_given ? "given" : "free", steps, targets, (double)solved / targets, targets - solved, percentile(iterations, 0.99),
            percentile(iterations, 1.0), worst);
   }
 }
@@ -249,7 +251,7 @@ int main(int argc, char **argv)
   if (argc > 1 && strcmp(argv[1], "grid") == 0) {
     kin_geometry g;
     kin_default_geometry(&g);
-    grid_round_trips(g, argc > 2 ? atoi(argv[2]) : 87, 30.0f);
+    for (int given = 0; given < 2; ++given) grid_round_trips(g, argc > 2 ? atoi(argv[2]) : 91, 30.0f, given);
     return 0;
   }
   int count = argc > 1 ? atoi(argv[1]) : 10000;

@@ -30,6 +30,8 @@ struct kin_math_fixed {
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
   static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (then clamped)
+  static int32_t near_limit() { return 1456; }  // 0.5 deg: beyond a limit by rounding, not by geometry
+  static int32_t pitch_slack() { return 291; }  // 0.1 deg: a requested pitch met within the closed form's rounding
 
   static int32_t round_to_integer(float value) { return (int32_t)(value < 0 ? value - 0.5f : value + 0.5f); }
   static int32_t angle_from_degrees(float degrees) { return round_to_integer(degrees * KIN_TRIG_UNITS_PER_DEGREE); }

@@ -35,6 +35,8 @@ struct kin_math_float {
   static float turn() { return 6.2831853f; }
   static float half_turn() { return 3.14159265f; }
   static float limit_slack() { return 5e-4f; }  // closed-form rounding at a limit (clamped, then refined)
+  static float near_limit() { return 0.00873f; }  // 0.5 deg: beyond a limit by rounding, not by geometry
+  static float pitch_slack() { return 5e-4f; }  // a requested pitch met within the closed form's rounding
 
   static float angle_from_degrees(float degrees) { return degrees * KIN_DEG_TO_RAD; }
   static float angle_to_degrees(float radians) { return radians * (1.0f / KIN_DEG_TO_RAD); }

@@ -35,7 +35,8 @@ struct kin_planar {
   typedef typename M::Length Length;
   typedef typename M::Model Model;
 
-  enum outcome { SOLVED, FAILED, ALMOST };  // ALMOST: stopped close to the target
+  enum outcome { SOLVED, FAILED, ALMOST };
+  enum { NO_PIN = 255 };  // ALMOST: stopped close to the target
 
   struct problem {
     const Model *model;
@@ -46,6 +47,7 @@ struct kin_planar {
     Length tip[2];             // reach and height of the solution's tip, as the solver computed it
     uint8_t iterations;        // all DLS iterations, saturating
     uint8_t came_close;        // some DLS run ended within a few tolerances
+    uint8_t near_pin;          // a goal-sum pose just past one limit: that limit's pin (else NO_PIN)
   };
 
   KIN_NOINLINE static Angle wrap(Angle a)
@@ -153,19 +155,28 @@ struct kin_planar {
 
   // The joints of one branch, clamped onto their ranges; returns how far they overshot
   // the limits in total (0: feasible).
-  KIN_NOINLINE static Angle branch_joints(const problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
+  KIN_NOINLINE static Angle branch_joints(problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
                              Angle joint[3])
   {
     const Model *m = p->model;
     joint[0] = wrap(positive_elbow ? solution->aim - solution->offset : solution->aim + solution->offset);
     joint[1] = wrap(positive_elbow ? solution->elbow : -solution->elbow);
     joint[2] = wrap(sum - joint[0] - joint[1]);
-    Angle excess = 0;
+    Angle excess = 0, overshoot = 0;
+    uint8_t pin = NO_PIN;
     for (uint8_t j = 0; j < 3; ++j) {
-      if (joint[j] < m->lower[j] - M::limit_slack()) excess += m->lower[j] - joint[j];
-      if (joint[j] > m->upper[j] + M::limit_slack()) excess += joint[j] - m->upper[j];
-      joint[j] = clamp(m, j, joint[j]);
+      const Angle clamped = clamp(m, j, joint[j]);
+      if (clamped != joint[j]) {
+        const Angle past = joint[j] > clamped ? joint[j] - clamped : clamped - joint[j];
+        overshoot += past;
+        if (past > M::limit_slack()) excess += past;
+        pin = (uint8_t)(2 * j + (joint[j] > clamped ? 1 : 0));
+      }
+      joint[j] = clamped;
     }
+    // Clamping moves the tip (0.05 deg is 0.13 mm on a 150 mm link): a pose just past a
+    // limit is worth redoing with that joint on it.
+    if (overshoot > 0 && overshoot <= M::near_limit()) p->near_pin = pin;
     return excess;
   }
 
@@ -299,8 +310,6 @@ struct kin_planar {
     return refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED;
   }
 
-  enum { NO_PIN = 255 };
-
   // A closed-form pose within the limits (up to rounding, then clamped) that settles;
   // `broken` gets the pin of the first limit it breaks.
   static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3], uint8_t *broken)
@@ -316,17 +325,21 @@ struct kin_planar {
     return settle(p, pose_sum(joint), joint, typename M::Settling());
   }
 
-  // The pin's two poses, the one nearer the goal sum first. `broken`: as accept_pose, for
-  // the nearer one.
-  KIN_NOINLINE static bool solve_at_pin(problem *p, uint8_t pin, Angle joint[3], uint8_t *broken)
+  // The pin's two poses, the one nearer the goal sum first, each no farther from it than
+  // `within`. `broken`: as accept_pose, for the nearer one.
+  KIN_NOINLINE static bool solve_at_pin(problem *p, uint8_t pin, Angle within, Angle joint[3], uint8_t *broken)
   {
     Angle pose[2][3];
     *broken = NO_PIN;
     if (!pinned_poses(p, pin, pose)) return false;
     uint8_t branch = apart(pose_sum(pose[1]), p->goal_sum) < apart(pose_sum(pose[0]), p->goal_sum) ? 1 : 0;
-    if (accept_pose(p, pose[branch], joint, broken)) return true;
-    uint8_t ignored;
-    return accept_pose(p, pose[1 - branch], joint, &ignored);
+    for (uint8_t tried = 0; tried < 2; ++tried, branch = (uint8_t)(1 - branch)) {
+      uint8_t ignored;
+      if (apart(pose_sum(pose[branch]), p->goal_sum) <= within &&
+          accept_pose(p, pose[branch], joint, tried ? &ignored : broken))
+        return true;
+    }
+    return false;
   }
 
   struct edge {
@@ -373,22 +386,63 @@ struct kin_planar {
     const Length wrist_squared = M::square_sum(p->reach - offset_reach, p->height - offset_height);
     uint8_t broken = NO_PIN;
     if (wrist_squared > m->wrist_far_squared) {
-      if (solve_at_pin(p, PIN_STRAIGHT_ELBOW, joint, &broken)) return true;
+      if (solve_at_pin(p, PIN_STRAIGHT_ELBOW, M::half_turn(), joint, &broken)) return true;
     } else if (wrist_squared < m->wrist_near_squared) {
       const Angle lower = m->lower[1], upper = m->upper[1];
-      if (-lower >= upper && solve_at_pin(p, 2, joint, &broken)) return true;
-      if (upper >= -lower && solve_at_pin(p, 3, joint, &broken)) return true;
+      if (-lower >= upper && solve_at_pin(p, 2, M::half_turn(), joint, &broken)) return true;
+      if (upper >= -lower && solve_at_pin(p, 3, M::half_turn(), joint, &broken)) return true;
     }
     uint8_t ignored;
-    if (broken != NO_PIN && solve_at_pin(p, broken, joint, &ignored)) return true;
+    if (broken != NO_PIN && solve_at_pin(p, broken, M::half_turn(), joint, &ignored)) return true;
     return solve_at_nearest_edge(p, joint);
+  }
+
+  // The goal sum kept and the near pin's joint on its limit: the wrist point fixes the
+  // rest up to the one direction left free, which the chain then confirms.
+  KIN_NOINLINE static bool solve_pinned_at_goal(problem *p, Angle joint[3])
+  {
+    const Model *m = p->model;
+    const uint8_t pinned = p->near_pin >> 1;
+    const Angle value = pin_value(m, p->near_pin), sum = p->goal_sum;
+    Length offset_reach, offset_height;
+    M::wrist_offset(m, sum, &offset_reach, &offset_height);
+    Length wrist_reach = p->reach - offset_reach, wrist_height = p->height - offset_height;
+    Angle pose[3];
+    if (pinned == 0) {
+      Length elbow_reach, elbow_height;
+      M::polar(m->link[0], value, &elbow_reach, &elbow_height);
+      pose[0] = value;
+      pose[1] = M::aim(wrist_reach - elbow_reach, wrist_height - elbow_height) - value;
+    } else if (pinned == 1) {
+      Length across, along;
+      M::polar(m->link[1], value, &across, &along);
+      pose[0] = M::aim(wrist_reach, wrist_height) - M::aim(across, along + m->link[0]);
+      pose[1] = value;
+    } else {
+      Length back_reach, back_height;
+      M::polar(m->link[1], sum - value, &back_reach, &back_height);
+      pose[0] = M::aim(wrist_reach - back_reach, wrist_height - back_height);
+      pose[1] = sum - value - pose[0];
+    }
+    pose[2] = sum - pose[0] - pose[1];
+    for (uint8_t j = 0; j < 3; ++j) pose[j] = wrap(pose[j]);
+    uint8_t ignored;
+    return accept_pose(p, pose, joint, &ignored);
   }
 
   static bool solve(problem *p, Angle joint[3])
   {
+    p->near_pin = NO_PIN;
     if (solve_at_sum(p, p->goal_sum, joint)) return true;
-    if (p->has_pitch) return false;
-    return solve_free(p, joint);
+    // Near full stretch the rounding of the wrist point moves the elbow by tenths of a
+    // degree: a pose just past a limit is redone with that joint on it, the pitch then
+    // off by about as much as the rounding.
+    uint8_t ignored;
+    if (p->near_pin != NO_PIN) {
+      if (p->has_pitch && solve_pinned_at_goal(p, joint)) return true;
+      if (solve_at_pin(p, p->near_pin, M::pitch_slack(), joint, &ignored)) return true;
+    }
+    return !p->has_pitch && solve_free(p, joint);
   }
 
   // Plain robust DLS from one start, no seeding: the paper's method, for comparison.
