@@ -33,27 +33,8 @@ struct kin_math_fixed {
   static int32_t near_limit() { return 1456; }  // 0.5 deg: beyond a limit by rounding, not by geometry
   static int32_t pitch_slack() { return 291; }  // 0.1 deg: a requested pitch met within the closed form's rounding
 
-  static int32_t round_to_integer(float value) { return (int32_t)(value < 0 ? value - 0.5f : value + 0.5f); }
-  static int32_t angle_from_degrees(float degrees) { return round_to_integer(degrees * KIN_TRIG_UNITS_PER_DEGREE); }
   static float length_to_mm(int32_t length) { return (float)length * (1.0f / (1L << KIN_FIXED_LENGTH_BITS)); }
   static float angle_to_degrees(int32_t angle) { return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE); }
-  static int32_t length_from_mm(float mm) { return round_to_integer(mm * (float)(1L << KIN_FIXED_LENGTH_BITS)); }
-
-  KIN_NOINLINE static bool init(Model *m, const kin_geometry *g)
-  {
-    m->link[0] = length_from_mm(g->L1);
-    m->link[1] = length_from_mm(g->L2);
-    m->link[2] = length_from_mm(g->L3);
-    const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
-    if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
-    if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
-    for (uint8_t j = 0; j < 3; ++j) {
-      m->lower[j] = angle_from_degrees(g->joint_min[j]);
-      m->upper[j] = angle_from_degrees(g->joint_max[j]);
-    }
-    elbow_reach(m, m->lower[1], m->upper[1]);
-    return true;
-  }
 
   // l1^2 + l2^2 + 2 l1 l2 cos(elbow) at the straightest and the most bent elbow allowed.
   static void elbow_reach(Model *m, int32_t lower, int32_t upper)

@@ -1,7 +1,7 @@
 // The fixed-point solver: the algorithm of kin_solve (kin_planar.h), and integers from the
-// interface in. Floats appear only where the caller's numbers come in (one multiply and
-// one conversion each) and where the result goes out; base angle, reach, range checks,
-// the failure reasons and the residual are integer work.
+// interface in. The caller's floats are read straight from their bits (validation and
+// scaling in one step, no float arithmetic); base angle, reach, range checks, the failure
+// reasons and the residual are integer work; floats come back only in the result.
 #include <string.h>
 
 #include "kinematics.h"
@@ -14,14 +14,86 @@ typedef kin_planar<kin_fixed> kin_fixed_planar;
 #define KIN_FIXED_AXIS_SQUARED 2     // (0.05 mm)^2 in Q10: closer to the base axis the base keeps its angle
 #define KIN_FIXED_RANGE_SLACK 3      // binary angle units (0.001 deg) of slack at the base range ends
 #define KIN_FIXED_ACCEPT_Q7 64       // KIN_ACCEPT_MM (0.5 mm) in 1/128 mm
-#define KIN_FIXED_EXPONENT_1024 137  // float exponent byte of 1024: |value| below it fits Q5 in 16 bits
+#define KIN_FIXED_NEAR_Q5 32768L     // 1024 mm: beyond, far out of reach of any arm the solver takes
+#define KIN_FIXED_EXPONENT_LIMIT (127 + 17)  // |value| < 2^17, as kin_solve's input checks
+#define KIN_FIXED_MM_MULTIPLIER 32768U       // x 32768 / 2^10: mm to Q5
+#define KIN_FIXED_MM_SHIFT 10
+#define KIN_FIXED_DEGREE_MULTIPLIER 46603U   // x 46603 / 2^4 = x 2912.69: 2^20 / 360 within 1e-5
+#define KIN_FIXED_DEGREE_SHIFT 4
+#define KIN_FIXED_LIMIT_SLACK 8              // binary angle units of conversion error allowed at +-180 deg
 
-// Beyond 1024 mm (or NaN) a coordinate is far out of reach of any arm the solver takes.
-static bool kin_fixed_near(float value)
+// value x multiplier / 2^shift, rounded, from the float's bits: its top sixteen
+// significant bits times the multiplier, then one shift. A float multiply and conversion
+// cost ~550 cycles on the AVR. False for NaN, infinity and |value| >= 2^17.
+static bool kin_fixed_scaled(float value, uint16_t multiplier, uint8_t shift, int32_t *out)
 {
   uint32_t bits;
   memcpy(&bits, &value, sizeof(bits));
-  return (uint8_t)(bits >> 23) < KIN_FIXED_EXPONENT_1024;
+  const uint8_t exponent = (uint8_t)(bits >> 23);
+  if (exponent >= KIN_FIXED_EXPONENT_LIMIT) return false;
+  *out = 0;
+  // value = mantissa x 2^(exponent - 142), so the result is product / 2^(142 + shift - exponent).
+  const uint8_t right = (uint8_t)(142 + shift - exponent);
+  if (exponent == 0 || right > 32) return true;  // zero, or below one unit
+  const uint16_t mantissa = (uint16_t)(((bits >> 8) & 0x7FFF) | 0x8000);
+  const uint32_t product = (uint32_t)mantissa * multiplier;
+  const int32_t rounded = (int32_t)(((product >> (right - 1)) + 1) >> 1);
+  *out = (bits >> 31) ? -rounded : rounded;
+  return true;
+}
+
+static bool kin_fixed_mm(float mm, int32_t *out)
+{
+  return kin_fixed_scaled(mm, KIN_FIXED_MM_MULTIPLIER, KIN_FIXED_MM_SHIFT, out);
+}
+
+static bool kin_fixed_angle(float degrees, int32_t *out)
+{
+  return kin_fixed_scaled(degrees, KIN_FIXED_DEGREE_MULTIPLIER, KIN_FIXED_DEGREE_SHIFT, out);
+}
+
+// The geometry in integers, checked as kin_solve checks it (and the arm at most 512 mm).
+struct kin_fixed_frame {
+  int32_t arm_x, arm_y, base_h;  // Q5
+  int32_t yaw, base_min, base_max, default_pitch;  // binary angles
+};
+
+KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Model *m, kin_fixed_frame *f)
+{
+  if (!kin_fixed_mm(g->L1, &m->link[0]) || !kin_fixed_mm(g->L2, &m->link[1]) || !kin_fixed_mm(g->L3, &m->link[2]) ||
+      !kin_fixed_mm(g->base_h, &f->base_h) || !kin_fixed_mm(g->arm_x, &f->arm_x) || !kin_fixed_mm(g->arm_y, &f->arm_y) ||
+      !kin_fixed_angle(g->arm_yaw, &f->yaw) || !kin_fixed_angle(g->base_min, &f->base_min) ||
+      !kin_fixed_angle(g->base_max, &f->base_max) || !kin_fixed_angle(g->default_pitch, &f->default_pitch))
+    return false;
+  const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
+  if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
+  if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
+  if (f->base_min > f->base_max || f->base_max - f->base_min > (int32_t)KIN_TRIG_TURN + KIN_FIXED_LIMIT_SLACK) return false;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    if (!kin_fixed_angle(g->joint_min[j], &m->lower[j]) || !kin_fixed_angle(g->joint_max[j], &m->upper[j])) return false;
+    if (m->lower[j] > m->upper[j] || m->lower[j] < -(int32_t)KIN_TRIG_HALF - KIN_FIXED_LIMIT_SLACK ||
+        m->upper[j] > (int32_t)KIN_TRIG_HALF + KIN_FIXED_LIMIT_SLACK)
+      return false;
+  }
+  kin_fixed::elbow_reach(m, m->lower[1], m->upper[1]);
+  return true;
+}
+
+static bool kin_fixed_pose_sane(const kin_pose *pose)
+{
+  int32_t ignored;
+  if (!kin_fixed_angle(pose->base, &ignored)) return false;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+    if (!kin_fixed_angle(pose->joint[j], &ignored)) return false;
+  return true;
+}
+
+// Below the table: negative, and not -0.
+static bool kin_fixed_negative(float value)
+{
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return (bits >> 31) && (bits << 1) != 0;
 }
 
 static float kin_fixed_degrees(int32_t angle) { return kin_fixed::angle_to_degrees(angle); }
@@ -97,14 +169,22 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
 static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
                                   kin_result *result)
 {
-  kin_status status = kin_check_input(g, target, warm);
-  if (status != KIN_OK) return status;
   kin_fixed::Model model;
-  if (!kin_fixed::init(&model, g)) return KIN_BAD_INPUT;
-  const float dx = target->x - g->arm_x, dy = target->y - g->arm_y, dz = target->z - g->base_h;
-  if (!kin_fixed_near(dx) || !kin_fixed_near(dy) || !kin_fixed_near(dz)) return KIN_TOO_FAR;
-  const int32_t x = kin_fixed::length_from_mm(dx), y = kin_fixed::length_from_mm(dy);
-  const int32_t height = kin_fixed::length_from_mm(dz);
+  kin_fixed_frame frame;
+  int32_t x, y, height, pitch;
+  if (!g || !target || !kin_fixed_geometry(g, &model, &frame)) return KIN_BAD_INPUT;
+  if (!kin_fixed_mm(target->x, &x) || !kin_fixed_mm(target->y, &y) || !kin_fixed_mm(target->z, &height))
+    return KIN_BAD_INPUT;
+  if (target->has_pitch ? !kin_fixed_angle(target->pitch, &pitch) : (pitch = frame.default_pitch, false))
+    return KIN_BAD_INPUT;
+  if (warm && !kin_fixed_pose_sane(warm)) return KIN_BAD_INPUT;
+  if (kin_fixed_negative(target->z)) return KIN_BELOW_TABLE;
+  x -= frame.arm_x;
+  y -= frame.arm_y;
+  height -= frame.base_h;
+  if (kin_fixed::magnitude(x) >= KIN_FIXED_NEAR_Q5 || kin_fixed::magnitude(y) >= KIN_FIXED_NEAR_Q5 ||
+      kin_fixed::magnitude(height) >= KIN_FIXED_NEAR_Q5)
+    return KIN_TOO_FAR;
   const int32_t total = model.link[0] + model.link[1] + model.link[2] + 1;
   const uint32_t across_squared = (uint32_t)(x * x) + (uint32_t)(y * y);
   if (across_squared + (uint32_t)(height * height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
@@ -113,11 +193,11 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
   memset(&problem, 0, sizeof(problem));
   problem.model = &model;
   problem.height = height;
-  problem.goal_sum = kin_fixed::angle_from_degrees(kin_goal_pitch(g, target) + 90.0f);
+  problem.goal_sum = pitch + (int32_t)KIN_TRIG_QUARTER;
   problem.has_pitch = target->has_pitch ? 1 : 0;
   if (warm) problem.warm_elbow = warm->joint[1] >= 0 ? 1 : -1;
 
-  const int32_t yaw = kin_fixed::angle_from_degrees(g->arm_yaw);
+  const int32_t yaw = frame.yaw;
   kin_fixed_orientation orientation[2];
   uint8_t count = 0;
   float toward_x, toward_y, kept_base = 0;
@@ -125,7 +205,7 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
   if (on_axis) {
     // Above the axis every base angle is right: keep the current one and reach along it.
     kept_base = kin_axis_base(g, warm);
-    orientation[0].base = kin_fixed::angle_from_degrees(kept_base);
+    kin_fixed_angle(kept_base, &orientation[0].base);  // sane: a warm base checked above, or a range end
     const int32_t heading = yaw + orientation[0].base;
     const int32_t cosine = kin_trig_cos_q15(heading), sine = kin_trig_sin_q15(heading);
     orientation[0].reach = (x * cosine + y * sine + (1L << 14)) >> 15;
@@ -135,8 +215,7 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
   } else {
     // Rounded root: Q5 squared times 4 is Q12, its root Q6.
     const int32_t reach = (int32_t)((kin_trig_isqrt(across_squared * 4) + 1) / 2);
-    const int32_t low = kin_fixed::angle_from_degrees(g->base_min) - KIN_FIXED_RANGE_SLACK;
-    const int32_t high = kin_fixed::angle_from_degrees(g->base_max) + KIN_FIXED_RANGE_SLACK;
+    const int32_t low = frame.base_min - KIN_FIXED_RANGE_SLACK, high = frame.base_max + KIN_FIXED_RANGE_SLACK;
     // Facing the target, then turned half a turn with the arm leaning back.
     int32_t heading = kin_fixed_planar::wrap(kin_trig_atan2(y, x) - yaw);
     for (uint8_t turned = 0; turned < 2; ++turned) {
