@@ -58,7 +58,11 @@ endforeach()
 # Each library must also compile for the Uno: an AVR-incompatible change fails here.
 find_program(AVR_GXX avr-g++)
 if(AVR_GXX)
-  set(AVR_INCLUDES)
+  # jsmn.h alone, not all of /usr/include: host headers must never shadow avr-libc's.
+  find_file(JSMN_HEADER jsmn.h PATHS /usr/include REQUIRED)
+  file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/avr-include")
+  file(CREATE_LINK "${JSMN_HEADER}" "${CMAKE_CURRENT_BINARY_DIR}/avr-include/jsmn.h" SYMBOLIC)
+  set(AVR_INCLUDES "-I${CMAKE_CURRENT_BINARY_DIR}/avr-include")
   foreach(inc ${LIB_INCLUDES})
     list(APPEND AVR_INCLUDES "-I${inc}")
   endforeach()

@@ -1,17 +1,8 @@
 #include "protocol.h"
 
-// The only translation unit that includes jsmn.h (JSMN_STATIC). It comes from
-// PlatformIO's lib_deps or Debian's libjsmn-dev; the CMake AVR compile check has no
-// include path for it, so there Debian's copy is taken by its path.
-#if defined(__has_include)
-#if __has_include(<jsmn.h>)
+// The only translation unit that includes jsmn.h (JSMN_STATIC): from PlatformIO's
+// lib_deps, or Debian's libjsmn-dev in the offline builds.
 #include <jsmn.h>
-#else
-#include "/usr/include/jsmn.h"
-#endif
-#else
-#include <jsmn.h>
-#endif
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
