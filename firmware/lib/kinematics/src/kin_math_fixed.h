@@ -68,8 +68,10 @@ struct kin_math_fixed {
     int32_t absolute = 0;
     for (uint8_t k = 0; k < links; ++k) {
       absolute += joint[k];
-      along_sin[k] = scale_q15(m->link[k], kin_trig_sin_q15(absolute));
-      along_cos[k] = scale_q15(m->link[k], kin_trig_cos_q15(absolute));
+      int32_t sine, cosine;
+      kin_trig_sincos_q15(absolute, &sine, &cosine);
+      along_sin[k] = scale_q15(m->link[k], sine);
+      along_cos[k] = scale_q15(m->link[k], cosine);
     }
     int32_t tail_sin = 0, tail_cos = 0;
     for (int8_t k = (int8_t)(links - 1); k >= 0; --k) {
@@ -96,8 +98,10 @@ struct kin_math_fixed {
   // The point `length` out along `angle` (from vertical): (reach, height).
   KIN_NOINLINE static void polar(int32_t length, int32_t angle, int32_t *reach, int32_t *height)
   {
-    *reach = scale_q15(length, kin_trig_sin_q15(angle));
-    *height = scale_q15(length, kin_trig_cos_q15(angle));
+    int32_t sine, cosine;
+    kin_trig_sincos_q15(angle, &sine, &cosine);
+    *reach = scale_q15(length, sine);
+    *height = scale_q15(length, cosine);
   }
 
   static void wrist_offset(const Model *m, int32_t sum, int32_t *reach, int32_t *height)
@@ -133,7 +137,9 @@ struct kin_math_fixed {
     if (to_fold < 0) to_fold = 0;
     *elbow = 2 * kin_trig_atan2((int32_t)kin_trig_isqrt((uint32_t)to_stretch),
                                 (int32_t)kin_trig_isqrt((uint32_t)to_fold));
-    *offset = kin_trig_atan2(l2 * kin_trig_sin_q15(*elbow), l1 * 32768L + l2 * kin_trig_cos_q15(*elbow));
+    int32_t sine, cosine;
+    kin_trig_sincos_q15(*elbow, &sine, &cosine);
+    *offset = kin_trig_atan2(l2 * sine, l1 * 32768L + l2 * cosine);
     *aim = kin_trig_atan2(reach, height);
     return true;
   }

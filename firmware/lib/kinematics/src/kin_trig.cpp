@@ -71,11 +71,43 @@ int32_t kin_trig_cos_q15(int32_t angle)
   return kin_trig_sin_q15(angle + (int32_t)KIN_TRIG_QUARTER);
 }
 
+void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
+{
+  uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
+  uint8_t quadrant = (uint8_t)(turn_position >> 18);
+  uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
+  // The cosine is the sine a quadrant on: the same two table points, swapped.
+  uint16_t rising = (uint16_t)(in_quadrant >> 3), falling = (uint16_t)((KIN_TRIG_QUARTER - in_quadrant) >> 3);
+  int32_t along = kin_trig_interpolate(kin_trig_sine, rising >> 8, (uint8_t)rising);
+  int32_t back = kin_trig_interpolate(kin_trig_sine, falling >> 8, (uint8_t)falling);
+  int32_t s = (quadrant & 1) ? back : along, c = (quadrant & 1) ? along : back;
+  *sine = (quadrant & 2) ? -s : s;
+  *cosine = ((quadrant + 1) & 2) ? -c : c;
+}
+
 // atan of ratio in [0, 1] given in Q15, as a binary angle in [0, 1/8 turn].
 static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
 {
   return (int32_t)(ratio_q15 << 2) + kin_trig_interpolate(kin_trig_atan_bow, (uint16_t)(ratio_q15 >> 8),
                                                          (uint8_t)ratio_q15);
+}
+
+// floor(smaller * 2^15 / larger) for smaller <= larger < 2^16, by 15 steps of long
+// division: a third of the AVR's generic 32-bit division.
+static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger)
+{
+  if (smaller >= larger) return 1UL << 15;
+  uint32_t remainder = smaller;
+  uint16_t quotient = 0;
+  for (uint8_t bit = 0; bit < 15; ++bit) {
+    remainder <<= 1;
+    quotient <<= 1;
+    if (remainder >= larger) {
+      remainder -= larger;
+      quotient |= 1;
+    }
+  }
+  return quotient;
 }
 
 int32_t kin_trig_atan2(int32_t y, int32_t x)
@@ -89,8 +121,8 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
     ay >>= 1;
   }
   int32_t angle;
-  if (ay <= ax) angle = kin_trig_atan_unit((ay << 15) / ax);
-  else angle = (int32_t)KIN_TRIG_QUARTER - kin_trig_atan_unit((ax << 15) / ay);
+  if (ay <= ax) angle = kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)ay, (uint16_t)ax));
+  else angle = (int32_t)KIN_TRIG_QUARTER - kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)ax, (uint16_t)ay));
   if (x < 0) angle = (int32_t)KIN_TRIG_HALF - angle;
   return y < 0 ? -angle : angle;
 }

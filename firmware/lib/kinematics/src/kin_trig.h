@@ -20,6 +20,8 @@
 // sin and cos in Q15 (32768 = 1.0); worst error about 4e-5.
 int32_t kin_trig_sin_q15(int32_t angle);
 int32_t kin_trig_cos_q15(int32_t angle);
+// Both at once, for the price of about one.
+void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine);
 
 // Angle of the vector (x, y) from +x, counter-clockwise, in (-HALF, HALF]; atan2(0, 0) = 0.
 // Scale-free: any int32 inputs; worst error about 2e-5 rad.
