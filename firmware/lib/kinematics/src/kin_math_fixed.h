@@ -24,7 +24,6 @@ struct kin_math_fixed {
   struct Model {
     int32_t link[3];
     int32_t lower[3], upper[3];
-    int32_t wrist_far_squared, wrist_near_squared;  // Q10: shoulder-wrist distance range the elbow limits allow
   };
 
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
@@ -35,16 +34,6 @@ struct kin_math_fixed {
 
   static float length_to_mm(int32_t length) { return (float)length * (1.0f / (1L << KIN_FIXED_LENGTH_BITS)); }
   static float angle_to_degrees(int32_t angle) { return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE); }
-
-  // l1^2 + l2^2 + 2 l1 l2 cos(elbow) at the straightest and the most bent elbow allowed.
-  static void elbow_reach(Model *m, int32_t lower, int32_t upper)
-  {
-    int32_t straightest = lower > 0 ? lower : (upper < 0 ? -upper : 0);
-    int32_t most_bent = magnitude(lower) > magnitude(upper) ? magnitude(lower) : magnitude(upper);
-    if (most_bent > half_turn()) most_bent = half_turn();
-    m->wrist_far_squared = elbow_distance_squared(m, straightest);
-    m->wrist_near_squared = elbow_distance_squared(m, most_bent);
-  }
 
   static int32_t square_sum(int32_t reach, int32_t height) { return reach * reach + height * height; }
 

@@ -29,7 +29,6 @@ struct kin_math_float {
     float lower[3], upper[3];
     float damping_squared;
     float error_limit;  // task-space error per step, so far targets do not overshoot
-    float wrist_far_squared, wrist_near_squared;  // shoulder-wrist distance range the elbow limits allow
   };
 
   static float turn() { return 6.2831853f; }
@@ -55,11 +54,6 @@ struct kin_math_float {
     float total = g->L1 + g->L2 + g->L3;
     m->damping_squared = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total);
     m->error_limit = total / 8;
-    const float lower = m->lower[1], upper = m->upper[1];
-    const float straightest = lower > 0 ? lower : (upper < 0 ? -upper : 0.0f);
-    const float most_bent = fminf(fmaxf(fabsf(lower), fabsf(upper)), half_turn());
-    m->wrist_far_squared = elbow_distance_squared(m, straightest);
-    m->wrist_near_squared = elbow_distance_squared(m, most_bent);
     return true;
   }
 

@@ -385,10 +385,10 @@ struct kin_planar {
     M::wrist_offset(m, p->goal_sum, &offset_reach, &offset_height);
     const Length wrist_squared = M::square_sum(p->reach - offset_reach, p->height - offset_height);
     uint8_t broken = NO_PIN;
-    if (wrist_squared > m->wrist_far_squared) {
+    const Angle lower = m->lower[1], upper = m->upper[1];
+    if (wrist_squared > M::elbow_distance_squared(m, straightest_elbow(m))) {
       if (solve_at_pin(p, PIN_STRAIGHT_ELBOW, M::half_turn(), joint, &broken)) return true;
-    } else if (wrist_squared < m->wrist_near_squared) {
-      const Angle lower = m->lower[1], upper = m->upper[1];
+    } else if (wrist_squared < M::elbow_distance_squared(m, -lower >= upper ? lower : upper)) {
       if (-lower >= upper && solve_at_pin(p, 2, M::half_turn(), joint, &broken)) return true;
       if (upper >= -lower && solve_at_pin(p, 3, M::half_turn(), joint, &broken)) return true;
     }

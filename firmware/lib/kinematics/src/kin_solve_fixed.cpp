@@ -75,16 +75,22 @@ KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Mo
         m->upper[j] > (int32_t)KIN_TRIG_HALF + KIN_FIXED_LIMIT_SLACK)
       return false;
   }
-  kin_fixed::elbow_reach(m, m->lower[1], m->upper[1]);
   return true;
+}
+
+// Finite and below 2^17 in magnitude, as kin_fixed_scaled takes them.
+static bool kin_fixed_sane(float value)
+{
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return (uint8_t)(bits >> 23) < KIN_FIXED_EXPONENT_LIMIT;
 }
 
 static bool kin_fixed_pose_sane(const kin_pose *pose)
 {
-  int32_t ignored;
-  if (!kin_fixed_angle(pose->base, &ignored)) return false;
+  if (!kin_fixed_sane(pose->base)) return false;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    if (!kin_fixed_angle(pose->joint[j], &ignored)) return false;
+    if (!kin_fixed_sane(pose->joint[j])) return false;
   return true;
 }
 
