@@ -1,8 +1,5 @@
 #include "protocol.h"
 
-// The only translation unit that includes jsmn.h (JSMN_STATIC): from PlatformIO's
-// lib_deps, or Debian's libjsmn-dev in the offline builds.
-#include <jsmn.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -223,87 +220,190 @@ static const number_field number_fields[FIELD_SPEED - FIELD_X + 1] FLASH_ATTR = 
 };
 
 // ---- parsing ----
+//
+// One pass over the line with a bounded cursor, no token array: the top-level pairs are
+// noted as slices of the line, nested values are only checked for well-formedness.
+// Tokens are still counted (every string, primitive, object and array, as a jsmn
+// parser would), so a line needing more than PROTO_MAX_TOKENS is refused as before.
+
+#if PROTO_MAX_TOKENS > 32
+#error "PROTO_MAX_TOKENS bounds the nesting depth, which is kept in 32 bits"
+#endif
+
+typedef enum { VALUE_STRING = 0, VALUE_PRIMITIVE, VALUE_NESTED } value_kind;
+
+typedef struct {
+  proto_slice key;    // without its quotes
+  proto_slice value;  // a string's without its quotes
+  uint8_t kind;       // value_kind
+  uint8_t field;
+} parsed_pair;
+
+#define MAX_PAIRS (PROTO_MAX_TOKENS / 2)
 
 typedef struct {
   const char *line;
-  const jsmntok_t *tokens;
-  uint8_t pair_count;
-  uint8_t keys[PROTO_MAX_TOKENS / 2];    // token index of every top-level key
-  uint8_t fields[PROTO_MAX_TOKENS / 2];  // and which field it names
-} parsed_object;
+  uint8_t position, end;
+  uint8_t tokens;
+} scanner;
 
-static uint8_t token_length(const jsmntok_t *token) { return (uint8_t)(token->end - token->start); }
-static const char *token_text(const parsed_object *object, const jsmntok_t *token) {
-  return object->line + token->start;
-}
-static bool token_is(const parsed_object *object, const jsmntok_t *token, const char *flash_text) {
-  return flash_equals(token_text(object, token), token_length(token), flash_text);
+// Past the end the cursor sees '\0', which no rule accepts.
+static char peek(const scanner *s) { return s->position < s->end ? s->line[s->position] : '\0'; }
+
+static void skip_blanks(scanner *s) {
+  while (peek(s) == ' ' || peek(s) == '\t') s->position++;
 }
 
-// A number value; `integer` as parse_number() gives it.
-static bool value_is_number(const parsed_object *object, const jsmntok_t *value, float *number,
-                            int32_t *integer) {
-  if (value->type != JSMN_PRIMITIVE) return false;
-  return parse_number(token_text(object, value), token_length(value), number, integer);
+// Blanks, then `c`.
+static bool take(scanner *s, char c) {
+  skip_blanks(s);
+  if (peek(s) != c) return false;
+  s->position++;
+  return true;
 }
 
-static int skip_blanks(const char *line, int position) {
-  while (line[position] == ' ' || line[position] == '\t') position++;
-  return position;
+static bool count_token(scanner *s) { return ++s->tokens <= PROTO_MAX_TOKENS; }
+
+static bool is_hex(char c) { return is_digit(c) || ((c | 0x20) >= 'a' && (c | 0x20) <= 'f'); }
+
+static bool is_escape(char c) {
+  for (const char *e = FLASH_STR("\"\\/bfnrtu"); flash_char(e) != '\0'; e++) {
+    if (flash_char(e) == c) return true;
+  }
+  return false;
 }
 
-// The end of a value in the line, closing quote included.
-static int value_end(const jsmntok_t *value) {
-  return value->type == JSMN_STRING ? value->end + 1 : value->end;
+static const char *slice_text(const scanner *s, proto_slice slice) { return s->line + slice.start; }
+
+static bool slice_is(const scanner *s, proto_slice slice, const char *flash_text) {
+  return flash_equals(slice_text(s, slice), slice.length, flash_text);
 }
 
-// Walks the top-level pairs, checking what jsmn leaves to the caller: string keys,
-// one comma between pairs and none after the last, well-formed primitives, no key
-// given twice. Notes which field every key names.
-static proto_status index_pairs(parsed_object *object, int token_count) {
-  const jsmntok_t *tokens = object->tokens;
-  const char *line = object->line;
-  int index = 1;
-  int position = 1;  // just after the '{'
-  for (int pair = 0; pair < tokens[0].size; pair++) {
-    if (index + 1 >= token_count) return PROTO_BAD_JSON;
-    const jsmntok_t *key = &tokens[index];
-    if (key->type != JSMN_STRING || key->size != 1) return PROTO_BAD_JSON;
-    if (skip_blanks(line, position) != key->start - 1) return PROTO_BAD_JSON;
-    for (uint8_t k = 0; k < object->pair_count; k++) {
-      const jsmntok_t *other = &tokens[object->keys[k]];
-      if (token_length(other) == token_length(key) &&
-          memcmp(token_text(object, other), token_text(object, key), token_length(key)) == 0) {
-        return PROTO_BAD_JSON;
+static bool slice_number(const scanner *s, proto_slice slice, float *number, int32_t *integer) {
+  return parse_number(slice_text(s, slice), slice.length, number, integer);
+}
+
+static bool scan_string(scanner *s, proto_slice *slice) {
+  if (!take(s, '"') || !count_token(s)) return false;
+  slice->start = s->position;
+  for (;;) {
+    char c = peek(s);
+    if (c == '\0') return false;
+    s->position++;
+    if (c == '"') break;
+    if (c != '\\') continue;
+    c = peek(s);
+    s->position++;
+    if (!is_escape(c)) return false;
+    if (c == 'u') {
+      for (uint8_t i = 0; i < 4; i++, s->position++) {
+        if (!is_hex(peek(s))) return false;
       }
     }
-    object->keys[object->pair_count] = (uint8_t)index;
-    object->fields[object->pair_count++] = (uint8_t)find_field(token_text(object, key), token_length(key));
-    const jsmntok_t *value = &tokens[index + 1];
-    float ignored;
-    int32_t ignored_integer;
-    if (value->type == JSMN_PRIMITIVE && !primitive_is_literal(token_text(object, value), token_length(value)) &&
-        !value_is_number(object, value, &ignored, &ignored_integer)) {
-      return PROTO_BAD_JSON;
-    }
-    position = skip_blanks(line, value_end(value));
-    bool last = pair + 1 == tokens[0].size;
-    if (line[position] != (last ? '}' : ',')) return PROTO_BAD_JSON;
-    position++;
-    // Skip the value and everything nested in it.
-    int next = index + 2;
-    while (next < token_count && tokens[next].start < value->end) next++;
-    index = next;
   }
-  if (tokens[0].size == 0 && line[skip_blanks(line, 1)] != '}') return PROTO_BAD_JSON;
-  return index == token_count ? PROTO_OK : PROTO_BAD_JSON;
+  slice->length = (uint8_t)(s->position - 1 - slice->start);
+  return true;
 }
 
-static proto_status read_command(const parsed_object *object, const jsmntok_t *value,
-                                 proto_request *request) {
-  if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
+// true, false, null or a number, ended by a blank or a structural character.
+static bool scan_primitive(scanner *s, proto_slice *slice) {
+  if (!count_token(s)) return false;
+  skip_blanks(s);
+  slice->start = s->position;
+  for (char c = peek(s); c != '\0' && c != ' ' && c != '\t' && c != ',' && c != ':' && c != ']' && c != '}';
+       c = peek(s)) {
+    s->position++;
+  }
+  slice->length = (uint8_t)(s->position - slice->start);
+  float number;
+  int32_t integer;
+  return primitive_is_literal(slice_text(s, *slice), slice->length) || slice_number(s, *slice, &number, &integer);
+}
+
+static bool scan_member_key(scanner *s) {
+  proto_slice ignored;
+  return scan_string(s, &ignored) && take(s, ':');
+}
+
+// Any JSON value. Containers are walked without recursion: one bit per open level
+// (1: object) says which closing character and whether members have keys.
+static bool scan_value(scanner *s, uint8_t *kind, proto_slice *slice) {
+  skip_blanks(s);
+  char first = peek(s);
+  *kind = first == '"' ? VALUE_STRING : (first == '{' || first == '[') ? VALUE_NESTED : VALUE_PRIMITIVE;
+  slice->start = s->position;
+  uint32_t levels = 0;
+  uint8_t depth = 0;
+  proto_slice inner;
+  for (;;) {
+    skip_blanks(s);
+    char c = peek(s);
+    if (c == '{' || c == '[') {
+      if (!count_token(s)) return false;
+      s->position++;
+      bool object = c == '{';
+      if (!take(s, object ? '}' : ']')) {
+        levels = levels << 1 | (object ? 1u : 0u);
+        depth++;
+        if (object && !scan_member_key(s)) return false;
+        continue;
+      }
+      if (depth == 0) slice->length = (uint8_t)(s->position - slice->start);
+    } else if (!(c == '"' ? scan_string(s, depth == 0 ? slice : &inner)
+                          : scan_primitive(s, depth == 0 ? slice : &inner))) {
+      return false;
+    }
+    // A value is complete: the next member, or the end of its containers.
+    for (;;) {
+      if (depth == 0) return true;
+      bool object = levels & 1u;
+      if (take(s, ',')) {
+        if (object && !scan_member_key(s)) return false;
+        break;
+      }
+      if (!take(s, object ? '}' : ']')) return false;
+      levels >>= 1;
+      depth--;
+      if (depth == 0) slice->length = (uint8_t)(s->position - slice->start);
+    }
+  }
+}
+
+static bool same_text(const scanner *s, proto_slice a, proto_slice b) {
+  return a.length == b.length && memcmp(slice_text(s, a), slice_text(s, b), a.length) == 0;
+}
+
+// The top-level object, alone on the line; every key a string given once.
+static proto_status scan_object(scanner *s, parsed_pair *pairs, uint8_t *pair_count) {
+  *pair_count = 0;
+  if (!take(s, '{') || !count_token(s)) return PROTO_BAD_JSON;
+  if (!take(s, '}')) {
+    do {
+      if (*pair_count >= MAX_PAIRS) return PROTO_BAD_JSON;
+      parsed_pair *pair = &pairs[*pair_count];
+      if (!scan_string(s, &pair->key) || !take(s, ':') || !scan_value(s, &pair->kind, &pair->value)) {
+        return PROTO_BAD_JSON;
+      }
+      for (uint8_t k = 0; k < *pair_count; k++) {
+        if (same_text(s, pairs[k].key, pair->key)) return PROTO_BAD_JSON;
+      }
+      pair->field = (uint8_t)find_field(slice_text(s, pair->key), pair->key.length);
+      ++*pair_count;
+    } while (take(s, ','));
+    if (!take(s, '}')) return PROTO_BAD_JSON;
+  }
+  skip_blanks(s);
+  return s->position == s->end ? PROTO_OK : PROTO_BAD_JSON;
+}
+
+static bool pair_number(const scanner *s, const parsed_pair *pair, float *number, int32_t *integer) {
+  return pair->kind == VALUE_PRIMITIVE && slice_number(s, pair->value, number, integer);
+}
+
+static proto_status read_command(const scanner *s, const parsed_pair *pair, proto_request *request) {
+  if (pair->kind != VALUE_STRING) return PROTO_BAD_VALUE;
   for (uint8_t c = 1; c < COMMAND_COUNT; c++) {
-    if (token_is(object, value, flash_pointer(&command_specs[c].name))) {
+    if (slice_is(s, pair->value, flash_pointer(&command_specs[c].name))) {
       request->command = (proto_command)c;
       return PROTO_OK;
     }
@@ -311,47 +411,42 @@ static proto_status read_command(const parsed_object *object, const jsmntok_t *v
   return PROTO_UNKNOWN_COMMAND;
 }
 
-static proto_status read_field(const parsed_object *object, uint8_t which, const jsmntok_t *value,
-                               proto_request *request) {
+static proto_status read_field(const scanner *s, const parsed_pair *pair, proto_request *request) {
+  uint8_t which = pair->field;
   if (which >= FIELD_X && which <= FIELD_SPEED) {
     number_field spec;
     flash_copy(&spec, &number_fields[which - FIELD_X], sizeof(spec));
     float number;
     int32_t integer;
-    if (!value_is_number(object, value, &number, &integer)) return PROTO_BAD_VALUE;
+    if (!pair_number(s, pair, &number, &integer)) return PROTO_BAD_VALUE;
     if (!(number >= spec.low && number <= spec.high)) return PROTO_BAD_VALUE;  // NaN fails too
     memcpy((char *)request + spec.offset, &number, sizeof(number));
     request->has |= spec.has;
     return PROTO_OK;
   }
   if (which == FIELD_OPEN) {
-    bool yes = token_is(object, value, FLASH_STR("true"));
-    if (value->type != JSMN_PRIMITIVE || (!yes && !token_is(object, value, FLASH_STR("false")))) {
+    bool yes = slice_is(s, pair->value, FLASH_STR("true"));
+    if (pair->kind != VALUE_PRIMITIVE || (!yes && !slice_is(s, pair->value, FLASH_STR("false")))) {
       return PROTO_BAD_VALUE;
     }
     request->open = yes;
     return PROTO_OK;
   }
   if (which == FIELD_KEY) {
-    if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
+    if (pair->kind != VALUE_STRING) return PROTO_BAD_VALUE;
     request->has |= PROTO_HAS_KEY;
-    request->key.start = (uint8_t)value->start;
-    request->key.length = token_length(value);
+    request->key = pair->value;
   }
   return PROTO_OK;  // cmd and id were read before
 }
 
-static proto_status read_setting(const parsed_object *object, const jsmntok_t *key,
-                                 proto_request *request) {
+static proto_status read_setting(const scanner *s, const parsed_pair *pair, proto_request *request) {
   float number;
   int32_t integer;
-  if (!value_is_number(object, key + 1, &number, &integer) || !isfinite(number)) {
-    return PROTO_BAD_VALUE;
-  }
+  if (!pair_number(s, pair, &number, &integer) || !isfinite(number)) return PROTO_BAD_VALUE;
   if (request->setting_count >= PROTO_MAX_SETTINGS) return PROTO_BAD_VALUE;
   proto_setting *setting = &request->settings[request->setting_count++];
-  setting->name.start = (uint8_t)key->start;
-  setting->name.length = token_length(key);
+  setting->name = pair->key;
   setting->value = number;
   return PROTO_OK;
 }
@@ -372,40 +467,30 @@ static proto_status unframe(char *line, uint8_t length, uint8_t *first, uint8_t 
   return PROTO_OK;
 }
 
-// Out of line so that its token array is gone from the stack before a command runs.
+// Out of line so that its pair table is gone from the stack before a command runs.
 __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
                                                    proto_request *request) {
   memset(request, 0, sizeof(*request));
-  uint8_t begin, end;
-  proto_status status = unframe(line, length, &begin, &end);
+  scanner s;
+  s.line = line;
+  s.tokens = 0;
+  proto_status status = unframe(line, length, &s.position, &s.end);
   if (status != PROTO_OK) return status;
-
-  jsmntok_t tokens[PROTO_MAX_TOKENS];
-  jsmn_parser parser;
-  jsmn_init(&parser);
-  int count = jsmn_parse(&parser, line + begin, end - begin, tokens, PROTO_MAX_TOKENS);
-  if (count <= 0 || tokens[0].type != JSMN_OBJECT || tokens[0].start != 0 ||
-      tokens[0].end != end - begin) {
-    return PROTO_BAD_JSON;
-  }
-  parsed_object object;
-  object.line = line + begin;
-  object.tokens = tokens;
-  object.pair_count = 0;
-  status = index_pairs(&object, count);
+  parsed_pair pairs[MAX_PAIRS];
+  uint8_t pair_count;
+  status = scan_object(&s, pairs, &pair_count);
   if (status != PROTO_OK) return status;
 
   // The id first, so that every later error can still be echoed with it; then the
   // command, which decides what the other keys may be.
   proto_status id_status = PROTO_OK, command_status = PROTO_OK;
-  for (uint8_t k = 0; k < object.pair_count; k++) {
-    const jsmntok_t *value = &tokens[object.keys[k] + 1];
-    if (object.fields[k] == FIELD_ID) {
+  for (uint8_t k = 0; k < pair_count; k++) {
+    if (pairs[k].field == FIELD_ID) {
       float number;
-      request->has_id = value_is_number(&object, value, &number, &request->id) && request->id >= 0;
+      request->has_id = pair_number(&s, &pairs[k], &number, &request->id) && request->id >= 0;
       if (!request->has_id) id_status = PROTO_BAD_VALUE;
-    } else if (object.fields[k] == FIELD_CMD) {
-      command_status = read_command(&object, value, request);
+    } else if (pairs[k].field == FIELD_CMD) {
+      command_status = read_command(&s, &pairs[k], request);
     }
   }
   if (command_status != PROTO_OK) return command_status;
@@ -413,29 +498,21 @@ __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
 
   command_spec spec;
   flash_copy(&spec, &command_specs[request->command], sizeof(spec));
+  bool is_set = request->command == PROTO_CMD_SET;
   uint16_t seen = 0;
-  for (uint8_t k = 0; k < object.pair_count; k++) {
-    const jsmntok_t *key = &tokens[object.keys[k]];
-    uint8_t which = object.fields[k];
-    if (request->command == PROTO_CMD_SET && which != FIELD_CMD && which != FIELD_ID) {
-      status = read_setting(&object, key, request);
+  for (uint8_t k = 0; k < pair_count; k++) {
+    uint8_t which = pairs[k].field;
+    if (is_set && which != FIELD_CMD && which != FIELD_ID) {
+      status = read_setting(&s, &pairs[k], request);
     } else if (which == FIELD_NONE || !(spec.fields & BIT(which))) {
       status = PROTO_UNKNOWN_KEY;
     } else {
       seen |= BIT(which);
-      status = read_field(&object, which, key + 1, request);
+      status = read_field(&s, &pairs[k], request);
     }
     if (status != PROTO_OK) return status;
   }
   if ((seen & spec.required) != spec.required) return PROTO_MISSING_VALUE;
-  if (request->command == PROTO_CMD_SET && request->setting_count == 0) return PROTO_MISSING_VALUE;
-  // Slices are relative to the line the caller holds.
-  if (request->command == PROTO_CMD_SET) {
-    for (uint8_t s = 0; s < request->setting_count; s++) {
-      request->settings[s].name.start = (uint8_t)(request->settings[s].name.start + begin);
-    }
-  } else {
-    request->key.start = (uint8_t)(request->key.start + begin);
-  }
+  if (is_set && request->setting_count == 0) return PROTO_MISSING_VALUE;
   return PROTO_OK;
 }

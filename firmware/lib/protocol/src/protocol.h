@@ -12,7 +12,7 @@
 #ifndef PROTO_LINE_MAX
 #define PROTO_LINE_MAX 96
 #endif
-// jsmn tokens for one line: a key/value pair is two tokens and needs at least 7 bytes.
+// Tokens one line may hold (each string, number, literal, object, array; a pair is two).
 #ifndef PROTO_MAX_TOKENS
 #define PROTO_MAX_TOKENS 30
 #endif
