@@ -26,6 +26,7 @@ struct kin_math_fixed {
     int32_t lower[3], upper[3];
   };
 
+  static uint16_t distance_key(int32_t apart) { return (uint16_t)(apart >> 4); }  // apart <= 2^19
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
   static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (then clamped)
@@ -50,27 +51,19 @@ struct kin_math_fixed {
     return (length * unit_q15 + (1L << 14)) >> 15;
   }
 
-  KIN_NOINLINE static void chain(const Model *m, const int32_t joint[3], uint8_t links, int32_t position[2],
-                    int32_t jacobian[2][3])
+  // Forward kinematics of the whole chain: the tip's reach and height (Q5).
+  KIN_NOINLINE static void tip(const Model *m, const int32_t joint[3], int32_t position[2])
   {
-    int32_t along_sin[3], along_cos[3];
     int32_t absolute = 0;
-    for (uint8_t k = 0; k < links; ++k) {
+    position[0] = 0;
+    position[1] = 0;
+    for (uint8_t k = 0; k < 3; ++k) {
       absolute += joint[k];
       int32_t sine, cosine;
       kin_trig_sincos_q15(absolute, &sine, &cosine);
-      along_sin[k] = scale_q15(m->link[k], sine);
-      along_cos[k] = scale_q15(m->link[k], cosine);
+      position[0] += scale_q15(m->link[k], sine);
+      position[1] += scale_q15(m->link[k], cosine);
     }
-    int32_t tail_sin = 0, tail_cos = 0;
-    for (int8_t k = (int8_t)(links - 1); k >= 0; --k) {
-      tail_sin += along_sin[k];
-      tail_cos += along_cos[k];
-      jacobian[0][k] = tail_cos;
-      jacobian[1][k] = -tail_sin;
-    }
-    position[0] = tail_sin;
-    position[1] = tail_cos;
   }
 
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }

@@ -31,6 +31,7 @@ struct kin_math_float {
     float error_limit;  // task-space error per step, so far targets do not overshoot
   };
 
+  static uint16_t distance_key(float apart) { return (uint16_t)(apart * 10000.0f); }  // apart <= pi
   static float turn() { return 6.2831853f; }
   static float half_turn() { return 3.14159265f; }
   static float limit_slack() { return 5e-4f; }  // closed-form rounding at a limit (clamped, then refined)

@@ -294,8 +294,8 @@ struct kin_planar {
   // The tip of clamped closed-form joints, confirmed on the target by the chain.
   static bool settle(problem *p, Angle, Angle joint[3], kin_closed_form)
   {
-    Length position[2], jacobian[2][3];
-    M::chain(p->model, joint, 3, position, jacobian);
+    Length position[2];
+    M::tip(p->model, joint, position);
     const Length error[2] = {p->reach - position[0], p->height - position[1]};
     if (!M::within_tolerance(p->model, error, 1)) return false;
     p->tip[0] = position[0];
@@ -342,37 +342,28 @@ struct kin_planar {
     return false;
   }
 
-  struct edge {
-    Angle sum;
-    uint8_t pin;
-    uint8_t branch;
-  };
-
-  // Every edge's sum, then the edges nearest the goal first.
+  // Every edge's distance from the goal sum (a 16-bit key: this list is the deepest
+  // frame of a solve), then the edges nearest first.
   KIN_NOINLINE static bool solve_at_nearest_edge(problem *p, Angle joint[3])
   {
-    edge list[2 * (PIN_STRAIGHT_ELBOW + 1)];
-    uint8_t count = 0;
+    enum { EDGES = 2 * (PIN_STRAIGHT_ELBOW + 1), TAKEN = 0xFFFF };
+    uint16_t distance[EDGES];
     Angle pose[2][3];
     for (uint8_t pin = 0; pin <= PIN_STRAIGHT_ELBOW; ++pin) {
-      if (!pinned_poses(p, pin, pose)) continue;
-      for (uint8_t branch = 0; branch < 2; ++branch) {
-        list[count].sum = pose_sum(pose[branch]);
-        list[count].pin = pin;
-        list[count].branch = branch;
-        ++count;
-      }
+      const bool reached = pinned_poses(p, pin, pose);
+      for (uint8_t branch = 0; branch < 2; ++branch)
+        distance[2 * pin + branch] =
+            reached ? M::distance_key(apart(pose_sum(pose[branch]), p->goal_sum)) : (uint16_t)TAKEN;
     }
-    while (count > 0) {
+    for (;;) {
       uint8_t nearest = 0;
-      for (uint8_t k = 1; k < count; ++k)
-        if (apart(list[k].sum, p->goal_sum) < apart(list[nearest].sum, p->goal_sum)) nearest = k;
-      const edge chosen = list[nearest];
-      list[nearest] = list[--count];
+      for (uint8_t k = 1; k < EDGES; ++k)
+        if (distance[k] < distance[nearest]) nearest = k;
+      if (distance[nearest] == TAKEN) return false;
+      distance[nearest] = TAKEN;
       uint8_t broken;
-      if (pinned_poses(p, chosen.pin, pose) && accept_pose(p, pose[chosen.branch], joint, &broken)) return true;
+      if (pinned_poses(p, nearest >> 1, pose) && accept_pose(p, pose[nearest & 1], joint, &broken)) return true;
     }
-    return false;
   }
 
   // Without a required pitch. A goal sum the elbow cannot span (the wrist too far or too

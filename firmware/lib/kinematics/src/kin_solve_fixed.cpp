@@ -124,7 +124,7 @@ struct kin_fixed_orientation {
 KIN_NOINLINE static kin_status kin_fixed_classify(const kin_fixed_planar::problem *p)
 {
   const kin_fixed::Model *m = p->model;
-  int32_t position[2], jacobian[2][3];
+  int32_t position[2];
   if (p->has_pitch) {
     int32_t offset_reach, offset_height;
     kin_fixed::wrist_offset(m, p->goal_sum, &offset_reach, &offset_height);
@@ -136,13 +136,13 @@ KIN_NOINLINE static kin_status kin_fixed_classify(const kin_fixed_planar::proble
   // Farthest: elbow and wrist as straight as allowed. Nearest: at the corners of their
   // ranges (exact for ranges like the default +-90 deg).
   int32_t joint[3] = {0, kin_fixed_planar::clamp(m, 1, 0), kin_fixed_planar::clamp(m, 2, 0)};
-  kin_fixed::chain(m, joint, 3, position, jacobian);
+  kin_fixed::tip(m, joint, position);
   if (distance > kin_fixed::distance(position[0], position[1]) + 1) return KIN_TOO_FAR;
   int32_t nearest = m->link[0] + m->link[1] + m->link[2];
   for (uint8_t corner = 0; corner < 4; ++corner) {
     joint[1] = corner & 1 ? m->upper[1] : m->lower[1];
     joint[2] = corner & 2 ? m->upper[2] : m->lower[2];
-    kin_fixed::chain(m, joint, 3, position, jacobian);
+    kin_fixed::tip(m, joint, position);
     const int32_t reach = kin_fixed::distance(position[0], position[1]);
     if (reach < nearest) nearest = reach;
   }
