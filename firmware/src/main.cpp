@@ -1,11 +1,13 @@
-// HuePick sketch: only the Arduino glue. Serial, Wire, EEPROM and millis() are wired
-// to the portable controller (firmware/lib/controller), which does everything else.
+// HuePick sketch: only the board glue. The serial port, I2C, EEPROM and micros() are
+// wired to the portable controller (firmware/lib/controller), which does everything else.
+// Own small drivers (uart, i2c_master) instead of Serial and Wire: only what is used.
 #include <Arduino.h>
-#include <EEPROM.h>
-#include <Wire.h>
+#include <avr/eeprom.h>
 
 #include "controller.h"
+#include "i2c_master.h"
 #include "motion.h"
+#include "uart.h"
 
 #define SERIAL_BAUD 115200
 #define I2C_CLOCK_HZ 400000UL
@@ -14,25 +16,17 @@
 
 static uint32_t next_frame_us;
 
-static void serial_put(char c) { Serial.write((uint8_t)c); }
+static void serial_put(char c) { uart_write((uint8_t)c); }
 
-static uint8_t eeprom_read(uint16_t address) { return EEPROM.read(address); }
-// update() skips bytes that already match: a save rewrites only what changed.
-static void eeprom_write(uint16_t address, uint8_t value) { EEPROM.update(address, value); }
-
-static uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) {
-  Wire.beginTransmission(address);
-  Wire.write(bytes, length);
-  return Wire.endTransmission();  // 5 on a timeout, 2..4 on a NACK or bus error
-}
+static uint8_t eeprom_read(uint16_t address) { return eeprom_read_byte((const uint8_t *)address); }
+// update skips bytes that already match: a save rewrites only what changed.
+static void eeprom_write(uint16_t address, uint8_t value) { eeprom_update_byte((uint8_t *)address, value); }
 
 static void wait_us(uint16_t microseconds) { delayMicroseconds(microseconds); }
 
 void setup() {
-  Serial.begin(SERIAL_BAUD);
-  Wire.begin();
-  Wire.setClock(I2C_CLOCK_HZ);
-  Wire.setWireTimeout(I2C_TIMEOUT_US, true);
+  uart_begin(SERIAL_BAUD);
+  i2c_begin(I2C_CLOCK_HZ, I2C_TIMEOUT_US);
   controller_io io;
   io.output = serial_put;
   io.storage.read = eeprom_read;
@@ -46,8 +40,8 @@ void setup() {
 void loop() {
   // Never wait for input: take what has arrived, at most one line per pass, so a
   // burst of lines cannot starve the frame timer.
-  while (Serial.available() > 0) {
-    if (controller_receive((uint8_t)Serial.read())) break;
+  for (int16_t byte = uart_read(); byte >= 0; byte = uart_read()) {
+    if (controller_receive((uint8_t)byte)) break;
   }
   uint32_t now = micros();
   if ((int32_t)(now - next_frame_us) >= 0) {
