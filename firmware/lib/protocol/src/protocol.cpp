@@ -241,28 +241,30 @@ typedef struct {
 
 #define MAX_PAIRS (PROTO_MAX_TOKENS / 2)
 
-typedef struct {
-  const char *line;
-  uint8_t position, end;
-  uint8_t tokens;
-} scanner;
+// The line being parsed and its pairs: file-local like the rest of the module's state
+// (on the stack, beyond the AVR's 64-byte frame reach, every access cost three words).
+static const char *scan_line;
+static uint8_t scan_position, scan_end;
+static uint8_t scan_tokens;
+static parsed_pair pairs[MAX_PAIRS];
+static uint8_t pair_count;
 
 // Past the end the cursor sees '\0', which no rule accepts.
-static char peek(const scanner *s) { return s->position < s->end ? s->line[s->position] : '\0'; }
+static char peek(void) { return scan_position < scan_end ? scan_line[scan_position] : '\0'; }
 
-static void skip_blanks(scanner *s) {
-  while (peek(s) == ' ' || peek(s) == '\t') s->position++;
+static void skip_blanks(void) {
+  while (peek() == ' ' || peek() == '\t') scan_position++;
 }
 
 // Blanks, then `c`.
-static bool take(scanner *s, char c) {
-  skip_blanks(s);
-  if (peek(s) != c) return false;
-  s->position++;
+static bool take(char c) {
+  skip_blanks();
+  if (peek() != c) return false;
+  scan_position++;
   return true;
 }
 
-static bool count_token(scanner *s) { return ++s->tokens <= PROTO_MAX_TOKENS; }
+static bool count_token(void) { return ++scan_tokens <= PROTO_MAX_TOKENS; }
 
 static bool is_hex(char c) { return is_digit(c) || ((c | 0x20) >= 'a' && (c | 0x20) <= 'f'); }
 
@@ -273,137 +275,138 @@ static bool is_escape(char c) {
   return false;
 }
 
-static const char *slice_text(const scanner *s, proto_slice slice) { return s->line + slice.start; }
+static const char *slice_text(proto_slice slice) { return scan_line + slice.start; }
 
-static bool slice_is(const scanner *s, proto_slice slice, const char *flash_text) {
-  return flash_equals(slice_text(s, slice), slice.length, flash_text);
+static bool slice_is(proto_slice slice, const char *flash_text) {
+  return flash_equals(slice_text(slice), slice.length, flash_text);
 }
 
-static bool slice_number(const scanner *s, proto_slice slice, float *number, int32_t *integer) {
-  return parse_number(slice_text(s, slice), slice.length, number, integer);
+static bool slice_number(proto_slice slice, float *number, int32_t *integer) {
+  return parse_number(slice_text(slice), slice.length, number, integer);
 }
 
-static bool scan_string(scanner *s, proto_slice *slice) {
-  if (!take(s, '"') || !count_token(s)) return false;
-  slice->start = s->position;
+static bool scan_string(proto_slice *slice) {
+  if (!take('"') || !count_token()) return false;
+  slice->start = scan_position;
   for (;;) {
-    char c = peek(s);
+    char c = peek();
     if (c == '\0') return false;
-    s->position++;
+    scan_position++;
     if (c == '"') break;
     if (c != '\\') continue;
-    c = peek(s);
-    s->position++;
+    c = peek();
+    scan_position++;
     if (!is_escape(c)) return false;
     if (c == 'u') {
-      for (uint8_t i = 0; i < 4; i++, s->position++) {
-        if (!is_hex(peek(s))) return false;
+      for (uint8_t i = 0; i < 4; i++, scan_position++) {
+        if (!is_hex(peek())) return false;
       }
     }
   }
-  slice->length = (uint8_t)(s->position - 1 - slice->start);
+  slice->length = (uint8_t)(scan_position - 1 - slice->start);
   return true;
 }
 
 // true, false, null or a number, ended by a blank or a structural character.
-static bool scan_primitive(scanner *s, proto_slice *slice) {
-  if (!count_token(s)) return false;
-  skip_blanks(s);
-  slice->start = s->position;
-  for (char c = peek(s); c != '\0' && c != ' ' && c != '\t' && c != ',' && c != ':' && c != ']' && c != '}';
-       c = peek(s)) {
-    s->position++;
+static bool scan_primitive(proto_slice *slice) {
+  if (!count_token()) return false;
+  skip_blanks();
+  slice->start = scan_position;
+  for (char c = peek(); c != '\0' && c != ' ' && c != '\t' && c != ',' && c != ':' && c != ']' && c != '}';
+       c = peek()) {
+    scan_position++;
   }
-  slice->length = (uint8_t)(s->position - slice->start);
+  slice->length = (uint8_t)(scan_position - slice->start);
   float number;
   int32_t integer;
-  return primitive_is_literal(slice_text(s, *slice), slice->length) || slice_number(s, *slice, &number, &integer);
+  return primitive_is_literal(slice_text(*slice), slice->length) || slice_number(*slice, &number, &integer);
 }
 
-static bool scan_member_key(scanner *s) {
+static bool scan_member_key(void) {
   proto_slice ignored;
-  return scan_string(s, &ignored) && take(s, ':');
+  return scan_string(&ignored) && take(':');
 }
 
 // Any JSON value. Containers are walked without recursion: one bit per open level
 // (1: object) says which closing character and whether members have keys.
-static bool scan_value(scanner *s, uint8_t *kind, proto_slice *slice) {
-  skip_blanks(s);
-  char first = peek(s);
+static bool scan_value(uint8_t *kind, proto_slice *slice) {
+  skip_blanks();
+  char first = peek();
   *kind = first == '"' ? VALUE_STRING : (first == '{' || first == '[') ? VALUE_NESTED : VALUE_PRIMITIVE;
-  slice->start = s->position;
+  slice->start = scan_position;
   uint32_t levels = 0;
   uint8_t depth = 0;
   proto_slice inner;
   for (;;) {
-    skip_blanks(s);
-    char c = peek(s);
+    skip_blanks();
+    char c = peek();
     if (c == '{' || c == '[') {
-      if (!count_token(s)) return false;
-      s->position++;
+      if (!count_token()) return false;
+      scan_position++;
       bool object = c == '{';
-      if (!take(s, object ? '}' : ']')) {
+      if (!take(object ? '}' : ']')) {
         levels = levels << 1 | (object ? 1u : 0u);
         depth++;
-        if (object && !scan_member_key(s)) return false;
+        if (object && !scan_member_key()) return false;
         continue;
       }
-      if (depth == 0) slice->length = (uint8_t)(s->position - slice->start);
-    } else if (!(c == '"' ? scan_string(s, depth == 0 ? slice : &inner)
-                          : scan_primitive(s, depth == 0 ? slice : &inner))) {
+    } else if (!(c == '"' ? scan_string(depth == 0 ? slice : &inner)
+                          : scan_primitive(depth == 0 ? slice : &inner))) {
       return false;
     }
     // A value is complete: the next member, or the end of its containers.
     for (;;) {
-      if (depth == 0) return true;
+      if (depth == 0) {
+        if (*kind == VALUE_NESTED) slice->length = (uint8_t)(scan_position - slice->start);
+        return true;
+      }
       bool object = levels & 1u;
-      if (take(s, ',')) {
-        if (object && !scan_member_key(s)) return false;
+      if (take(',')) {
+        if (object && !scan_member_key()) return false;
         break;
       }
-      if (!take(s, object ? '}' : ']')) return false;
+      if (!take(object ? '}' : ']')) return false;
       levels >>= 1;
       depth--;
-      if (depth == 0) slice->length = (uint8_t)(s->position - slice->start);
     }
   }
 }
 
-static bool same_text(const scanner *s, proto_slice a, proto_slice b) {
-  return a.length == b.length && memcmp(slice_text(s, a), slice_text(s, b), a.length) == 0;
+static bool same_text(proto_slice a, proto_slice b) {
+  return a.length == b.length && memcmp(slice_text(a), slice_text(b), a.length) == 0;
 }
 
 // The top-level object, alone on the line; every key a string given once.
-static proto_status scan_object(scanner *s, parsed_pair *pairs, uint8_t *pair_count) {
-  *pair_count = 0;
-  if (!take(s, '{') || !count_token(s)) return PROTO_BAD_JSON;
-  if (!take(s, '}')) {
+static proto_status scan_object(void) {
+  pair_count = 0;
+  if (!take('{') || !count_token()) return PROTO_BAD_JSON;
+  if (!take('}')) {
     do {
-      if (*pair_count >= MAX_PAIRS) return PROTO_BAD_JSON;
-      parsed_pair *pair = &pairs[*pair_count];
-      if (!scan_string(s, &pair->key) || !take(s, ':') || !scan_value(s, &pair->kind, &pair->value)) {
+      if (pair_count >= MAX_PAIRS) return PROTO_BAD_JSON;
+      parsed_pair *pair = &pairs[pair_count];
+      if (!scan_string(&pair->key) || !take(':') || !scan_value(&pair->kind, &pair->value)) {
         return PROTO_BAD_JSON;
       }
-      for (uint8_t k = 0; k < *pair_count; k++) {
-        if (same_text(s, pairs[k].key, pair->key)) return PROTO_BAD_JSON;
+      for (uint8_t k = 0; k < pair_count; k++) {
+        if (same_text(pairs[k].key, pair->key)) return PROTO_BAD_JSON;
       }
-      pair->field = (uint8_t)find_field(slice_text(s, pair->key), pair->key.length);
-      ++*pair_count;
-    } while (take(s, ','));
-    if (!take(s, '}')) return PROTO_BAD_JSON;
+      pair->field = (uint8_t)find_field(slice_text(pair->key), pair->key.length);
+      pair_count++;
+    } while (take(','));
+    if (!take('}')) return PROTO_BAD_JSON;
   }
-  skip_blanks(s);
-  return s->position == s->end ? PROTO_OK : PROTO_BAD_JSON;
+  skip_blanks();
+  return scan_position == scan_end ? PROTO_OK : PROTO_BAD_JSON;
 }
 
-static bool pair_number(const scanner *s, const parsed_pair *pair, float *number, int32_t *integer) {
-  return pair->kind == VALUE_PRIMITIVE && slice_number(s, pair->value, number, integer);
+static bool pair_number(const parsed_pair *pair, float *number, int32_t *integer) {
+  return pair->kind == VALUE_PRIMITIVE && slice_number(pair->value, number, integer);
 }
 
-static proto_status read_command(const scanner *s, const parsed_pair *pair, proto_request *request) {
+static proto_status read_command(const parsed_pair *pair, proto_request *request) {
   if (pair->kind != VALUE_STRING) return PROTO_BAD_VALUE;
   for (uint8_t c = 1; c < COMMAND_COUNT; c++) {
-    if (slice_is(s, pair->value, flash_pointer(&command_specs[c].name))) {
+    if (slice_is(pair->value, flash_pointer(&command_specs[c].name))) {
       request->command = (proto_command)c;
       return PROTO_OK;
     }
@@ -411,22 +414,22 @@ static proto_status read_command(const scanner *s, const parsed_pair *pair, prot
   return PROTO_UNKNOWN_COMMAND;
 }
 
-static proto_status read_field(const scanner *s, const parsed_pair *pair, proto_request *request) {
+static proto_status read_field(const parsed_pair *pair, proto_request *request) {
   uint8_t which = pair->field;
   if (which >= FIELD_X && which <= FIELD_SPEED) {
     number_field spec;
     flash_copy(&spec, &number_fields[which - FIELD_X], sizeof(spec));
     float number;
     int32_t integer;
-    if (!pair_number(s, pair, &number, &integer)) return PROTO_BAD_VALUE;
+    if (!pair_number(pair, &number, &integer)) return PROTO_BAD_VALUE;
     if (!(number >= spec.low && number <= spec.high)) return PROTO_BAD_VALUE;  // NaN fails too
     memcpy((char *)request + spec.offset, &number, sizeof(number));
     request->has |= spec.has;
     return PROTO_OK;
   }
   if (which == FIELD_OPEN) {
-    bool yes = slice_is(s, pair->value, FLASH_STR("true"));
-    if (pair->kind != VALUE_PRIMITIVE || (!yes && !slice_is(s, pair->value, FLASH_STR("false")))) {
+    bool yes = slice_is(pair->value, FLASH_STR("true"));
+    if (pair->kind != VALUE_PRIMITIVE || (!yes && !slice_is(pair->value, FLASH_STR("false")))) {
       return PROTO_BAD_VALUE;
     }
     request->open = yes;
@@ -440,10 +443,10 @@ static proto_status read_field(const scanner *s, const parsed_pair *pair, proto_
   return PROTO_OK;  // cmd and id were read before
 }
 
-static proto_status read_setting(const scanner *s, const parsed_pair *pair, proto_request *request) {
+static proto_status read_setting(const parsed_pair *pair, proto_request *request) {
   float number;
   int32_t integer;
-  if (!pair_number(s, pair, &number, &integer) || !isfinite(number)) return PROTO_BAD_VALUE;
+  if (!pair_number(pair, &number, &integer) || !isfinite(number)) return PROTO_BAD_VALUE;
   if (request->setting_count >= PROTO_MAX_SETTINGS) return PROTO_BAD_VALUE;
   proto_setting *setting = &request->settings[request->setting_count++];
   setting->name = pair->key;
@@ -467,18 +470,14 @@ static proto_status unframe(char *line, uint8_t length, uint8_t *first, uint8_t 
   return PROTO_OK;
 }
 
-// Out of line so that its pair table is gone from the stack before a command runs.
 __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
                                                    proto_request *request) {
   memset(request, 0, sizeof(*request));
-  scanner s;
-  s.line = line;
-  s.tokens = 0;
-  proto_status status = unframe(line, length, &s.position, &s.end);
+  scan_line = line;
+  scan_tokens = 0;
+  proto_status status = unframe(line, length, &scan_position, &scan_end);
   if (status != PROTO_OK) return status;
-  parsed_pair pairs[MAX_PAIRS];
-  uint8_t pair_count;
-  status = scan_object(&s, pairs, &pair_count);
+  status = scan_object();
   if (status != PROTO_OK) return status;
 
   // The id first, so that every later error can still be echoed with it; then the
@@ -487,10 +486,10 @@ __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
   for (uint8_t k = 0; k < pair_count; k++) {
     if (pairs[k].field == FIELD_ID) {
       float number;
-      request->has_id = pair_number(&s, &pairs[k], &number, &request->id) && request->id >= 0;
+      request->has_id = pair_number(&pairs[k], &number, &request->id) && request->id >= 0;
       if (!request->has_id) id_status = PROTO_BAD_VALUE;
     } else if (pairs[k].field == FIELD_CMD) {
-      command_status = read_command(&s, &pairs[k], request);
+      command_status = read_command(&pairs[k], request);
     }
   }
   if (command_status != PROTO_OK) return command_status;
@@ -503,12 +502,12 @@ __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
   for (uint8_t k = 0; k < pair_count; k++) {
     uint8_t which = pairs[k].field;
     if (is_set && which != FIELD_CMD && which != FIELD_ID) {
-      status = read_setting(&s, &pairs[k], request);
+      status = read_setting(&pairs[k], request);
     } else if (which == FIELD_NONE || !(spec.fields & BIT(which))) {
       status = PROTO_UNKNOWN_KEY;
     } else {
       seen |= BIT(which);
-      status = read_field(&s, &pairs[k], request);
+      status = read_field(&pairs[k], request);
     }
     if (status != PROTO_OK) return status;
   }
