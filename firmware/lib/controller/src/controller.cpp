@@ -1,6 +1,7 @@
 #include "controller.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "cyclemark.h"
@@ -26,21 +27,25 @@ static const char *error_why;  // flash string added to the next error reply
 
 // ---- settings views ----
 
-static void build_geometry(kin_geometry *geometry) {
-  geometry->L1 = settings_get(SETTING_L1);
-  geometry->L2 = settings_get(SETTING_L2);
-  geometry->L3 = settings_get(SETTING_L3);
-  geometry->base_h = settings_get(SETTING_BASE_H);
-  geometry->arm_x = settings_get(SETTING_ARM_X);
-  geometry->arm_y = settings_get(SETTING_ARM_Y);
-  geometry->arm_yaw = settings_get(SETTING_ARM_YAW);
-  geometry->base_min = settings_get(settings_joint_low_key(0));
-  geometry->base_max = settings_get(settings_joint_high_key(0));
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) {
-    geometry->joint_min[j] = settings_get(settings_joint_low_key(1 + j));
-    geometry->joint_max[j] = settings_get(settings_joint_high_key(1 + j));
+// The setting of every kin_geometry field, in field order (all of them floats).
+static const uint8_t geometry_keys[] FLASH_ATTR = {
+    SETTING_L1,          SETTING_L2,          SETTING_L3,         SETTING_BASE_H,
+    SETTING_ARM_X,       SETTING_ARM_Y,       SETTING_ARM_YAW,    SETTING_BASE_LO,
+    SETTING_BASE_HI,     SETTING_SHOULDER_LO, SETTING_ELBOW_LO,   SETTING_WRIST_LO,
+    SETTING_SHOULDER_HI, SETTING_ELBOW_HI,    SETTING_WRIST_HI,   SETTING_PITCH,
+};
+static_assert(sizeof(kin_geometry) == sizeof(geometry_keys) * sizeof(float),
+              "geometry_keys must name every kin_geometry field");
+static_assert(offsetof(kin_geometry, joint_max) == 12 * sizeof(float) &&
+                  offsetof(kin_geometry, default_pitch) == 15 * sizeof(float),
+              "kin_geometry fields moved: update geometry_keys");
+
+__attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
+  char *field = (char *)geometry;
+  for (uint8_t i = 0; i < sizeof(geometry_keys); i++, field += sizeof(float)) {
+    float value = settings_get((setting_key)flash_char((const char *)&geometry_keys[i]));
+    memcpy(field, &value, sizeof(value));
   }
-  geometry->default_pitch = settings_get(SETTING_PITCH);
 }
 
 static float move_speed(void) { return settings_get(SETTING_SPEED); }
@@ -61,16 +66,20 @@ static bool grip_is_open(void) {
 
 // ---- PWM output ----
 
+static_assert(sizeof(motion_servo) == 4 * sizeof(float) && SERVO_MAX == SERVO_ZERO + 3,
+              "motion_servo is zero, us_deg, min, max: the servo's keys from SERVO_ZERO on");
+
 // The pulses of the current pose (µs), always inside each servo's calibrated range.
 static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
   float axes[MOTION_AXES];
   motion_position(axes);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
+    // zero, us_deg, min, max: the motion_servo fields in order, consecutive keys
     motion_servo calibration;
-    calibration.zero = settings_get(settings_servo_key(servo, SERVO_ZERO));
-    calibration.us_deg = settings_get(settings_servo_key(servo, SERVO_US_DEG));
-    calibration.min = settings_get(settings_servo_key(servo, SERVO_MIN));
-    calibration.max = settings_get(settings_servo_key(servo, SERVO_MAX));
+    for (uint8_t i = 0; i < 4; i++) {
+      float value = settings_get(settings_servo_key(servo, (servo_field)(SERVO_ZERO + i)));
+      memcpy((char *)&calibration + i * sizeof(float), &value, sizeof(value));
+    }
     pulses[servo] = motion_pulse_us(&calibration, axes[servo]);
   }
 }
@@ -121,9 +130,8 @@ static void report_angles(const float axes[]) {
   report_fixed_array(axes, 4, 1);
 }
 
-static void reply_ok(const proto_request *request) {
+__attribute__((noinline)) static void reply_begin(const proto_request *request) {
   report_reply_begin(true, request->has_id, request->id);
-  report_end();
 }
 
 static void report_setting(setting_key key) {
@@ -154,9 +162,7 @@ static proto_status unreachable(kin_status status) {
 // on the stack under the IK solve (the deepest path of the firmware).
 #define COMMAND __attribute__((noinline)) static
 
-COMMAND proto_status command_move(const proto_request *request) {
-  if (pick_active()) return PROTO_BUSY;
-  if (pwm_fault) return PROTO_PWM_FAULT;
+COMMAND proto_status command_move(const proto_request *request, const char *) {
   kin_geometry geometry;
   build_geometry(&geometry);
   kin_target target;
@@ -186,7 +192,7 @@ COMMAND proto_status command_move(const proto_request *request) {
   move_has_id = request->has_id;
   move_id = request->id;
 
-  report_reply_begin(true, request->has_id, request->id);
+  reply_begin(request);
   report_angles(axes);
   report_key(FLASH_STR("pitch"));
   report_fixed(result.pitch, 1);
@@ -194,9 +200,7 @@ COMMAND proto_status command_move(const proto_request *request) {
   return PROTO_OK;
 }
 
-COMMAND proto_status command_pick(const proto_request *request) {
-  if (pick_active()) return PROTO_BUSY;
-  if (pwm_fault) return PROTO_PWM_FAULT;
+COMMAND proto_status command_pick(const proto_request *request, const char *) {
   kin_geometry geometry;
   build_geometry(&geometry);
   float z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
@@ -206,24 +210,18 @@ COMMAND proto_status command_pick(const proto_request *request) {
   write_next_frame = 1;
   pick_has_id = request->has_id;
   pick_id = request->id;
-  reply_ok(request);
   return PROTO_OK;
 }
 
-COMMAND proto_status command_grip(const proto_request *request) {
-  if (pick_active()) return PROTO_BUSY;
-  if (pwm_fault) return PROTO_PWM_FAULT;
+COMMAND proto_status command_grip(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_target(axes);
   axes[5] = settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
   start_motion(axes);
-  reply_ok(request);
   return PROTO_OK;
 }
 
-COMMAND proto_status command_home(const proto_request *request) {
-  if (pick_active()) return PROTO_BUSY;
-  if (pwm_fault) return PROTO_PWM_FAULT;
+COMMAND proto_status command_home(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_target(axes);
   home_axes(axes, axes[5]);
@@ -231,13 +229,13 @@ COMMAND proto_status command_home(const proto_request *request) {
   move_pending = 1;
   move_has_id = request->has_id;
   move_id = request->id;
-  report_reply_begin(true, request->has_id, request->id);
+  reply_begin(request);
   report_angles(axes);
   report_end();
   return PROTO_OK;
 }
 
-COMMAND proto_status command_stop(const proto_request *request) {
+COMMAND proto_status command_stop(const proto_request *request, const char *) {
   bool halted = false, halted_has_id = false;
   int32_t halted_id = 0;
   if (pick_active()) {
@@ -254,7 +252,7 @@ COMMAND proto_status command_stop(const proto_request *request) {
   move_pending = 0;
   float axes[MOTION_AXES];
   motion_position(axes);
-  report_reply_begin(true, request->has_id, request->id);
+  reply_begin(request);
   report_angles(axes);
   report_end();
   if (halted) {
@@ -268,10 +266,10 @@ COMMAND proto_status command_stop(const proto_request *request) {
   return PROTO_OK;
 }
 
-COMMAND proto_status command_status(const proto_request *request) {
+COMMAND proto_status command_status(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_position(axes);
-  report_reply_begin(true, request->has_id, request->id);
+  reply_begin(request);
   report_key(FLASH_STR("state"));
   report_string(pick_active()   ? FLASH_STR("picking")
                 : motion_busy() ? FLASH_STR("moving")
@@ -291,12 +289,12 @@ COMMAND proto_status command_get(const proto_request *request, const char *line)
   if (request->has & PROTO_HAS_KEY) {
     setting_key key = settings_find(line + request->key.start, request->key.length);
     if (key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
-    report_reply_begin(true, request->has_id, request->id);
+    reply_begin(request);
     report_setting(key);
     report_end();
     return PROTO_OK;
   }
-  report_reply_begin(true, request->has_id, request->id);
+  reply_begin(request);
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) report_setting((setting_key)k);
   report_end();
   return PROTO_OK;
@@ -320,7 +318,6 @@ static void settings_changed(bool was_open) {
 static bool idle(void) { return !pick_active() && !motion_busy(); }
 
 COMMAND proto_status command_set(const proto_request *request, const char *line) {
-  if (!idle()) return PROTO_BUSY;
   settings_change changes[PROTO_MAX_SETTINGS];
   for (uint8_t i = 0; i < request->setting_count; i++) {
     const proto_setting *setting = &request->settings[i];
@@ -331,40 +328,62 @@ COMMAND proto_status command_set(const proto_request *request, const char *line)
   bool was_open = grip_is_open();
   if (!settings_apply(changes, request->setting_count)) return PROTO_BAD_VALUE;
   settings_changed(was_open);
-  reply_ok(request);
   return PROTO_OK;
 }
 
-COMMAND proto_status command_save(const proto_request *request) {
-  if (!idle()) return PROTO_BUSY;
+COMMAND proto_status command_save(const proto_request *, const char *) {
   if (!settings_save(&io.storage)) return PROTO_EEPROM;
-  reply_ok(request);
   return PROTO_OK;
 }
 
-COMMAND proto_status command_defaults(const proto_request *request) {
-  if (!idle()) return PROTO_BUSY;
+COMMAND proto_status command_defaults(const proto_request *, const char *) {
   bool was_open = grip_is_open();
   settings_load_defaults();
   settings_changed(was_open);
-  reply_ok(request);
   return PROTO_OK;
 }
 
+// What a command needs before it runs, and whether its success reply is a plain ok.
+#define NEEDS_NO_PICK 0x01  // refused with busy during a pick
+#define NEEDS_PWM 0x02      // refused with pwm_fault while the board does not answer
+#define NEEDS_IDLE 0x04     // refused with busy while the arm moves or picks
+#define REPLIES_PLAIN 0x08  // the handler writes no reply of its own: {"ok":true}
+#define MOTION_COMMAND (NEEDS_NO_PICK | NEEDS_PWM)
+
+typedef proto_status (*command_handler)(const proto_request *request, const char *line);
+typedef struct {
+  command_handler run;
+  uint8_t needs;
+} command_entry;
+
+// Indexed by proto_command.
+static const command_entry commands[] FLASH_ATTR = {
+    {command_move, MOTION_COMMAND},
+    {command_pick, MOTION_COMMAND | REPLIES_PLAIN},
+    {command_grip, MOTION_COMMAND | REPLIES_PLAIN},
+    {command_home, MOTION_COMMAND},
+    {command_stop, 0},
+    {command_status, 0},
+    {command_get, 0},
+    {command_set, NEEDS_IDLE | REPLIES_PLAIN},
+    {command_save, NEEDS_IDLE | REPLIES_PLAIN},
+    {command_defaults, NEEDS_IDLE | REPLIES_PLAIN},
+};
+static_assert(sizeof(commands) / sizeof(commands[0]) == PROTO_CMD_DEFAULTS + 1,
+              "one entry per proto_command");
+
 static proto_status dispatch(const proto_request *request, const char *line) {
-  switch (request->command) {
-    case PROTO_CMD_MOVE: return command_move(request);
-    case PROTO_CMD_PICK: return command_pick(request);
-    case PROTO_CMD_GRIP: return command_grip(request);
-    case PROTO_CMD_HOME: return command_home(request);
-    case PROTO_CMD_STOP: return command_stop(request);
-    case PROTO_CMD_STATUS: return command_status(request);
-    case PROTO_CMD_GET: return command_get(request, line);
-    case PROTO_CMD_SET: return command_set(request, line);
-    case PROTO_CMD_SAVE: return command_save(request);
-    case PROTO_CMD_DEFAULTS: return command_defaults(request);
+  command_entry entry;
+  flash_copy(&entry, &commands[request->command], sizeof(entry));
+  if ((entry.needs & NEEDS_NO_PICK) && pick_active()) return PROTO_BUSY;
+  if ((entry.needs & NEEDS_PWM) && pwm_fault) return PROTO_PWM_FAULT;
+  if ((entry.needs & NEEDS_IDLE) && !idle()) return PROTO_BUSY;
+  proto_status status = entry.run(request, line);
+  if (status == PROTO_OK && (entry.needs & REPLIES_PLAIN)) {
+    reply_begin(request);
+    report_end();
   }
-  return PROTO_UNKNOWN_COMMAND;
+  return status;
 }
 
 // Out of line, like run_pick_frame(): the sketch's loop() would otherwise hold the
