@@ -16,15 +16,21 @@ static void put_flash(const char *flash) {
   for (char c = flash_char(flash); c != '\0'; c = flash_char(++flash)) put(c);
 }
 
-static void put_unsigned(uint32_t value) {
+// `units` in decimal with a point before its last `decimals` digits ("0.5" for 5, 1).
+static void put_units(uint32_t units, uint8_t decimals) {
   char digits[10];
   uint8_t count = 0;
   do {
-    digits[count++] = (char)('0' + value % 10u);
-    value /= 10u;
-  } while (value != 0);
-  while (count > 0) put(digits[--count]);
+    digits[count++] = (char)('0' + units % 10u);
+    units /= 10u;
+  } while (units != 0 || count <= decimals);
+  while (count > 0) {
+    if (count == decimals) put('.');
+    put(digits[--count]);
+  }
 }
+
+static void put_unsigned(uint32_t value) { put_units(value, 0); }
 
 void report_reply_begin(bool ok, bool has_id, int32_t id) {
   put_flash(ok ? FLASH_STR("{\"ok\":true") : FLASH_STR("{\"ok\":false"));
@@ -77,70 +83,27 @@ void report_integer(int32_t value) {
   }
 }
 
-static uint32_t decimal_scale(uint8_t decimals) {
-  uint32_t scale = 1;
-  while (decimals-- > 0) scale *= 10u;
-  return scale;
-}
-
-// Splits |value| into whole and fraction digits at `decimals`; false when unprintable.
-static bool split_number(float value, uint8_t decimals, bool *negative, uint32_t *whole,
-                         uint32_t *fraction) {
+// Rounded half away from zero at `decimals` (at most 4); trailing zeros dropped when `trim`.
+static void put_decimal(float value, uint8_t decimals, bool trim) {
   if (decimals > 4) decimals = 4;
-  uint32_t scale = decimal_scale(decimals);
-  if (!isfinite(value) || fabsf(value) * (float)scale > 4.0e9f) return false;
-  *negative = value < 0.0f;
-  uint32_t units = (uint32_t)(fabsf(value) * (float)scale + 0.5f);
-  *whole = units / scale;
-  *fraction = units % scale;
-  if (*whole == 0 && *fraction == 0) *negative = false;  // no "-0.0"
-  return true;
-}
-
-static void put_fraction(uint32_t fraction, uint8_t digits) {
-  char text[4];
-  for (uint8_t i = digits; i > 0; i--) {
-    text[i - 1] = (char)('0' + fraction % 10u);
-    fraction /= 10u;
-  }
-  for (uint8_t i = 0; i < digits; i++) put(text[i]);
-}
-
-void report_fixed(float value, uint8_t decimals) {
-  if (decimals > 4) decimals = 4;
-  bool negative;
-  uint32_t whole, fraction;
-  if (!split_number(value, decimals, &negative, &whole, &fraction)) {
+  float scale = 1.0f;
+  for (uint8_t i = 0; i < decimals; i++) scale *= 10.0f;
+  float scaled = fabsf(value) * scale;
+  if (!(scaled <= 4.0e9f)) {  // NaN and infinities too
     put_flash(FLASH_STR("null"));
     return;
   }
-  if (negative) put('-');
-  put_unsigned(whole);
-  if (decimals > 0) {
-    put('.');
-    put_fraction(fraction, decimals);
-  }
-}
-
-void report_number(float value, uint8_t decimals) {
-  if (decimals > 4) decimals = 4;
-  bool negative;
-  uint32_t whole, fraction;
-  if (!split_number(value, decimals, &negative, &whole, &fraction)) {
-    put_flash(FLASH_STR("null"));
-    return;
-  }
-  while (decimals > 0 && fraction % 10u == 0) {
-    fraction /= 10u;
+  uint32_t units = (uint32_t)(scaled + 0.5f);
+  while (trim && decimals > 0 && units % 10u == 0) {
+    units /= 10u;
     decimals--;
   }
-  if (negative) put('-');
-  put_unsigned(whole);
-  if (decimals > 0) {
-    put('.');
-    put_fraction(fraction, decimals);
-  }
+  if (value < 0.0f && units != 0) put('-');  // no "-0.0"
+  put_units(units, decimals);
 }
+
+void report_fixed(float value, uint8_t decimals) { put_decimal(value, decimals, false); }
+void report_number(float value, uint8_t decimals) { put_decimal(value, decimals, true); }
 
 void report_fixed_array(const float *values, uint8_t count, uint8_t decimals) {
   put('[');
