@@ -64,58 +64,49 @@ proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
 static bool is_digit(char c) { return c >= '0' && c <= '9'; }
 
 // Strict JSON number grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?
-// The digits are gathered in an integer (exact to 9 significant digits, later ones
-// only scale) and converted once. Overflow yields infinity, which every range check
-// refuses. `integer` gets the value when it is a plain non-negative integer that fits
-// an int32 (ids), else -1.
+// The digits are gathered in an integer (exact to 9 significant digits, 10 for the
+// integers up to PROTO_ID_MAX; later ones only scale) and converted once. Overflow yields
+// infinity, which every range check refuses. `integer` gets the value when it is a plain
+// non-negative integer that fits an int32 (ids), else -1.
 static bool parse_number(const char *text, uint8_t length, float *value, int32_t *integer) {
-  uint8_t i = 0;
-  bool negative = length > 0 && text[0] == '-';
-  if (negative) i++;
-  if (i >= length || !is_digit(text[i])) return false;
-  if (text[i] == '0' && i + 1 < length && is_digit(text[i + 1])) return false;
+  const char *end = text + length;
+  bool negative = text < end && *text == '-';
+  if (negative) text++;
+  if (text >= end || !is_digit(*text)) return false;
+  if (*text == '0' && text + 1 < end && is_digit(text[1])) return false;
   uint32_t digits = 0;
-  uint8_t significant = 0;
   int16_t exponent = 0;
-  bool plain = !negative;  // so far a plain integer
   bool fraction = false;
-  for (; i < length; i++) {
-    char c = text[i];
-    if (is_digit(c)) {
-      if (significant < 9 || (plain && significant < 10 && digits <= 429496729u &&
-                              digits * 10u + (uint32_t)(c - '0') >= digits * 10u)) {
-        if (digits != 0 || c != '0') significant++;
-        digits = digits * 10u + (uint32_t)(c - '0');
-        if (fraction) exponent--;
-      } else {
-        plain = false;
-        if (!fraction) exponent++;
-      }
-    } else if (c == '.' && !fraction) {
-      if (i + 1 >= length || !is_digit(text[i + 1])) return false;
+  for (; text < end; text++) {
+    char c = *text;
+    if (c == '.' && !fraction) {
+      if (text + 1 >= end || !is_digit(text[1])) return false;
       fraction = true;
-      plain = false;
-    } else {
+    } else if (!is_digit(c)) {
       break;
+    } else if (digits < 100000000u || (!fraction && digits <= 214748364u)) {
+      digits = digits * 10u + (uint32_t)(c - '0');
+      if (fraction) exponent--;
+    } else if (!fraction) {
+      exponent++;
     }
   }
-  if (i < length) {  // only an exponent may follow
-    if (text[i] != 'e' && text[i] != 'E') return false;
-    plain = false;
-    i++;
-    bool exponent_negative = false;
-    if (i < length && (text[i] == '+' || text[i] == '-')) {
-      exponent_negative = text[i] == '-';
-      i++;
-    }
-    if (i >= length) return false;
+  bool scientific = text < end;  // only an exponent may follow
+  if (scientific) {
+    if ((*text | 0x20) != 'e') return false;
+    text++;
+    bool exponent_negative = text < end && *text == '-';
+    if (text < end && (*text == '+' || *text == '-')) text++;
+    if (text >= end) return false;
     int16_t written = 0;
-    for (; i < length; i++) {
-      if (!is_digit(text[i])) return false;
-      if (written < 1000) written = (int16_t)(written * 10 + (text[i] - '0'));
+    for (; text < end; text++) {
+      if (!is_digit(*text)) return false;
+      if (written < 1000) written = (int16_t)(written * 10 + (*text - '0'));
     }
     exponent = (int16_t)(exponent + (exponent_negative ? -written : written));
   }
+  // exponent is 0 here only when no digit was dropped
+  bool plain = !negative && !fraction && !scientific && exponent == 0;
   *integer = plain && digits <= (uint32_t)PROTO_ID_MAX ? (int32_t)digits : -1;
   float mantissa = (float)digits;
   // Scaling one decade at a time is exact enough for the few digits a request carries.
