@@ -5,7 +5,7 @@
 
 #include "flashstr.h"
 
-typedef enum { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
+typedef enum : uint8_t { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
 
 typedef struct {
   float target;

@@ -8,7 +8,7 @@
 #include "motion.h"
 #include "settings.h"
 
-typedef enum { POSE_OBJECT = 0, POSE_HOVER, POSE_PLATE, POSE_PLATE_HOVER, POSE_COUNT } pick_pose;
+typedef enum : uint8_t { POSE_OBJECT = 0, POSE_HOVER, POSE_PLATE, POSE_PLATE_HOVER, POSE_COUNT } pick_pose;
 
 static kin_pose poses[POSE_COUNT];
 static float object_x, object_y, object_z;
@@ -123,7 +123,7 @@ static void axes_of(const kin_pose *pose, float grip, float roll, float axes[MOT
 }
 
 // What each step does, indexed by step - PICK_OPEN.
-typedef enum { ACTION_GRIP = 0, ACTION_MOVE, ACTION_LINE, ACTION_HOME } step_action;
+typedef enum : uint8_t { ACTION_GRIP = 0, ACTION_MOVE, ACTION_LINE, ACTION_HOME } step_action;
 typedef struct {
   uint8_t action;
   uint8_t from, to;  // poses (lines: from -> to; moves: to)

@@ -21,7 +21,7 @@
 #define PICK_KIN_SOLVE kin_solve_fixed
 #endif
 
-typedef enum {
+typedef enum : uint8_t {
   PICK_NONE = 0,  // no pick running / no new step this frame
   PICK_OPEN,
   PICK_HOVER,

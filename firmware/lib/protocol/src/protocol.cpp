@@ -125,7 +125,7 @@ static bool primitive_is_literal(const char *text, uint8_t length) {
 
 // ---- keys ----
 
-typedef enum {
+typedef enum : uint8_t {
   FIELD_CMD = 0,
   FIELD_X,
   FIELD_Y,
@@ -221,7 +221,7 @@ static const number_field number_fields[FIELD_SPEED - FIELD_X + 1] FLASH_ATTR = 
 #error "PROTO_MAX_TOKENS bounds the nesting depth, which is kept in 32 bits"
 #endif
 
-typedef enum { VALUE_STRING = 0, VALUE_PRIMITIVE, VALUE_NESTED } value_kind;
+typedef enum : uint8_t { VALUE_STRING = 0, VALUE_PRIMITIVE, VALUE_NESTED } value_kind;
 
 typedef struct {
   proto_slice key;    // without its quotes

@@ -26,7 +26,7 @@
 #endif
 
 // Every reply is built from exactly one of these; the words are the wire's "error" values.
-typedef enum {
+typedef enum : uint8_t {
   PROTO_OK = 0,
   PROTO_BAD_JSON,
   PROTO_LINE_TOO_LONG,
@@ -44,7 +44,7 @@ typedef enum {
 // The snake_case word of a status, as a flash string (see flashstr.h).
 const char *proto_status_name(proto_status status);
 
-typedef enum {
+typedef enum : uint8_t {
   PROTO_CMD_MOVE = 0,  // a line without "cmd"
   PROTO_CMD_PICK,
   PROTO_CMD_GRIP,
@@ -106,7 +106,7 @@ proto_status proto_parse(char *line, uint8_t length, proto_request *request);
 
 // Line framing: bytes in, whole lines out. '\r' is dropped; a line longer than
 // PROTO_LINE_MAX is dropped up to its '\n' and reported once as PROTO_LINE_OVERFLOW.
-typedef enum {
+typedef enum : uint8_t {
   PROTO_LINE_PENDING = 0,  // no complete line yet
   PROTO_LINE_READY,        // line/length hold a complete line
   PROTO_LINE_OVERFLOW,     // a too long line just ended

@@ -12,7 +12,7 @@ static const char setting_names[] FLASH_ATTR = SETTINGS_TABLE(SETTINGS_NAME_ENTR
 #undef SETTINGS_NAME_ENTRY
 
 #define SETTINGS_RANGE_ENUM(name, low, high) RANGE_##name,
-typedef enum { SETTINGS_RANGES(SETTINGS_RANGE_ENUM) RANGE_COUNT } setting_range;
+typedef enum : uint8_t { SETTINGS_RANGES(SETTINGS_RANGE_ENUM) RANGE_COUNT } setting_range;
 #undef SETTINGS_RANGE_ENUM
 #define SETTINGS_RANGE_ENTRY(name, low, high) {low, high},
 static const int16_t range_bounds[RANGE_COUNT][2] FLASH_ATTR = {SETTINGS_RANGES(SETTINGS_RANGE_ENTRY)};

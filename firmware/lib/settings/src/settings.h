@@ -86,13 +86,13 @@
   SETTINGS_JOINT(X, WRIST, "wrist")
 
 #define SETTINGS_ENUM_ENTRY(id, name, value, range, kind) SETTING_##id,
-typedef enum { SETTINGS_TABLE(SETTINGS_ENUM_ENTRY) SETTINGS_COUNT, SETTING_NONE = SETTINGS_COUNT } setting_key;
+typedef enum : uint8_t { SETTINGS_TABLE(SETTINGS_ENUM_ENTRY) SETTINGS_COUNT, SETTING_NONE = SETTINGS_COUNT } setting_key;
 #undef SETTINGS_ENUM_ENTRY
 
 // Servos in wire order (status "pulses"), and the per-servo fields of the table.
 #define SETTINGS_SERVOS 6
 #define SETTINGS_JOINTS 4  // base, shoulder, elbow, wrist: the ones with angle limits
-typedef enum { SERVO_CH = 0, SERVO_ZERO, SERVO_US_DEG, SERVO_MIN, SERVO_MAX, SERVO_FIELDS } servo_field;
+typedef enum : uint8_t { SERVO_CH = 0, SERVO_ZERO, SERVO_US_DEG, SERVO_MIN, SERVO_MAX, SERVO_FIELDS } servo_field;
 static inline setting_key settings_servo_key(uint8_t servo, servo_field which) {
   return (setting_key)(SETTING_BASE_CH + servo * SERVO_FIELDS + which);
 }
@@ -112,7 +112,7 @@ typedef struct {
   void (*write)(uint16_t address, uint8_t value);  // may skip bytes that already match
 } settings_storage;
 
-typedef enum {
+typedef enum : uint8_t {
   SETTINGS_FROM_STORAGE = 0,
   SETTINGS_BLANK,        // no block (erased storage)
   SETTINGS_BAD_CRC,      // a block whose CRC does not match
