@@ -45,7 +45,9 @@ TEST_P(KinSolve, RoundTripsOfRandomReachableTargets)
     double error = tip_error(g, target, result.pose);
     EXPECT_LE(error, c.error_mm);
     EXPECT_NEAR(result.residual, error, c.model_mm);
-    EXPECT_NEAR(result.pitch, pose_pitch(result.pose), 1e-3);
+    EXPECT_LT(angle_apart(result.pitch, pose_pitch(result.pose)), 1e-3);  // the same direction, within one turn
+    EXPECT_GE(result.pitch, -180.0f);
+    EXPECT_LT(result.pitch, 180.0f);
     expect_within_limits(g, result.pose);
   }
 }
@@ -110,6 +112,22 @@ TEST_P(KinSolve, PicksOnTheTableStraightDownByDefault)
       EXPECT_LE(tip_error(g, target, result.pose), c.error_mm);
     }
   }
+}
+
+TEST_P(KinSolve, LeaningBackOverTheBaseStillReportsStraightDownAs90)
+{
+  // Behind the base's range the base turns half a turn and the arm leans back; the pitch
+  // it reports must stay within one turn, so a client reads "straight down" as 90.
+  const SolverCase &c = GetParam();
+  kin_geometry g = default_geometry();
+  kin_target target = target_at(-18.1f, -139.0f, 15.0f);
+  kin_result result;
+  ASSERT_EQ(c.solve(&g, &target, nullptr, &result), KIN_OK);
+  EXPECT_LT(result.pose.joint[0], 0.0f) << "expected the lean-back branch";
+  EXPECT_GE(result.pitch, -180.0f);
+  EXPECT_LT(result.pitch, 180.0f);
+  EXPECT_LT(angle_apart(result.pitch, 90), c.pitch_deg);
+  EXPECT_LE(tip_error(g, target, result.pose), c.error_mm);
 }
 
 TEST_P(KinSolve, OutOfReachDefaultPitchFallsBackToTheClosestReachablePitch)

@@ -168,7 +168,9 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
 {
   result->pose.base = base;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
-  result->pitch = kin_fixed_degrees(joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER);
+  // Binary angles wrap by sign extension: a pitch is reported within one turn, [-180, 180).
+  int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
+  result->pitch = kin_fixed_degrees((int32_t)((uint32_t)pitch << 12) >> 12);
   const float tip_reach = kin_fixed::length_to_mm(p->tip[0]);
   result->x = g->arm_x + tip_reach * toward_x;
   result->y = g->arm_y + tip_reach * toward_y;

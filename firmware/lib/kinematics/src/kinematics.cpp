@@ -327,7 +327,9 @@ kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, co
 {
   result->pose.base = orientation->base;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = joint_deg[j];
-  result->pitch = joint_deg[0] + joint_deg[1] + joint_deg[2] - 90.0f;
+  // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
+  float pitch = joint_deg[0] + joint_deg[1] + joint_deg[2] - 90.0f;
+  result->pitch = pitch - 360.0f * floorf((pitch + 180.0f) / 360.0f);
   result->x = geometry->arm_x + reach * orientation->toward_x;
   result->y = geometry->arm_y + reach * orientation->toward_y;
   result->z = geometry->base_h + height;
