@@ -1,7 +1,8 @@
 #include "i2c_master.h"
 
-#include <Arduino.h>
 #include <avr/io.h>
+
+#include "clock.h"
 
 // TWSR status codes (prescaler bits masked) of a master transmitter.
 #define TW_START_SENT 0x08
@@ -23,9 +24,9 @@ void i2c_begin(uint32_t clock_hz, uint16_t timeout) {
 
 // Waits until `bit` of TWCR reads `set`; false after the timeout.
 static bool wait_for(uint8_t bit, bool set) {
-  uint32_t start = micros();
+  uint32_t start = clock_micros();
   while (((TWCR & bit) != 0) != set) {
-    if (micros() - start > timeout_us) return false;
+    if (clock_micros() - start > timeout_us) return false;
   }
   return true;
 }

@@ -1,9 +1,11 @@
-// HuePick sketch: only the board glue. The serial port, I2C, EEPROM and micros() are
-// wired to the portable controller (firmware/lib/controller), which does everything else.
-// Own small drivers (uart, i2c_master) instead of Serial and Wire: only what is used.
-#include <Arduino.h>
+// HuePick firmware entry: only the board glue. The serial port, I2C, EEPROM and a
+// microsecond clock are wired to the portable controller (firmware/lib/controller),
+// which does everything else. Own small drivers (uart, i2c_master, clock) instead of
+// Arduino's Serial, Wire and init()/micros(): only what is used gets flashed.
 #include <avr/eeprom.h>
+#include <avr/interrupt.h>
 
+#include "clock.h"
 #include "controller.h"
 #include "i2c_master.h"
 #include "motion.h"
@@ -22,9 +24,8 @@ static uint8_t eeprom_read(uint16_t address) { return eeprom_read_byte((const ui
 // update skips bytes that already match: a save rewrites only what changed.
 static void eeprom_write(uint16_t address, uint8_t value) { eeprom_update_byte((uint8_t *)address, value); }
 
-static void wait_us(uint16_t microseconds) { delayMicroseconds(microseconds); }
-
-void setup() {
+static void setup(void) {
+  clock_begin();
   uart_begin(SERIAL_BAUD);
   i2c_begin(I2C_CLOCK_HZ, I2C_TIMEOUT_US);
   controller_io io;
@@ -32,18 +33,18 @@ void setup() {
   io.storage.read = eeprom_read;
   io.storage.write = eeprom_write;
   io.bus.write = i2c_write;
-  io.bus.wait_us = wait_us;
+  io.bus.wait_us = clock_wait_us;
   controller_init(&io);
-  next_frame_us = micros() + MOTION_FRAME_MS * 1000UL;
+  next_frame_us = clock_micros() + MOTION_FRAME_MS * 1000UL;
 }
 
-void loop() {
+static void loop(void) {
   // Never wait for input: take what has arrived, at most one line per pass, so a
   // burst of lines cannot starve the frame timer.
   for (int16_t byte = uart_read(); byte >= 0; byte = uart_read()) {
     if (controller_receive((uint8_t)byte)) break;
   }
-  uint32_t now = micros();
+  uint32_t now = clock_micros();
   if ((int32_t)(now - next_frame_us) >= 0) {
     // The next frame is a whole frame after this one, also when this one is late (an
     // IK solve, a long reply): late frames are not replayed, since two steps inside one
@@ -51,4 +52,10 @@ void loop() {
     next_frame_us = now + MOTION_FRAME_MS * 1000UL;
     controller_tick();
   }
+}
+
+int main(void) {
+  sei();  // the clock, the UART and the I2C timeout run on interrupts from the start
+  setup();
+  for (;;) loop();
 }
