@@ -90,9 +90,7 @@ static void enter_fault(void) {
   move_pending = 0;
   pwm_fault = 1;
   fault_frames = 0;
-  report_event_begin(FLASH_STR("fault"));
-  report_key(FLASH_STR("error"));
-  report_string(FLASH_STR("pwm_i2c"));
+  report_text(FLASH_STR("{\"event\":\"fault\",\"error\":\"pwm_i2c\""));
   report_end();
 }
 
@@ -487,12 +485,8 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   fault_frames = 0;
 
   settings_origin origin = settings_load(&io.storage);
-  report_event_begin(FLASH_STR("boot"));
-  report_key(FLASH_STR("fw"));
-  report_string(FLASH_STR("huepick"));
-  report_key(FLASH_STR("version"));
-  report_string(FLASH_STR(CONTROLLER_FIRMWARE_VERSION));
-  report_key(FLASH_STR("settings"));
+  report_text(FLASH_STR("{\"event\":\"boot\",\"fw\":\"huepick\",\"version\":\"" CONTROLLER_FIRMWARE_VERSION
+                        "\",\"settings\":"));
   if (origin == SETTINGS_FROM_STORAGE) {
     report_string(FLASH_STR("eeprom"));
   } else {

@@ -40,6 +40,8 @@ void report_reply_begin(bool ok, bool has_id, int32_t id) {
   }
 }
 
+void report_text(const char *flash_text) { put_flash(flash_text); }
+
 void report_event_begin(const char *flash_name) {
   put_flash(FLASH_STR("{\"event\":"));
   report_string(flash_name);

@@ -20,6 +20,8 @@ void report_reply_begin(bool ok, bool has_id, int32_t id);
 // {"event":"name"  (flash string)
 void report_event_begin(const char *flash_name);
 void report_end(void);
+// Flash text as it is: the constant part of a line written at once.
+void report_text(const char *flash_text);
 
 // ,"key":   (flash string)
 void report_key(const char *flash_key);
