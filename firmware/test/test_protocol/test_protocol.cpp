@@ -183,6 +183,27 @@ TEST(Parse, BadJson) {
   }
 }
 
+// Nested values are checked as JSON too, though only top-level keys are used.
+TEST(Parse, NestedValuesMustBeWellFormed) {
+  for (const char *line : {"{\"x\":1,\"y\":2,\"w\":[1 2]}", "{\"x\":1,\"y\":2,\"z\"::3}",
+                           "{\"x\":1,\"y\":2,\"w\":[1,{\"a\":nul}]}", "{\"x\":[1,],\"y\":2}",
+                           "{\"x\":[1}],\"y\":2}", "{\"x\":{\"a\"},\"y\":2}", "{\"x\":{1:2},\"y\":2}",
+                           "{\"x\":1,\"y\":2,\"w\":[[[1]]}", "{\"a\\u00g9\":1}", "{\"a\\u00e\":1}"}) {
+    EXPECT_EQ(parse(line), PROTO_BAD_JSON) << line;
+  }
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"w\":[[[{\"a\":[]}]],{},\"s\",true]}"), PROTO_UNKNOWN_KEY);
+  EXPECT_EQ(parse("{\"x\":[ 1 , 2 ],\"y\":2}"), PROTO_BAD_VALUE);
+  EXPECT_EQ(parse("{\"a\\u00e9\\n\":1}"), PROTO_UNKNOWN_KEY);
+}
+
+// A line may hold PROTO_MAX_TOKENS tokens (each key, value, object and array is one).
+TEST(Parse, TokenLimit) {
+  std::string within = "{\"x\":1,\"y\":2,\"w\":[";
+  for (int i = 0; i < PROTO_MAX_TOKENS - 7; i++) within += i ? ",0" : "0";
+  EXPECT_EQ(parse(within + "]}"), PROTO_UNKNOWN_KEY);      // 30 tokens
+  EXPECT_EQ(parse(within + ",0]}"), PROTO_BAD_JSON);       // 31
+}
+
 TEST(Parse, UnknownCommandAndKey) {
   EXPECT_EQ(parse("{\"cmd\":\"dance\"}"), PROTO_UNKNOWN_COMMAND);
   EXPECT_EQ(parse("{\"cmd\":\"\"}"), PROTO_UNKNOWN_COMMAND);
