@@ -100,7 +100,8 @@ static bool value_in_range(setting_key key, float value) {
   int16_t bounds[2];
   flash_copy(bounds, range_bounds[entry.kind_range & 0x0F], sizeof(bounds));
   if (!(value >= bounds[0] && value <= bounds[1])) return false;  // NaN fails too
-  if (kind_of(&entry) == SETTING_INTEGER && floorf(value) != value) return false;
+  // In range, so the int16 holds it: whole when the round trip keeps it.
+  if (kind_of(&entry) == SETTING_INTEGER && (float)(int16_t)value != value) return false;
   if (kind_of(&entry) == SETTING_RATE && fabsf(value) < 1.0f) return false;
   return true;
 }
