@@ -1,22 +1,19 @@
 #include "pca9685.h"
 
-static uint8_t write_register(const pca_bus *bus, uint8_t address, uint8_t reg, uint8_t value) {
-  uint8_t bytes[2] = {reg, value};
-  return bus->write(address, bytes, 2);
-}
-
 uint8_t pca_init(const pca_bus *bus, uint8_t address, uint8_t prescale) {
-  // PRESCALE can only be written while the oscillator sleeps.
-  uint8_t error = write_register(bus, address, PCA_REG_MODE1, PCA_MODE1_SLEEP | PCA_MODE1_AI);
-  if (error) return error;
-  error = write_register(bus, address, PCA_REG_PRESCALE, prescale);
-  if (error) return error;
-  error = write_register(bus, address, PCA_REG_MODE2, PCA_MODE2_OUTDRV);
-  if (error) return error;
-  error = write_register(bus, address, PCA_REG_MODE1, PCA_MODE1_AI);
-  if (error) return error;
-  bus->wait_us(500);  // the datasheet's oscillator start-up time before RESTART
-  return write_register(bus, address, PCA_REG_MODE1, PCA_MODE1_RESTART | PCA_MODE1_AI);
+  // Register, value: PRESCALE can only be written while the oscillator sleeps; the
+  // restart waits for the datasheet's 500 µs oscillator start-up.
+  const uint8_t writes[] = {
+      PCA_REG_MODE1, PCA_MODE1_SLEEP | PCA_MODE1_AI, PCA_REG_PRESCALE, prescale,
+      PCA_REG_MODE2, PCA_MODE2_OUTDRV,               PCA_REG_MODE1,    PCA_MODE1_AI,
+      PCA_REG_MODE1, PCA_MODE1_RESTART | PCA_MODE1_AI,
+  };
+  for (uint8_t i = 0; i < sizeof(writes); i += 2) {
+    if (i == sizeof(writes) - 2) bus->wait_us(500);
+    uint8_t error = bus->write(address, &writes[i], 2);
+    if (error) return error;
+  }
+  return 0;
 }
 
 uint16_t pca_counts_from_us(uint16_t microseconds, uint8_t prescale) {
