@@ -313,81 +313,79 @@ static bool scan_primitive(proto_slice *slice) {
   return primitive_is_literal(slice_text(*slice), slice->length) || slice_number(*slice, &number, &integer);
 }
 
-static bool scan_member_key(void) {
-  proto_slice ignored;
-  return scan_string(&ignored) && take(':');
+static bool same_text(proto_slice a, proto_slice b) {
+  return a.length == b.length && memcmp(slice_text(a), slice_text(b), a.length) == 0;
 }
 
-// Any JSON value. Containers are walked without recursion: one bit per open level
-// (1: object) says which closing character and whether members have keys.
-static bool scan_value(uint8_t *kind, proto_slice *slice) {
+// A member's key and its colon; the top-level object's keys open a pair.
+static bool scan_key(uint8_t depth) {
+  proto_slice nested_key;
+  if (depth == 1 && pair_count >= MAX_PAIRS) return false;
+  return scan_string(depth == 1 ? &pairs[pair_count].key : &nested_key) && take(':');
+}
+
+// A top-level value is complete: its pair is kept unless the key came before.
+static bool close_pair(void) {
+  parsed_pair *pair = &pairs[pair_count];
+  if (pair->kind == VALUE_NESTED) pair->value.length = (uint8_t)(scan_position - pair->value.start);
+  for (uint8_t k = 0; k < pair_count; k++) {
+    if (same_text(pairs[k].key, pair->key)) return false;
+  }
+  pair->field = (uint8_t)find_field(slice_text(pair->key), pair->key.length);
+  pair_count++;
+  return true;
+}
+
+// The line: one object alone, its pairs noted. Values of any depth are walked without
+// recursion: one bit per open level (1: object) says which character closes it and
+// whether its members have keys.
+static proto_status scan_object(void) {
+  pair_count = 0;
   skip_blanks();
-  char first = peek();
-  *kind = first == '"' ? VALUE_STRING : (first == '{' || first == '[') ? VALUE_NESTED : VALUE_PRIMITIVE;
-  slice->start = scan_position;
+  if (peek() != '{') return PROTO_BAD_JSON;
   uint32_t levels = 0;
   uint8_t depth = 0;
-  proto_slice inner;
   for (;;) {
     skip_blanks();
     char c = peek();
+    parsed_pair *pair = &pairs[pair_count];
+    if (depth == 1) {
+      pair->value.start = scan_position;
+      pair->kind = c == '"' ? VALUE_STRING : (c == '{' || c == '[') ? VALUE_NESTED : VALUE_PRIMITIVE;
+    }
+    proto_slice scalar;
     if (c == '{' || c == '[') {
-      if (!count_token()) return false;
+      if (!count_token()) return PROTO_BAD_JSON;
       scan_position++;
       bool object = c == '{';
       if (!take(object ? '}' : ']')) {
         levels = levels << 1 | (object ? 1u : 0u);
         depth++;
-        if (object && !scan_member_key()) return false;
+        if (object && !scan_key(depth)) return PROTO_BAD_JSON;
         continue;
       }
-    } else if (!(c == '"' ? scan_string(depth == 0 ? slice : &inner)
-                          : scan_primitive(depth == 0 ? slice : &inner))) {
-      return false;
+    } else if (!(c == '"' ? scan_string(&scalar) : scan_primitive(&scalar))) {
+      return PROTO_BAD_JSON;
+    } else if (depth == 1) {
+      pair->value = scalar;
     }
     // A value is complete: the next member, or the end of its containers.
     for (;;) {
       if (depth == 0) {
-        if (*kind == VALUE_NESTED) slice->length = (uint8_t)(scan_position - slice->start);
-        return true;
+        skip_blanks();
+        return scan_position == scan_end ? PROTO_OK : PROTO_BAD_JSON;
       }
+      if (depth == 1 && !close_pair()) return PROTO_BAD_JSON;
       bool object = levels & 1u;
       if (take(',')) {
-        if (object && !scan_member_key()) return false;
+        if (object && !scan_key(depth)) return PROTO_BAD_JSON;
         break;
       }
-      if (!take(object ? '}' : ']')) return false;
+      if (!take(object ? '}' : ']')) return PROTO_BAD_JSON;
       levels >>= 1;
       depth--;
     }
   }
-}
-
-static bool same_text(proto_slice a, proto_slice b) {
-  return a.length == b.length && memcmp(slice_text(a), slice_text(b), a.length) == 0;
-}
-
-// The top-level object, alone on the line; every key a string given once.
-static proto_status scan_object(void) {
-  pair_count = 0;
-  if (!take('{') || !count_token()) return PROTO_BAD_JSON;
-  if (!take('}')) {
-    do {
-      if (pair_count >= MAX_PAIRS) return PROTO_BAD_JSON;
-      parsed_pair *pair = &pairs[pair_count];
-      if (!scan_string(&pair->key) || !take(':') || !scan_value(&pair->kind, &pair->value)) {
-        return PROTO_BAD_JSON;
-      }
-      for (uint8_t k = 0; k < pair_count; k++) {
-        if (same_text(pairs[k].key, pair->key)) return PROTO_BAD_JSON;
-      }
-      pair->field = (uint8_t)find_field(slice_text(pair->key), pair->key.length);
-      pair_count++;
-    } while (take(','));
-    if (!take('}')) return PROTO_BAD_JSON;
-  }
-  skip_blanks();
-  return scan_position == scan_end ? PROTO_OK : PROTO_BAD_JSON;
 }
 
 static bool pair_number(const parsed_pair *pair, float *number, int32_t *integer) {
