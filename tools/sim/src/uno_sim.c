@@ -71,6 +71,10 @@ typedef struct {
 
   int latency_pending;
   sample_set line_to_pulse;
+  // The move starts when the firmware first writes the PWM registers after the line; the
+  // output changes by a whole count only once the eased start has covered one step.
+  int write_latency_pending;
+  sample_set line_to_write;
   unsigned resets;
   uint16_t min_sp;
   unsigned long long rx_bytes, tx_bytes, pulse_changes;
@@ -134,7 +138,13 @@ static void on_twi_output(avr_irq_t *irq, uint32_t value, void *param) {
     sim->pca_present = 0;
   if (!sim->pca_present) return;  // nobody pulls SDA low: every byte is NACKed
 
-  if (condition & TWI_COND_STOP) pca_bus_stop(&sim->pca);
+  if (condition & TWI_COND_STOP) {
+    if (sim->write_latency_pending && sim->pca.selected && sim->pca.dirty) {
+      samples_add(&sim->line_to_write, sim->avr->cycle - sim->line_sent_cycle);
+      sim->write_latency_pending = 0;
+    }
+    pca_bus_stop(&sim->pca);
+  }
   if (condition & TWI_COND_START) {
     if (pca_bus_start(&sim->pca, address)) twi_reply(sim, TWI_COND_ACK, address, 1);
   } else if (condition & TWI_COND_WRITE) {
@@ -244,6 +254,7 @@ static avr_cycle_count_t feed_uart(avr_t *avr, avr_cycle_count_t when, void *par
       sim->rx_line_len = 0;
       sim->line_sent_cycle = avr->cycle;
       sim->latency_pending = 1;
+      sim->write_latency_pending = 1;
       sim->lines_sent++;
     }
   }
@@ -371,6 +382,7 @@ static void auto_reset(simulator *sim, int first_connection) {
   sim->replies_seen = sim->lines_sent;
   sim->uart_xoff = 0;
   sim->latency_pending = 0;
+  sim->write_latency_pending = 0;
   sim->rx_enabled_cycle = 0;
   if (!first_connection) restart_uart_feed(sim);
 }
@@ -468,6 +480,8 @@ static void write_stats(simulator *sim, int code) {
     double cycles_per_us = sim->avr->frequency / 1e6;
     if (sim->line_to_pulse.count)
       samples_write_json(out, "line_to_pulse", NULL, &sim->line_to_pulse, cycles_per_us);
+    if (sim->line_to_write.count)
+      samples_write_json(out, "line_to_write", NULL, &sim->line_to_write, cycles_per_us);
     unsigned static_ram = sim->firmware.datasize + sim->firmware.bsssize;
     fprintf(out,
             "{\"summary\":true,\"exit\":%d,\"reason\":\"%s\",\"sim_us\":%.0f,\"cycles\":%llu,"
@@ -546,6 +560,7 @@ int main(int argc, char **argv) {
   if (code == EXIT_TIME_LIMIT) fprintf(stderr, "uno-sim: simulated time limit reached\n");
   marks_free(&sim.marks);
   samples_free(&sim.line_to_pulse);
+  samples_free(&sim.line_to_write);
   avr_terminate(sim.avr);
   return code;
 }
