@@ -8,6 +8,8 @@
 #include "motion.h"
 #include "settings.h"
 
+static_assert(sizeof(kin_pose) == 4 * sizeof(float), "a kin_pose is the first four motion axes");
+
 typedef enum : uint8_t { POSE_OBJECT = 0, POSE_HOVER, POSE_PLATE, POSE_PLATE_HOVER, POSE_COUNT } pick_pose;
 
 static kin_pose poses[POSE_COUNT];
@@ -115,13 +117,6 @@ void pick_abort(void) { step = PICK_NONE; }
 bool pick_active(void) { return step != PICK_NONE; }
 pick_step pick_current(void) { return (pick_step)step; }
 
-static void axes_of(const kin_pose *pose, float grip, float roll, float axes[MOTION_AXES]) {
-  axes[0] = pose->base;
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = pose->joint[j];
-  axes[4] = roll;
-  axes[5] = grip;
-}
-
 // What each step does, indexed by step - PICK_OPEN.
 typedef enum : uint8_t { ACTION_GRIP = 0, ACTION_MOVE, ACTION_LINE, ACTION_HOME } step_action;
 typedef struct {
@@ -218,31 +213,24 @@ static float grip_of(const step_plan *plan) {
 static void begin_step(void) {
   step_plan plan;
   current_plan(&plan);
-  float axes[MOTION_AXES];
-  kin_pose home;
-  switch (plan.action) {
-    case ACTION_GRIP:  // the arm keeps heading where it was going
-      motion_target(axes);
-      axes[4] = settings_get(SETTING_ROLL);
-      axes[5] = grip_of(&plan);
-      move_axes(axes);
-      break;
-    case ACTION_MOVE:
-      axes_of(&poses[plan.to], grip_of(&plan), settings_get(SETTING_ROLL), axes);
-      move_axes(axes);
-      break;
-    case ACTION_HOME:
-      home.base = settings_get(settings_home_key(0));
-      for (uint8_t j = 0; j < KIN_JOINTS; j++) home.joint[j] = settings_get(settings_home_key(1 + j));
-      axes_of(&home, grip_of(&plan), settings_get(SETTING_ROLL), axes);
-      move_axes(axes);
-      break;
-    default:
-      line_frames = line_length_frames(&poses[plan.from], &poses[plan.to]);
-      segment_end = poses[plan.from];
-      segment_end_frame = 0;
-      break;
+  if (plan.action == ACTION_LINE) {
+    line_frames = line_length_frames(&poses[plan.from], &poses[plan.to]);
+    segment_end = poses[plan.from];
+    segment_end_frame = 0;
+    return;
   }
+  // The arm axes: where it was heading (grip), a solved pose, or the home pose.
+  float axes[MOTION_AXES];
+  if (plan.action == ACTION_GRIP) {
+    motion_target(axes);
+  } else if (plan.action == ACTION_MOVE) {
+    memcpy(axes, &poses[plan.to], sizeof(kin_pose));  // base, then the joints
+  } else {
+    for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
+  }
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = grip_of(&plan);
+  move_axes(axes);
 }
 
 // One frame of the running step; true when it is finished.
