@@ -68,7 +68,8 @@ kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
   return finite ? KIN_OK : KIN_NOT_CONVERGED;
 }
 
-static void current_pose(kin_pose *pose) {
+// Out of line, like blend(): copied into every caller by LTO otherwise.
+__attribute__((noinline)) static void current_pose(kin_pose *pose) {
   float axes[MOTION_AXES];
   motion_position(axes);
   pose->base = axes[0];
@@ -158,7 +159,9 @@ static uint16_t line_length_frames(const kin_pose *from, const kin_pose *to) {
   return (uint16_t)ceilf(duration / MOTION_FRAME_S);
 }
 
-static void blend(const kin_pose *from, const kin_pose *to, float s, kin_pose *pose) {
+// Out of line: LTO copied it into each of its callers (-0.17 KB).
+__attribute__((noinline)) static void blend(const kin_pose *from, const kin_pose *to, float s,
+                                            kin_pose *pose) {
   pose->base = from->base + (to->base - from->base) * s;
   for (uint8_t j = 0; j < KIN_JOINTS; j++) {
     pose->joint[j] = from->joint[j] + (to->joint[j] - from->joint[j]) * s;
