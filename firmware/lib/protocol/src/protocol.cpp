@@ -268,7 +268,8 @@ static bool is_escape(char c) {
 
 static const char *slice_text(proto_slice slice) { return scan_line + slice.start; }
 
-static bool slice_is(proto_slice slice, const char *flash_text) {
+// Out of line: LTO copies it into every caller otherwise.
+__attribute__((noinline)) static bool slice_is(proto_slice slice, const char *flash_text) {
   return flash_equals(slice_text(slice), slice.length, flash_text);
 }
 
@@ -388,7 +389,9 @@ static proto_status scan_object(void) {
   }
 }
 
-static bool pair_number(const parsed_pair *pair, float *number, int32_t *integer) {
+// Out of line: LTO copies it into every caller otherwise.
+__attribute__((noinline)) static bool pair_number(const parsed_pair *pair, float *number,
+                                                  int32_t *integer) {
   return pair->kind == VALUE_PRIMITIVE && slice_number(pair->value, number, integer);
 }
 

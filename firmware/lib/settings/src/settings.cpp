@@ -32,7 +32,8 @@ static const setting_entry setting_entries[SETTINGS_COUNT] FLASH_ATTR = {
 // 0.1 deg), hundredths for rates (0.01 µs/deg), whole units for integers.
 static int16_t setting_values[SETTINGS_COUNT];
 
-static void read_entry(setting_key key, setting_entry *entry) {
+// Out of line: LTO copies it into every caller otherwise.
+__attribute__((noinline)) static void read_entry(setting_key key, setting_entry *entry) {
   flash_copy(entry, &setting_entries[key], sizeof(*entry));
 }
 
@@ -48,7 +49,10 @@ static uint8_t key_kind(setting_key key) {
   return kind_of(&entry);
 }
 
-static float decode(setting_key key, int16_t raw) { return raw * unit_of(key_kind(key)); }
+// Out of line: LTO copies it into every caller otherwise.
+__attribute__((noinline)) static float decode(setting_key key, int16_t raw) {
+  return raw * unit_of(key_kind(key));
+}
 
 static int16_t encode(setting_key key, float value) {
   float units = value / unit_of(key_kind(key));
