@@ -137,8 +137,9 @@ static void report_setting(setting_key key) {
   report_number(settings_get(key), settings_decimals(key));
 }
 
-// kin_status_name()'s words, kept in flash (a string literal would sit in RAM).
-static const char *why_of(kin_status status) {
+// kin_status_name()'s words, kept in flash (a string literal would sit in RAM). Out of
+// line: inlined, its switch was copied into both callers.
+__attribute__((noinline)) static const char *why_of(kin_status status) {
   switch (status) {
     case KIN_TOO_FAR: return FLASH_STR("too_far");
     case KIN_TOO_CLOSE: return FLASH_STR("too_close");

@@ -39,7 +39,8 @@ __attribute__((noinline)) static void read_entry(setting_key key, setting_entry 
 
 static uint8_t kind_of(const setting_entry *entry) { return entry->kind_range >> 4; }
 
-static float unit_of(uint8_t kind) {
+// Out of line: LTO copies it into every caller otherwise.
+__attribute__((noinline)) static float unit_of(uint8_t kind) {
   return kind == SETTING_RATE ? 0.01f : kind == SETTING_REAL ? 0.1f : 1.0f;
 }
 
