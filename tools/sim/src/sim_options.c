@@ -10,7 +10,7 @@ void sim_usage(FILE *out) {
           "  --pty                UART0 on a new pseudo-terminal; first stdout line is {\"port\":PATH}\n"
           "  --trace FILE         CSV 't_us,channel,pulse_us' of every PCA9685 output change\n"
           "  --uart-log FILE      JSON lines {t_us, dir: rx|tx, line} of every UART line\n"
-          "  --stats FILE         JSON lines at exit: cycle-mark regions, line_to_pulse, summary\n"
+          "  --stats FILE         JSON lines at exit: cycle-mark regions, line_to_pulse, line_to_write, summary\n"
           "                       (default: regions to stderr when the firmware marked any)\n"
           "  --eeprom FILE        keep the EEPROM in FILE (1024 bytes) from run to run\n"
           "  --pca-addr N         PCA9685 7-bit I2C address (default 0x40)\n"
