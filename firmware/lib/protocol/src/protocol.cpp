@@ -1,5 +1,8 @@
 #include "protocol.h"
 
+// The only translation unit that includes jsmn.h (JSMN_STATIC): from PlatformIO's
+// lib_deps, or Debian's libjsmn-dev in the offline builds.
+#include <jsmn.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -212,193 +215,139 @@ static const number_field number_fields[FIELD_SPEED - FIELD_X + 1] FLASH_ATTR = 
 
 // ---- parsing ----
 //
-// One pass over the line with a bounded cursor, no token array: the top-level pairs are
-// noted as slices of the line, nested values are only checked for well-formedness.
-// Tokens are still counted (every string, primitive, object and array, as a jsmn
-// parser would), so a line needing more than PROTO_MAX_TOKENS is refused as before.
+// jsmn splits the line into at most PROTO_MAX_TOKENS tokens (every string, primitive,
+// object and array is one). Even in strict mode it leaves to its caller much of what
+// JSON says between and inside the tokens: separators (`{"x" 1}`, `[1,]`, `{"z"::3}`),
+// a primitive's spelling (`tru`, `1.2.3`), a key having exactly one value, blanks other
+// than space and tab. tokens_form_json() checks those on every level, so a nested value
+// that is not JSON is refused as well, though only the top-level keys are used.
 
-#if PROTO_MAX_TOKENS > 32
-#error "PROTO_MAX_TOKENS bounds the nesting depth, which is kept in 32 bits"
+#ifndef JSMN_PARENT_LINKS
+#error "the token walk follows jsmn's parent links: build with -DJSMN_PARENT_LINKS"
 #endif
 
-typedef enum : uint8_t { VALUE_STRING = 0, VALUE_PRIMITIVE, VALUE_NESTED } value_kind;
-
 typedef struct {
-  proto_slice key;    // without its quotes
-  proto_slice value;  // a string's without its quotes
-  uint8_t kind;       // value_kind
-  uint8_t field;
-} parsed_pair;
+  const char *line;
+  const jsmntok_t *tokens;
+  int count;
+} parsed_line;
 
-#define MAX_PAIRS (PROTO_MAX_TOKENS / 2)
-
-// The line being parsed and its pairs: file-local like the rest of the module's state
-// (on the stack, beyond the AVR's 64-byte frame reach, every access cost three words).
-static const char *scan_line;
-static uint8_t scan_position, scan_end;
-static uint8_t scan_tokens;
-static parsed_pair pairs[MAX_PAIRS];
-static uint8_t pair_count;
-
-// Past the end the cursor sees '\0', which no rule accepts.
-static char peek(void) { return scan_position < scan_end ? scan_line[scan_position] : '\0'; }
-
-static void skip_blanks(void) {
-  while (peek() == ' ' || peek() == '\t') scan_position++;
+// Where a token's text begins and ends in the line, a string's quotes included.
+static int token_begin(const jsmntok_t *token) {
+  return token->type == JSMN_STRING ? token->start - 1 : token->start;
+}
+static int token_after(const jsmntok_t *token) {
+  return token->type == JSMN_STRING ? token->end + 1 : token->end;
 }
 
-// Blanks, then `c`.
-static bool take(char c) {
-  skip_blanks();
-  if (peek() != c) return false;
-  scan_position++;
-  return true;
+static bool is_container(const jsmntok_t *token) {
+  return token->type == JSMN_OBJECT || token->type == JSMN_ARRAY;
 }
 
-static bool count_token(void) { return ++scan_tokens <= PROTO_MAX_TOKENS; }
-
-static bool is_hex(char c) { return is_digit(c) || ((c | 0x20) >= 'a' && (c | 0x20) <= 'f'); }
-
-static bool is_escape(char c) {
-  for (const char *e = FLASH_STR("\"\\/bfnrtu"); flash_char(e) != '\0'; e++) {
-    if (flash_char(e) == c) return true;
-  }
-  return false;
+static proto_slice token_slice(const jsmntok_t *token) {
+  proto_slice slice = {(uint8_t)token->start, (uint8_t)(token->end - token->start)};
+  return slice;
 }
-
-static const char *slice_text(proto_slice slice) { return scan_line + slice.start; }
 
 // Out of line: LTO copies it into every caller otherwise.
-__attribute__((noinline)) static bool slice_is(proto_slice slice, const char *flash_text) {
-  return flash_equals(slice_text(slice), slice.length, flash_text);
+__attribute__((noinline)) static bool token_is(const parsed_line *parsed, const jsmntok_t *token,
+                                               const char *flash_text) {
+  return flash_equals(parsed->line + token->start, (uint8_t)(token->end - token->start), flash_text);
 }
 
-static bool slice_number(proto_slice slice, float *number, int32_t *integer) {
-  return parse_number(slice_text(slice), slice.length, number, integer);
+// A number value; `integer` as parse_number() gives it.
+__attribute__((noinline)) static bool token_number(const parsed_line *parsed, const jsmntok_t *token,
+                                                   float *number, int32_t *integer) {
+  return token->type == JSMN_PRIMITIVE &&
+         parse_number(parsed->line + token->start, (uint8_t)(token->end - token->start), number, integer);
 }
 
-static bool scan_string(proto_slice *slice) {
-  if (!take('"') || !count_token()) return false;
-  slice->start = scan_position;
-  for (;;) {
-    char c = peek();
-    if (c == '\0') return false;
-    scan_position++;
-    if (c == '"') break;
-    if (c != '\\') continue;
-    c = peek();
-    scan_position++;
-    if (!is_escape(c)) return false;
-    if (c == 'u') {
-      for (uint8_t i = 0; i < 4; i++, scan_position++) {
-        if (!is_hex(peek())) return false;
-      }
+// The text between two tokens: blanks, and `separator` once unless it is '\0'.
+static bool gap_is(const char *line, int from, int to, char separator) {
+  if (from > to) return false;
+  bool seen = separator == '\0';
+  for (; from < to; from++) {
+    char c = line[from];
+    if (c == separator && !seen) {
+      seen = true;
+    } else if (c != ' ' && c != '\t') {
+      return false;
     }
   }
-  slice->length = (uint8_t)(scan_position - 1 - slice->start);
-  return true;
+  return seen;
 }
 
-// true, false, null or a number, ended by a blank or a structural character.
-static bool scan_primitive(proto_slice *slice) {
-  if (!count_token()) return false;
-  skip_blanks();
-  slice->start = scan_position;
-  for (char c = peek(); c != '\0' && c != ' ' && c != '\t' && c != ',' && c != ':' && c != ']' && c != '}';
-       c = peek()) {
-    scan_position++;
-  }
-  slice->length = (uint8_t)(scan_position - slice->start);
+static bool same_key(const parsed_line *parsed, const jsmntok_t *a, const jsmntok_t *b) {
+  int length = a->end - a->start;
+  return length == b->end - b->start && memcmp(parsed->line + a->start, parsed->line + b->start, length) == 0;
+}
+
+// One token against what JSON allows there: an object holds keys with one value each,
+// nothing else has a value attached, primitives are literals or numbers, and no
+// top-level key comes twice.
+static bool token_fits(const parsed_line *parsed, int index) {
+  const jsmntok_t *token = &parsed->tokens[index];
+  const jsmntok_t *parent = &parsed->tokens[token->parent];
+  bool key = parent->type == JSMN_OBJECT;
+  if (key && token->type != JSMN_STRING) return false;
+  if (!is_container(token) && token->size != (key ? 1 : 0)) return false;
   float number;
   int32_t integer;
-  return primitive_is_literal(slice_text(*slice), slice->length) || slice_number(*slice, &number, &integer);
-}
-
-static bool same_text(proto_slice a, proto_slice b) {
-  return a.length == b.length && memcmp(slice_text(a), slice_text(b), a.length) == 0;
-}
-
-// A member's key and its colon; the top-level object's keys open a pair.
-static bool scan_key(uint8_t depth) {
-  proto_slice nested_key;
-  if (depth == 1 && pair_count >= MAX_PAIRS) return false;
-  return scan_string(depth == 1 ? &pairs[pair_count].key : &nested_key) && take(':');
-}
-
-// A top-level value is complete: its pair is kept unless the key came before.
-static bool close_pair(void) {
-  parsed_pair *pair = &pairs[pair_count];
-  if (pair->kind == VALUE_NESTED) pair->value.length = (uint8_t)(scan_position - pair->value.start);
-  for (uint8_t k = 0; k < pair_count; k++) {
-    if (same_text(pairs[k].key, pair->key)) return false;
+  if (token->type == JSMN_PRIMITIVE &&
+      !primitive_is_literal(parsed->line + token->start, (uint8_t)(token->end - token->start)) &&
+      !token_number(parsed, token, &number, &integer)) {
+    return false;
   }
-  pair->field = (uint8_t)find_field(slice_text(pair->key), pair->key.length);
-  pair_count++;
+  if (key && token->parent == 0) {
+    for (int other = 1; other < index; other++) {
+      if (parsed->tokens[other].parent == 0 && same_key(parsed, &parsed->tokens[other], token)) return false;
+    }
+  }
   return true;
 }
 
-// The line: one object alone, its pairs noted. Values of any depth are walked without
-// recursion: one bit per open level (1: object) says which character closes it and
-// whether its members have keys.
-static proto_status scan_object(void) {
-  pair_count = 0;
-  skip_blanks();
-  if (peek() != '{') return PROTO_BAD_JSON;
-  uint32_t levels = 0;
-  uint8_t depth = 0;
-  for (;;) {
-    skip_blanks();
-    char c = peek();
-    parsed_pair *pair = &pairs[pair_count];
-    if (depth == 1) {
-      pair->value.start = scan_position;
-      pair->kind = c == '"' ? VALUE_STRING : (c == '{' || c == '[') ? VALUE_NESTED : VALUE_PRIMITIVE;
+// Walks the tokens in line order with a cursor just past the last complete value (or
+// an opening bracket), and checks the text from there to every next token and every
+// closing bracket. jsmn gives parents lower indices than their children, so the walk
+// up from the previous token to the next one's parent ends.
+__attribute__((noinline)) static bool tokens_form_json(const parsed_line *parsed) {
+  const jsmntok_t *tokens = parsed->tokens;
+  int cursor = tokens[0].start + 1;
+  for (int index = 1; index <= parsed->count; index++) {
+    int parent = index < parsed->count ? tokens[index].parent : -1;
+    // Close the containers that ended before this token.
+    int done = index - 1;
+    for (; done > parent; done = tokens[done].parent) {
+      if (!is_container(&tokens[done])) continue;
+      if (!gap_is(parsed->line, cursor, tokens[done].end - 1, '\0')) return false;
+      cursor = tokens[done].end;
     }
-    proto_slice scalar;
-    if (c == '{' || c == '[') {
-      if (!count_token()) return PROTO_BAD_JSON;
-      scan_position++;
-      bool object = c == '{';
-      if (!take(object ? '}' : ']')) {
-        levels = levels << 1 | (object ? 1u : 0u);
-        depth++;
-        if (object && !scan_key(depth)) return PROTO_BAD_JSON;
-        continue;
-      }
-    } else if (!(c == '"' ? scan_string(&scalar) : scan_primitive(&scalar))) {
-      return PROTO_BAD_JSON;
-    } else if (depth == 1) {
-      pair->value = scalar;
+    if (done != parent) return false;
+    if (index == parsed->count) return true;
+
+    const jsmntok_t *token = &tokens[index];
+    char separator = tokens[parent].type == JSMN_STRING ? ':' : index == parent + 1 ? '\0' : ',';
+    if (!gap_is(parsed->line, cursor, token_begin(token), separator) || !token_fits(parsed, index)) {
+      return false;
     }
-    // A value is complete: the next member, or the end of its containers.
-    for (;;) {
-      if (depth == 0) {
-        skip_blanks();
-        return scan_position == scan_end ? PROTO_OK : PROTO_BAD_JSON;
-      }
-      if (depth == 1 && !close_pair()) return PROTO_BAD_JSON;
-      bool object = levels & 1u;
-      if (take(',')) {
-        if (object && !scan_key(depth)) return PROTO_BAD_JSON;
-        break;
-      }
-      if (!take(object ? '}' : ']')) return PROTO_BAD_JSON;
-      levels >>= 1;
-      depth--;
-    }
+    cursor = is_container(token) ? token->start + 1 : token_after(token);
   }
+  return false;  // not reached: the loop returns once past the last token
 }
 
-// Out of line: LTO copies it into every caller otherwise.
-__attribute__((noinline)) static bool pair_number(const parsed_pair *pair, float *number,
-                                                  int32_t *integer) {
-  return pair->kind == VALUE_PRIMITIVE && slice_number(pair->value, number, integer);
+// Out of line: inlined, jsmn reaches the token array through the parse function's frame,
+// which costs more flash than the call.
+__attribute__((noinline)) static int tokenize(const char *line, uint8_t end, jsmntok_t *tokens) {
+  jsmn_parser parser;
+  jsmn_init(&parser);
+  return jsmn_parse(&parser, line, end, tokens, PROTO_MAX_TOKENS);
 }
 
-static proto_status read_command(const parsed_pair *pair, proto_request *request) {
-  if (pair->kind != VALUE_STRING) return PROTO_BAD_VALUE;
+static proto_status read_command(const parsed_line *parsed, const jsmntok_t *value,
+                                 proto_request *request) {
+  if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
   for (uint8_t c = 1; c < COMMAND_COUNT; c++) {
-    if (slice_is(pair->value, flash_pointer(&command_specs[c].name))) {
+    if (token_is(parsed, value, flash_pointer(&command_specs[c].name))) {
       request->command = (proto_command)c;
       return PROTO_OK;
     }
@@ -406,42 +355,43 @@ static proto_status read_command(const parsed_pair *pair, proto_request *request
   return PROTO_UNKNOWN_COMMAND;
 }
 
-static proto_status read_field(const parsed_pair *pair, proto_request *request) {
-  uint8_t which = pair->field;
+static proto_status read_field(const parsed_line *parsed, uint8_t which, const jsmntok_t *value,
+                               proto_request *request) {
   if (which >= FIELD_X && which <= FIELD_SPEED) {
     number_field spec;
     flash_copy(&spec, &number_fields[which - FIELD_X], sizeof(spec));
     float number;
     int32_t integer;
-    if (!pair_number(pair, &number, &integer)) return PROTO_BAD_VALUE;
+    if (!token_number(parsed, value, &number, &integer)) return PROTO_BAD_VALUE;
     if (!(number >= spec.low && number <= spec.high)) return PROTO_BAD_VALUE;  // NaN fails too
     memcpy((char *)request + spec.offset, &number, sizeof(number));
     request->has |= spec.has;
     return PROTO_OK;
   }
   if (which == FIELD_OPEN) {
-    bool yes = slice_is(pair->value, FLASH_STR("true"));
-    if (pair->kind != VALUE_PRIMITIVE || (!yes && !slice_is(pair->value, FLASH_STR("false")))) {
+    bool yes = token_is(parsed, value, FLASH_STR("true"));
+    if (value->type != JSMN_PRIMITIVE || (!yes && !token_is(parsed, value, FLASH_STR("false")))) {
       return PROTO_BAD_VALUE;
     }
     request->open = yes;
     return PROTO_OK;
   }
   if (which == FIELD_KEY) {
-    if (pair->kind != VALUE_STRING) return PROTO_BAD_VALUE;
+    if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
     request->has |= PROTO_HAS_KEY;
-    request->key = pair->value;
+    request->key = token_slice(value);
   }
   return PROTO_OK;  // cmd and id were read before
 }
 
-static proto_status read_setting(const parsed_pair *pair, proto_request *request) {
+static proto_status read_setting(const parsed_line *parsed, const jsmntok_t *key,
+                                 proto_request *request) {
   float number;
   int32_t integer;
-  if (!pair_number(pair, &number, &integer) || !isfinite(number)) return PROTO_BAD_VALUE;
+  if (!token_number(parsed, key + 1, &number, &integer) || !isfinite(number)) return PROTO_BAD_VALUE;
   if (request->setting_count >= PROTO_MAX_SETTINGS) return PROTO_BAD_VALUE;
   proto_setting *setting = &request->settings[request->setting_count++];
-  setting->name = pair->key;
+  setting->name = token_slice(key);
   setting->value = number;
   return PROTO_OK;
 }
@@ -462,26 +412,35 @@ static proto_status unframe(char *line, uint8_t length, uint8_t *first, uint8_t 
   return PROTO_OK;
 }
 
+// Out of line so that its token array is gone from the stack before a command runs.
 __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
                                                    proto_request *request) {
   memset(request, 0, sizeof(*request));
-  scan_line = line;
-  scan_tokens = 0;
-  proto_status status = unframe(line, length, &scan_position, &scan_end);
-  if (status != PROTO_OK) return status;
-  status = scan_object();
+  uint8_t begin, end;
+  proto_status status = unframe(line, length, &begin, &end);
   if (status != PROTO_OK) return status;
 
-  // The id first, so that every later error can still be echoed with it; then the
-  // command, which decides what the other keys may be.
+  // Token offsets count from the line's first byte, as the request's slices do.
+  jsmntok_t tokens[PROTO_MAX_TOKENS];
+  parsed_line parsed = {line, tokens, tokenize(line, end, tokens)};
+  if (parsed.count <= 0 || tokens[0].type != JSMN_OBJECT || tokens[0].start != begin ||
+      tokens[0].end != end || !tokens_form_json(&parsed)) {
+    return PROTO_BAD_JSON;
+  }
+
+  // The top-level keys are the tokens whose parent is the object; a value follows
+  // its key. The id first, so that every later error can still be echoed with it;
+  // then the command, which decides what the other keys may be.
   proto_status id_status = PROTO_OK, command_status = PROTO_OK;
-  for (uint8_t k = 0; k < pair_count; k++) {
-    if (pairs[k].field == FIELD_ID) {
+  for (int k = 1; k < parsed.count; k++) {
+    if (tokens[k].parent != 0) continue;
+    field which = find_field(line + tokens[k].start, (uint8_t)(tokens[k].end - tokens[k].start));
+    if (which == FIELD_ID) {
       float number;
-      request->has_id = pair_number(&pairs[k], &number, &request->id) && request->id >= 0;
+      request->has_id = token_number(&parsed, &tokens[k + 1], &number, &request->id) && request->id >= 0;
       if (!request->has_id) id_status = PROTO_BAD_VALUE;
-    } else if (pairs[k].field == FIELD_CMD) {
-      command_status = read_command(&pairs[k], request);
+    } else if (which == FIELD_CMD) {
+      command_status = read_command(&parsed, &tokens[k + 1], request);
     }
   }
   if (command_status != PROTO_OK) return command_status;
@@ -491,15 +450,16 @@ __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
   flash_copy(&spec, &command_specs[request->command], sizeof(spec));
   bool is_set = request->command == PROTO_CMD_SET;
   uint16_t seen = 0;
-  for (uint8_t k = 0; k < pair_count; k++) {
-    uint8_t which = pairs[k].field;
+  for (int k = 1; k < parsed.count; k++) {
+    if (tokens[k].parent != 0) continue;
+    uint8_t which = (uint8_t)find_field(line + tokens[k].start, (uint8_t)(tokens[k].end - tokens[k].start));
     if (is_set && which != FIELD_CMD && which != FIELD_ID) {
-      status = read_setting(&pairs[k], request);
+      status = read_setting(&parsed, &tokens[k], request);
     } else if (which == FIELD_NONE || !(spec.fields & BIT(which))) {
       status = PROTO_UNKNOWN_KEY;
     } else {
       seen |= BIT(which);
-      status = read_field(&pairs[k], request);
+      status = read_field(&parsed, which, &tokens[k + 1], request);
     }
     if (status != PROTO_OK) return status;
   }
