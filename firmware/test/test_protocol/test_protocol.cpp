@@ -196,6 +196,24 @@ TEST(Parse, NestedValuesMustBeWellFormed) {
   EXPECT_EQ(parse("{\"a\\u00e9\\n\":1}"), PROTO_UNKNOWN_KEY);
 }
 
+// What a tokenizer may let through between and inside tokens is still refused: keys with
+// more or fewer than one value, values with a value, stray or missing separators, carriage
+// returns and line feeds as blanks.
+TEST(Parse, SeparatorsAndValuesPerKeyAreChecked) {
+  for (const char *line : {"{\"x\":1 \"y\":2}", "{\"x\":1,,\"y\":2}", "{,\"x\":1,\"y\":2}",
+                           "{\"x\":1,\"y\":2,}", "{\"x\":\"a\":\"b\",\"y\":2}", "{\"x\":1:2,\"y\":2}",
+                           "{\"x\":1,\"y\":2,\"w\":[\"a\":1]}", "{\"x\":1,\"y\":2,\"w\":[1:2]}",
+                           "{\"x\":1,\"y\":2,\"w\":[,1]}", "{\"x\":1,\"y\":2,\"w\":{\"a\":1,}}",
+                           "{\"x\":1,\"y\":2,\"w\":[1]:3}", "{\"x\":1,\"y\":2,\"w\":[1][2]}",
+                           "{\"x\":1,\r\"y\":2}", "{\"x\":1,\"y\":2\n}", "{\"x\":1,\"y\":2,\"w\"}",
+                           "{\"x\":1,\"y\":2,\"w\":}", "{\"x\":1,\"y\":2,\"w\":[1,2}]"}) {
+    EXPECT_EQ(parse(line), PROTO_BAD_JSON) << line;
+  }
+  // Only top-level keys must be unique: nested objects are never read.
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"w\":{\"a\":1,\"a\":2}}"), PROTO_UNKNOWN_KEY);
+  EXPECT_EQ(parse("{ \"x\" :\t1 , \"y\" : [ ] }"), PROTO_BAD_VALUE);
+}
+
 // A line may hold PROTO_MAX_TOKENS tokens (each key, value, object and array is one).
 TEST(Parse, TokenLimit) {
   std::string within = "{\"x\":1,\"y\":2,\"w\":[";
