@@ -324,6 +324,7 @@ __attribute__((noinline)) static bool tokens_form_json(const parsed_line *parsed
     }
     if (done != parent) return false;
     if (index == parsed->count) return true;
+    if (parent < 0) return false;  // a second top-level value
 
     const jsmntok_t *token = &tokens[index];
     char separator = tokens[parent].type == JSMN_STRING ? ':' : index == parent + 1 ? '\0' : ',';
