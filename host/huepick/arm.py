@@ -1,7 +1,7 @@
 """The arm as the firmware describes it: servo pulses -> joint angles -> world points.
 
 Everything here is computed from the settings the firmware reports with
-{"cmd":"get"} (docs/protocol.md), so the host never keeps its own copy of the
+{"cmd":"get"} (README.md, "Serial protocol"), so the host never keeps its own copy of the
 geometry or the servo calibration.
 
     settings = link.request({"cmd": "get"})

@@ -10,7 +10,7 @@ Usage:
     huepick demo [...]            (needs matplotlib: pip install -e 'host[demo]')
 
 SRC is a camera index (0), a video file, an image file, a folder or a quoted
-glob ('views/*.png'), or 'synthetic' (a rendered camera; see docs/readme/50-host.md).
+glob ('views/*.png'), or 'synthetic' (a rendered camera; see the repository's README.md).
 C is a named colour (red, orange, yellow, green, cyan, blue, purple, magenta)
 or an HSV range H1-H2,S1-S2,V1-V2 (find one with `huepick tune`); repeat
 --color, or join colours with '+', to look for several in one pass.

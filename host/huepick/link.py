@@ -1,4 +1,4 @@
-"""The serial link to the arm's firmware (protocol: docs/protocol.md).
+"""The serial link to the arm's firmware (protocol: README.md, "Serial protocol").
 
     with ArmLink.open("/dev/ttyACM0") as arm:        # any pyserial URL: COM3, socket://..., loop://
         reply = arm.request({"x": 120, "y": 80})     # {"ok": true, "id": 1, "angles": [...]}

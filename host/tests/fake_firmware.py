@@ -1,4 +1,4 @@
-"""A scripted stand-in for the arm's firmware, speaking docs/protocol.md over a pty or TCP.
+"""A scripted stand-in for the arm's firmware, speaking the serial protocol (README.md) over a pty or TCP.
 
 It is deliberately small: it answers every line with one reply, echoes "id",
 emits "arrived" after a move and the pick steps after a pick. Switches make it

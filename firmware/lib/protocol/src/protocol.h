@@ -1,4 +1,4 @@
-// HuePick serial protocol (docs/protocol.md): line framing, parsing one JSON line
+// HuePick serial protocol (README.md, "Serial protocol"): line framing, parsing one JSON line
 // into a request, and the table of status codes every reply is built from.
 //
 // Parsing checks only what the line itself says (syntax, key names, types, ranges);
