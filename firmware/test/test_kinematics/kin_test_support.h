@@ -2,6 +2,7 @@
 #ifndef HUEPICK_KIN_TEST_SUPPORT_H
 #define HUEPICK_KIN_TEST_SUPPORT_H
 
+#include <gtest/gtest.h>
 #include <math.h>
 #include <stdint.h>
 
@@ -50,6 +51,21 @@ inline kin_target target_of(const kin_geometry &g, const kin_pose &pose)
   kin_target t = target_at(0, 0, 0);
   kin_world_fk(&g, &pose, &t.x, &t.y, &t.z);
   return t;
+}
+
+// Visits `count` random poses within the limits whose tip is on or above the table, with
+// the target each reaches; stops early once the test has a fatal failure.
+template <typename Visit>
+void for_reachable_targets(const kin_geometry &g, uint64_t seed, int count, Visit visit)
+{
+  KinRandom random(seed);
+  for (int tried = 0; tried < count && !::testing::Test::HasFatalFailure();) {
+    kin_pose truth = random_pose(g, random);
+    kin_target target = target_of(g, truth);
+    if (target.z < 0) continue;
+    ++tried;
+    visit(truth, target);
+  }
 }
 
 inline double tip_error(const kin_geometry &g, const kin_target &t, const kin_pose &pose)

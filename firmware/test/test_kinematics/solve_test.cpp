@@ -31,13 +31,7 @@ TEST_P(KinSolve, RoundTripsOfRandomReachableTargets)
 {
   const SolverCase &c = GetParam();
   kin_geometry g = default_geometry();
-  KinRandom random(11);
-  int tried = 0;
-  while (tried < 3000) {
-    kin_pose truth = random_pose(g, random);
-    kin_target target = target_of(g, truth);
-    if (target.z < 0) continue;
-    ++tried;
+  for_reachable_targets(g, 11, 3000, [&](const kin_pose &truth, kin_target target) {
     kin_result result;
     ASSERT_EQ(c.solve(&g, &target, nullptr, &result), KIN_OK)
         << "pose " << truth.base << " " << truth.joint[0] << " " << truth.joint[1] << " " << truth.joint[2];
@@ -49,7 +43,7 @@ TEST_P(KinSolve, RoundTripsOfRandomReachableTargets)
     EXPECT_GE(result.pitch, -180.0f);
     EXPECT_LT(result.pitch, 180.0f);
     expect_within_limits(g, result.pose);
-  }
+  });
 }
 
 TEST_P(KinSolve, RoundTripsWithAnOffsetYawedArm)
@@ -63,31 +57,19 @@ TEST_P(KinSolve, RoundTripsWithAnOffsetYawedArm)
   g.base_max = 100;
   g.joint_min[0] = -60;
   g.joint_max[2] = 120;
-  KinRandom random(12);
-  int tried = 0;
-  while (tried < 1000) {
-    kin_pose truth = random_pose(g, random);
-    kin_target target = target_of(g, truth);
-    if (target.z < 0) continue;
-    ++tried;
+  for_reachable_targets(g, 12, 1000, [&](const kin_pose &, kin_target target) {
     kin_result result;
     ASSERT_EQ(c.solve(&g, &target, nullptr, &result), KIN_OK);
     EXPECT_LE(tip_error(g, target, result.pose), c.error_mm);
     expect_within_limits(g, result.pose);
-  }
+  });
 }
 
 TEST_P(KinSolve, RequestedPitchIsHonoured)
 {
   const SolverCase &c = GetParam();
   kin_geometry g = default_geometry();
-  KinRandom random(13);
-  int tried = 0;
-  while (tried < 1000) {
-    kin_pose truth = random_pose(g, random);
-    kin_target target = target_of(g, truth);
-    if (target.z < 0) continue;
-    ++tried;
+  for_reachable_targets(g, 13, 1000, [&](const kin_pose &truth, kin_target target) {
     target.has_pitch = 1;
     target.pitch = (float)pose_pitch(truth);
     kin_result result;
@@ -95,7 +77,7 @@ TEST_P(KinSolve, RequestedPitchIsHonoured)
     EXPECT_LE(tip_error(g, target, result.pose), c.error_mm);
     EXPECT_LT(angle_apart(result.pitch, target.pitch), c.pitch_deg);
     expect_within_limits(g, result.pose);
-  }
+  });
 }
 
 TEST_P(KinSolve, PicksOnTheTableStraightDownByDefault)
@@ -239,19 +221,13 @@ TEST(KinSolveAgreement, FloatAndFixedAgreeOnTheTable)
 TEST(KinSolveAgreement, FloatAndFixedAgreeOnPositionEverywhere)
 {
   kin_geometry g = default_geometry();
-  KinRandom random(17);
-  int tried = 0;
-  while (tried < 1000) {
-    kin_pose truth = random_pose(g, random);
-    kin_target target = target_of(g, truth);
-    if (target.z < 0) continue;
-    ++tried;
+  for_reachable_targets(g, 17, 1000, [&](const kin_pose &, kin_target target) {
     kin_result a, b;
     ASSERT_EQ(kin_solve(&g, &target, nullptr, &a), KIN_OK);
     ASSERT_EQ(kin_solve_fixed(&g, &target, nullptr, &b), KIN_OK);
     double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
     EXPECT_LT(sqrt(dx * dx + dy * dy + dz * dz), 0.6);
-  }
+  });
 }
 
 TEST(KinSolveDls, DampedLeastSquaresAloneLeavesTheSingularStraightArm)
