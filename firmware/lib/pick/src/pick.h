@@ -12,8 +12,8 @@
 
 #include "kinematics.h"
 
-// The IK solver of the firmware: fixed point by default (on the AVR about twice as fast
-// as float, ~19 ms against ~35 ms, which keeps a move's reply near one 20 ms frame),
+// The IK solver of the firmware: fixed point by default (on the AVR about half the cycles
+// of float: 1.5 ms against 3.1 ms a solve, measured by tools/bench-avr),
 // float with -D HUEPICK_IK_FLOAT. Tests and fuzzing use the same choice.
 #ifdef HUEPICK_IK_FLOAT
 #define PICK_KIN_SOLVE kin_solve
