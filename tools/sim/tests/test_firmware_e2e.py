@@ -8,7 +8,6 @@ import signal
 import subprocess
 import time
 
-import pytest
 import serial
 
 import simharness
@@ -192,7 +191,7 @@ BAD_LINES = [
 
 def test_bad_input_gets_one_refusal_per_line_and_moves_nothing(start_sim, firmware_elf):
     sim = start_sim(firmware_elf)
-    arm = boot(sim)
+    boot(sim)
     settled_at = sim.time_of(wait_idle(sim))
     for line, error in BAD_LINES:
         reply, events = sim.reply_to(line)
