@@ -88,6 +88,22 @@ KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Mo
   return true;
 }
 
+// The last geometry converted, kept with its integers: a caller keeps one geometry for
+// many solves, and comparing its 64 bytes costs a tenth of converting and checking it.
+// Compared by content, so a geometry changed in place is converted again.
+static kin_geometry kin_fixed_cached_geometry;
+static kin_fixed::Model kin_fixed_cached_model;
+static kin_fixed_frame kin_fixed_cached_frame;
+static bool kin_fixed_cache_valid;
+
+static bool kin_fixed_prepared_geometry(const kin_geometry *g)
+{
+  if (kin_fixed_cache_valid && memcmp(g, &kin_fixed_cached_geometry, sizeof(*g)) == 0) return true;
+  kin_fixed_cache_valid = kin_fixed_geometry(g, &kin_fixed_cached_model, &kin_fixed_cached_frame);
+  if (kin_fixed_cache_valid) memcpy(&kin_fixed_cached_geometry, g, sizeof(*g));
+  return kin_fixed_cache_valid;
+}
+
 // Finite and below 2^17 in magnitude, as kin_fixed_scaled takes them.
 static bool kin_fixed_sane(float value)
 {
@@ -187,10 +203,10 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
 static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
                                   kin_result *result)
 {
-  kin_fixed::Model model;
-  kin_fixed_frame frame;
   int32_t x, y, height, pitch;
-  if (!g || !target || !kin_fixed_geometry(g, &model, &frame)) return KIN_BAD_INPUT;
+  if (!g || !target || !kin_fixed_prepared_geometry(g)) return KIN_BAD_INPUT;
+  const kin_fixed::Model &model = kin_fixed_cached_model;
+  const kin_fixed_frame &frame = kin_fixed_cached_frame;
   if (!kin_fixed_mm(target->x, &x) || !kin_fixed_mm(target->y, &y) || !kin_fixed_mm(target->z, &height))
     return KIN_BAD_INPUT;
   if (target->has_pitch ? !kin_fixed_angle(target->pitch, &pitch) : (pitch = frame.default_pitch, false))

@@ -93,17 +93,20 @@ static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
 }
 
 // floor(smaller * 2^15 / larger) for smaller <= larger < 2^16, by 15 steps of long
-// division: a third of the AVR's generic 32-bit division.
+// division in 16 bits: a third of the AVR's generic 32-bit division. The remainder stays
+// below `larger`; when doubling it carries out of 16 bits it is surely past `larger`, and
+// the 16-bit difference wraps back to the right value.
 static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger)
 {
   if (smaller >= larger) return 1UL << 15;
-  uint32_t remainder = smaller;
+  uint16_t remainder = smaller;
   uint16_t quotient = 0;
   for (uint8_t bit = 0; bit < 15; ++bit) {
-    remainder <<= 1;
-    quotient <<= 1;
-    if (remainder >= larger) {
-      remainder -= larger;
+    const bool carried = (remainder & 0x8000U) != 0;
+    remainder = (uint16_t)(remainder << 1);
+    quotient = (uint16_t)(quotient << 1);
+    if (carried || remainder >= larger) {
+      remainder = (uint16_t)(remainder - larger);
       quotient |= 1;
     }
   }
@@ -116,6 +119,11 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
   uint32_t ay = y < 0 ? 0UL - (uint32_t)y : (uint32_t)y;
   if (ax == 0 && ay == 0) return 0;
   // Keep the numerator of the ratio below 2^16 so that shifting it by 15 cannot overflow.
+  // Whole bytes first: each single-bit step of a 32-bit pair is ~10 cycles on the AVR.
+  while (ax >= 0x1000000UL || ay >= 0x1000000UL) {
+    ax >>= 8;
+    ay >>= 8;
+  }
   while (ax >= 0x10000UL || ay >= 0x10000UL) {
     ax >>= 1;
     ay >>= 1;
@@ -127,10 +135,30 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
   return y < 0 ? -angle : angle;
 }
 
+// Digit by digit, in 16 bits when the value fits them (most residuals and reaches of a
+// solve do, and 32-bit steps cost twice as much on the AVR).
+static uint16_t kin_trig_isqrt16(uint16_t value)
+{
+  uint16_t root = 0;
+  uint16_t bit = value < 0x100U ? 1U << 6 : 1U << 14;
+  while (bit > value) bit >>= 2;
+  while (bit != 0) {
+    if (value >= root + bit) {
+      value = (uint16_t)(value - (root + bit));
+      root = (uint16_t)((root >> 1) + bit);
+    } else {
+      root >>= 1;
+    }
+    bit >>= 2;
+  }
+  return root;
+}
+
 uint32_t kin_trig_isqrt(uint32_t value)
 {
+  if (value < 0x10000UL) return kin_trig_isqrt16((uint16_t)value);
   uint32_t root = 0;
-  uint32_t bit = 1UL << 30;
+  uint32_t bit = value < 0x1000000UL ? 1UL << 22 : 1UL << 30;
   while (bit > value) bit >>= 2;
   while (bit != 0) {
     if (value >= root + bit) {
