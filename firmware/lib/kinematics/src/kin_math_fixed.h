@@ -48,7 +48,7 @@ struct kin_math_fixed {
 
   static int32_t scale_q15(int32_t length, int32_t unit_q15)
   {
-    return (length * unit_q15 + (1L << 14)) >> 15;
+    return kin_trig_shift15(length * unit_q15 + (1L << 14));
   }
 
   // Forward kinematics of the whole chain: the tip's reach and height (Q5).
@@ -95,7 +95,7 @@ struct kin_math_fixed {
   KIN_NOINLINE static int32_t elbow_distance_squared(const Model *m, int32_t elbow)
   {
     const int32_t l1 = m->link[0], l2 = m->link[1];
-    return l1 * l1 + l2 * l2 + 2 * l1 * ((l2 * kin_trig_cos_q15(elbow) + (1L << 14)) >> 15);
+    return l1 * l1 + l2 * l2 + 2 * l1 * kin_trig_shift15(l2 * kin_trig_cos_q15(elbow) + (1L << 14));
   }
 
   // Half-angle form: with A = (l1 + l2)^2 - d^2 and B = d^2 - (l1 - l2)^2 the elbow is

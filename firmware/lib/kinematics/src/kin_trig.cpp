@@ -43,6 +43,16 @@ static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 1] = {
   2810, 2478, 2140, 1796, 1447, 1093, 734, 370, 0,
 };
 
+// The quadrant (0..3) of a position in the turn, from its third byte.
+static uint8_t kin_trig_quadrant(uint32_t turn_position) { return (uint8_t)((uint8_t)(turn_position >> 16) >> 2); }
+
+// position / 8 for a position in a quadrant (at most a quarter, 2^18), in 16 bits: its
+// upper bytes and its low byte shifted apart, not a 32-bit shift loop.
+static uint16_t kin_trig_eighth(uint32_t position)
+{
+  return (uint16_t)((uint16_t)((uint16_t)(position >> 8) << 5) | (uint8_t)((uint8_t)position >> 3));
+}
+
 // Linear interpolation between entries index and index + 1; fraction in 1/256 steps.
 // 16 x 16 -> 32-bit products and constant shifts: cheap on the AVR.
 static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint8_t fraction)
@@ -56,12 +66,12 @@ static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint8
 int32_t kin_trig_sin_q15(int32_t angle)
 {
   uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
-  uint8_t quadrant = (uint8_t)(turn_position >> 18);
+  uint8_t quadrant = kin_trig_quadrant(turn_position);
   uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
   if (quadrant & 1) in_quadrant = KIN_TRIG_QUARTER - in_quadrant;
   // 18 bits in the quadrant: 7 for the segment, the next 8 for the fraction (the last
   // 3 bits, 2e-6 rad, are below the table's accuracy).
-  uint16_t position = (uint16_t)(in_quadrant >> 3);
+  uint16_t position = kin_trig_eighth(in_quadrant);
   int32_t value = kin_trig_interpolate(kin_trig_sine, position >> 8, (uint8_t)position);
   return (quadrant & 2) ? -value : value;
 }
@@ -74,10 +84,10 @@ int32_t kin_trig_cos_q15(int32_t angle)
 void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
 {
   uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
-  uint8_t quadrant = (uint8_t)(turn_position >> 18);
+  uint8_t quadrant = kin_trig_quadrant(turn_position);
   uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
   // The cosine is the sine a quadrant on: the same two table points, swapped.
-  uint16_t rising = (uint16_t)(in_quadrant >> 3), falling = (uint16_t)((KIN_TRIG_QUARTER - in_quadrant) >> 3);
+  uint16_t rising = kin_trig_eighth(in_quadrant), falling = kin_trig_eighth(KIN_TRIG_QUARTER - in_quadrant);
   int32_t along = kin_trig_interpolate(kin_trig_sine, rising >> 8, (uint8_t)rising);
   int32_t back = kin_trig_interpolate(kin_trig_sine, falling >> 8, (uint8_t)falling);
   int32_t s = (quadrant & 1) ? back : along, c = (quadrant & 1) ? along : back;

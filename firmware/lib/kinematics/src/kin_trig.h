@@ -17,6 +17,10 @@
 #define KIN_TRIG_UNITS_PER_RADIAN 166886.053f  // 2^20 / (2 pi)
 #define KIN_TRIG_UNITS_PER_DEGREE 2912.7111f   // 2^20 / 360
 
+// value / 2^15 rounded down, for |value| < 2^30: as (value << 1) >> 16, whole-byte moves
+// where the AVR would otherwise loop fifteen single-bit shifts.
+static inline int32_t kin_trig_shift15(int32_t value) { return (int32_t)((uint32_t)value << 1) >> 16; }
+
 // sin and cos in Q15 (32768 = 1.0); worst error about 4e-5.
 int32_t kin_trig_sin_q15(int32_t angle);
 int32_t kin_trig_cos_q15(int32_t angle);
