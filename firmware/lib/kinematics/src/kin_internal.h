@@ -15,6 +15,13 @@
 #define KIN_ACCEPT_MM 0.5f       // a solution farther than this from the target is never ok
 #endif
 
+// The exponent byte of a float's bits (255: NaN or infinity), put together from its two top
+// bytes: a plain `bits >> 23` is a 23-step shift loop on the AVR.
+static inline uint8_t kin_float_exponent(uint32_t bits)
+{
+  return (uint8_t)((uint8_t)((uint8_t)(bits >> 24) << 1) | (uint8_t)((uint8_t)(bits >> 16) >> 7));
+}
+
 // The planar problem of one base orientation.
 typedef struct {
   float base;               // deg

@@ -29,7 +29,7 @@ static bool kin_fixed_scaled(float value, uint16_t multiplier, uint8_t shift, in
 {
   uint32_t bits;
   memcpy(&bits, &value, sizeof(bits));
-  const uint8_t exponent = (uint8_t)(bits >> 23);
+  const uint8_t exponent = kin_float_exponent(bits);
   if (exponent >= KIN_FIXED_EXPONENT_LIMIT) return false;
   *out = 0;
   // value = mantissa x 2^(exponent - 142), so the result is product / 2^(142 + shift - exponent).
@@ -109,7 +109,7 @@ static bool kin_fixed_sane(float value)
 {
   uint32_t bits;
   memcpy(&bits, &value, sizeof(bits));
-  return (uint8_t)(bits >> 23) < KIN_FIXED_EXPONENT_LIMIT;
+  return kin_float_exponent(bits) < KIN_FIXED_EXPONENT_LIMIT;
 }
 
 static bool kin_fixed_pose_sane(const kin_pose *pose)
@@ -128,7 +128,27 @@ static bool kin_fixed_negative(float value)
   return (bits >> 31) && (bits << 1) != 0;
 }
 
-static float kin_fixed_degrees(int32_t angle) { return kin_fixed::angle_to_degrees(angle); }
+// value / 2^FractionBits as a float: the conversion, then the exponent lowered, exact
+// and without the ~150-cycle float multiply of the AVR.
+template <uint8_t FractionBits>
+static float kin_fixed_to_float(int32_t value)
+{
+  float converted = (float)value;
+  if (value == 0) return converted;
+  uint32_t bits;
+  memcpy(&bits, &converted, sizeof(bits));
+  bits -= (uint32_t)FractionBits << 23;
+  memcpy(&converted, &bits, sizeof(bits));
+  return converted;
+}
+
+// Binary angle to degrees: x 360 / 2^20 is x 45 / 2^17, one integer multiply and the
+// exponent (a float multiply beyond 2^25 units, where x 45 would overflow).
+static float kin_fixed_degrees(int32_t angle)
+{
+  if (kin_fixed::magnitude(angle) >= (1L << 25)) return kin_fixed::angle_to_degrees(angle);
+  return kin_fixed_to_float<17>(angle * 45);
+}
 
 // The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
 static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
@@ -187,15 +207,15 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
   // Binary angles wrap by sign extension: a pitch is reported within one turn, [-180, 180).
   int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
   result->pitch = kin_fixed_degrees((int32_t)((uint32_t)pitch << 12) >> 12);
-  const float tip_reach = kin_fixed::length_to_mm(p->tip[0]);
+  const float tip_reach = kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[0]);
   result->x = g->arm_x + tip_reach * toward_x;
   result->y = g->arm_y + tip_reach * toward_y;
-  result->z = g->base_h + kin_fixed::length_to_mm(p->tip[1]);
+  result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[1]);
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
   const int32_t miss_reach = p->tip[0] - p->reach, miss_height = p->tip[1] - p->height;
   const uint32_t miss_q7 = kin_trig_isqrt((uint32_t)(miss_reach * miss_reach + miss_height * miss_height) * 16);
-  result->residual = (float)miss_q7 * (1.0f / 128.0f);
+  result->residual = kin_fixed_to_float<7>((int32_t)miss_q7);
   result->status = miss_q7 <= KIN_FIXED_ACCEPT_Q7 ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }

@@ -97,7 +97,7 @@ static bool kin_sane(float value)
 {
   uint32_t bits;
   memcpy(&bits, &value, sizeof(bits));
-  return (uint8_t)(bits >> 23) < 127 + 17;  // the exponent byte; 255 is NaN or infinity
+  return kin_float_exponent(bits) < 127 + 17;
 }
 
 static float kin_wrap_degrees(float degrees)
