@@ -26,7 +26,11 @@ struct kin_math_fixed {
     int32_t lower[3], upper[3];
   };
 
-  static uint16_t distance_key(int32_t apart) { return (uint16_t)(apart >> 4); }  // apart <= 2^19
+  // apart / 16 for apart <= 2^19, from its bytes (a 32-bit shift by 4 loops on the AVR).
+  static uint16_t distance_key(int32_t apart)
+  {
+    return (uint16_t)((uint16_t)((uint16_t)(apart >> 8) << 4) | (uint8_t)((uint8_t)apart >> 4));
+  }
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
   static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (then clamped)

@@ -96,9 +96,22 @@ static kin_fixed::Model kin_fixed_cached_model;
 static kin_fixed_frame kin_fixed_cached_frame;
 static bool kin_fixed_cache_valid;
 
+// Word by word: about half the cycles of memcmp's byte loop.
+static bool kin_fixed_same_geometry(const kin_geometry *a, const kin_geometry *b)
+{
+  const uint8_t *left = (const uint8_t *)a, *right = (const uint8_t *)b;
+  for (uint8_t offset = 0; offset < sizeof(kin_geometry); offset = (uint8_t)(offset + 4)) {
+    uint32_t one, other;
+    memcpy(&one, left + offset, sizeof(one));
+    memcpy(&other, right + offset, sizeof(other));
+    if (one != other) return false;
+  }
+  return true;
+}
+
 static bool kin_fixed_prepared_geometry(const kin_geometry *g)
 {
-  if (kin_fixed_cache_valid && memcmp(g, &kin_fixed_cached_geometry, sizeof(*g)) == 0) return true;
+  if (kin_fixed_cache_valid && kin_fixed_same_geometry(g, &kin_fixed_cached_geometry)) return true;
   kin_fixed_cache_valid = kin_fixed_geometry(g, &kin_fixed_cached_model, &kin_fixed_cached_frame);
   if (kin_fixed_cache_valid) memcpy(&kin_fixed_cached_geometry, g, sizeof(*g));
   return kin_fixed_cache_valid;
@@ -204,9 +217,10 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
 {
   result->pose.base = base;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
-  // Binary angles wrap by sign extension: a pitch is reported within one turn, [-180, 180).
+  // Binary angles wrap at a turn: a pitch is reported within one, [-180, 180).
   int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
-  result->pitch = kin_fixed_degrees((int32_t)((uint32_t)pitch << 12) >> 12);
+  const uint32_t in_turn = (uint32_t)pitch & (KIN_TRIG_TURN - 1);
+  result->pitch = kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
   const float tip_reach = kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[0]);
   result->x = g->arm_x + tip_reach * toward_x;
   result->y = g->arm_y + tip_reach * toward_y;
@@ -262,7 +276,7 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
     kin_fixed_angle(kept_base, &orientation[0].base);  // sane: a warm base checked above, or a range end
     const int32_t heading = yaw + orientation[0].base;
     const int32_t cosine = kin_trig_cos_q15(heading), sine = kin_trig_sin_q15(heading);
-    orientation[0].reach = (x * cosine + y * sine + (1L << 14)) >> 15;
+    orientation[0].reach = kin_trig_shift15(x * cosine + y * sine + (1L << 14));
     toward_x = (float)cosine * (1.0f / 32768.0f);
     toward_y = (float)sine * (1.0f / 32768.0f);
     count = 1;
