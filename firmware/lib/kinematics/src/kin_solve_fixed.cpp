@@ -210,9 +210,9 @@ KIN_NOINLINE static kin_status kin_fixed_classify(const kin_fixed_planar::proble
 }
 
 // Fills the result from the solved joints and the tip the chain computed; the world
-// position follows the target's direction from the axis scaled by achieved / wanted reach.
+// position is the tip's reach along `toward`, the unit direction of positive reach (Q15).
 KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_planar::problem *p,
-                                   float base, const int32_t joint[3], float toward_x, float toward_y,
+                                   float base, const int32_t joint[3], int32_t toward_x, int32_t toward_y,
                                    kin_result *result)
 {
   result->pose.base = base;
@@ -221,9 +221,9 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
   int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
   const uint32_t in_turn = (uint32_t)pitch & (KIN_TRIG_TURN - 1);
   result->pitch = kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
-  const float tip_reach = kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[0]);
-  result->x = g->arm_x + tip_reach * toward_x;
-  result->y = g->arm_y + tip_reach * toward_y;
+  // Q5 reach times a Q15 direction: Q20 millimetres, below 2^30 for arms up to 512 mm.
+  result->x = g->arm_x + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(p->tip[0] * toward_x);
+  result->y = g->arm_y + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(p->tip[0] * toward_y);
   result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[1]);
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
@@ -268,7 +268,8 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
   const int32_t yaw = frame.yaw;
   kin_fixed_orientation orientation[2];
   uint8_t count = 0;
-  float toward_x, toward_y, kept_base = 0;
+  int32_t toward_x, toward_y;  // Q15
+  float kept_base = 0;
   const bool on_axis = across_squared <= KIN_FIXED_AXIS_SQUARED;
   if (on_axis) {
     // Above the axis every base angle is right: keep the current one and reach along it.
@@ -277,8 +278,8 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
     const int32_t heading = yaw + orientation[0].base;
     const int32_t cosine = kin_trig_cos_q15(heading), sine = kin_trig_sin_q15(heading);
     orientation[0].reach = kin_trig_shift15(x * cosine + y * sine + (1L << 14));
-    toward_x = (float)cosine * (1.0f / 32768.0f);
-    toward_y = (float)sine * (1.0f / 32768.0f);
+    toward_x = cosine;
+    toward_y = sine;
     count = 1;
   } else {
     // Rounded root: Q5 squared times 4 is Q12, its root Q6.
@@ -294,9 +295,9 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
       heading = kin_fixed_planar::wrap(heading + (int32_t)KIN_TRIG_HALF);
     }
     if (count == 0) return KIN_BASE_RANGE;
-    const float inverse = 1.0f / (float)reach;
-    toward_x = (float)x * inverse;
-    toward_y = (float)y * inverse;
+    // |x|, |y| <= reach < 2^15: the arm is at most 512 mm.
+    toward_x = kin_trig_fraction_q15(x, reach);
+    toward_y = kin_trig_fraction_q15(y, reach);
   }
 
   uint8_t iterations = 0;
@@ -308,7 +309,7 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
     if (!solved) continue;
     const float base = on_axis ? kept_base : kin_fixed_degrees(orientation[i].base);
     // Off the axis `toward` points at the target, and a negative reach leans away from it.
-    const float sign = !on_axis && orientation[i].reach < 0 ? -1.0f : 1.0f;
+    const int32_t sign = !on_axis && orientation[i].reach < 0 ? -1 : 1;
     result->iterations = iterations;
     return kin_fixed_report(g, &problem, base, joint, toward_x * sign, toward_y * sign, result);
   }

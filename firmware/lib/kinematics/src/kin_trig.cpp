@@ -102,16 +102,16 @@ static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
                                                          (uint8_t)ratio_q15);
 }
 
-// floor(smaller * 2^15 / larger) for smaller <= larger < 2^16, by 15 steps of long
+// floor(smaller * 2^steps / larger) for smaller <= larger < 2^16, steps <= 16, by long
 // division in 16 bits: a third of the AVR's generic 32-bit division. The remainder stays
 // below `larger`; when doubling it carries out of 16 bits it is surely past `larger`, and
 // the 16-bit difference wraps back to the right value.
-static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger)
+static uint32_t kin_trig_ratio(uint16_t smaller, uint16_t larger, uint8_t steps)
 {
-  if (smaller >= larger) return 1UL << 15;
+  if (smaller >= larger) return 1UL << steps;
   uint16_t remainder = smaller;
   uint16_t quotient = 0;
-  for (uint8_t bit = 0; bit < 15; ++bit) {
+  for (uint8_t bit = 0; bit < steps; ++bit) {
     const bool carried = (remainder & 0x8000U) != 0;
     remainder = (uint16_t)(remainder << 1);
     quotient = (uint16_t)(quotient << 1);
@@ -121,6 +121,15 @@ static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger)
     }
   }
   return quotient;
+}
+
+static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger) { return kin_trig_ratio(smaller, larger, 15); }
+
+int32_t kin_trig_fraction_q15(int32_t part, int32_t whole)
+{
+  const uint16_t size = (uint16_t)(part < 0 ? -part : part);
+  const int32_t rounded = (int32_t)((kin_trig_ratio(size, (uint16_t)whole, 16) + 1) >> 1);
+  return part < 0 ? -rounded : rounded;
 }
 
 int32_t kin_trig_atan2(int32_t y, int32_t x)

@@ -21,15 +21,20 @@
 // where the AVR would otherwise loop fifteen single-bit shifts.
 static inline int32_t kin_trig_shift15(int32_t value) { return (int32_t)((uint32_t)value << 1) >> 16; }
 
-// sin and cos in Q15 (32768 = 1.0); worst error about 4e-5.
+// sin and cos in Q15 (32768 = 1.0); worst error about 9e-5 (2.8 units, measured over a turn).
 int32_t kin_trig_sin_q15(int32_t angle);
 int32_t kin_trig_cos_q15(int32_t angle);
 // Both at once, for the price of about one.
 void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine);
 
 // Angle of the vector (x, y) from +x, counter-clockwise, in (-HALF, HALF]; atan2(0, 0) = 0.
-// Scale-free: any int32 inputs; worst error about 2e-5 rad.
+// Scale-free: any int32 inputs; worst error about 2e-5 rad, up to 8e-5 rad where inputs
+// of 2^16 and more lose their low bits.
 int32_t kin_trig_atan2(int32_t y, int32_t x);
+
+// part / whole in Q15, rounded, for |part| <= whole, 0 < whole < 2^16: a 16-bit long
+// division, a third of a float division's cycles on the AVR.
+int32_t kin_trig_fraction_q15(int32_t part, int32_t whole);
 
 // floor(sqrt(value)).
 uint32_t kin_trig_isqrt(uint32_t value);
