@@ -2,6 +2,7 @@
 // interface in. The caller's floats are read straight from their bits (validation and
 // scaling in one step, no float arithmetic); base angle, reach, range checks, the failure
 // reasons and the residual are integer work; floats come back only in the result.
+#include <stddef.h>
 #include <string.h>
 
 #include "kinematics.h"
@@ -63,24 +64,40 @@ static bool kin_fixed_angle(float degrees, int32_t *out)
 }
 
 // The geometry in integers, checked as kin_solve checks it (and the arm at most 512 mm).
+// The frame's first six fields follow the geometry's order (base_h to base_max).
 struct kin_fixed_frame {
-  int32_t arm_x, arm_y, base_h;  // Q5
+  int32_t base_h, arm_x, arm_y;  // Q5
   int32_t yaw, base_min, base_max, default_pitch;  // binary angles
 };
 
+#define KIN_FIXED_FIELDS 16        // the floats of a kin_geometry
+#define KIN_FIXED_LENGTH_FIELDS 6  // L1 to arm_y are lengths, the rest angles
+
+// All fields in one loop, in the geometry's order: one conversion call site, not sixteen.
 KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Model *m, kin_fixed_frame *f)
 {
-  if (!kin_fixed_mm(g->L1, &m->link[0]) || !kin_fixed_mm(g->L2, &m->link[1]) || !kin_fixed_mm(g->L3, &m->link[2]) ||
-      !kin_fixed_mm(g->base_h, &f->base_h) || !kin_fixed_mm(g->arm_x, &f->arm_x) || !kin_fixed_mm(g->arm_y, &f->arm_y) ||
-      !kin_fixed_angle(g->arm_yaw, &f->yaw) || !kin_fixed_angle(g->base_min, &f->base_min) ||
-      !kin_fixed_angle(g->base_max, &f->base_max) || !kin_fixed_angle(g->default_pitch, &f->default_pitch))
-    return false;
+  static_assert(sizeof(kin_geometry) == KIN_FIXED_FIELDS * sizeof(float), "kin_geometry is all floats");
+  static_assert(offsetof(kin_fixed_frame, default_pitch) == 6 * sizeof(int32_t), "frame starts like the geometry");
+  int32_t value[KIN_FIXED_FIELDS];
+  const uint8_t *field = (const uint8_t *)g;
+  for (uint8_t k = 0; k < KIN_FIXED_FIELDS; ++k) {
+    float number;
+    memcpy(&number, field + k * sizeof(float), sizeof(number));
+    const bool length = k < KIN_FIXED_LENGTH_FIELDS;
+    if (!kin_fixed_scaled(number, length ? KIN_FIXED_MM_MULTIPLIER : KIN_FIXED_DEGREE_MULTIPLIER,
+                          length ? KIN_FIXED_MM_SHIFT : KIN_FIXED_DEGREE_SHIFT, &value[k]))
+      return false;
+  }
+  memcpy(m->link, value, sizeof(m->link));                      // L1, L2, L3
+  memcpy(f, value + 3, 6 * sizeof(int32_t));                    // base_h .. base_max
+  memcpy(m->lower, value + 9, sizeof(m->lower));                // joint_min
+  memcpy(m->upper, value + 9 + KIN_JOINTS, sizeof(m->upper));   // joint_max
+  f->default_pitch = value[9 + 2 * KIN_JOINTS];
   const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
   if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
   if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
   if (f->base_min > f->base_max || f->base_max - f->base_min > (int32_t)KIN_TRIG_TURN + KIN_FIXED_LIMIT_SLACK) return false;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    if (!kin_fixed_angle(g->joint_min[j], &m->lower[j]) || !kin_fixed_angle(g->joint_max[j], &m->upper[j])) return false;
     if (m->lower[j] > m->upper[j] || m->lower[j] < -(int32_t)KIN_TRIG_HALF - KIN_FIXED_LIMIT_SLACK ||
         m->upper[j] > (int32_t)KIN_TRIG_HALF + KIN_FIXED_LIMIT_SLACK)
       return false;
@@ -155,13 +172,9 @@ static float kin_fixed_to_float(int32_t value)
   return converted;
 }
 
-// Binary angle to degrees: x 360 / 2^20 is x 45 / 2^17, one integer multiply and the
-// exponent (a float multiply beyond 2^25 units, where x 45 would overflow).
-static float kin_fixed_degrees(int32_t angle)
-{
-  if (kin_fixed::magnitude(angle) >= (1L << 25)) return kin_fixed::angle_to_degrees(angle);
-  return kin_fixed_to_float<17>(angle * 45);
-}
+// A joint angle or pitch (within half a turn) to degrees: x 360 / 2^20 is x 45 / 2^17,
+// one integer multiply and the exponent.
+KIN_NOINLINE static float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float<17>(angle * 45); }
 
 // The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
 static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
@@ -209,6 +222,13 @@ KIN_NOINLINE static kin_status kin_fixed_classify(const kin_fixed_planar::proble
   return p->came_close ? KIN_NOT_CONVERGED : KIN_JOINT_LIMITS;
 }
 
+// origin + reach x direction: a Q5 reach times a Q15 direction is Q20 millimetres,
+// below 2^30 for arms up to 512 mm.
+KIN_NOINLINE static float kin_fixed_along(float origin, int32_t reach, int32_t direction)
+{
+  return origin + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(reach * direction);
+}
+
 // Fills the result from the solved joints and the tip the chain computed; the world
 // position is the tip's reach along `toward`, the unit direction of positive reach (Q15).
 KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_planar::problem *p,
@@ -221,9 +241,8 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
   int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
   const uint32_t in_turn = (uint32_t)pitch & (KIN_TRIG_TURN - 1);
   result->pitch = kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
-  // Q5 reach times a Q15 direction: Q20 millimetres, below 2^30 for arms up to 512 mm.
-  result->x = g->arm_x + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(p->tip[0] * toward_x);
-  result->y = g->arm_y + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(p->tip[0] * toward_y);
+  result->x = kin_fixed_along(g->arm_x, p->tip[0], toward_x);
+  result->y = kin_fixed_along(g->arm_y, p->tip[0], toward_y);
   result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[1]);
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
@@ -307,7 +326,8 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
     const bool solved = kin_fixed_planar::solve(&problem, joint);
     iterations = problem.iterations;
     if (!solved) continue;
-    const float base = on_axis ? kept_base : kin_fixed_degrees(orientation[i].base);
+    // The base range may lie anywhere (|deg| < 2^17): a float multiply, not x 45.
+    const float base = on_axis ? kept_base : kin_fixed::angle_to_degrees(orientation[i].base);
     // Off the axis `toward` points at the target, and a negative reach leans away from it.
     const int32_t sign = !on_axis && orientation[i].reach < 0 ? -1 : 1;
     result->iterations = iterations;

@@ -63,22 +63,20 @@ static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint8
   return (int32_t)low + (((int32_t)rise * fraction) >> 8);
 }
 
+// Alone, the sine and cosine are rare (the base over its axis, the free pitch's elbow
+// bounds): one table walk for all three keeps the flash of one.
 int32_t kin_trig_sin_q15(int32_t angle)
 {
-  uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
-  uint8_t quadrant = kin_trig_quadrant(turn_position);
-  uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
-  if (quadrant & 1) in_quadrant = KIN_TRIG_QUARTER - in_quadrant;
-  // 18 bits in the quadrant: 7 for the segment, the next 8 for the fraction (the last
-  // 3 bits, 2e-6 rad, are below the table's accuracy).
-  uint16_t position = kin_trig_eighth(in_quadrant);
-  int32_t value = kin_trig_interpolate(kin_trig_sine, position >> 8, (uint8_t)position);
-  return (quadrant & 2) ? -value : value;
+  int32_t sine, cosine;
+  kin_trig_sincos_q15(angle, &sine, &cosine);
+  return sine;
 }
 
 int32_t kin_trig_cos_q15(int32_t angle)
 {
-  return kin_trig_sin_q15(angle + (int32_t)KIN_TRIG_QUARTER);
+  int32_t sine, cosine;
+  kin_trig_sincos_q15(angle, &sine, &cosine);
+  return cosine;
 }
 
 void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
@@ -154,30 +152,12 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
   return y < 0 ? -angle : angle;
 }
 
-// Digit by digit, in 16 bits when the value fits them (most residuals and reaches of a
-// solve do, and 32-bit steps cost twice as much on the AVR).
-static uint16_t kin_trig_isqrt16(uint16_t value)
-{
-  uint16_t root = 0;
-  uint16_t bit = value < 0x100U ? 1U << 6 : 1U << 14;
-  while (bit > value) bit >>= 2;
-  while (bit != 0) {
-    if (value >= root + bit) {
-      value = (uint16_t)(value - (root + bit));
-      root = (uint16_t)((root >> 1) + bit);
-    } else {
-      root >>= 1;
-    }
-    bit >>= 2;
-  }
-  return root;
-}
-
 uint32_t kin_trig_isqrt(uint32_t value)
 {
-  if (value < 0x10000UL) return kin_trig_isqrt16((uint16_t)value);
   uint32_t root = 0;
-  uint32_t bit = value < 0x1000000UL ? 1UL << 22 : 1UL << 30;
+  // The first bit pair at or below the value's top byte: counting down from 2^30 one pair
+  // at a time costs small values hundreds of cycles on the AVR.
+  uint32_t bit = value >= 0x1000000UL ? 1UL << 30 : value >= 0x10000UL ? 1UL << 22 : value >= 0x100UL ? 1UL << 14 : 1UL << 6;
   while (bit > value) bit >>= 2;
   while (bit != 0) {
     if (value >= root + bit) {
