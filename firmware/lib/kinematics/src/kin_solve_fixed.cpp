@@ -1,7 +1,8 @@
 // The fixed-point solver: the algorithm of kin_solve (kin_planar.h), and integers from the
 // interface in. The caller's floats are read straight from their bits (validation and
 // scaling in one step, no float arithmetic); base angle, reach, range checks, the failure
-// reasons and the residual are integer work; floats come back only in the result.
+// reasons and the residual are integer work; floats come back only in the result. The
+// geometry is converted once and kept while its bytes stay the same.
 #include <stddef.h>
 #include <string.h>
 
