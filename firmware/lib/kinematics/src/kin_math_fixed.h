@@ -26,7 +26,11 @@ struct kin_math_fixed {
     int32_t lower[3], upper[3];
   };
 
-  static uint16_t distance_key(int32_t apart) { return (uint16_t)(apart >> 4); }  // apart <= 2^19
+  // apart / 16 for apart <= 2^19, from its bytes (a 32-bit shift by 4 loops on the AVR).
+  static uint16_t distance_key(int32_t apart)
+  {
+    return (uint16_t)((uint16_t)((uint16_t)(apart >> 8) << 4) | (uint8_t)((uint8_t)apart >> 4));
+  }
   static int32_t turn() { return (int32_t)KIN_TRIG_TURN; }
   static int32_t half_turn() { return (int32_t)KIN_TRIG_HALF; }
   static int32_t limit_slack() { return 146; }  // 0.05 deg: closed-form rounding at a limit (then clamped)
@@ -48,7 +52,7 @@ struct kin_math_fixed {
 
   static int32_t scale_q15(int32_t length, int32_t unit_q15)
   {
-    return (length * unit_q15 + (1L << 14)) >> 15;
+    return kin_trig_shift15(length * unit_q15 + (1L << 14));
   }
 
   // Forward kinematics of the whole chain: the tip's reach and height (Q5).
@@ -95,7 +99,7 @@ struct kin_math_fixed {
   KIN_NOINLINE static int32_t elbow_distance_squared(const Model *m, int32_t elbow)
   {
     const int32_t l1 = m->link[0], l2 = m->link[1];
-    return l1 * l1 + l2 * l2 + 2 * l1 * ((l2 * kin_trig_cos_q15(elbow) + (1L << 14)) >> 15);
+    return l1 * l1 + l2 * l2 + 2 * l1 * kin_trig_shift15(l2 * kin_trig_cos_q15(elbow) + (1L << 14));
   }
 
   // Half-angle form: with A = (l1 + l2)^2 - d^2 and B = d^2 - (l1 - l2)^2 the elbow is

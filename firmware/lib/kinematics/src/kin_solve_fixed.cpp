@@ -1,7 +1,9 @@
 // The fixed-point solver: the algorithm of kin_solve (kin_planar.h), and integers from the
 // interface in. The caller's floats are read straight from their bits (validation and
 // scaling in one step, no float arithmetic); base angle, reach, range checks, the failure
-// reasons and the residual are integer work; floats come back only in the result.
+// reasons and the residual are integer work; floats come back only in the result. The
+// geometry is converted once and kept while its bytes stay the same.
+#include <stddef.h>
 #include <string.h>
 
 #include "kinematics.h"
@@ -29,7 +31,7 @@ static bool kin_fixed_scaled(float value, uint16_t multiplier, uint8_t shift, in
 {
   uint32_t bits;
   memcpy(&bits, &value, sizeof(bits));
-  const uint8_t exponent = (uint8_t)(bits >> 23);
+  const uint8_t exponent = kin_float_exponent(bits);
   if (exponent >= KIN_FIXED_EXPONENT_LIMIT) return false;
   *out = 0;
   // value = mantissa x 2^(exponent - 142), so the result is product / 2^(142 + shift - exponent).
@@ -63,24 +65,40 @@ static bool kin_fixed_angle(float degrees, int32_t *out)
 }
 
 // The geometry in integers, checked as kin_solve checks it (and the arm at most 512 mm).
+// The frame's first six fields follow the geometry's order (base_h to base_max).
 struct kin_fixed_frame {
-  int32_t arm_x, arm_y, base_h;  // Q5
+  int32_t base_h, arm_x, arm_y;  // Q5
   int32_t yaw, base_min, base_max, default_pitch;  // binary angles
 };
 
+#define KIN_FIXED_FIELDS 16        // the floats of a kin_geometry
+#define KIN_FIXED_LENGTH_FIELDS 6  // L1 to arm_y are lengths, the rest angles
+
+// All fields in one loop, in the geometry's order: one conversion call site, not sixteen.
 KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Model *m, kin_fixed_frame *f)
 {
-  if (!kin_fixed_mm(g->L1, &m->link[0]) || !kin_fixed_mm(g->L2, &m->link[1]) || !kin_fixed_mm(g->L3, &m->link[2]) ||
-      !kin_fixed_mm(g->base_h, &f->base_h) || !kin_fixed_mm(g->arm_x, &f->arm_x) || !kin_fixed_mm(g->arm_y, &f->arm_y) ||
-      !kin_fixed_angle(g->arm_yaw, &f->yaw) || !kin_fixed_angle(g->base_min, &f->base_min) ||
-      !kin_fixed_angle(g->base_max, &f->base_max) || !kin_fixed_angle(g->default_pitch, &f->default_pitch))
-    return false;
+  static_assert(sizeof(kin_geometry) == KIN_FIXED_FIELDS * sizeof(float), "kin_geometry is all floats");
+  static_assert(offsetof(kin_fixed_frame, default_pitch) == 6 * sizeof(int32_t), "frame starts like the geometry");
+  int32_t value[KIN_FIXED_FIELDS];
+  const uint8_t *field = (const uint8_t *)g;
+  for (uint8_t k = 0; k < KIN_FIXED_FIELDS; ++k) {
+    float number;
+    memcpy(&number, field + k * sizeof(float), sizeof(number));
+    const bool length = k < KIN_FIXED_LENGTH_FIELDS;
+    if (!kin_fixed_scaled(number, length ? KIN_FIXED_MM_MULTIPLIER : KIN_FIXED_DEGREE_MULTIPLIER,
+                          length ? KIN_FIXED_MM_SHIFT : KIN_FIXED_DEGREE_SHIFT, &value[k]))
+      return false;
+  }
+  memcpy(m->link, value, sizeof(m->link));                      // L1, L2, L3
+  memcpy(f, value + 3, 6 * sizeof(int32_t));                    // base_h .. base_max
+  memcpy(m->lower, value + 9, sizeof(m->lower));                // joint_min
+  memcpy(m->upper, value + 9 + KIN_JOINTS, sizeof(m->upper));   // joint_max
+  f->default_pitch = value[9 + 2 * KIN_JOINTS];
   const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
   if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
   if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
   if (f->base_min > f->base_max || f->base_max - f->base_min > (int32_t)KIN_TRIG_TURN + KIN_FIXED_LIMIT_SLACK) return false;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    if (!kin_fixed_angle(g->joint_min[j], &m->lower[j]) || !kin_fixed_angle(g->joint_max[j], &m->upper[j])) return false;
     if (m->lower[j] > m->upper[j] || m->lower[j] < -(int32_t)KIN_TRIG_HALF - KIN_FIXED_LIMIT_SLACK ||
         m->upper[j] > (int32_t)KIN_TRIG_HALF + KIN_FIXED_LIMIT_SLACK)
       return false;
@@ -88,12 +106,41 @@ KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Mo
   return true;
 }
 
+// The last geometry converted, kept with its integers: a caller keeps one geometry for
+// many solves, and comparing its 64 bytes costs a tenth of converting and checking it.
+// Compared by content, so a geometry changed in place is converted again.
+static kin_geometry kin_fixed_cached_geometry;
+static kin_fixed::Model kin_fixed_cached_model;
+static kin_fixed_frame kin_fixed_cached_frame;
+static bool kin_fixed_cache_valid;
+
+// Word by word: about half the cycles of memcmp's byte loop.
+static bool kin_fixed_same_geometry(const kin_geometry *a, const kin_geometry *b)
+{
+  const uint8_t *left = (const uint8_t *)a, *right = (const uint8_t *)b;
+  for (uint8_t offset = 0; offset < sizeof(kin_geometry); offset = (uint8_t)(offset + 4)) {
+    uint32_t one, other;
+    memcpy(&one, left + offset, sizeof(one));
+    memcpy(&other, right + offset, sizeof(other));
+    if (one != other) return false;
+  }
+  return true;
+}
+
+static bool kin_fixed_prepared_geometry(const kin_geometry *g)
+{
+  if (kin_fixed_cache_valid && kin_fixed_same_geometry(g, &kin_fixed_cached_geometry)) return true;
+  kin_fixed_cache_valid = kin_fixed_geometry(g, &kin_fixed_cached_model, &kin_fixed_cached_frame);
+  if (kin_fixed_cache_valid) memcpy(&kin_fixed_cached_geometry, g, sizeof(*g));
+  return kin_fixed_cache_valid;
+}
+
 // Finite and below 2^17 in magnitude, as kin_fixed_scaled takes them.
 static bool kin_fixed_sane(float value)
 {
   uint32_t bits;
   memcpy(&bits, &value, sizeof(bits));
-  return (uint8_t)(bits >> 23) < KIN_FIXED_EXPONENT_LIMIT;
+  return kin_float_exponent(bits) < KIN_FIXED_EXPONENT_LIMIT;
 }
 
 static bool kin_fixed_pose_sane(const kin_pose *pose)
@@ -112,7 +159,23 @@ static bool kin_fixed_negative(float value)
   return (bits >> 31) && (bits << 1) != 0;
 }
 
-static float kin_fixed_degrees(int32_t angle) { return kin_fixed::angle_to_degrees(angle); }
+// value / 2^FractionBits as a float: the conversion, then the exponent lowered, exact
+// and without the ~150-cycle float multiply of the AVR.
+template <uint8_t FractionBits>
+static float kin_fixed_to_float(int32_t value)
+{
+  float converted = (float)value;
+  if (value == 0) return converted;
+  uint32_t bits;
+  memcpy(&bits, &converted, sizeof(bits));
+  bits -= (uint32_t)FractionBits << 23;
+  memcpy(&converted, &bits, sizeof(bits));
+  return converted;
+}
+
+// A joint angle or pitch (within half a turn) to degrees: x 360 / 2^20 is x 45 / 2^17,
+// one integer multiply and the exponent.
+KIN_NOINLINE static float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float<17>(angle * 45); }
 
 // The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
 static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
@@ -160,26 +223,33 @@ KIN_NOINLINE static kin_status kin_fixed_classify(const kin_fixed_planar::proble
   return p->came_close ? KIN_NOT_CONVERGED : KIN_JOINT_LIMITS;
 }
 
+// origin + reach x direction: a Q5 reach times a Q15 direction is Q20 millimetres,
+// below 2^30 for arms up to 512 mm.
+KIN_NOINLINE static float kin_fixed_along(float origin, int32_t reach, int32_t direction)
+{
+  return origin + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(reach * direction);
+}
+
 // Fills the result from the solved joints and the tip the chain computed; the world
-// position follows the target's direction from the axis scaled by achieved / wanted reach.
+// position is the tip's reach along `toward`, the unit direction of positive reach (Q15).
 KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_planar::problem *p,
-                                   float base, const int32_t joint[3], float toward_x, float toward_y,
+                                   float base, const int32_t joint[3], int32_t toward_x, int32_t toward_y,
                                    kin_result *result)
 {
   result->pose.base = base;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
-  // Binary angles wrap by sign extension: a pitch is reported within one turn, [-180, 180).
+  // Binary angles wrap at a turn: a pitch is reported within one, [-180, 180).
   int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
-  result->pitch = kin_fixed_degrees((int32_t)((uint32_t)pitch << 12) >> 12);
-  const float tip_reach = kin_fixed::length_to_mm(p->tip[0]);
-  result->x = g->arm_x + tip_reach * toward_x;
-  result->y = g->arm_y + tip_reach * toward_y;
-  result->z = g->base_h + kin_fixed::length_to_mm(p->tip[1]);
+  const uint32_t in_turn = (uint32_t)pitch & (KIN_TRIG_TURN - 1);
+  result->pitch = kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
+  result->x = kin_fixed_along(g->arm_x, p->tip[0], toward_x);
+  result->y = kin_fixed_along(g->arm_y, p->tip[0], toward_y);
+  result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[1]);
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
   const int32_t miss_reach = p->tip[0] - p->reach, miss_height = p->tip[1] - p->height;
   const uint32_t miss_q7 = kin_trig_isqrt((uint32_t)(miss_reach * miss_reach + miss_height * miss_height) * 16);
-  result->residual = (float)miss_q7 * (1.0f / 128.0f);
+  result->residual = kin_fixed_to_float<7>((int32_t)miss_q7);
   result->status = miss_q7 <= KIN_FIXED_ACCEPT_Q7 ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }
@@ -187,10 +257,10 @@ KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin
 static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
                                   kin_result *result)
 {
-  kin_fixed::Model model;
-  kin_fixed_frame frame;
   int32_t x, y, height, pitch;
-  if (!g || !target || !kin_fixed_geometry(g, &model, &frame)) return KIN_BAD_INPUT;
+  if (!g || !target || !kin_fixed_prepared_geometry(g)) return KIN_BAD_INPUT;
+  const kin_fixed::Model &model = kin_fixed_cached_model;
+  const kin_fixed_frame &frame = kin_fixed_cached_frame;
   if (!kin_fixed_mm(target->x, &x) || !kin_fixed_mm(target->y, &y) || !kin_fixed_mm(target->z, &height))
     return KIN_BAD_INPUT;
   if (target->has_pitch ? !kin_fixed_angle(target->pitch, &pitch) : (pitch = frame.default_pitch, false))
@@ -218,7 +288,8 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
   const int32_t yaw = frame.yaw;
   kin_fixed_orientation orientation[2];
   uint8_t count = 0;
-  float toward_x, toward_y, kept_base = 0;
+  int32_t toward_x, toward_y;  // Q15
+  float kept_base = 0;
   const bool on_axis = across_squared <= KIN_FIXED_AXIS_SQUARED;
   if (on_axis) {
     // Above the axis every base angle is right: keep the current one and reach along it.
@@ -226,9 +297,9 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
     kin_fixed_angle(kept_base, &orientation[0].base);  // sane: a warm base checked above, or a range end
     const int32_t heading = yaw + orientation[0].base;
     const int32_t cosine = kin_trig_cos_q15(heading), sine = kin_trig_sin_q15(heading);
-    orientation[0].reach = (x * cosine + y * sine + (1L << 14)) >> 15;
-    toward_x = (float)cosine * (1.0f / 32768.0f);
-    toward_y = (float)sine * (1.0f / 32768.0f);
+    orientation[0].reach = kin_trig_shift15(x * cosine + y * sine + (1L << 14));
+    toward_x = cosine;
+    toward_y = sine;
     count = 1;
   } else {
     // Rounded root: Q5 squared times 4 is Q12, its root Q6.
@@ -244,9 +315,9 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
       heading = kin_fixed_planar::wrap(heading + (int32_t)KIN_TRIG_HALF);
     }
     if (count == 0) return KIN_BASE_RANGE;
-    const float inverse = 1.0f / (float)reach;
-    toward_x = (float)x * inverse;
-    toward_y = (float)y * inverse;
+    // |x|, |y| <= reach < 2^15: the arm is at most 512 mm.
+    toward_x = kin_trig_fraction_q15(x, reach);
+    toward_y = kin_trig_fraction_q15(y, reach);
   }
 
   uint8_t iterations = 0;
@@ -256,9 +327,10 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
     const bool solved = kin_fixed_planar::solve(&problem, joint);
     iterations = problem.iterations;
     if (!solved) continue;
-    const float base = on_axis ? kept_base : kin_fixed_degrees(orientation[i].base);
+    // The base range may lie anywhere (|deg| < 2^17): a float multiply, not x 45.
+    const float base = on_axis ? kept_base : kin_fixed::angle_to_degrees(orientation[i].base);
     // Off the axis `toward` points at the target, and a negative reach leans away from it.
-    const float sign = !on_axis && orientation[i].reach < 0 ? -1.0f : 1.0f;
+    const int32_t sign = !on_axis && orientation[i].reach < 0 ? -1 : 1;
     result->iterations = iterations;
     return kin_fixed_report(g, &problem, base, joint, toward_x * sign, toward_y * sign, result);
   }

@@ -43,6 +43,16 @@ static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 1] = {
   2810, 2478, 2140, 1796, 1447, 1093, 734, 370, 0,
 };
 
+// The quadrant (0..3) of a position in the turn, from its third byte.
+static uint8_t kin_trig_quadrant(uint32_t turn_position) { return (uint8_t)((uint8_t)(turn_position >> 16) >> 2); }
+
+// position / 8 for a position in a quadrant (at most a quarter, 2^18), in 16 bits: its
+// upper bytes and its low byte shifted apart, not a 32-bit shift loop.
+static uint16_t kin_trig_eighth(uint32_t position)
+{
+  return (uint16_t)((uint16_t)((uint16_t)(position >> 8) << 5) | (uint8_t)((uint8_t)position >> 3));
+}
+
 // Linear interpolation between entries index and index + 1; fraction in 1/256 steps.
 // 16 x 16 -> 32-bit products and constant shifts: cheap on the AVR.
 static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint8_t fraction)
@@ -53,31 +63,29 @@ static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint8
   return (int32_t)low + (((int32_t)rise * fraction) >> 8);
 }
 
+// Alone, the sine and cosine are rare (the base over its axis, the free pitch's elbow
+// bounds): one table walk for all three keeps the flash of one.
 int32_t kin_trig_sin_q15(int32_t angle)
 {
-  uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
-  uint8_t quadrant = (uint8_t)(turn_position >> 18);
-  uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
-  if (quadrant & 1) in_quadrant = KIN_TRIG_QUARTER - in_quadrant;
-  // 18 bits in the quadrant: 7 for the segment, the next 8 for the fraction (the last
-  // 3 bits, 2e-6 rad, are below the table's accuracy).
-  uint16_t position = (uint16_t)(in_quadrant >> 3);
-  int32_t value = kin_trig_interpolate(kin_trig_sine, position >> 8, (uint8_t)position);
-  return (quadrant & 2) ? -value : value;
+  int32_t sine, cosine;
+  kin_trig_sincos_q15(angle, &sine, &cosine);
+  return sine;
 }
 
 int32_t kin_trig_cos_q15(int32_t angle)
 {
-  return kin_trig_sin_q15(angle + (int32_t)KIN_TRIG_QUARTER);
+  int32_t sine, cosine;
+  kin_trig_sincos_q15(angle, &sine, &cosine);
+  return cosine;
 }
 
 void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
 {
   uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
-  uint8_t quadrant = (uint8_t)(turn_position >> 18);
+  uint8_t quadrant = kin_trig_quadrant(turn_position);
   uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
   // The cosine is the sine a quadrant on: the same two table points, swapped.
-  uint16_t rising = (uint16_t)(in_quadrant >> 3), falling = (uint16_t)((KIN_TRIG_QUARTER - in_quadrant) >> 3);
+  uint16_t rising = kin_trig_eighth(in_quadrant), falling = kin_trig_eighth(KIN_TRIG_QUARTER - in_quadrant);
   int32_t along = kin_trig_interpolate(kin_trig_sine, rising >> 8, (uint8_t)rising);
   int32_t back = kin_trig_interpolate(kin_trig_sine, falling >> 8, (uint8_t)falling);
   int32_t s = (quadrant & 1) ? back : along, c = (quadrant & 1) ? along : back;
@@ -92,22 +100,34 @@ static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
                                                          (uint8_t)ratio_q15);
 }
 
-// floor(smaller * 2^15 / larger) for smaller <= larger < 2^16, by 15 steps of long
-// division: a third of the AVR's generic 32-bit division.
-static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger)
+// floor(smaller * 2^steps / larger) for smaller <= larger < 2^16, steps <= 16, by long
+// division in 16 bits: a third of the AVR's generic 32-bit division. The remainder stays
+// below `larger`; when doubling it carries out of 16 bits it is surely past `larger`, and
+// the 16-bit difference wraps back to the right value.
+static uint32_t kin_trig_ratio(uint16_t smaller, uint16_t larger, uint8_t steps)
 {
-  if (smaller >= larger) return 1UL << 15;
-  uint32_t remainder = smaller;
+  if (smaller >= larger) return 1UL << steps;
+  uint16_t remainder = smaller;
   uint16_t quotient = 0;
-  for (uint8_t bit = 0; bit < 15; ++bit) {
-    remainder <<= 1;
-    quotient <<= 1;
-    if (remainder >= larger) {
-      remainder -= larger;
+  for (uint8_t bit = 0; bit < steps; ++bit) {
+    const bool carried = (remainder & 0x8000U) != 0;
+    remainder = (uint16_t)(remainder << 1);
+    quotient = (uint16_t)(quotient << 1);
+    if (carried || remainder >= larger) {
+      remainder = (uint16_t)(remainder - larger);
       quotient |= 1;
     }
   }
   return quotient;
+}
+
+static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger) { return kin_trig_ratio(smaller, larger, 15); }
+
+int32_t kin_trig_fraction_q15(int32_t part, int32_t whole)
+{
+  const uint16_t size = (uint16_t)(part < 0 ? -part : part);
+  const int32_t rounded = (int32_t)((kin_trig_ratio(size, (uint16_t)whole, 16) + 1) >> 1);
+  return part < 0 ? -rounded : rounded;
 }
 
 int32_t kin_trig_atan2(int32_t y, int32_t x)
@@ -116,6 +136,11 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
   uint32_t ay = y < 0 ? 0UL - (uint32_t)y : (uint32_t)y;
   if (ax == 0 && ay == 0) return 0;
   // Keep the numerator of the ratio below 2^16 so that shifting it by 15 cannot overflow.
+  // Whole bytes first: each single-bit step of a 32-bit pair is ~10 cycles on the AVR.
+  while (ax >= 0x1000000UL || ay >= 0x1000000UL) {
+    ax >>= 8;
+    ay >>= 8;
+  }
   while (ax >= 0x10000UL || ay >= 0x10000UL) {
     ax >>= 1;
     ay >>= 1;
@@ -130,7 +155,9 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
 uint32_t kin_trig_isqrt(uint32_t value)
 {
   uint32_t root = 0;
-  uint32_t bit = 1UL << 30;
+  // The first bit pair at or below the value's top byte: counting down from 2^30 one pair
+  // at a time costs small values hundreds of cycles on the AVR.
+  uint32_t bit = value >= 0x1000000UL ? 1UL << 30 : value >= 0x10000UL ? 1UL << 22 : value >= 0x100UL ? 1UL << 14 : 1UL << 6;
   while (bit > value) bit >>= 2;
   while (bit != 0) {
     if (value >= root + bit) {
