@@ -13,7 +13,7 @@
 #include "kinematics.h"
 
 // The IK solver of the firmware: fixed point by default (on the AVR about half the cycles
-// of float: 1.5 ms against 3.1 ms a solve, measured by tools/bench-avr),
+// of float: 1.0 ms against 3.0 ms a solve, measured by tools/bench-avr),
 // float with -D HUEPICK_IK_FLOAT. Tests and fuzzing use the same choice.
 #ifdef HUEPICK_IK_FLOAT
 #define PICK_KIN_SOLVE kin_solve
