@@ -108,6 +108,23 @@ def synthetic_calibration(camera: SyntheticCamera, board: Board, out: pathlib.Pa
 
 # -- 2.-3. the scene and the detection -------------------------------------------
 
+PLATE_RADIUS_MM = 30.0
+
+
+def mark_arm_and_plate(picture: np.ndarray, projector: TableProjector) -> None:
+    """Draws where the demo's arm base and plate stand, through the calibrated camera."""
+    base = projector.world_to_pixel(ARM_SETTINGS["arm_x"], ARM_SETTINGS["arm_y"])
+    cv2.drawMarker(picture, tuple(int(round(c)) for c in base), (0, 0, 0), cv2.MARKER_SQUARE, 14, 2)
+    cv2.putText(picture, "arm base", (int(base[0]) + 10, int(base[1]) + 4), cv2.FONT_HERSHEY_SIMPLEX,
+                0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    angles = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+    rim = [projector.world_to_pixel(ARM_SETTINGS["plate_x"] + PLATE_RADIUS_MM * math.cos(a),
+                                    ARM_SETTINGS["plate_y"] + PLATE_RADIUS_MM * math.sin(a)) for a in angles]
+    cv2.polylines(picture, [np.round(rim).astype(np.int32)], True, (40, 60, 140), 2, cv2.LINE_AA)
+    top = min(rim, key=lambda point: point[1])
+    cv2.putText(picture, "plate", (int(top[0]) - 18, int(top[1]) - 6), cv2.FONT_HERSHEY_SIMPLEX,
+                0.45, (40, 60, 140), 1, cv2.LINE_AA)
+
 def detect_object(camera: SyntheticCamera, model, color: str, objects: List[SceneObject],
                   out: pathlib.Path, report: Report):
     """World (x, y) of the largest object of `color` in a rendered frame, or None."""
@@ -121,6 +138,7 @@ def detect_object(camera: SyntheticCamera, model, color: str, objects: List[Scen
         height = objects[0].height if objects else 0.0
         world = TableProjector(model).pixel_to_world(*detection.pixel, height=height)
     picture = annotate(frame, [detection], detector.mask(frame, colour), [world])
+    mark_arm_and_plate(picture, TableProjector(model))
     cv2.imwrite(str(out / "camera.png"), picture)
     if not detection.found:
         report.say(f"no {color} object in view ({detection.reason}): nothing is sent to the arm", since)
@@ -298,7 +316,7 @@ def judge(uno: SimulatedUno, settings, truth, out: pathlib.Path, report: Report)
                f"placing error {place_error:.2f} mm")
 
     plots.pose_views(settings, grasp_pose, out / "grasp.png", object_xy=(true_x, true_y),
-                     plate_xy=(settings["plate_x"], settings["plate_y"]),
+                     plate_xy=(settings["plate_x"], settings["plate_y"]), plate_radius=PLATE_RADIUS_MM,
                      title=f"the arm at the grasp: tip {grasp_error:.2f} mm from the object")
     times, history = angle_history(rows, settings)
     plots.joint_angles_over_time(times, history, out / "joints.png", steps=steps)

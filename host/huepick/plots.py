@@ -23,7 +23,7 @@ def _draw_chain(axis, coordinates, label):
     axis.plot(xs[-1], ys[-1], "v", color="#d62728", markersize=10, zorder=4, label="gripper tip")
 
 
-def pose_views(settings, angles, path, *, object_xy=None, plate_xy=None, title=""):
+def pose_views(settings, angles, path, *, object_xy=None, plate_xy=None, plate_radius=30.0, title=""):
     """Top view (world x-y) and side view (reach-height in the arm's plane) of one pose."""
     points = arm.chain_points(settings, angles)
     figure, (top, side) = plt.subplots(1, 2, figsize=(12, 5.5))
@@ -39,7 +39,7 @@ def pose_views(settings, angles, path, *, object_xy=None, plate_xy=None, title="
         top.plot(*object_xy, "o", color="#1f77b4", markersize=14, alpha=0.5,
                  label="object (true position)")
     if plate_xy is not None:
-        top.add_patch(plt.Circle(plate_xy, 30, fill=False, color="#8c564b", linewidth=2,
+        top.add_patch(plt.Circle(plate_xy, plate_radius, fill=False, color="#8c564b", linewidth=2,
                                  label="plate"))
     yaw = math.radians(settings["arm_yaw"])
     top.annotate("", xy=(base_x + 60 * math.cos(yaw), base_y + 60 * math.sin(yaw)),
