@@ -64,7 +64,6 @@ DEFAULT_OBJECT = (80.0, 30.0)
 class Report:
     """What the demo prints, step by step, with the time each step took."""
 
-    lines: List[str] = field(default_factory=list)
     results: Dict[str, object] = field(default_factory=dict)   # the numbers, for scripts and tests
     started: float = field(default_factory=time.monotonic)
 
@@ -76,7 +75,6 @@ class Report:
         if since is not None:
             text += f"  [{(time.monotonic() - since) * 1000:.0f} ms]"
         print(f"   {text}", flush=True)
-        self.lines.append(text)
 
 
 # -- 1. calibration ------------------------------------------------------------
