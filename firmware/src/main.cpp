@@ -1,6 +1,10 @@
 // HuePick firmware entry: only the board glue. Arduino's Serial, Wire, EEPROM and
-// millis() are wired to the portable controller (firmware/lib/controller), which does
+// micros() are wired to the portable controller (firmware/lib/controller), which does
 // everything else.
+//
+// The frame timer runs on micros(), not millis(): millis() advances in uneven steps (it
+// skips a count every 42 ms), so 20 of its counts can be shorter than the PCA9685's
+// 19.988 ms frame, and two motion steps would land in one servo frame.
 #include <Arduino.h>
 #include <EEPROM.h>
 #include <Wire.h>
@@ -14,7 +18,7 @@
 // then resets the TWI and returns 5, which the controller turns into a fault event.
 #define I2C_TIMEOUT_US 5000UL
 
-static uint32_t next_frame_ms;
+static uint32_t next_frame_us;
 
 static void serial_put(char c) { Serial.write((uint8_t)c); }
 
@@ -43,7 +47,7 @@ void setup() {
   io.bus.write = i2c_write;
   io.bus.wait_us = wait_us;
   controller_init(&io);
-  next_frame_ms = millis() + MOTION_FRAME_MS;
+  next_frame_us = micros() + MOTION_FRAME_MS * 1000UL;
 }
 
 void loop() {
@@ -52,12 +56,12 @@ void loop() {
   while (Serial.available() > 0) {
     if (controller_receive((uint8_t)Serial.read())) break;
   }
-  uint32_t now = millis();
-  if ((int32_t)(now - next_frame_ms) >= 0) {
+  uint32_t now = micros();
+  if ((int32_t)(now - next_frame_us) >= 0) {
     // The next frame is a whole frame after this one, also when this one is late (an
     // IK solve, a long reply): late frames are not replayed, since two steps inside one
     // PWM period would reach the servo as one double step, twice the speed limit.
-    next_frame_ms = now + MOTION_FRAME_MS;
+    next_frame_us = now + MOTION_FRAME_MS * 1000UL;
     controller_tick();
   }
 }

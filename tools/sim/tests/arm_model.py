@@ -1,10 +1,10 @@
-"""Independent model of the arm for the end-to-end tests: the firmware's calibration
-(from {"cmd":"get"}) turns recorded pulses back into joint angles, and forward kinematics
-(README conventions: joints from vertical, positive toward the reach) gives the tip."""
-import math
+"""The arm for the end-to-end tests: the firmware's calibration (from {"cmd":"get"}) turns
+recorded pulses back into joint angles, and huepick.arm's forward kinematics (README
+conventions) gives the tip. Only what the tests add lives here: pulse steps and traces."""
+from huepick import arm as host_arm
+from huepick.arm import SERVOS
 
-SERVOS = ("base", "shoulder", "elbow", "wrist", "roll", "grip")
-JOINTS = SERVOS[:4]
+JOINTS = host_arm.ARM_JOINTS
 PCA_STEP_US = (121 + 1) / 25.0  # one 12-bit count at 50 Hz (PRESCALE 121): 4.88 us
 PCA_FRAME_US = 4096 * PCA_STEP_US  # one PWM frame: 19.988 ms
 
@@ -16,8 +16,7 @@ class Arm:
         self.servo_of_channel = {ch: s for s, ch in self.channel.items()}
 
     def angle(self, servo, pulse_us):
-        s = self.settings
-        return (pulse_us - s[f"{servo}_zero"]) / s[f"{servo}_us_deg"]
+        return host_arm.pulse_to_angle(pulse_us, self.settings, servo)
 
     def pulse(self, servo, angle_deg):
         s = self.settings
@@ -33,18 +32,11 @@ class Arm:
 
     def tip(self, base, shoulder, elbow, wrist):
         """World (x, y, z) of the gripper tip, mm."""
-        s = self.settings
-        a1 = math.radians(shoulder)
-        a2 = a1 + math.radians(elbow)
-        a3 = a2 + math.radians(wrist)
-        reach = s["L1"] * math.sin(a1) + s["L2"] * math.sin(a2) + s["L3"] * math.sin(a3)
-        height = s["L1"] * math.cos(a1) + s["L2"] * math.cos(a2) + s["L3"] * math.cos(a3)
-        heading = math.radians(s["arm_yaw"] + base)
-        return (s["arm_x"] + reach * math.cos(heading), s["arm_y"] + reach * math.sin(heading),
-                s["base_h"] + height)
+        angles = {"base": base, "shoulder": shoulder, "elbow": elbow, "wrist": wrist}
+        return host_arm.tip_position(self.settings, angles)
 
     def pitch(self, shoulder, elbow, wrist):
-        return shoulder + elbow + wrist - 90.0
+        return host_arm.tip_pitch({"shoulder": shoulder, "elbow": elbow, "wrist": wrist})
 
     def tip_from_pulses(self, pulses):
         a = self.angles_from_pulses(pulses)
