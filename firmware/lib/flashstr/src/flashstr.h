@@ -1,7 +1,7 @@
 // Constant strings and tables live in flash on the AVR (a string literal would
 // otherwise be copied into the 2 KB of RAM at boot) and in plain memory natively.
 // FLASH_STR("text") is an expression of type `const char *` pointing into flash;
-// such pointers are only ever read through flash_char() / flash_copy().
+// such pointers are only ever read through flash_char() / flash_byte() / flash_copy().
 #ifndef HUEPICK_FLASHSTR_H
 #define HUEPICK_FLASHSTR_H
 
@@ -14,6 +14,7 @@
 #define FLASH_ATTR PROGMEM
 #define FLASH_STR(text) PSTR(text)
 static inline char flash_char(const char *flash) { return (char)pgm_read_byte(flash); }
+static inline uint8_t flash_byte(const uint8_t *flash) { return pgm_read_byte(flash); }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy_P(ram, flash, size); }
 // A pointer stored in a FLASH_ATTR table.
 static inline const char *flash_pointer(const char *const *flash) {
@@ -23,16 +24,13 @@ static inline const char *flash_pointer(const char *const *flash) {
 #define FLASH_ATTR
 #define FLASH_STR(text) (text)
 static inline char flash_char(const char *flash) { return *flash; }
+static inline uint8_t flash_byte(const uint8_t *flash) { return *flash; }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy(ram, flash, size); }
 static inline const char *flash_pointer(const char *const *flash) { return *flash; }
 #endif
 
 // True when the RAM bytes text[0..length) spell exactly the flash string `flash`.
-static inline bool flash_equals(const char *text, uint8_t length, const char *flash) {
-  for (uint8_t i = 0; i < length; i++) {
-    if (flash_char(flash + i) != text[i]) return false;
-  }
-  return flash_char(flash + length) == '\0';
-}
+// One copy for the whole firmware (flashstr.cpp).
+bool flash_equals(const char *text, uint8_t length, const char *flash);
 
 #endif
