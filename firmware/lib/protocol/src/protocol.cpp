@@ -105,60 +105,80 @@ proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
 
 // ---- values ----
 
-static bool is_digit(char c) { return (uint8_t)(c - '0') < 10u; }
 static bool is_blank(char c) { return c == ' ' || c == '\t'; }
 
-// Strict JSON number grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?
-// The digits are gathered in an integer (the first 10, enough for every id; later ones
-// only scale) and converted once, then scaled by one power of ten. Overflow yields
-// infinity, which every range check refuses. `integer` gets the value when it is a
-// plain non-negative integer that fits an int32 (ids), else -1.
+// Strict JSON number grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?, walked as
+// a state machine, one character at a time. The digits are gathered in an integer (the
+// first 10, enough for every id; later ones only scale) and converted once, then scaled
+// by one power of ten. Overflow yields infinity, which every range check refuses.
+// `integer` gets the value when it is a plain non-negative integer that fits an int32
+// (ids), else -1.
+enum : uint8_t {
+  NUMBER_START,     // nothing yet
+  NUMBER_MINUS,     // "-"
+  NUMBER_INTEGER,   // "-12"                 (complete)
+  NUMBER_ZERO,      // "-0": no digit may follow (complete)
+  NUMBER_POINT,     // "1."
+  NUMBER_FRACTION,  // "1.5"                 (complete)
+  NUMBER_E,         // "1e"
+  NUMBER_E_SIGN,    // "1e-"
+  NUMBER_EXPONENT   // "1e-5"                (complete)
+};
+#define NUMBER_STATES(a, b, c, d) ((1u << NUMBER_##a) | (1u << NUMBER_##b) | (1u << NUMBER_##c) | (1u << NUMBER_##d))
+#define NUMBER_COMPLETE NUMBER_STATES(INTEGER, ZERO, FRACTION, EXPONENT)
+#define NUMBER_BEFORE_E NUMBER_STATES(INTEGER, ZERO, FRACTION, FRACTION)
+
 __attribute__((noinline)) static bool parse_number(const char *text, uint8_t length, float *value,
                                                    int32_t *integer) {
-  const char *end = text + length;
-  bool negative = length != 0 && *text == '-';
-  text += negative;
-  if (text + 1 < end && *text == '0' && is_digit(text[1])) return false;
-  const char *run = text;  // where the current run of digits began
   uint32_t digits = 0;
-  int16_t exponent = 0;
-  bool fraction = false;
-  for (; text < end; text++) {
-    char c = *text;
-    if (c == '.' && !fraction) {
-      if (text == run) return false;
-      fraction = true;
-      run = text + 1;
-    } else if (!is_digit(c)) {
-      break;
-    } else if (digits <= 214748364u) {
-      digits = digits * 10u + (uint8_t)(c - '0');
-      exponent -= fraction;
+  int8_t exponent = 0;  // of the digits kept: fraction digits less dropped integer digits
+  uint8_t written = 0;  // the exponent as written (saturated)
+  uint8_t state = NUMBER_START;
+  bool negative = false, exponent_negative = false;
+  for (; length != 0; length--) {
+    char c = *text++;
+    uint8_t digit = (uint8_t)(c - '0');
+    if (digit < 10u) {
+      if (state >= NUMBER_E) {
+        written = written < 20u ? (uint8_t)(written * 10u + digit) : 200u;  // 200: out of every range
+        state = NUMBER_EXPONENT;
+      } else if (state == NUMBER_ZERO) {
+        return false;
+      } else {
+        bool fraction = state >= NUMBER_POINT;
+        if (digits <= 214748364u) {
+          digits = digits * 10u + digit;
+          exponent = (int8_t)(exponent - fraction);
+        } else {
+          exponent = (int8_t)(exponent + !fraction);
+        }
+        state = fraction ? NUMBER_FRACTION : state == NUMBER_INTEGER || digit != 0 ? NUMBER_INTEGER : NUMBER_ZERO;
+      }
+    } else if (c == '-' && (state == NUMBER_START || state == NUMBER_E)) {
+      if (state == NUMBER_START) negative = true; else exponent_negative = true;
+      state++;
+    } else if (c == '+' && state == NUMBER_E) {
+      state = NUMBER_E_SIGN;
+    } else if (c == '.' && (state == NUMBER_INTEGER || state == NUMBER_ZERO)) {
+      state = NUMBER_POINT;
+    } else if ((c | 0x20) == 'e' && ((NUMBER_BEFORE_E >> state) & 1u)) {
+      state = NUMBER_E;
     } else {
-      exponent += !fraction;
+      return false;
     }
   }
-  if (text == run) return false;
-  bool plain = !negative && !fraction && text == end && exponent == 0;
-  if (text < end) {  // only an exponent may follow
-    if ((*text++ | 0x20) != 'e') return false;
-    bool exponent_negative = false;
-    if (text < end && (*text == '-' || *text == '+')) exponent_negative = *text++ == '-';
-    run = text;
-    int16_t written = 0;
-    for (; text < end; text++) {
-      if (!is_digit(*text)) return false;
-      if (written < 100) written = (int16_t)(written * 10 + (*text - '0'));
-    }
-    if (text == run) return false;
-    exponent = (int16_t)(exponent + (exponent_negative ? -written : written));
-  }
-  *integer = plain && digits <= (uint32_t)PROTO_ID_MAX ? (int32_t)digits : -1;
+  if (!((NUMBER_COMPLETE >> state) & 1u)) return false;
+  *integer = !negative && state <= NUMBER_ZERO && exponent == 0 && digits <= (uint32_t)PROTO_ID_MAX
+                 ? (int32_t)digits
+                 : -1;
+  int16_t scale_by = exponent_negative ? exponent - written : exponent + written;
   float number = (float)digits;
   if (digits != 0) {
+    uint8_t n = (uint8_t)(scale_by < 0 ? -scale_by : scale_by);
+    if (scale_by > 45 || scale_by < -45) n = 45;  // 1e45 is infinite already
     float scale = 1.0f;
-    for (int16_t n = exponent < 0 ? -exponent : exponent; n > 0; n--) scale *= 10.0f;  // inf past 1e38
-    number = exponent < 0 ? number / scale : number * scale;
+    for (; n != 0; n--) scale *= 10.0f;
+    number = scale_by < 0 ? number / scale : number * scale;
   }
   *value = negative ? -number : number;
   return true;
@@ -180,63 +200,60 @@ static bool primitive_is_json(const char *text, uint8_t length) {
 // is not JSON is refused as well, though only the top-level keys are used); jsmn then
 // checks escapes and bracket pairs and cuts the line into tokens.
 
-typedef enum : uint8_t {
-  EXPECT_VALUE,        // after ':' or an array's ','
-  EXPECT_VALUE_OR_END, // after '['
-  EXPECT_KEY,          // after an object's ','
-  EXPECT_KEY_OR_END,   // after '{'
-  EXPECT_COLON,        // after a key
-  EXPECT_NEXT          // after a value: ',' or the end of its container
-} expect;
+// What may come next, as bits.
+#define ALLOW_VALUE 0x01
+#define ALLOW_KEY 0x02
+#define ALLOW_COLON 0x04
+#define ALLOW_COMMA 0x08
+#define ALLOW_END 0x10  // of the innermost container
 
 __attribute__((noinline)) static bool line_is_json(const char *text, const char *end) {
-  uint32_t objects = 0;  // one bit per open container, innermost lowest: 1 = object
-  uint8_t depth = 0;
-  expect state = EXPECT_VALUE;
+  // The open containers, one bit each above a leading 1, innermost lowest: 1 = object.
+  uint32_t open = 1;
+  uint8_t allow = ALLOW_VALUE;
   for (; text < end; text++) {
     char c = *text;
+    bool in_object = open & 1u;
     if (is_blank(c)) continue;
-    if (state == EXPECT_COLON) {
-      if (c != ':') return false;
-      state = EXPECT_VALUE;
+    if (c == ':') {
+      if (!(allow & ALLOW_COLON)) return false;
+      allow = ALLOW_VALUE;
       continue;
     }
-    bool in_object = objects & 1u;
-    if ((state == EXPECT_NEXT || state == EXPECT_VALUE_OR_END || state == EXPECT_KEY_OR_END) && depth != 0 &&
-        c == (in_object ? '}' : ']')) {
-      objects >>= 1;
-      depth--;
-      state = EXPECT_NEXT;
+    if (c == ',') {
+      if (!(allow & ALLOW_COMMA)) return false;
+      allow = in_object ? ALLOW_KEY : ALLOW_VALUE;
       continue;
     }
-    if (state == EXPECT_NEXT) {
-      if (c != ',' || depth == 0) return false;
-      state = in_object ? EXPECT_KEY : EXPECT_VALUE;
-      continue;
-    }
-    bool key = state >= EXPECT_KEY;
-    if (c == '"') {
+    if (c == '}' || c == ']') {
+      if (!(allow & ALLOW_END) || c != (in_object ? '}' : ']')) return false;
+      open >>= 1;
+    } else if (c == '"') {
       do {
         if (*text == '\\') text++;
         if (++text >= end) return false;
       } while (*text != '"');
-      state = key ? EXPECT_COLON : EXPECT_NEXT;
+      if (allow & ALLOW_KEY) {
+        allow = ALLOW_COLON;
+        continue;
+      }
+      if (!(allow & ALLOW_VALUE)) return false;
+    } else if (!(allow & ALLOW_VALUE)) {
+      return false;
+    } else if (c == '{' || c == '[') {
+      if (open >> 31) return false;  // deeper than a line of PROTO_MAX_TOKENS tokens can be
+      open = open << 1 | (c == '{');
+      allow = (c == '{' ? ALLOW_KEY : ALLOW_VALUE) | ALLOW_END;
       continue;
+    } else {
+      const char *primitive = text;
+      while (text < end && !is_blank(*text) && *text != ',' && *text != ']' && *text != '}') text++;
+      if (!primitive_is_json(primitive, (uint8_t)(text - primitive))) return false;
+      text--;
     }
-    if (key) return false;
-    if (c == '{' || c == '[') {
-      if (++depth > 31) return false;
-      objects = objects << 1 | (c == '{');
-      state = c == '{' ? EXPECT_KEY_OR_END : EXPECT_VALUE_OR_END;
-      continue;
-    }
-    const char *primitive = text;
-    while (text < end && !is_blank(*text) && *text != ',' && *text != ']' && *text != '}') text++;
-    if (!primitive_is_json(primitive, (uint8_t)(text - primitive))) return false;
-    text--;
-    state = EXPECT_NEXT;
+    allow = open != 1u ? ALLOW_COMMA | ALLOW_END : 0;  // a value is complete
   }
-  return state == EXPECT_NEXT && depth == 0;
+  return allow == 0;  // the top-level value is complete
 }
 
 // ---- tokens ----
@@ -247,6 +264,7 @@ __attribute__((noinline)) static bool line_is_json(const char *text, const char 
 // Out of line: inlined, jsmn reaches the token array through the parse function's frame,
 // which costs more flash than the call.
 __attribute__((noinline)) static int tokenize(const char *line, uint8_t end, jsmntok_t *tokens) {
+  if (tokens == NULL) __builtin_unreachable();  // lets jsmn's counting mode go
   jsmn_parser parser;
   jsmn_init(&parser);
   return jsmn_parse(&parser, line, end, tokens, PROTO_MAX_TOKENS);
@@ -257,6 +275,11 @@ static proto_slice token_slice(const jsmntok_t *token) {
   return slice;
 }
 
+// The index of a token's text in a word list (see word_index()).
+__attribute__((noinline)) static uint8_t token_word(const char *line, const jsmntok_t *token, const char *words) {
+  return word_index(line + token->start, (uint8_t)(token->end - token->start), words);
+}
+
 // A number value; `integer` as parse_number() gives it.
 __attribute__((noinline)) static bool token_number(const char *line, const jsmntok_t *token, float *number,
                                                    int32_t *integer) {
@@ -264,99 +287,117 @@ __attribute__((noinline)) static bool token_number(const char *line, const jsmnt
          parse_number(line + token->start, (uint8_t)(token->end - token->start), number, integer);
 }
 
+// The bits of a float: for two non-negative floats (NaN and infinity included) the
+// integer order of their bits is their order, so ranges are checked without float calls.
+static uint32_t float_bits(float value) {
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return bits;
+}
+#define FLOAT_BITS_1 0x3F800000ul      // 1.0f
+#define FLOAT_BITS_180 0x43340000ul    // 180.0f
+#define FLOAT_BITS_360 0x43B40000ul    // 360.0f
+#define FLOAT_BITS_5000 0x459C4000ul   // 5000.0f
+#define FLOAT_BITS_INFINITY 0x7F800000ul
+#define FLOAT_BITS_MAGNITUDE 0x7FFFFFFFul
+
 // The walk over the tokens of a line that is JSON (line_is_json()); out of line, with
 // the token array in its caller's frame, so that its own locals stay within reach of
 // the AVR's short frame-pointer offsets.
+//
+// The top-level keys are the tokens beyond the end of the previous top-level value; a
+// value follows its key. Two passes over them: first the id, so that every later error
+// can still be echoed with it, and the command, which decides what the other keys may
+// be; then the other keys.
 __attribute__((noinline)) static proto_status read_request(const char *line, uint8_t end, jsmntok_t *tokens,
                                                            proto_request *request) {
   // Token offsets count from the line's first byte, as the request's slices do.
   int count = tokenize(line, end, tokens);
   if (count <= 0) return PROTO_BAD_JSON;
-  jsmntok_t *last = tokens + count;
-
-  // The top-level keys are the tokens beyond the end of the previous top-level value; a
-  // value follows its key. First the id, so that every later error can still be echoed
-  // with it, and the command, which decides what the other keys may be.
-  proto_status command_status = PROTO_OK;
-  bool id_given = false;
-  int after = 0;
-  for (jsmntok_t *key = tokens + 1; key < last; key++) {
-    if (key->start <= after) continue;  // a value, or inside one
-    jsmntok_t *value = key + 1;
-    after = value->end;
-    uint8_t key_length = (uint8_t)(key->end - key->start);
-    for (const jsmntok_t *other = tokens + 1; other < key; other++) {
-      if (other->type == TOP_KEY && other->end - other->start == key_length &&
-          memcmp(line + other->start, line + key->start, key_length) == 0) {
-        request->has_id = 0;
-        return PROTO_BAD_JSON;  // a top-level key given twice
-      }
-    }
-    uint8_t which = word_index(line + key->start, key_length, field_words);
-    key->type = TOP_KEY;
-    key->size = which;
-    if (which == FIELD_ID) {
-      float number;
-      id_given = true;
-      request->has_id = token_number(line, value, &number, &request->id) && request->id >= 0;
-    } else if (which == FIELD_CMD) {
-      command_status = PROTO_BAD_VALUE;
-      if (value->type == JSMN_STRING) {
-        uint8_t command = word_index(line + value->start, (uint8_t)(value->end - value->start), command_words);
-        command_status = PROTO_UNKNOWN_COMMAND;
-        if (command < PROTO_CMD_DEFAULTS) {
-          request->command = (proto_command)(command + 1);
-          command_status = PROTO_OK;
+  const jsmntok_t *last = tokens + count;
+  proto_status status = PROTO_OK;
+  uint8_t fields = 0, seen = 0;
+  for (uint8_t pass = 0; pass < 2; pass++) {
+    int after = 0;
+    for (jsmntok_t *key = tokens + 1; key < last; key++) {
+      if (key->start <= after) continue;  // a value, or inside one
+      const jsmntok_t *value = key + 1;
+      after = value->end;
+      if (pass == 0) {
+        uint8_t key_length = (uint8_t)(key->end - key->start);
+        for (const jsmntok_t *other = tokens + 1; other < key; other++) {
+          if (other->type == TOP_KEY && other->end - other->start == key_length &&
+              memcmp(line + other->start, line + key->start, key_length) == 0) {
+            request->has_id = 0;
+            return PROTO_BAD_JSON;  // a top-level key given twice
+          }
         }
+        uint8_t which = token_word(line, key, field_words);
+        key->type = TOP_KEY;
+        key->size = which;
+        if (which == FIELD_ID) {
+          float number;
+          request->has_id = token_number(line, value, &number, &request->id) && request->id >= 0;
+          if (!request->has_id && status == PROTO_OK) status = PROTO_BAD_VALUE;  // a bad command goes first
+        } else if (which == FIELD_CMD) {
+          uint8_t command = token_word(line, value, command_words);
+          if (value->type != JSMN_STRING) {
+            status = PROTO_BAD_VALUE;
+          } else if (command >= PROTO_CMD_DEFAULTS) {
+            status = PROTO_UNKNOWN_COMMAND;
+          } else {
+            request->command = (proto_command)(command + 1);
+          }
+        }
+        continue;
+      }
+      uint8_t which = (uint8_t)key->size;
+      if (which == FIELD_CMD || which == FIELD_ID) continue;  // read in the first pass
+      float number = 0.0f;
+      int32_t integer;
+      bool is_number = token_number(line, value, &number, &integer);
+      uint32_t bits = float_bits(number);
+      if (request->command == PROTO_CMD_SET) {
+        if (!is_number || (bits & FLOAT_BITS_MAGNITUDE) >= FLOAT_BITS_INFINITY ||
+            request->setting_count >= PROTO_MAX_SETTINGS) {
+          return PROTO_BAD_VALUE;
+        }
+        proto_setting *setting = &request->settings[request->setting_count++];
+        setting->name = token_slice(key);
+        setting->value = number;
+        continue;
+      }
+      uint8_t bit = (uint8_t)BIT(which);
+      if (!(fields & bit)) return PROTO_UNKNOWN_KEY;
+      seen |= bit;
+      if (which == FIELD_OPEN) {
+        uint8_t literal = token_word(line, value, literal_words);
+        if (value->type != JSMN_PRIMITIVE || literal > 1) return PROTO_BAD_VALUE;
+        request->open = literal == 0;
+      } else if (which == FIELD_KEY) {
+        if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
+        request->has |= PROTO_HAS_KEY;
+        request->key = token_slice(value);
+      } else {  // x .. speed; NaN and infinities are out of every range
+        uint32_t low = 0, high = FLOAT_BITS_5000;
+        if (which == FIELD_SPEED) {
+          low = FLOAT_BITS_1;
+          high = FLOAT_BITS_360;
+        } else {
+          bits &= FLOAT_BITS_MAGNITUDE;
+          if (which == FIELD_PITCH) high = FLOAT_BITS_180;
+        }
+        if (!is_number || bits - low > high - low) return PROTO_BAD_VALUE;
+        (&request->x)[which] = number;
+        request->has |= (uint8_t)(bit >> 2);  // PROTO_HAS_Z, _PITCH, _SPEED
       }
     }
-  }
-  if (command_status != PROTO_OK) return command_status;
-  if (id_given && !request->has_id) return PROTO_BAD_VALUE;
-
-  uint8_t fields = flash_byte(&command_fields[request->command]);
-  bool is_set = request->command == PROTO_CMD_SET;
-  uint8_t seen = 0;
-  for (const jsmntok_t *key = tokens + 1; key < last; key++) {
-    const jsmntok_t *value = key + 1;
-    if (key->type != TOP_KEY) continue;
-    uint8_t which = (uint8_t)key->size;
-    if (which == FIELD_CMD || which == FIELD_ID) continue;  // read above
-    float number;
-    int32_t integer;
-    if (is_set) {
-      if (!token_number(line, value, &number, &integer) || !isfinite(number) ||
-          request->setting_count >= PROTO_MAX_SETTINGS) {
-        return PROTO_BAD_VALUE;
-      }
-      proto_setting *setting = &request->settings[request->setting_count++];
-      setting->name = token_slice(key);
-      setting->value = number;
-      continue;
-    }
-    if (!(fields & (uint8_t)BIT(which))) return PROTO_UNKNOWN_KEY;
-    seen |= (uint8_t)BIT(which);
-    if (which == FIELD_OPEN) {
-      uint8_t literal = word_index(line + value->start, (uint8_t)(value->end - value->start), literal_words);
-      if (value->type != JSMN_PRIMITIVE || literal > 1) return PROTO_BAD_VALUE;
-      request->open = literal == 0;
-    } else if (which == FIELD_KEY) {
-      if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
-      request->has |= PROTO_HAS_KEY;
-      request->key = token_slice(value);
-    } else {  // x .. speed
-      float high = which <= FIELD_Z ? PROTO_COORD_LIMIT : which == FIELD_PITCH ? PROTO_PITCH_LIMIT : PROTO_SPEED_MAX;
-      float low = which == FIELD_SPEED ? PROTO_SPEED_MIN : -high;
-      if (!token_number(line, value, &number, &integer) || !(number >= low && number <= high)) {
-        return PROTO_BAD_VALUE;  // NaN fails too
-      }
-      (&request->x)[which] = number;
-      request->has |= (uint8_t)(BIT(which) >> 2);  // PROTO_HAS_Z, _PITCH, _SPEED
-    }
+    if (status != PROTO_OK) return status;
+    fields = flash_byte(&command_fields[request->command]);
   }
   uint8_t required = fields & REQUIRED;
   if ((seen & required) != required) return PROTO_MISSING_VALUE;
-  if (is_set && request->setting_count == 0) return PROTO_MISSING_VALUE;
+  if (request->command == PROTO_CMD_SET && request->setting_count == 0) return PROTO_MISSING_VALUE;
   return PROTO_OK;
 }
 

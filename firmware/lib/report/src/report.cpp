@@ -1,6 +1,6 @@
 #include "report.h"
 
-#include <math.h>
+#include <string.h>
 
 #include "flashstr.h"
 
@@ -16,31 +16,33 @@ static void put_flash(const char *flash) {
   for (char c = flash_char(flash); c != '\0'; c = flash_char(++flash)) put(c);
 }
 
-// `units` in decimal with a point before its last `decimals` digits ("0.5" for 5, 1).
-static void put_units(uint32_t units, uint8_t decimals) {
-  char digits[10];
-  uint8_t count = 0;
-  do {
-    digits[count++] = (char)('0' + units % 10u);
-    units /= 10u;
-  } while (units != 0 || count <= decimals);
-  while (count > 0) {
-    if (count == decimals) put('.');
-    put(digits[--count]);
+// `units` in decimal with a point before its last `decimals` digits ("0.5" for 5, 1);
+// with `trim`, trailing zeros of the decimals are left out ("1.5" for 150, 2). The
+// higher digits first, by recursion: at most 10 levels, no digit buffer.
+__attribute__((noinline)) static void put_units(uint32_t units, int8_t decimals, bool trim) {
+  uint32_t higher = units / 10u;
+  char digit = (char)('0' + (uint8_t)(units % 10u));
+  if (trim && decimals > 0 && digit == '0') {
+    put_units(higher, (int8_t)(decimals - 1), true);
+    return;
   }
+  if (higher != 0 || decimals > 0) put_units(higher, (int8_t)(decimals - 1), false);
+  if (decimals == 1) put('.');
+  put(digit);
 }
 
-static void put_unsigned(uint32_t value) { put_units(value, 0); }
+void report_text(const char *flash_text) { put_flash(flash_text); }
+
+void report_bool(bool value) { put_flash(value ? FLASH_STR("true") : FLASH_STR("false")); }
 
 void report_reply_begin(bool ok, bool has_id, int32_t id) {
-  put_flash(ok ? FLASH_STR("{\"ok\":true") : FLASH_STR("{\"ok\":false"));
+  put_flash(FLASH_STR("{\"ok\":"));
+  report_bool(ok);
   if (has_id) {
     report_key(FLASH_STR("id"));
     report_integer(id);
   }
 }
-
-void report_text(const char *flash_text) { put_flash(flash_text); }
 
 void report_event_begin(const char *flash_name) {
   put_flash(FLASH_STR("{\"event\":"));
@@ -54,16 +56,14 @@ void report_end(void) {
 
 void report_key(const char *flash_key) {
   put(',');
-  put('"');
-  put_flash(flash_key);
-  put('"');
+  report_string(flash_key);
   put(':');
 }
 
 void report_key_text(const char *text, uint8_t length) {
   put(',');
   put('"');
-  for (uint8_t i = 0; i < length; i++) put(text[i]);
+  for (; length != 0; length--) put(*text++);
   put('"');
   put(':');
 }
@@ -74,53 +74,43 @@ void report_string(const char *flash_text) {
   put('"');
 }
 
-void report_bool(bool value) { put_flash(value ? FLASH_STR("true") : FLASH_STR("false")); }
-
 void report_integer(int32_t value) {
+  uint32_t magnitude = (uint32_t)value;
   if (value < 0) {
     put('-');
-    put_unsigned((uint32_t)(-(value + 1)) + 1u);
-  } else {
-    put_unsigned((uint32_t)value);
+    magnitude = 0u - magnitude;
   }
+  put_units(magnitude, 0, false);
 }
 
-// Rounded half away from zero at `decimals` (at most 4); trailing zeros dropped when `trim`.
-static void put_decimal(float value, uint8_t decimals, bool trim) {
-  if (decimals > 4) decimals = 4;
-  float scale = 1.0f;
-  for (uint8_t i = 0; i < decimals; i++) scale *= 10.0f;
-  float scaled = fabsf(value) * scale;
+// Rounded half away from zero at `decimals`; trailing zeros dropped when `trim`.
+__attribute__((noinline)) static void put_decimal(float value, uint8_t decimals, bool trim) {
+  float scaled = value < 0.0f ? -value : value;
+  for (uint8_t i = decimals; i != 0; i--) scaled *= 10.0f;
   if (!(scaled <= 4.0e9f)) {  // NaN and infinities too
     put_flash(FLASH_STR("null"));
     return;
   }
   uint32_t units = (uint32_t)(scaled + 0.5f);
-  while (trim && decimals > 0 && units % 10u == 0) {
-    units /= 10u;
-    decimals--;
-  }
   if (value < 0.0f && units != 0) put('-');  // no "-0.0"
-  put_units(units, decimals);
+  put_units(units, (int8_t)decimals, trim);
 }
 
 void report_fixed(float value, uint8_t decimals) { put_decimal(value, decimals, false); }
 void report_number(float value, uint8_t decimals) { put_decimal(value, decimals, true); }
 
 void report_fixed_array(const float *values, uint8_t count, uint8_t decimals) {
-  put('[');
   for (uint8_t i = 0; i < count; i++) {
-    if (i > 0) put(',');
+    put(i == 0 ? '[' : ',');
     report_fixed(values[i], decimals);
   }
   put(']');
 }
 
 void report_integer_array(const uint16_t *values, uint8_t count) {
-  put('[');
   for (uint8_t i = 0; i < count; i++) {
-    if (i > 0) put(',');
-    put_unsigned(values[i]);
+    put(i == 0 ? '[' : ',');
+    put_units(values[i], 0, false);
   }
   put(']');
 }
