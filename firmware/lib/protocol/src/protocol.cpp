@@ -1,4 +1,5 @@
 #include "protocol.h"
+#pragma GCC optimize("no-gcse", "no-move-loop-invariants", "no-split-wide-types")
 
 // The only translation unit that includes jsmn.h (JSMN_STATIC): from PlatformIO's
 // lib_deps, or Debian's libjsmn-dev in the offline builds.
@@ -79,26 +80,23 @@ const char *proto_status_name(proto_status status) {
 void proto_framer_init(proto_framer *framer) { memset(framer, 0, sizeof(*framer)); }
 
 proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
-  if (framer->complete) {
+  if (framer->event == PROTO_LINE_PENDING) {
     framer->length = 0;
-    framer->overflow = 0;
-    framer->binary = 0;
-    framer->complete = 0;
+    framer->event = PROTO_LINE_READY;
   }
   if (byte == '\r') return PROTO_LINE_PENDING;
   if (byte == '\n') {
-    framer->complete = 1;
     framer->line[framer->length] = '\0';
-    if (framer->overflow) return PROTO_LINE_OVERFLOW;
-    if (framer->binary) return PROTO_LINE_BINARY;
-    return PROTO_LINE_READY;
+    proto_line_event event = (proto_line_event)framer->event;
+    framer->event = PROTO_LINE_PENDING;
+    return event;
   }
-  if (framer->overflow) return PROTO_LINE_PENDING;
+  if (framer->event == PROTO_LINE_OVERFLOW) return PROTO_LINE_PENDING;
   if (framer->length >= PROTO_LINE_MAX) {
-    framer->overflow = 1;
+    framer->event = PROTO_LINE_OVERFLOW;
     return PROTO_LINE_PENDING;
   }
-  if (byte == 0) framer->binary = 1;
+  if (byte == 0) framer->event = PROTO_LINE_BINARY;
   framer->line[framer->length++] = (char)byte;
   return PROTO_LINE_PENDING;
 }

@@ -116,9 +116,9 @@ typedef enum : uint8_t {
 typedef struct {
   char line[PROTO_LINE_MAX + 1];  // NUL-terminated when READY
   uint8_t length;
-  uint8_t overflow;
-  uint8_t binary;
-  uint8_t complete;  // the previous push returned a line: start a new one
+  // What the line's '\n' will return (READY, OVERFLOW or BINARY); PENDING once it has
+  // returned it: the next byte begins a new line.
+  uint8_t event;
 } proto_framer;
 
 void proto_framer_init(proto_framer *framer);

@@ -1,5 +1,6 @@
 #include "report.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "flashstr.h"
@@ -83,16 +84,24 @@ void report_integer(int32_t value) {
   put_units(magnitude, 0, false);
 }
 
+static uint32_t float_bits(float value) {
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return bits;
+}
+
 // Rounded half away from zero at `decimals`; trailing zeros dropped when `trim`.
+// Signs and limits are read from the float's bits: for non-negative floats (NaN and
+// infinity included) the integer order of the bits is their order.
 __attribute__((noinline)) static void put_decimal(float value, uint8_t decimals, bool trim) {
-  float scaled = value < 0.0f ? -value : value;
+  float scaled = fabsf(value);
   for (uint8_t i = decimals; i != 0; i--) scaled *= 10.0f;
-  if (!(scaled <= 4.0e9f)) {  // NaN and infinities too
+  if (float_bits(scaled) > 0x4F6E6B28ul) {  // above 4e9 (units no longer fit), NaN
     put_flash(FLASH_STR("null"));
     return;
   }
   uint32_t units = (uint32_t)(scaled + 0.5f);
-  if (value < 0.0f && units != 0) put('-');  // no "-0.0"
+  if ((int32_t)float_bits(value) < 0 && units != 0) put('-');  // no "-0.0"
   put_units(units, (int8_t)decimals, trim);
 }
 
