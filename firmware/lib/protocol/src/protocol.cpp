@@ -183,7 +183,7 @@ __attribute__((noinline)) static bool parse_number(const char *text, uint8_t len
 }
 
 // A primitive as JSON spells it: a number or a literal.
-static bool primitive_is_json(const char *text, uint8_t length) {
+__attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_t length) {
   float number;
   int32_t integer;
   return word_index(text, length, literal_words) < 3 || parse_number(text, length, &number, &integer);
@@ -211,7 +211,7 @@ __attribute__((noinline)) static bool line_is_json(const char *text, const char 
   uint8_t allow = ALLOW_VALUE;
   for (; text < end; text++) {
     char c = *text;
-    bool in_object = open & 1u;
+    bool in_object = (uint8_t)open & 1u;
     if (is_blank(c)) continue;
     if (c == ':') {
       if (!(allow & ALLOW_COLON)) return false;
@@ -245,7 +245,7 @@ __attribute__((noinline)) static bool line_is_json(const char *text, const char 
       continue;
     } else {
       const char *primitive = text;
-      while (text < end && !is_blank(*text) && *text != ',' && *text != ']' && *text != '}') text++;
+      while (text < end && *text > ' ' && *text != ',' && *text != ']' && *text != '}') text++;
       if (!primitive_is_json(primitive, (uint8_t)(text - primitive))) return false;
       text--;
     }
@@ -322,10 +322,10 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
       const jsmntok_t *value = key + 1;
       after = value->end;
       if (pass == 0) {
-        uint8_t key_length = (uint8_t)(key->end - key->start);
+        // Keys are compared with their closing quotes: equal keys have equal lengths.
         for (const jsmntok_t *other = tokens + 1; other < key; other++) {
-          if (other->type == TOP_KEY && other->end - other->start == key_length &&
-              memcmp(line + other->start, line + key->start, key_length) == 0) {
+          if (other->type == TOP_KEY &&
+              memcmp(line + other->start, line + key->start, (size_t)(key->end - key->start + 1)) == 0) {
             request->has_id = 0;
             return PROTO_BAD_JSON;  // a top-level key given twice
           }
@@ -403,15 +403,15 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
 __attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length, proto_request *request) {
   memset(request, 0, sizeof(*request));
   // Brackets framing: <...> is {...}. Leading and trailing blanks are ignored.
-  uint8_t begin = 0, end = length;
-  while (begin < end && is_blank(line[begin])) begin++;
-  while (end > begin && is_blank(line[end - 1])) end--;
-  if (begin == end) return PROTO_BAD_JSON;
-  if (line[begin] == '<' && line[end - 1] == '>') {
-    line[begin] = '{';
-    line[end - 1] = '}';
+  char *first = line, *end = line + length;
+  while (first < end && is_blank(*first)) first++;
+  while (end > first && is_blank(end[-1])) end--;
+  if (first == end) return PROTO_BAD_JSON;
+  if (*first == '<' && end[-1] == '>') {
+    *first = '{';
+    end[-1] = '}';
   }
-  if (line[begin] != '{' || !line_is_json(line + begin, line + end)) return PROTO_BAD_JSON;
+  if (*first != '{' || !line_is_json(first, end)) return PROTO_BAD_JSON;
   jsmntok_t tokens[PROTO_MAX_TOKENS];
-  return read_request(line, end, tokens, request);
+  return read_request(line, (uint8_t)(end - line), tokens, request);
 }
