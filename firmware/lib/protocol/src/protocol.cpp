@@ -299,6 +299,11 @@ static uint32_t float_bits(float value) {
 #define FLOAT_BITS_INFINITY 0x7F800000ul
 #define FLOAT_BITS_MAGNITUDE 0x7FFFFFFFul
 
+// The largest |x|, |y|, |z|, |pitch| as float bits; for the speed, its range above 1.
+static const uint32_t number_limits[] FLASH_ATTR = {
+    FLOAT_BITS_5000, FLOAT_BITS_5000, FLOAT_BITS_5000, FLOAT_BITS_180, FLOAT_BITS_360 - FLOAT_BITS_1,
+};
+
 // The walk over the tokens of a line that is JSON (line_is_json()); out of line, with
 // the token array in its caller's frame, so that its own locals stay within reach of
 // the AVR's short frame-pointer offsets.
@@ -377,15 +382,14 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
         request->has |= PROTO_HAS_KEY;
         request->key = token_slice(value);
       } else {  // x .. speed; NaN and infinities are out of every range
-        uint32_t low = 0, high = FLOAT_BITS_5000;
+        uint32_t high;
+        flash_copy(&high, &number_limits[which], sizeof(high));
         if (which == FIELD_SPEED) {
-          low = FLOAT_BITS_1;
-          high = FLOAT_BITS_360;
+          bits -= FLOAT_BITS_1;
         } else {
           bits &= FLOAT_BITS_MAGNITUDE;
-          if (which == FIELD_PITCH) high = FLOAT_BITS_180;
         }
-        if (!is_number || bits - low > high - low) return PROTO_BAD_VALUE;
+        if (!is_number || bits > high) return PROTO_BAD_VALUE;
         (&request->x)[which] = number;
         request->has |= (uint8_t)(bit >> 2);  // PROTO_HAS_Z, _PITCH, _SPEED
       }
