@@ -273,8 +273,11 @@ static proto_slice token_slice(const jsmntok_t *token) {
   return slice;
 }
 
-// The index of a token's text in a word list (see word_index()).
-__attribute__((noinline)) static uint8_t token_word(const char *line, const jsmntok_t *token, const char *words) {
+// The index of a token's text in a word list (see word_index()), 0xFF when the token is
+// not of `type`.
+__attribute__((noinline)) static uint8_t token_word(const char *line, const jsmntok_t *token, jsmntype_t type,
+                                                    const char *words) {
+  if (token->type != type) return 0xFF;
   return word_index(line + token->start, (uint8_t)(token->end - token->start), words);
 }
 
@@ -335,7 +338,7 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
             return PROTO_BAD_JSON;  // a top-level key given twice
           }
         }
-        uint8_t which = token_word(line, key, field_words);
+        uint8_t which = token_word(line, key, JSMN_STRING, field_words);
         key->type = TOP_KEY;
         key->size = which;
         if (which == FIELD_ID) {
@@ -343,8 +346,8 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
           request->has_id = token_number(line, value, &number, &request->id) && request->id >= 0;
           if (!request->has_id && status == PROTO_OK) status = PROTO_BAD_VALUE;  // a bad command goes first
         } else if (which == FIELD_CMD) {
-          uint8_t command = token_word(line, value, command_words);
-          if (value->type != JSMN_STRING) {
+          uint8_t command = token_word(line, value, JSMN_STRING, command_words);
+          if (command == 0xFF) {
             status = PROTO_BAD_VALUE;
           } else if (command >= PROTO_CMD_DEFAULTS) {
             status = PROTO_UNKNOWN_COMMAND;
@@ -374,8 +377,8 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
       if (!(fields & bit)) return PROTO_UNKNOWN_KEY;
       seen |= bit;
       if (which == FIELD_OPEN) {
-        uint8_t literal = token_word(line, value, literal_words);
-        if (value->type != JSMN_PRIMITIVE || literal > 1) return PROTO_BAD_VALUE;
+        uint8_t literal = token_word(line, value, JSMN_PRIMITIVE, literal_words);
+        if (literal > 1) return PROTO_BAD_VALUE;
         request->open = literal == 0;
       } else if (which == FIELD_KEY) {
         if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;

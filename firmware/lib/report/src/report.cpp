@@ -17,17 +17,12 @@ static void put_flash(const char *flash) {
   for (char c = flash_char(flash); c != '\0'; c = flash_char(++flash)) put(c);
 }
 
-// `units` in decimal with a point before its last `decimals` digits ("0.5" for 5, 1);
-// with `trim`, trailing zeros of the decimals are left out ("1.5" for 150, 2). The
-// higher digits first, by recursion: at most 10 levels, no digit buffer.
-__attribute__((noinline)) static void put_units(uint32_t units, int8_t decimals, bool trim) {
+// `units` in decimal with a point before its last `decimals` digits ("0.5" for 5, 1).
+// The higher digits first, by recursion: at most 10 levels, no digit buffer.
+__attribute__((noinline)) static void put_units(uint32_t units, int8_t decimals) {
   uint32_t higher = units / 10u;
   char digit = (char)('0' + (uint8_t)(units % 10u));
-  if (trim && decimals > 0 && digit == '0') {
-    put_units(higher, (int8_t)(decimals - 1), true);
-    return;
-  }
-  if (higher != 0 || decimals > 0) put_units(higher, (int8_t)(decimals - 1), false);
+  if (higher != 0 || decimals > 0) put_units(higher, (int8_t)(decimals - 1));
   if (decimals == 1) put('.');
   put(digit);
 }
@@ -81,7 +76,7 @@ void report_integer(int32_t value) {
     put('-');
     magnitude = 0u - magnitude;
   }
-  put_units(magnitude, 0, false);
+  put_units(magnitude, 0);
 }
 
 static uint32_t float_bits(float value) {
@@ -102,7 +97,11 @@ __attribute__((noinline)) static void put_decimal(float value, uint8_t decimals,
   }
   uint32_t units = (uint32_t)(scaled + 0.5f);
   if ((int32_t)float_bits(value) < 0 && units != 0) put('-');  // no "-0.0"
-  put_units(units, (int8_t)decimals, trim);
+  while (trim && decimals != 0 && units % 10u == 0) {
+    units /= 10u;
+    decimals--;
+  }
+  put_units(units, (int8_t)decimals);
 }
 
 void report_fixed(float value, uint8_t decimals) { put_decimal(value, decimals, false); }
@@ -119,7 +118,7 @@ void report_fixed_array(const float *values, uint8_t count, uint8_t decimals) {
 void report_integer_array(const uint16_t *values, uint8_t count) {
   for (uint8_t i = 0; i < count; i++) {
     put(i == 0 ? '[' : ',');
-    put_units(values[i], 0, false);
+    put_units(values[i], 0);
   }
   put(']');
 }
