@@ -222,6 +222,52 @@ TEST(Parse, TokenLimit) {
   EXPECT_EQ(parse(within + ",0]}"), PROTO_BAD_JSON);       // 31
 }
 
+// Nesting as deep as the token limit allows is still JSON.
+TEST(Parse, DeepNestingWithinTheTokenLimit) {
+  std::string line = "{\"x\":1,\"y\":2,\"w\":" + std::string(23, '[') + "1" + std::string(23, ']') + "}";
+  EXPECT_EQ(parse(line), PROTO_UNKNOWN_KEY);  // 30 tokens
+  line = "{\"x\":1,\"y\":2,\"w\":" + std::string(24, '[') + "1" + std::string(24, ']') + "}";
+  EXPECT_EQ(parse(line), PROTO_BAD_JSON);  // 31
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"w\":[[1]]]}"), PROTO_BAD_JSON);
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"w\":[[1]}"), PROTO_BAD_JSON);
+}
+
+// Empty strings are values and keys like any other; keys that are prefixes of one
+// another are different keys; a key given twice is broken JSON, and its line's id is
+// not echoed.
+TEST(Parse, EmptyStringsAndKeysThatArePrefixes) {
+  proto_request r;
+  std::string line;
+  ASSERT_EQ(parse("{\"cmd\":\"get\",\"key\":\"\"}", &r, &line), PROTO_OK);
+  EXPECT_TRUE(r.has & PROTO_HAS_KEY);
+  EXPECT_EQ(r.key.length, 0);
+  EXPECT_EQ(parse("{\"\":\"\",\"x\":1,\"y\":2}"), PROTO_UNKNOWN_KEY);
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"xy\":3}"), PROTO_UNKNOWN_KEY);
+  ASSERT_EQ(parse("{\"cmd\":\"set\",\"arm_x\":1,\"arm_xx\":2,\"arm\":3}", &r, &line), PROTO_OK);
+  ASSERT_EQ(r.setting_count, 3);
+  EXPECT_EQ(slice(line, r.settings[1].name), "arm_xx");
+  EXPECT_EQ(parse("{\"cmd\":\"set\",\"L1\":1,\"L1\":2}"), PROTO_BAD_JSON);
+  EXPECT_EQ(parse("{\"id\":5,\"x\":1,\"y\":2,\"x\":3}", &r), PROTO_BAD_JSON);
+  EXPECT_FALSE(r.has_id);
+}
+
+// Exponents far out of range give zero or infinity, never a wrapped-around value.
+TEST(Parse, ExtremeExponents) {
+  proto_request r;
+  ASSERT_EQ(parse("{\"x\":0e999,\"y\":1e-999}", &r), PROTO_OK);
+  EXPECT_EQ(r.x, 0.0f);
+  EXPECT_EQ(r.y, 0.0f);
+  ASSERT_EQ(parse("{\"x\":-0.0,\"y\":1E+2,\"z\":123456789012345678901234567890e-27}", &r), PROTO_OK);
+  EXPECT_FLOAT_EQ(r.y, 100.0f);
+  EXPECT_FLOAT_EQ(r.z, 123.456789f);
+  EXPECT_EQ(parse("{\"cmd\":\"set\",\"L1\":4e2000}"), PROTO_BAD_VALUE);
+  ASSERT_EQ(parse("{\"cmd\":\"set\",\"L1\":4e0000000000000000000000000000000000000000000000000000000000000000000009}", &r),
+            PROTO_OK);  // leading zeros of an exponent count for nothing
+  EXPECT_FLOAT_EQ(r.settings[0].value, 4e9f);
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"id\":7e0}"), PROTO_BAD_VALUE);
+  EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"id\":02}"), PROTO_BAD_JSON);
+}
+
 TEST(Parse, UnknownCommandAndKey) {
   EXPECT_EQ(parse("{\"cmd\":\"dance\"}"), PROTO_UNKNOWN_COMMAND);
   EXPECT_EQ(parse("{\"cmd\":\"\"}"), PROTO_UNKNOWN_COMMAND);
