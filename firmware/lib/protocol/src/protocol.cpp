@@ -259,6 +259,10 @@ __attribute__((noinline)) static bool line_is_json(const char *text, const char 
 
 // ---- tokens ----
 
+#ifndef JSMN_PARENT_LINKS
+#error "the token walk finds the top-level keys by jsmn's parent links: build with -DJSMN_PARENT_LINKS"
+#endif
+
 // Marks the top-level keys (size then holds the key's field).
 #define TOP_KEY ((jsmntype_t)0)
 
@@ -314,10 +318,10 @@ static const uint32_t number_limits[] FLASH_ATTR = {
 // the token array in its caller's frame, so that its own locals stay within reach of
 // the AVR's short frame-pointer offsets.
 //
-// The top-level keys are the tokens beyond the end of the previous top-level value; a
-// value follows its key. Two passes over them: first the id, so that every later error
-// can still be echoed with it, and the command, which decides what the other keys may
-// be; then the other keys.
+// The top-level keys are the tokens whose parent is the object; a value follows its
+// key. Two passes over them: first the id, so that every later error can still be
+// echoed with it, and the command, which decides what the other keys may be; then the
+// other keys.
 __attribute__((noinline)) static proto_status read_request(const char *line, uint8_t end, jsmntok_t *tokens,
                                                            proto_request *request) {
   // Token offsets count from the line's first byte, as the request's slices do.
@@ -327,11 +331,9 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
   proto_status status = PROTO_OK;
   uint8_t fields = 0, seen = 0;
   for (uint8_t pass = 0; pass < 2; pass++) {
-    int after = 0;
     for (jsmntok_t *key = tokens + 1; key < last; key++) {
-      if (key->start <= after) continue;  // a value, or inside one
+      if (key->parent != 0) continue;  // a value, or inside one
       const jsmntok_t *value = key + 1;
-      after = value->end;
       if (pass == 0) {
         // Keys are compared with their closing quotes: equal keys have equal lengths.
         for (const jsmntok_t *other = tokens + 1; other < key; other++) {
