@@ -80,7 +80,11 @@ const char *proto_status_name(proto_status status) {
 
 // ---- line framing ----
 
-void proto_framer_init(proto_framer *framer) { memset(framer, 0, sizeof(*framer)); }
+void proto_framer_init(proto_framer *framer) {
+  framer->length = 0;
+  framer->line[0] = '\0';
+  framer->event = PROTO_LINE_PENDING;
+}
 
 proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
   if (framer->event == PROTO_LINE_PENDING) {
@@ -227,7 +231,7 @@ __attribute__((noinline)) static bool line_is_json(const char *text, const char 
       continue;
     }
     if (c == '}' || c == ']') {
-      if (!(allow & ALLOW_END) || c != (in_object ? '}' : ']')) return false;
+      if (!(allow & ALLOW_END) || c != (char)(in_object ? '}' : ']')) return false;
       open >>= 1;
     } else if (c == '"') {
       do {
