@@ -41,7 +41,7 @@ typedef enum : uint8_t {
 } field;
 static const char field_words[] FLASH_ATTR = "x\0y\0z\0pitch\0speed\0open\0key\0cmd\0id\0";
 
-static const char literal_words[] FLASH_ATTR = "true\0false\0null\0";
+const char proto_literals[] FLASH_ATTR = "true\0false\0null\0";
 
 #define BIT(field) (1u << (field))
 #define REQUIRED (BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_OPEN))  // when the command takes them
@@ -193,7 +193,7 @@ __attribute__((noinline)) static bool parse_number(const char *text, uint8_t len
 __attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_t length) {
   float number;
   int32_t integer;
-  return word_index(text, length, literal_words) < 3 || parse_number(text, length, &number, &integer);
+  return word_index(text, length, proto_literals) < 3 || parse_number(text, length, &number, &integer);
 }
 
 // ---- syntax ----
@@ -389,7 +389,7 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
       if (!(fields & bit)) return PROTO_UNKNOWN_KEY;
       seen |= bit;
       if (which == FIELD_OPEN) {
-        uint8_t literal = token_word(line, value, JSMN_PRIMITIVE, literal_words);
+        uint8_t literal = token_word(line, value, JSMN_PRIMITIVE, proto_literals);
         if (literal > 1) return PROTO_BAD_VALUE;
         request->open = literal == 0;
       } else if (which == FIELD_KEY) {

@@ -44,6 +44,13 @@ typedef enum : uint8_t {
 // The snake_case word of a status, as a flash string (see flashstr.h).
 const char *proto_status_name(proto_status status);
 
+// The JSON literals as one flash string: "true" at PROTO_TRUE, "false" at PROTO_FALSE,
+// "null" at PROTO_NULL, each NUL-terminated.
+extern const char proto_literals[];
+#define PROTO_TRUE (proto_literals + 0)
+#define PROTO_FALSE (proto_literals + 5)
+#define PROTO_NULL (proto_literals + 11)
+
 typedef enum : uint8_t {
   PROTO_CMD_MOVE = 0,  // a line without "cmd"
   PROTO_CMD_PICK,

@@ -29,7 +29,7 @@ __attribute__((noinline)) static void put_units(uint32_t units, int8_t decimals)
 
 void report_text(const char *flash_text) { put_flash(flash_text); }
 
-void report_bool(bool value) { put_flash(value ? FLASH_STR("true") : FLASH_STR("false")); }
+void report_bool(bool value) { put_flash(value ? PROTO_TRUE : PROTO_FALSE); }
 
 void report_reply_begin(bool ok, bool has_id, int32_t id) {
   put_flash(FLASH_STR("{\"ok\":"));
@@ -92,7 +92,7 @@ __attribute__((noinline)) static void put_decimal(float value, uint8_t decimals,
   float scaled = fabsf(value);
   for (uint8_t i = decimals; i != 0; i--) scaled *= 10.0f;
   if (float_bits(scaled) > 0x4F6E6B28ul) {  // above 4e9 (units no longer fit), NaN
-    put_flash(FLASH_STR("null"));
+    put_flash(PROTO_NULL);
     return;
   }
   uint32_t units = (uint32_t)(scaled + 0.5f);
