@@ -44,6 +44,13 @@ static const char field_words[] FLASH_ATTR = "x\0y\0z\0pitch\0speed\0open\0key\0
 const char proto_literals[] FLASH_ATTR = "true\0false\0null\0";
 
 #define BIT(field) (1u << (field))
+
+// The walk stores x .. speed by field and sets PROTO_HAS_* from the field's bit.
+static_assert(offsetof(proto_request, speed) - offsetof(proto_request, x) == FIELD_SPEED * sizeof(float),
+              "x, y, z, pitch, speed are consecutive floats in field order");
+static_assert(PROTO_HAS_Z == BIT(FIELD_Z) >> 2 && PROTO_HAS_PITCH == BIT(FIELD_PITCH) >> 2 &&
+                  PROTO_HAS_SPEED == BIT(FIELD_SPEED) >> 2,
+              "PROTO_HAS_* follow the field order");
 #define REQUIRED (BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_OPEN))  // when the command takes them
 
 // The keys each command takes besides cmd and id (indexed by proto_command); those of
@@ -56,6 +63,7 @@ static const uint8_t command_fields[] FLASH_ATTR = {
     BIT(FIELD_KEY),                                                                    // get
     0, 0, 0,  // set (the settings themselves), save, defaults
 };
+static_assert(sizeof(command_fields) == PROTO_CMD_DEFAULTS + 1, "one entry per proto_command");
 
 // The index of the RAM bytes text[0..length) in a word list, or the number of words.
 __attribute__((noinline)) static uint8_t word_index(const char *text, uint8_t length, const char *words) {
@@ -203,7 +211,8 @@ __attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_
 // key having exactly one value, blanks other than space and tab. So the line is first
 // checked as JSON here, character by character, on every level (a nested value that
 // is not JSON is refused as well, though only the top-level keys are used); jsmn then
-// checks escapes and bracket pairs and cuts the line into tokens.
+// checks the escapes, counts the tokens (at most PROTO_MAX_TOKENS) and cuts the line
+// into them.
 
 // What may come next, as bits.
 #define ALLOW_VALUE 0x01
