@@ -279,9 +279,6 @@ __attribute__((noinline)) static bool line_is_json(const char *text, const char 
 #error "the token walk finds the top-level keys by jsmn's parent links: build with -DJSMN_PARENT_LINKS"
 #endif
 
-// Marks the top-level keys (size then holds the key's field).
-#define TOP_KEY ((jsmntype_t)0)
-
 // Out of line: inlined, jsmn reaches the token array through the parse function's frame,
 // which costs more flash than the call.
 __attribute__((noinline)) static int tokenize(const char *line, uint8_t end, jsmntok_t *tokens) {
@@ -353,15 +350,14 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
       if (pass == 0) {
         // Keys are compared with their closing quotes: equal keys have equal lengths.
         for (const jsmntok_t *other = tokens + 1; other < key; other++) {
-          if (other->type == TOP_KEY &&
+          if (other->parent == 0 &&
               memcmp(line + other->start, line + key->start, (size_t)(key->end - key->start + 1)) == 0) {
             request->has_id = 0;
             return PROTO_BAD_JSON;  // a top-level key given twice
           }
         }
         uint8_t which = token_word(line, key, JSMN_STRING, field_words);
-        key->type = TOP_KEY;
-        key->size = which;
+        key->size = which;  // a key's size, always 1, now holds its field
         if (which == FIELD_ID) {
           float number;
           request->has_id = token_number(line, value, &number, &request->id) && request->id >= 0;
