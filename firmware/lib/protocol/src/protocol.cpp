@@ -131,15 +131,16 @@ enum : uint8_t {
   NUMBER_MINUS,     // "-"
   NUMBER_INTEGER,   // "-12"                 (complete)
   NUMBER_ZERO,      // "-0": no digit may follow (complete)
-  NUMBER_POINT,     // "1."
   NUMBER_FRACTION,  // "1.5"                 (complete)
+  NUMBER_POINT,     // "1."
   NUMBER_E,         // "1e"
   NUMBER_E_SIGN,    // "1e-"
   NUMBER_EXPONENT   // "1e-5"                (complete)
 };
-#define NUMBER_STATES(a, b, c, d) ((1u << NUMBER_##a) | (1u << NUMBER_##b) | (1u << NUMBER_##c) | (1u << NUMBER_##d))
-#define NUMBER_COMPLETE NUMBER_STATES(INTEGER, ZERO, FRACTION, EXPONENT)
-#define NUMBER_BEFORE_E NUMBER_STATES(INTEGER, ZERO, FRACTION, FRACTION)
+// Ordered so that the states a character may follow are ranges: '.' follows INTEGER
+// and ZERO, 'e' those and FRACTION; a fraction digit follows FRACTION and POINT, an
+// exponent digit E and later.
+#define NUMBER_IN(state, first, last) ((uint8_t)((state) - NUMBER_##first) <= NUMBER_##last - NUMBER_##first)
 
 __attribute__((noinline)) static bool parse_number(const char *text, uint8_t length, float *value,
                                                    int32_t *integer) {
@@ -158,7 +159,7 @@ __attribute__((noinline)) static bool parse_number(const char *text, uint8_t len
       } else if (state == NUMBER_ZERO) {
         return false;
       } else {
-        bool fraction = state >= NUMBER_POINT;
+        bool fraction = state >= NUMBER_FRACTION;
         if (digits <= 214748364u) {
           digits = digits * 10u + digit;
           exponent = (int8_t)(exponent - fraction);
@@ -172,15 +173,15 @@ __attribute__((noinline)) static bool parse_number(const char *text, uint8_t len
       state++;
     } else if (c == '+' && state == NUMBER_E) {
       state = NUMBER_E_SIGN;
-    } else if (c == '.' && (state == NUMBER_INTEGER || state == NUMBER_ZERO)) {
+    } else if (c == '.' && NUMBER_IN(state, INTEGER, ZERO)) {
       state = NUMBER_POINT;
-    } else if ((c | 0x20) == 'e' && ((NUMBER_BEFORE_E >> state) & 1u)) {
+    } else if ((c | 0x20) == 'e' && NUMBER_IN(state, INTEGER, FRACTION)) {
       state = NUMBER_E;
     } else {
       return false;
     }
   }
-  if (!((NUMBER_COMPLETE >> state) & 1u)) return false;
+  if (!NUMBER_IN(state, INTEGER, FRACTION) && state != NUMBER_EXPONENT) return false;
   *integer = !negative && state <= NUMBER_ZERO && exponent == 0 && digits <= (uint32_t)PROTO_ID_MAX
                  ? (int32_t)digits
                  : -1;
