@@ -50,6 +50,17 @@ TEST_F(Report, NumbersDropTrailingZeros) {
   EXPECT_EQ(output, "105 11.11 -11.11 -0.5 3 64");
 }
 
+TEST_F(Report, AtMostFourDecimals) {
+  report_fixed(1.5f, 9);
+  output += ' ';
+  report_number(0.123456f, 7);
+  output += ' ';
+  report_fixed(-0.00004f, 4);
+  output += ' ';
+  report_number(4000000.0f, 3);
+  EXPECT_EQ(output, "1.5000 0.1235 0.0000 4000000");
+}
+
 TEST_F(Report, NonFiniteIsNull) {
   report_fixed(NAN, 1);
   output += ' ';

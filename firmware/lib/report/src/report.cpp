@@ -18,7 +18,8 @@ static void put_flash(const char *flash) {
 }
 
 // `units` in decimal with a point before its last `decimals` digits ("0.5" for 5, 1).
-// The higher digits first, by recursion: at most 10 levels, no digit buffer.
+// The higher digits first, by recursion: at most 10 levels (decimals <= 4, units < 2^32),
+// no digit buffer.
 __attribute__((noinline)) static void put_units(uint32_t units, int8_t decimals) {
   uint32_t higher = units / 10u;
   char digit = (char)('0' + (uint8_t)(units % 10u));
@@ -89,6 +90,7 @@ static uint32_t float_bits(float value) {
 // Signs and limits are read from the float's bits: for non-negative floats (NaN and
 // infinity included) the integer order of the bits is their order.
 __attribute__((noinline)) static void put_decimal(float value, uint8_t decimals, bool trim) {
+  if (decimals > 4) decimals = 4;  // as report.h allows: bounds put_units()' recursion
   float scaled = fabsf(value);
   for (uint8_t i = decimals; i != 0; i--) scaled *= 10.0f;
   if (float_bits(scaled) > 0x4F6E6B28ul) {  // above 4e9 (units no longer fit), NaN
