@@ -280,9 +280,8 @@ __attribute__((noinline)) static bool line_is_json(const char *text, const char 
 #error "the token walk finds the top-level keys by jsmn's parent links: build with -DJSMN_PARENT_LINKS"
 #endif
 
-// Out of line: inlined, jsmn reaches the token array through the parse function's frame,
-// which costs more flash than the call.
-__attribute__((noinline)) static int tokenize(const char *line, uint8_t end, jsmntok_t *tokens) {
+// Inlined into read_request(), which has the token array by pointer, not in its frame.
+static int tokenize(const char *line, uint8_t end, jsmntok_t *tokens) {
   if (tokens == NULL) __builtin_unreachable();  // lets jsmn's counting mode go
   jsmn_parser parser;
   jsmn_init(&parser);
