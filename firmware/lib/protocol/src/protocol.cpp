@@ -225,7 +225,7 @@ __attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_
 // A line of n tokens nests at most n - 1 containers deep.
 static_assert(PROTO_MAX_TOKENS <= 32, "line_is_json() keeps at most 31 open containers");
 
-__attribute__((noinline)) static bool line_is_json(const char *text, const char *end) {
+static bool line_is_json(const char *text, const char *end) {
   // The open containers, one bit each above a leading 1, innermost lowest: 1 = object.
   uint32_t open = 1;
   uint8_t allow = ALLOW_VALUE;
