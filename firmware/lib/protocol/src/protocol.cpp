@@ -1,4 +1,8 @@
 #include "protocol.h"
+// Measured on the Uno build: these passes make this file's code larger there.
+#if defined(__AVR__) && !defined(__clang__)
+#pragma GCC optimize("no-gcse", "no-move-loop-invariants", "no-split-wide-types")
+#endif
 
 // The only translation unit that includes jsmn.h (JSMN_STATIC): from PlatformIO's
 // lib_deps, or Debian's libjsmn-dev in the offline builds.
@@ -9,239 +13,279 @@
 
 #include "flashstr.h"
 
-static const char status_ok[] FLASH_ATTR = "ok";
-static const char status_bad_json[] FLASH_ATTR = "bad_json";
-static const char status_line_too_long[] FLASH_ATTR = "line_too_long";
-static const char status_unknown_command[] FLASH_ATTR = "unknown_command";
-static const char status_unknown_key[] FLASH_ATTR = "unknown_key";
-static const char status_missing_value[] FLASH_ATTR = "missing_value";
-static const char status_bad_value[] FLASH_ATTR = "bad_value";
-static const char status_unreachable[] FLASH_ATTR = "unreachable";
-static const char status_busy[] FLASH_ATTR = "busy";
-static const char status_eeprom[] FLASH_ATTR = "eeprom";
-static const char status_pwm_fault[] FLASH_ATTR = "pwm_fault";
+// ---- word lists ----
+//
+// Each list is one flash string of NUL-terminated words, ended by an empty word; a
+// word's index in its list is the enum value it names.
 
 // Indexed by proto_status.
-static const char *const status_names[PROTO_STATUS_COUNT] FLASH_ATTR = {
-    status_ok,          status_bad_json,      status_line_too_long, status_unknown_command,
-    status_unknown_key, status_missing_value, status_bad_value,     status_unreachable,
-    status_busy,        status_eeprom,        status_pwm_fault,
+static const char status_words[] FLASH_ATTR =
+    "ok\0bad_json\0line_too_long\0unknown_command\0unknown_key\0missing_value\0bad_value\0"
+    "unreachable\0busy\0eeprom\0pwm_fault\0";
+
+// Indexed by proto_command - 1 (a move has no word).
+static const char command_words[] FLASH_ATTR = "pick\0grip\0home\0stop\0status\0get\0set\0save\0defaults\0";
+
+// The keys a request line may hold, in field order.
+typedef enum : uint8_t {
+  FIELD_X = 0,  // x .. speed are the request's consecutive floats, in this order
+  FIELD_Y,
+  FIELD_Z,
+  FIELD_PITCH,
+  FIELD_SPEED,
+  FIELD_OPEN,
+  FIELD_KEY,
+  FIELD_CMD,  // cmd and id are taken by every command and read first
+  FIELD_ID,
+  FIELD_NONE
+} field;
+static const char field_words[] FLASH_ATTR = "x\0y\0z\0pitch\0speed\0open\0key\0cmd\0id\0";
+
+const char proto_literals[] FLASH_ATTR = "true\0false\0null\0";
+
+#define BIT(field) (1u << (field))
+
+// The walk stores x .. speed by field and sets PROTO_HAS_* from the field's bit.
+static_assert(offsetof(proto_request, speed) - offsetof(proto_request, x) == FIELD_SPEED * sizeof(float),
+              "x, y, z, pitch, speed are consecutive floats in field order");
+static_assert(PROTO_HAS_Z == BIT(FIELD_Z) >> 2 && PROTO_HAS_PITCH == BIT(FIELD_PITCH) >> 2 &&
+                  PROTO_HAS_SPEED == BIT(FIELD_SPEED) >> 2,
+              "PROTO_HAS_* follow the field order");
+#define REQUIRED (BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_OPEN))  // when the command takes them
+
+// The keys each command takes besides cmd and id (indexed by proto_command); those of
+// them in REQUIRED must be given.
+static const uint8_t command_fields[] FLASH_ATTR = {
+    BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_Z) | BIT(FIELD_PITCH) | BIT(FIELD_SPEED),  // move
+    BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_Z),                                        // pick
+    BIT(FIELD_OPEN),                                                                   // grip
+    0, 0, 0,                                                                           // home stop status
+    BIT(FIELD_KEY),                                                                    // get
+    0, 0, 0,  // set (the settings themselves), save, defaults
 };
+static_assert(sizeof(command_fields) == PROTO_CMD_DEFAULTS + 1, "one entry per proto_command");
+
+// The index of the RAM bytes text[0..length) in a word list, or the number of words.
+__attribute__((noinline)) static uint8_t word_index(const char *text, uint8_t length, const char *words) {
+  uint8_t index = 0;
+  for (; flash_char(words) != '\0'; index++) {
+    if (flash_equals(text, length, words)) break;
+    while (flash_char(words++) != '\0') {
+    }
+  }
+  return index;
+}
 
 const char *proto_status_name(proto_status status) {
-  if ((unsigned)status >= PROTO_STATUS_COUNT) return status_bad_value;
-  return flash_pointer(&status_names[status]);
+  if ((uint8_t)status >= PROTO_STATUS_COUNT) status = PROTO_BAD_VALUE;
+  const char *word = status_words;
+  for (; status != 0; status = (proto_status)(status - 1)) {
+    while (flash_char(word++) != '\0') {
+    }
+  }
+  return word;
 }
 
 // ---- line framing ----
 
-void proto_framer_init(proto_framer *framer) { memset(framer, 0, sizeof(*framer)); }
+void proto_framer_init(proto_framer *framer) {
+  framer->length = 0;
+  framer->line[0] = '\0';
+  framer->event = PROTO_LINE_PENDING;
+}
 
 proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
-  if (framer->complete) {
+  if (framer->event == PROTO_LINE_PENDING) {
     framer->length = 0;
-    framer->overflow = 0;
-    framer->binary = 0;
-    framer->complete = 0;
+    framer->event = PROTO_LINE_READY;
   }
   if (byte == '\r') return PROTO_LINE_PENDING;
   if (byte == '\n') {
-    framer->complete = 1;
     framer->line[framer->length] = '\0';
-    if (framer->overflow) return PROTO_LINE_OVERFLOW;
-    if (framer->binary) return PROTO_LINE_BINARY;
-    return PROTO_LINE_READY;
+    proto_line_event event = (proto_line_event)framer->event;
+    framer->event = PROTO_LINE_PENDING;
+    return event;
   }
-  if (framer->overflow) return PROTO_LINE_PENDING;
+  if (framer->event == PROTO_LINE_OVERFLOW) return PROTO_LINE_PENDING;
   if (framer->length >= PROTO_LINE_MAX) {
-    framer->overflow = 1;
+    framer->event = PROTO_LINE_OVERFLOW;
     return PROTO_LINE_PENDING;
   }
-  if (byte == 0) framer->binary = 1;
+  if (byte == 0) framer->event = PROTO_LINE_BINARY;
   framer->line[framer->length++] = (char)byte;
   return PROTO_LINE_PENDING;
 }
 
 // ---- values ----
 
-static bool is_digit(char c) { return c >= '0' && c <= '9'; }
+static bool is_blank(char c) { return c == ' ' || c == '\t'; }
 
-// Strict JSON number grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?
-// The digits are gathered in an integer (exact to 9 significant digits, 10 for the
-// integers up to PROTO_ID_MAX; later ones only scale) and converted once. Overflow yields
-// infinity, which every range check refuses. `integer` gets the value when it is a plain
-// non-negative integer that fits an int32 (ids), else -1.
-static bool parse_number(const char *text, uint8_t length, float *value, int32_t *integer) {
-  const char *end = text + length;
-  bool negative = text < end && *text == '-';
-  if (negative) text++;
-  if (text >= end || !is_digit(*text)) return false;
-  if (*text == '0' && text + 1 < end && is_digit(text[1])) return false;
+// Strict JSON number grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?, walked as
+// a state machine, one character at a time. The digits are gathered in an integer (the
+// first 10, enough for every id; later ones only scale) and converted once, then scaled
+// by one power of ten. Overflow yields infinity, which every range check refuses.
+// `integer` gets the value when it is a plain non-negative integer that fits an int32
+// (ids), else -1.
+enum : uint8_t {
+  NUMBER_START,     // nothing yet
+  NUMBER_MINUS,     // "-"
+  NUMBER_INTEGER,   // "-12"                 (complete)
+  NUMBER_ZERO,      // "-0": no digit may follow (complete)
+  NUMBER_FRACTION,  // "1.5"                 (complete)
+  NUMBER_POINT,     // "1."
+  NUMBER_E,         // "1e"
+  NUMBER_E_SIGN,    // "1e-"
+  NUMBER_EXPONENT   // "1e-5"                (complete)
+};
+// Ordered so that the states a character may follow are ranges: '.' follows INTEGER
+// and ZERO, 'e' those and FRACTION; a fraction digit follows FRACTION and POINT, an
+// exponent digit E and later.
+#define NUMBER_IN(state, first, last) ((uint8_t)((state) - NUMBER_##first) <= NUMBER_##last - NUMBER_##first)
+
+__attribute__((noinline)) static bool parse_number(const char *text, uint8_t length, float *value,
+                                                   int32_t *integer) {
   uint32_t digits = 0;
-  int16_t exponent = 0;
-  bool fraction = false;
-  for (; text < end; text++) {
-    char c = *text;
-    if (c == '.' && !fraction) {
-      if (text + 1 >= end || !is_digit(text[1])) return false;
-      fraction = true;
-    } else if (!is_digit(c)) {
-      break;
-    } else if (digits < 100000000u || (!fraction && digits <= 214748364u)) {
-      digits = digits * 10u + (uint32_t)(c - '0');
-      if (fraction) exponent--;
-    } else if (!fraction) {
-      exponent++;
+  int8_t exponent = 0;  // of the digits kept: fraction digits less dropped integer digits
+  uint8_t written = 0;  // the exponent as written (saturated)
+  uint8_t state = NUMBER_START;
+  bool negative = false, exponent_negative = false;
+  for (; length != 0; length--) {
+    char c = *text++;
+    uint8_t digit = (uint8_t)(c - '0');
+    if (digit < 10u) {
+      if (state >= NUMBER_E) {
+        written = written < 20u ? (uint8_t)(written * 10u + digit) : 200u;  // 200: out of every range
+        state = NUMBER_EXPONENT;
+      } else if (state == NUMBER_ZERO) {
+        return false;
+      } else {
+        bool fraction = state >= NUMBER_FRACTION;
+        if (digits <= 214748364u) {
+          digits = digits * 10u + digit;
+          exponent = (int8_t)(exponent - fraction);
+        } else {
+          exponent = (int8_t)(exponent + !fraction);
+        }
+        state = fraction ? NUMBER_FRACTION : state == NUMBER_INTEGER || digit != 0 ? NUMBER_INTEGER : NUMBER_ZERO;
+      }
+    } else if (c == '-' && (state == NUMBER_START || state == NUMBER_E)) {
+      if (state == NUMBER_START) negative = true; else exponent_negative = true;
+      state++;
+    } else if (c == '+' && state == NUMBER_E) {
+      state = NUMBER_E_SIGN;
+    } else if (c == '.' && NUMBER_IN(state, INTEGER, ZERO)) {
+      state = NUMBER_POINT;
+    } else if ((c | 0x20) == 'e' && NUMBER_IN(state, INTEGER, FRACTION)) {
+      state = NUMBER_E;
+    } else {
+      return false;
     }
   }
-  bool scientific = text < end;  // only an exponent may follow
-  if (scientific) {
-    if ((*text | 0x20) != 'e') return false;
-    text++;
-    bool exponent_negative = text < end && *text == '-';
-    if (text < end && (*text == '+' || *text == '-')) text++;
-    if (text >= end) return false;
-    int16_t written = 0;
-    for (; text < end; text++) {
-      if (!is_digit(*text)) return false;
-      if (written < 1000) written = (int16_t)(written * 10 + (*text - '0'));
-    }
-    exponent = (int16_t)(exponent + (exponent_negative ? -written : written));
+  if (!NUMBER_IN(state, INTEGER, FRACTION) && state != NUMBER_EXPONENT) return false;
+  *integer = !negative && state <= NUMBER_ZERO && exponent == 0 && digits <= (uint32_t)PROTO_ID_MAX
+                 ? (int32_t)digits
+                 : -1;
+  int16_t scale_by = exponent_negative ? exponent - written : exponent + written;
+  float number = (float)digits;
+  if (digits != 0) {
+    uint8_t n = (uint8_t)(scale_by < 0 ? -scale_by : scale_by);
+    if (scale_by > 45 || scale_by < -45) n = 45;  // 1e45 is infinite already
+    float scale = 1.0f;
+    for (; n != 0; n--) scale *= 10.0f;
+    number = scale_by < 0 ? number / scale : number * scale;
   }
-  // exponent is 0 here only when no digit was dropped
-  bool plain = !negative && !fraction && !scientific && exponent == 0;
-  *integer = plain && digits <= (uint32_t)PROTO_ID_MAX ? (int32_t)digits : -1;
-  float mantissa = (float)digits;
-  // Scaling one decade at a time is exact enough for the few digits a request carries.
-  for (; exponent > 0 && mantissa < 1e38f; exponent--) mantissa *= 10.0f;
-  if (exponent > 0) mantissa = INFINITY;
-  for (; exponent < 0 && mantissa != 0.0f; exponent++) mantissa /= 10.0f;
-  *value = negative ? -mantissa : mantissa;
+  *value = negative ? -number : number;
   return true;
 }
 
-static bool primitive_is_literal(const char *text, uint8_t length) {
-  return flash_equals(text, length, FLASH_STR("true")) ||
-         flash_equals(text, length, FLASH_STR("false")) ||
-         flash_equals(text, length, FLASH_STR("null"));
+// A primitive as JSON spells it: a number or a literal.
+__attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_t length) {
+  float number;
+  int32_t integer;
+  return word_index(text, length, proto_literals) < 3 || parse_number(text, length, &number, &integer);
 }
 
-// ---- keys ----
-
-typedef enum : uint8_t {
-  FIELD_CMD = 0,
-  FIELD_X,
-  FIELD_Y,
-  FIELD_Z,
-  FIELD_PITCH,
-  FIELD_SPEED,
-  FIELD_ID,
-  FIELD_OPEN,
-  FIELD_KEY,
-  FIELD_COUNT,
-  FIELD_NONE = FIELD_COUNT
-} field;
-
-#define BIT(field) (1u << (field))
-
-static const char field_cmd[] FLASH_ATTR = "cmd";
-static const char field_x[] FLASH_ATTR = "x";
-static const char field_y[] FLASH_ATTR = "y";
-static const char field_z[] FLASH_ATTR = "z";
-static const char field_pitch[] FLASH_ATTR = "pitch";
-static const char field_speed[] FLASH_ATTR = "speed";
-static const char field_id[] FLASH_ATTR = "id";
-static const char field_open[] FLASH_ATTR = "open";
-static const char field_key[] FLASH_ATTR = "key";
-static const char *const field_names[FIELD_COUNT] FLASH_ATTR = {
-    field_cmd, field_x, field_y, field_z, field_pitch, field_speed, field_id, field_open, field_key,
-};
-
-typedef struct {
-  const char *name;  // flash; NULL for the move, which has no cmd word
-  uint16_t fields;   // keys the command takes
-  uint16_t required;
-} command_spec;
-
-static const char command_pick[] FLASH_ATTR = "pick";
-static const char command_grip[] FLASH_ATTR = "grip";
-static const char command_home[] FLASH_ATTR = "home";
-static const char command_stop[] FLASH_ATTR = "stop";
-static const char command_status[] FLASH_ATTR = "status";
-static const char command_get[] FLASH_ATTR = "get";
-static const char command_set[] FLASH_ATTR = "set";
-static const char command_save[] FLASH_ATTR = "save";
-static const char command_defaults[] FLASH_ATTR = "defaults";
-
-#define PLAIN (BIT(FIELD_CMD) | BIT(FIELD_ID))
-// Indexed by proto_command.
-static const command_spec command_specs[] FLASH_ATTR = {
-    {NULL,
-     BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_Z) | BIT(FIELD_PITCH) | BIT(FIELD_SPEED) | BIT(FIELD_ID),
-     BIT(FIELD_X) | BIT(FIELD_Y)},
-    {command_pick, PLAIN | BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_Z), BIT(FIELD_X) | BIT(FIELD_Y)},
-    {command_grip, PLAIN | BIT(FIELD_OPEN), BIT(FIELD_OPEN)},
-    {command_home, PLAIN, 0},
-    {command_stop, PLAIN, 0},
-    {command_status, PLAIN, 0},
-    {command_get, PLAIN | BIT(FIELD_KEY), 0},
-    {command_set, PLAIN, 0},  // plus the settings themselves
-    {command_save, PLAIN, 0},
-    {command_defaults, PLAIN, 0},
-};
-#define COMMAND_COUNT (sizeof(command_specs) / sizeof(command_specs[0]))
-
-static field find_field(const char *text, uint8_t length) {
-  for (uint8_t f = 0; f < FIELD_COUNT; f++) {
-    if (flash_equals(text, length, flash_pointer(&field_names[f]))) return (field)f;
-  }
-  return FIELD_NONE;
-}
-
-// The number fields x, y, z, pitch, speed (in field order): where they go and their range.
-typedef struct {
-  uint8_t offset;  // in proto_request
-  uint8_t has;     // PROTO_HAS_* bit, 0 for x and y
-  float low, high;
-} number_field;
-
-static const number_field number_fields[FIELD_SPEED - FIELD_X + 1] FLASH_ATTR = {
-    {offsetof(proto_request, x), 0, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT},
-    {offsetof(proto_request, y), 0, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT},
-    {offsetof(proto_request, z), PROTO_HAS_Z, -PROTO_COORD_LIMIT, PROTO_COORD_LIMIT},
-    {offsetof(proto_request, pitch), PROTO_HAS_PITCH, -PROTO_PITCH_LIMIT, PROTO_PITCH_LIMIT},
-    {offsetof(proto_request, speed), PROTO_HAS_SPEED, PROTO_SPEED_MIN, PROTO_SPEED_MAX},
-};
-
-// ---- parsing ----
+// ---- syntax ----
 //
-// jsmn splits the line into at most PROTO_MAX_TOKENS tokens (every string, primitive,
-// object and array is one). Even in strict mode it leaves to its caller much of what
-// JSON says between and inside the tokens: separators (`{"x" 1}`, `[1,]`, `{"z"::3}`),
-// a primitive's spelling (`tru`, `1.2.3`), a key having exactly one value, blanks other
-// than space and tab. tokens_form_json() checks those on every level, so a nested value
-// that is not JSON is refused as well, though only the top-level keys are used.
+// jsmn leaves to its caller much of what JSON says between and inside the tokens:
+// separators (`{"x" 1}`, `[1,]`, `{"z"::3}`), a primitive's spelling (`tru`, `1.2.3`), a
+// key having exactly one value, blanks other than space and tab. So the line is first
+// checked as JSON here, character by character, on every level (a nested value that
+// is not JSON is refused as well, though only the top-level keys are used); jsmn then
+// checks the escapes, counts the tokens (at most PROTO_MAX_TOKENS) and cuts the line
+// into them.
+
+// What may come next, as bits.
+#define ALLOW_VALUE 0x01
+#define ALLOW_KEY 0x02
+#define ALLOW_COLON 0x04
+#define ALLOW_COMMA 0x08
+#define ALLOW_END 0x10  // of the innermost container
+
+// A line of n tokens nests at most n - 1 containers deep.
+static_assert(PROTO_MAX_TOKENS <= 32, "line_is_json() keeps at most 31 open containers");
+
+static bool line_is_json(const char *text, const char *end) {
+  // The open containers, one bit each above a leading 1, innermost lowest: 1 = object.
+  uint32_t open = 1;
+  uint8_t allow = ALLOW_VALUE;
+  for (; text < end; text++) {
+    char c = *text;
+    bool in_object = (uint8_t)open & 1u;
+    if (is_blank(c)) continue;
+    if (c == ':') {
+      if (!(allow & ALLOW_COLON)) return false;
+      allow = ALLOW_VALUE;
+      continue;
+    }
+    if (c == ',') {
+      if (!(allow & ALLOW_COMMA)) return false;
+      allow = in_object ? ALLOW_KEY : ALLOW_VALUE;
+      continue;
+    }
+    if (c == '}' || c == ']') {
+      if (!(allow & ALLOW_END) || c != (char)(in_object ? '}' : ']')) return false;
+      open >>= 1;
+    } else if (c == '"') {
+      do {
+        if (*text == '\\') text++;
+        if (++text >= end) return false;
+      } while (*text != '"');
+      if (allow & ALLOW_KEY) {
+        allow = ALLOW_COLON;
+        continue;
+      }
+      if (!(allow & ALLOW_VALUE)) return false;
+    } else if (!(allow & ALLOW_VALUE)) {
+      return false;
+    } else if (c == '{' || c == '[') {
+      if (open >> 31) return false;  // deeper than a line of PROTO_MAX_TOKENS tokens can be
+      open = open << 1 | (c == '{');
+      allow = (c == '{' ? ALLOW_KEY : ALLOW_VALUE) | ALLOW_END;
+      continue;
+    } else {
+      const char *primitive = text;
+      while (text < end && *text > ' ' && *text != ',' && *text != ']' && *text != '}') text++;
+      if (!primitive_is_json(primitive, (uint8_t)(text - primitive))) return false;
+      text--;
+    }
+    allow = open != 1u ? ALLOW_COMMA | ALLOW_END : 0;  // a value is complete
+  }
+  return allow == 0;  // the top-level value is complete
+}
+
+// ---- tokens ----
 
 #ifndef JSMN_PARENT_LINKS
-#error "the token walk follows jsmn's parent links: build with -DJSMN_PARENT_LINKS"
+#error "the token walk finds the top-level keys by jsmn's parent links: build with -DJSMN_PARENT_LINKS"
 #endif
 
-typedef struct {
-  const char *line;
-  const jsmntok_t *tokens;
-  int count;
-} parsed_line;
-
-// Where a token's text begins and ends in the line, a string's quotes included.
-static int token_begin(const jsmntok_t *token) {
-  return token->type == JSMN_STRING ? token->start - 1 : token->start;
-}
-static int token_after(const jsmntok_t *token) {
-  return token->type == JSMN_STRING ? token->end + 1 : token->end;
-}
-
-static bool is_container(const jsmntok_t *token) {
-  return token->type == JSMN_OBJECT || token->type == JSMN_ARRAY;
+// Inlined into read_request(), which has the token array by pointer, not in its frame.
+static int tokenize(const char *line, uint8_t end, jsmntok_t *tokens) {
+  if (tokens == NULL) __builtin_unreachable();  // lets jsmn's counting mode go
+  jsmn_parser parser;
+  jsmn_init(&parser);
+  return jsmn_parse(&parser, line, end, tokens, PROTO_MAX_TOKENS);
 }
 
 static proto_slice token_slice(const jsmntok_t *token) {
@@ -249,222 +293,149 @@ static proto_slice token_slice(const jsmntok_t *token) {
   return slice;
 }
 
-// Out of line: LTO copies it into every caller otherwise.
-__attribute__((noinline)) static bool token_is(const parsed_line *parsed, const jsmntok_t *token,
-                                               const char *flash_text) {
-  return flash_equals(parsed->line + token->start, (uint8_t)(token->end - token->start), flash_text);
+// The index of a token's text in a word list (see word_index()), 0xFF when the token is
+// not of `type`.
+__attribute__((noinline)) static uint8_t token_word(const char *line, const jsmntok_t *token, jsmntype_t type,
+                                                    const char *words) {
+  if (token->type != type) return 0xFF;
+  return word_index(line + token->start, (uint8_t)(token->end - token->start), words);
 }
 
 // A number value; `integer` as parse_number() gives it.
-__attribute__((noinline)) static bool token_number(const parsed_line *parsed, const jsmntok_t *token,
-                                                   float *number, int32_t *integer) {
+__attribute__((noinline)) static bool token_number(const char *line, const jsmntok_t *token, float *number,
+                                                   int32_t *integer) {
   return token->type == JSMN_PRIMITIVE &&
-         parse_number(parsed->line + token->start, (uint8_t)(token->end - token->start), number, integer);
+         parse_number(line + token->start, (uint8_t)(token->end - token->start), number, integer);
 }
 
-// The text between two tokens: blanks, and `separator` once unless it is '\0'.
-static bool gap_is(const char *line, int from, int to, char separator) {
-  if (from > to) return false;
-  bool seen = separator == '\0';
-  for (; from < to; from++) {
-    char c = line[from];
-    if (c == separator && !seen) {
-      seen = true;
-    } else if (c != ' ' && c != '\t') {
-      return false;
+// The bits of a float: for two non-negative floats (NaN and infinity included) the
+// integer order of their bits is their order, so ranges are checked without float calls.
+static uint32_t float_bits(float value) {
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return bits;
+}
+#define FLOAT_BITS_1 0x3F800000ul      // 1.0f
+#define FLOAT_BITS_180 0x43340000ul    // 180.0f
+#define FLOAT_BITS_360 0x43B40000ul    // 360.0f
+#define FLOAT_BITS_5000 0x459C4000ul   // 5000.0f
+#define FLOAT_BITS_INFINITY 0x7F800000ul
+#define FLOAT_BITS_MAGNITUDE 0x7FFFFFFFul
+
+// The largest |x|, |y|, |z|, |pitch| as float bits; for the speed, its range above 1.
+static const uint32_t number_limits[] FLASH_ATTR = {
+    FLOAT_BITS_5000, FLOAT_BITS_5000, FLOAT_BITS_5000, FLOAT_BITS_180, FLOAT_BITS_360 - FLOAT_BITS_1,
+};
+
+// The walk over the tokens of a line that is JSON (line_is_json()); out of line, with
+// the token array in its caller's frame, so that its own locals stay within reach of
+// the AVR's short frame-pointer offsets.
+//
+// The top-level keys are the tokens whose parent is the object; a value follows its
+// key. Two passes over them: first the id, so that every later error can still be
+// echoed with it, and the command, which decides what the other keys may be; then the
+// other keys.
+__attribute__((noinline)) static proto_status read_request(const char *line, uint8_t end, jsmntok_t *tokens,
+                                                           proto_request *request) {
+  // Token offsets count from the line's first byte, as the request's slices do.
+  int count = tokenize(line, end, tokens);
+  if (count <= 0) return PROTO_BAD_JSON;
+  const jsmntok_t *last = tokens + count;
+  proto_status status = PROTO_OK;
+  uint8_t fields = 0, seen = 0;
+  for (uint8_t pass = 0; pass < 2; pass++) {
+    for (jsmntok_t *key = tokens + 1; key < last; key++) {
+      if (key->parent != 0) continue;  // a value, or inside one
+      const jsmntok_t *value = key + 1;
+      if (pass == 0) {
+        // Keys are compared with their closing quotes: equal keys have equal lengths.
+        for (const jsmntok_t *other = tokens + 1; other < key; other++) {
+          if (other->parent == 0 &&
+              memcmp(line + other->start, line + key->start, (size_t)(key->end - key->start + 1)) == 0) {
+            request->has_id = 0;
+            return PROTO_BAD_JSON;  // a top-level key given twice
+          }
+        }
+        uint8_t which = token_word(line, key, JSMN_STRING, field_words);
+        key->size = which;  // a key's size, always 1, now holds its field
+        if (which == FIELD_ID) {
+          float number;
+          request->has_id = token_number(line, value, &number, &request->id) && request->id >= 0;
+          if (!request->has_id && status == PROTO_OK) status = PROTO_BAD_VALUE;  // a bad command goes first
+        } else if (which == FIELD_CMD) {
+          uint8_t command = token_word(line, value, JSMN_STRING, command_words);
+          if (command == 0xFF) {
+            status = PROTO_BAD_VALUE;
+          } else if (command >= PROTO_CMD_DEFAULTS) {
+            status = PROTO_UNKNOWN_COMMAND;
+          } else {
+            request->command = (proto_command)(command + 1);
+          }
+        }
+        continue;
+      }
+      uint8_t which = (uint8_t)key->size;
+      if (which == FIELD_CMD || which == FIELD_ID) continue;  // read in the first pass
+      float number = 0.0f;
+      int32_t integer;
+      bool is_number = token_number(line, value, &number, &integer);
+      uint32_t bits = float_bits(number);
+      if (request->command == PROTO_CMD_SET) {
+        if (!is_number || (bits & FLOAT_BITS_MAGNITUDE) >= FLOAT_BITS_INFINITY ||
+            request->setting_count >= PROTO_MAX_SETTINGS) {
+          return PROTO_BAD_VALUE;
+        }
+        proto_setting *setting = &request->settings[request->setting_count++];
+        setting->name = token_slice(key);
+        setting->value = number;
+        continue;
+      }
+      uint8_t bit = (uint8_t)BIT(which);
+      if (!(fields & bit)) return PROTO_UNKNOWN_KEY;
+      seen |= bit;
+      if (which == FIELD_OPEN) {
+        uint8_t literal = token_word(line, value, JSMN_PRIMITIVE, proto_literals);
+        if (literal > 1) return PROTO_BAD_VALUE;
+        request->open = literal == 0;
+      } else if (which == FIELD_KEY) {
+        if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
+        request->has |= PROTO_HAS_KEY;
+        request->key = token_slice(value);
+      } else {  // x .. speed; NaN and infinities are out of every range
+        uint32_t high;
+        flash_copy(&high, &number_limits[which], sizeof(high));
+        if (which == FIELD_SPEED) {
+          bits -= FLOAT_BITS_1;
+        } else {
+          bits &= FLOAT_BITS_MAGNITUDE;
+        }
+        if (!is_number || bits > high) return PROTO_BAD_VALUE;
+        (&request->x)[which] = number;
+        request->has |= (uint8_t)(bit >> 2);  // PROTO_HAS_Z, _PITCH, _SPEED
+      }
     }
+    if (status != PROTO_OK) return status;
+    fields = flash_byte(&command_fields[request->command]);
   }
-  return seen;
-}
-
-static bool same_key(const parsed_line *parsed, const jsmntok_t *a, const jsmntok_t *b) {
-  int length = a->end - a->start;
-  return length == b->end - b->start && memcmp(parsed->line + a->start, parsed->line + b->start, length) == 0;
-}
-
-// One token against what JSON allows there: an object holds keys with one value each,
-// nothing else has a value attached, primitives are literals or numbers, and no
-// top-level key comes twice.
-static bool token_fits(const parsed_line *parsed, int index) {
-  const jsmntok_t *token = &parsed->tokens[index];
-  const jsmntok_t *parent = &parsed->tokens[token->parent];
-  bool key = parent->type == JSMN_OBJECT;
-  if (key && token->type != JSMN_STRING) return false;
-  if (!is_container(token) && token->size != (key ? 1 : 0)) return false;
-  float number;
-  int32_t integer;
-  if (token->type == JSMN_PRIMITIVE &&
-      !primitive_is_literal(parsed->line + token->start, (uint8_t)(token->end - token->start)) &&
-      !token_number(parsed, token, &number, &integer)) {
-    return false;
-  }
-  if (key && token->parent == 0) {
-    for (int other = 1; other < index; other++) {
-      if (parsed->tokens[other].parent == 0 && same_key(parsed, &parsed->tokens[other], token)) return false;
-    }
-  }
-  return true;
-}
-
-// Walks the tokens in line order with a cursor just past the last complete value (or
-// an opening bracket), and checks the text from there to every next token and every
-// closing bracket. jsmn gives parents lower indices than their children, so the walk
-// up from the previous token to the next one's parent ends.
-__attribute__((noinline)) static bool tokens_form_json(const parsed_line *parsed) {
-  const jsmntok_t *tokens = parsed->tokens;
-  int cursor = tokens[0].start + 1;
-  for (int index = 1; index <= parsed->count; index++) {
-    int parent = index < parsed->count ? tokens[index].parent : -1;
-    // Close the containers that ended before this token.
-    int done = index - 1;
-    for (; done > parent; done = tokens[done].parent) {
-      if (!is_container(&tokens[done])) continue;
-      if (!gap_is(parsed->line, cursor, tokens[done].end - 1, '\0')) return false;
-      cursor = tokens[done].end;
-    }
-    if (done != parent) return false;
-    if (index == parsed->count) return true;
-    if (parent < 0) return false;  // a second top-level value
-
-    const jsmntok_t *token = &tokens[index];
-    char separator = tokens[parent].type == JSMN_STRING ? ':' : index == parent + 1 ? '\0' : ',';
-    if (!gap_is(parsed->line, cursor, token_begin(token), separator) || !token_fits(parsed, index)) {
-      return false;
-    }
-    cursor = is_container(token) ? token->start + 1 : token_after(token);
-  }
-  return false;  // not reached: the loop returns once past the last token
-}
-
-// Out of line: inlined, jsmn reaches the token array through the parse function's frame,
-// which costs more flash than the call.
-__attribute__((noinline)) static int tokenize(const char *line, uint8_t end, jsmntok_t *tokens) {
-  jsmn_parser parser;
-  jsmn_init(&parser);
-  return jsmn_parse(&parser, line, end, tokens, PROTO_MAX_TOKENS);
-}
-
-static proto_status read_command(const parsed_line *parsed, const jsmntok_t *value,
-                                 proto_request *request) {
-  if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
-  for (uint8_t c = 1; c < COMMAND_COUNT; c++) {
-    if (token_is(parsed, value, flash_pointer(&command_specs[c].name))) {
-      request->command = (proto_command)c;
-      return PROTO_OK;
-    }
-  }
-  return PROTO_UNKNOWN_COMMAND;
-}
-
-static proto_status read_field(const parsed_line *parsed, uint8_t which, const jsmntok_t *value,
-                               proto_request *request) {
-  if (which >= FIELD_X && which <= FIELD_SPEED) {
-    number_field spec;
-    flash_copy(&spec, &number_fields[which - FIELD_X], sizeof(spec));
-    float number;
-    int32_t integer;
-    if (!token_number(parsed, value, &number, &integer)) return PROTO_BAD_VALUE;
-    if (!(number >= spec.low && number <= spec.high)) return PROTO_BAD_VALUE;  // NaN fails too
-    memcpy((char *)request + spec.offset, &number, sizeof(number));
-    request->has |= spec.has;
-    return PROTO_OK;
-  }
-  if (which == FIELD_OPEN) {
-    bool yes = token_is(parsed, value, FLASH_STR("true"));
-    if (value->type != JSMN_PRIMITIVE || (!yes && !token_is(parsed, value, FLASH_STR("false")))) {
-      return PROTO_BAD_VALUE;
-    }
-    request->open = yes;
-    return PROTO_OK;
-  }
-  if (which == FIELD_KEY) {
-    if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
-    request->has |= PROTO_HAS_KEY;
-    request->key = token_slice(value);
-  }
-  return PROTO_OK;  // cmd and id were read before
-}
-
-static proto_status read_setting(const parsed_line *parsed, const jsmntok_t *key,
-                                 proto_request *request) {
-  float number;
-  int32_t integer;
-  if (!token_number(parsed, key + 1, &number, &integer) || !isfinite(number)) return PROTO_BAD_VALUE;
-  if (request->setting_count >= PROTO_MAX_SETTINGS) return PROTO_BAD_VALUE;
-  proto_setting *setting = &request->settings[request->setting_count++];
-  setting->name = token_slice(key);
-  setting->value = number;
-  return PROTO_OK;
-}
-
-// Brackets framing: <...> is {...}. Leading and trailing blanks are ignored.
-static proto_status unframe(char *line, uint8_t length, uint8_t *first, uint8_t *last) {
-  uint8_t begin = 0, end = length;
-  while (begin < end && (line[begin] == ' ' || line[begin] == '\t')) begin++;
-  while (end > begin && (line[end - 1] == ' ' || line[end - 1] == '\t')) end--;
-  if (begin == end) return PROTO_BAD_JSON;
-  if (line[begin] == '<') {
-    if (line[end - 1] != '>' || end - begin < 2) return PROTO_BAD_JSON;
-    line[begin] = '{';
-    line[end - 1] = '}';
-  }
-  *first = begin;
-  *last = end;
+  uint8_t required = fields & REQUIRED;
+  if ((seen & required) != required) return PROTO_MISSING_VALUE;
+  if (request->command == PROTO_CMD_SET && request->setting_count == 0) return PROTO_MISSING_VALUE;
   return PROTO_OK;
 }
 
 // Out of line so that its token array is gone from the stack before a command runs.
-__attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length,
-                                                   proto_request *request) {
+__attribute__((noinline)) proto_status proto_parse(char *line, uint8_t length, proto_request *request) {
   memset(request, 0, sizeof(*request));
-  uint8_t begin, end;
-  proto_status status = unframe(line, length, &begin, &end);
-  if (status != PROTO_OK) return status;
-
-  // Token offsets count from the line's first byte, as the request's slices do.
+  // Brackets framing: <...> is {...}. Leading and trailing blanks are ignored.
+  char *first = line, *end = line + length;
+  while (first < end && is_blank(*first)) first++;
+  while (end > first && is_blank(end[-1])) end--;
+  if (first == end) return PROTO_BAD_JSON;
+  if (*first == '<' && end[-1] == '>') {
+    *first = '{';
+    end[-1] = '}';
+  }
+  if (*first != '{' || !line_is_json(first, end)) return PROTO_BAD_JSON;
   jsmntok_t tokens[PROTO_MAX_TOKENS];
-  parsed_line parsed = {line, tokens, tokenize(line, end, tokens)};
-  if (parsed.count <= 0 || tokens[0].type != JSMN_OBJECT || tokens[0].start != begin ||
-      tokens[0].end != end || !tokens_form_json(&parsed)) {
-    return PROTO_BAD_JSON;
-  }
-
-  // The top-level keys are the tokens whose parent is the object; a value follows
-  // its key. The id first, so that every later error can still be echoed with it;
-  // then the command, which decides what the other keys may be.
-  proto_status id_status = PROTO_OK, command_status = PROTO_OK;
-  for (int k = 1; k < parsed.count; k++) {
-    if (tokens[k].parent != 0) continue;
-    field which = find_field(line + tokens[k].start, (uint8_t)(tokens[k].end - tokens[k].start));
-    if (which == FIELD_ID) {
-      float number;
-      request->has_id = token_number(&parsed, &tokens[k + 1], &number, &request->id) && request->id >= 0;
-      if (!request->has_id) id_status = PROTO_BAD_VALUE;
-    } else if (which == FIELD_CMD) {
-      command_status = read_command(&parsed, &tokens[k + 1], request);
-    }
-  }
-  if (command_status != PROTO_OK) return command_status;
-  if (id_status != PROTO_OK) return id_status;
-
-  command_spec spec;
-  flash_copy(&spec, &command_specs[request->command], sizeof(spec));
-  bool is_set = request->command == PROTO_CMD_SET;
-  uint16_t seen = 0;
-  for (int k = 1; k < parsed.count; k++) {
-    if (tokens[k].parent != 0) continue;
-    uint8_t which = (uint8_t)find_field(line + tokens[k].start, (uint8_t)(tokens[k].end - tokens[k].start));
-    if (is_set && which != FIELD_CMD && which != FIELD_ID) {
-      status = read_setting(&parsed, &tokens[k], request);
-    } else if (which == FIELD_NONE || !(spec.fields & BIT(which))) {
-      status = PROTO_UNKNOWN_KEY;
-    } else {
-      seen |= BIT(which);
-      status = read_field(&parsed, which, &tokens[k + 1], request);
-    }
-    if (status != PROTO_OK) return status;
-  }
-  if ((seen & spec.required) != spec.required) return PROTO_MISSING_VALUE;
-  if (is_set && request->setting_count == 0) return PROTO_MISSING_VALUE;
-  return PROTO_OK;
+  return read_request(line, (uint8_t)(end - line), tokens, request);
 }

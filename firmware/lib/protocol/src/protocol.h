@@ -44,6 +44,13 @@ typedef enum : uint8_t {
 // The snake_case word of a status, as a flash string (see flashstr.h).
 const char *proto_status_name(proto_status status);
 
+// The JSON literals as one flash string: "true" at PROTO_TRUE, "false" at PROTO_FALSE,
+// "null" at PROTO_NULL, each NUL-terminated.
+extern const char proto_literals[];
+#define PROTO_TRUE (proto_literals + 0)
+#define PROTO_FALSE (proto_literals + 5)
+#define PROTO_NULL (proto_literals + 11)
+
 typedef enum : uint8_t {
   PROTO_CMD_MOVE = 0,  // a line without "cmd"
   PROTO_CMD_PICK,
@@ -116,9 +123,9 @@ typedef enum : uint8_t {
 typedef struct {
   char line[PROTO_LINE_MAX + 1];  // NUL-terminated when READY
   uint8_t length;
-  uint8_t overflow;
-  uint8_t binary;
-  uint8_t complete;  // the previous push returned a line: start a new one
+  // What the line's '\n' will return (READY, OVERFLOW or BINARY); PENDING once it has
+  // returned it: the next byte begins a new line.
+  uint8_t event;
 } proto_framer;
 
 void proto_framer_init(proto_framer *framer);
