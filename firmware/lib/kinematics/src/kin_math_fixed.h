@@ -18,7 +18,6 @@
 
 struct kin_math_fixed {
   typedef int32_t Angle;
-  typedef kin_closed_form Settling;  // within the tolerance as it is: no DLS
   typedef int32_t Length;
 
   struct Model {

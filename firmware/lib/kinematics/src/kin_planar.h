@@ -1,6 +1,4 @@
-// The planar 3-link solver, written once for any number type.
-//
-// Closed form first, iterations only to polish (and only in policies that refine):
+// The planar 3-link solver of kin_solve_fixed, closed form only:
 //   1. the 2-link solution for the wrist point at the goal sum (pitch + 90 deg), both
 //      elbow branches, checked by the chain's forward kinematics;
 //   2. without a requested pitch, when the goal sum fails: the feasible sums closest to
@@ -8,26 +6,16 @@
 //      pinning that joint leaves a 2-link problem in closed form. The wrist too far or too
 //      near for the goal sum points at the elbow's edge; a limit its pose breaks, at that
 //      limit's edge; else every edge is a candidate, nearest first.
-// Joint limits are applied after every iteration, angles wrapped to one turn.
+// Angles wrapped to one turn, poses clamped onto the joint limits.
 //
-// The number policy M supplies the types and the arithmetic kernels (kin_math_float.h,
-// kin_math_fixed.h). Internal header: included by the solver sources only.
+// The number policy M (kin_math_fixed.h) supplies the types and the arithmetic kernels.
+// Internal header: included by the solver sources only.
 #ifndef HUEPICK_KIN_PLANAR_H
 #define HUEPICK_KIN_PLANAR_H
 
 #include <stdint.h>
 
 #include "kin_trig.h"
-
-#ifndef KIN_REFINE_ITERATIONS
-#define KIN_REFINE_ITERATIONS 6    // DLS iterations after a closed-form seed
-#endif
-
-// How a policy settles a clamped closed-form pose: polished by damped least squares on
-// the wrist (kin_refining), or confirmed as it is by the chain's forward kinematics
-// (kin_closed_form, which links no DLS at all).
-struct kin_refining {};
-struct kin_closed_form {};
 
 template <class M>
 struct kin_planar {
@@ -45,8 +33,8 @@ struct kin_planar {
     uint8_t has_pitch;         // the goal sum is a requirement, not a preference
     int8_t warm_elbow;         // sign of the warm pose's elbow, 0 on a cold start
     Length tip[2];             // reach and height of the solution's tip, as the solver computed it
-    uint8_t iterations;        // all DLS iterations, saturating
-    uint8_t came_close;        // some DLS run ended within a few tolerances
+    uint8_t iterations;        // iterations used: always 0, the closed form needs none
+    uint8_t came_close;        // an iteration ended close to the target: never, without one
     uint8_t near_pin;          // a goal-sum pose just past one limit: that limit's pin (else NO_PIN)
   };
 
@@ -69,11 +57,6 @@ struct kin_planar {
     return a;
   }
 
-  static void count_iteration(problem *p)
-  {
-    if (p->iterations < 255) p->iterations++;
-  }
-
   // The wrist-joint angle that completes `sum`, wrapped; false when out of its limits.
   static bool complete_wrist(const Model *m, Angle sum, Angle joint[3])
   {
@@ -81,62 +64,6 @@ struct kin_planar {
     if (!within_limits(m, 2, joint[2])) return false;
     joint[2] = clamp(m, 2, joint[2]);
     return true;
-  }
-
-  // A DLS step in which joints pinned at a limit and pushed further out sit still: their
-  // columns leave the Jacobian and the others take the whole error.
-  static void limited_step(const Model *m, const Angle joint[3], Length jacobian[2][3], uint8_t columns,
-                           const Length error[2], Angle step[3])
-  {
-    M::dls_step(m, jacobian, columns, error, step);
-    bool pinned = false;
-    for (uint8_t j = 0; j < columns; ++j) {
-      if ((joint[j] <= m->lower[j] && step[j] < 0) || (joint[j] >= m->upper[j] && step[j] > 0)) {
-        jacobian[0][j] = 0;
-        jacobian[1][j] = 0;
-        pinned = true;
-      }
-    }
-    if (pinned) M::dls_step(m, jacobian, columns, error, step);
-  }
-
-  // The wrist follows the sum; where that would pass its limit the elbow takes up the
-  // difference, so the iteration stays on poses that can be completed.
-  static void keep_wrist_in_limits(const Model *m, Angle sum, Angle joint[3])
-  {
-    Angle wrist = wrap(sum - joint[0] - joint[1]);
-    Angle excess = wrist - clamp(m, 2, wrist);
-    if (excess != 0) joint[1] = clamp(m, 1, wrap(joint[1] + excess));
-  }
-
-  // DLS on shoulder and elbow with the wrist following the fixed sum: the wrist point is
-  // the target, so the pitch stays exact while the position converges.
-  KIN_NOINLINE static outcome refine_at_sum(problem *p, Angle sum, Angle joint[3], uint8_t max_iterations)
-  {
-    const Model *m = p->model;
-    Length offset_reach, offset_height;
-    M::wrist_offset(m, sum, &offset_reach, &offset_height);
-    Length wrist[2] = {p->reach - offset_reach, p->height - offset_height};
-    for (uint8_t n = 0;; ++n) {
-      keep_wrist_in_limits(m, sum, joint);
-      Length position[2];
-      Length jacobian[2][3];
-      M::chain(m, joint, 2, position, jacobian);
-      Length error[2] = {wrist[0] - position[0], wrist[1] - position[1]};  // goal minus current
-      if (M::within_tolerance(m, error, 1)) {
-        p->tip[0] = position[0] + offset_reach;
-        p->tip[1] = position[1] + offset_height;
-        return complete_wrist(m, sum, joint) ? SOLVED : FAILED;
-      }
-      if (n == max_iterations) {
-        if (M::within_tolerance(m, error, 8)) p->came_close = 1;
-        return FAILED;
-      }
-      Angle step[3];
-      limited_step(m, joint, jacobian, 2, error, step);
-      for (uint8_t j = 0; j < 2; ++j) joint[j] = clamp(m, j, wrap(joint[j] + step[j]));
-      count_iteration(p);
-    }
   }
 
   // The closed-form 2-link solution for the wrist point at a sum, both branches at once:
@@ -195,35 +122,9 @@ struct kin_planar {
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
       Angle excess = branch_joints(p, sum, &solution, elbow, joint);
       if (excess != 0) continue;
-      if (settle(p, sum, joint, typename M::Settling())) return true;
+      if (settle(p, joint)) return true;
     }
     return false;
-  }
-
-  // Position-only DLS over all three joints, pitch left free.
-  static outcome free_dls(problem *p, const Angle start[3], Angle joint[3], uint8_t max_iterations)
-  {
-    const Model *m = p->model;
-    for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, wrap(start[j]));
-    for (uint8_t n = 0;; ++n) {
-      Length position[2];
-      Length jacobian[2][3];
-      M::chain(m, joint, 3, position, jacobian);
-      Length error[2] = {p->reach - position[0], p->height - position[1]};
-      if (M::within_tolerance(m, error, 1)) {
-        p->tip[0] = position[0];
-        p->tip[1] = position[1];
-        return SOLVED;
-      }
-      if (n == max_iterations) {
-        if (M::within_tolerance(m, error, 8)) p->came_close = 1;
-        return FAILED;
-      }
-      Angle step[3];
-      limited_step(m, joint, jacobian, 3, error, step);
-      for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, wrap(joint[j] + step[j]));
-      count_iteration(p);
-    }
   }
 
   // Where the closest feasible sum lies when the goal sum fails: on the edge of the
@@ -292,7 +193,7 @@ struct kin_planar {
   }
 
   // The tip of clamped closed-form joints, confirmed on the target by the chain.
-  static bool settle(problem *p, Angle, Angle joint[3], kin_closed_form)
+  static bool settle(problem *p, Angle joint[3])
   {
     Length position[2];
     M::tip(p->model, joint, position);
@@ -301,13 +202,6 @@ struct kin_planar {
     p->tip[0] = position[0];
     p->tip[1] = position[1];
     return true;
-  }
-
-  // Checked (and polished) from the wrist, as the goal sum's poses are, so that the
-  // residual means the same on every path.
-  static bool settle(problem *p, Angle sum, Angle joint[3], kin_refining)
-  {
-    return refine_at_sum(p, sum, joint, KIN_REFINE_ITERATIONS) == SOLVED;
   }
 
   // A closed-form pose within the limits (up to rounding, then clamped) that settles;
@@ -322,7 +216,7 @@ struct kin_planar {
       }
       joint[j] = clamp(m, j, pose[j]);
     }
-    return settle(p, pose_sum(joint), joint, typename M::Settling());
+    return settle(p, joint);
   }
 
   // The pin's two poses, the one nearer the goal sum first, each no farther from it than
@@ -436,11 +330,6 @@ struct kin_planar {
     return !p->has_pitch && solve_free(p, joint);
   }
 
-  // Plain robust DLS from one start, no seeding: the paper's method, for comparison.
-  static bool solve_dls_only(problem *p, const Angle start[3], uint8_t max_iterations, Angle joint[3])
-  {
-    return free_dls(p, start, joint, max_iterations) == SOLVED;
-  }
 };
 
 #endif

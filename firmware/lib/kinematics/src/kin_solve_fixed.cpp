@@ -9,6 +9,7 @@
 #include "kinematics.h"
 #include "kin_internal.h"
 #include "kin_math_fixed.h"
+#include "kin_planar.h"
 
 typedef kin_math_fixed kin_fixed;
 typedef kin_planar<kin_fixed> kin_fixed_planar;

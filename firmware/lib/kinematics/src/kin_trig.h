@@ -9,7 +9,9 @@
 #include <stdint.h>
 
 // For helpers called from several places: LTO would otherwise copy them into each.
+#ifndef KIN_NOINLINE
 #define KIN_NOINLINE __attribute__((noinline))
+#endif
 
 #define KIN_TRIG_TURN (1UL << 20)
 #define KIN_TRIG_HALF (1UL << 19)

@@ -1,31 +1,48 @@
-// HuePick kinematics: conventions, forward kinematics, base angle, and the float solver.
+// HuePick kinematics: conventions, forward kinematics, base angle, and the float solvers
+// (kin_solve, the one the firmware links, and kin_solve_dls).
+//
+// kin_solve is closed form throughout, written once, in float with libm (on the AVR
+// avr-libc's sin, cos, atan2 and sqrt are small hand-written assembly):
+//   1. the 2-link solution for the wrist point at the goal sum (pitch + 90 deg), the
+//      preferred elbow branch first;
+//   2. pitch free and the goal sum out of reach: the reachable sums closest to it lie on
+//      an edge where one joint sits at a limit (or the elbow is straightest). Pinning that
+//      joint leaves a 2-link problem in closed form (kin_pinned), so every edge comes with
+//      its exact pose; the pose of the sum nearest the goal wins.
 #include "kinematics.h"
 
 #include <math.h>
 #include <string.h>
 
 #include "kin_internal.h"
-#include "kin_math_float.h"
-#include "kin_trig.h"
 
 #define KIN_RANGE_SLACK_DEG 1e-3f
 #define KIN_REACH_SLACK_MM 1e-3f
+#ifndef KIN_LIMIT_SLACK_RAD
+#define KIN_LIMIT_SLACK_RAD 5e-5f   // rounding of a closed-form joint on its limit (then clamped)
+#endif
+#ifndef KIN_DLS_TOLERANCE_MM
+#define KIN_DLS_TOLERANCE_MM 0.03f  // kin_solve_dls stops this close to the target
+#endif
+#ifndef KIN_DAMPING_FRACTION
+#define KIN_DAMPING_FRACTION 0.005f  // DLS damping as a fraction of the total arm length
+#endif
+#ifndef KIN_MAX_STEP_RAD
+#define KIN_MAX_STEP_RAD 0.35f       // largest joint change per DLS iteration (20 deg)
+#endif
+
+#define KIN_DEG 0.0174532925f   // radians per degree
+#define KIN_PI 3.14159265f
 
 void kin_default_geometry(kin_geometry *geometry)
 {
-  geometry->L1 = 105.0f;
-  geometry->L2 = 98.0f;
-  geometry->L3 = 150.0f;
-  geometry->base_h = 70.0f;
+  static const float lengths[4] = {105.0f, 98.0f, 150.0f, 70.0f};  // L1, L2, L3, base_h
+  memcpy(geometry, lengths, sizeof(lengths));
   geometry->arm_x = 0.0f;
   geometry->arm_y = 0.0f;
   geometry->arm_yaw = 0.0f;
-  geometry->base_min = -90.0f;
-  geometry->base_max = 90.0f;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    geometry->joint_min[j] = -90.0f;
-    geometry->joint_max[j] = 90.0f;
-  }
+  float *range = &geometry->base_min;  // base_min, base_max, then joint_min[], joint_max[]
+  for (uint8_t k = 0; k < 2 + 2 * KIN_JOINTS; ++k) range[k] = k == 1 || k >= 2 + KIN_JOINTS ? 90.0f : -90.0f;
   geometry->default_pitch = 90.0f;
 }
 
@@ -44,18 +61,25 @@ const char *kin_status_name(kin_status status)
   }
 }
 
-static float kin_radians(float degrees) { return degrees * KIN_DEG_TO_RAD; }
-
-// Shared by FK and Jacobian: the link vectors' sines and cosines with libm (reference accuracy).
-static void kin_link_terms(const kin_geometry *g, const float joint[KIN_JOINTS], float along_sin[3],
-                           float along_cos[3])
+// `a` moved by whole turns into (-half, half]; half is 180 (degrees) or pi (radians).
+KIN_NOINLINE static float kin_wrap(float a, float half)
 {
-  const float link[3] = {g->L1, g->L2, g->L3};
+  while (a > half) a -= 2 * half;
+  while (a <= -half) a += 2 * half;
+  return a;
+}
+
+KIN_NOINLINE static float kin_hypot(float a, float b) { return sqrtf(a * a + b * b); }
+
+// The link vectors (length x sine and cosine of the absolute angle), shared by FK and Jacobian.
+KIN_NOINLINE static void kin_link_terms(const kin_geometry *g, const float joint[KIN_JOINTS], float along_sin[3],
+                                        float along_cos[3])
+{
   float absolute = 0;
   for (uint8_t k = 0; k < 3; ++k) {
-    absolute += kin_radians(joint[k]);
-    along_sin[k] = link[k] * sinf(absolute);
-    along_cos[k] = link[k] * cosf(absolute);
+    absolute += joint[k] * KIN_DEG;
+    along_sin[k] = (&g->L1)[k] * sinf(absolute);
+    along_cos[k] = (&g->L1)[k] * cosf(absolute);
   }
 }
 
@@ -71,7 +95,7 @@ void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, 
 {
   float reach, height;
   kin_planar_fk(geometry, pose->joint, &reach, &height);
-  float heading = kin_radians(geometry->arm_yaw + pose->base);
+  float heading = (geometry->arm_yaw + pose->base) * KIN_DEG;
   *x = geometry->arm_x + reach * cosf(heading);
   *y = geometry->arm_y + reach * sinf(heading);
   *z = geometry->base_h + height;
@@ -91,20 +115,38 @@ void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOI
   }
 }
 
-// Finite and below 2^17 in magnitude, from the exponent bits: a float compare costs
-// ~60 cycles on the AVR and a solve checks some twenty values.
-static bool kin_sane(float value)
+// A key that orders like the float it comes from: range checks become integer compares.
+static int32_t kin_order_key(float value)
 {
-  uint32_t bits;
+  int32_t bits;
   memcpy(&bits, &value, sizeof(bits));
-  return kin_float_exponent(bits) < 127 + 17;
+  return bits >= 0 ? bits : -(bits & 0x7FFFFFFFL);
 }
 
-static float kin_wrap_degrees(float degrees)
+// `count` floats, each finite and below 2^17 in magnitude (from the exponent bits).
+KIN_NOINLINE static bool kin_all_sane(const float *value, uint8_t count)
 {
-  while (degrees > 180.0f) degrees -= 360.0f;
-  while (degrees <= -180.0f) degrees += 360.0f;
-  return degrees;
+  for (uint8_t k = 0; k < count; ++k) {
+    uint32_t bits;
+    memcpy(&bits, &value[k], sizeof(bits));
+    if (kin_float_exponent(bits) >= 127 + 17) return false;
+  }
+  return true;
+}
+
+static bool kin_geometry_sane(const kin_geometry *g)
+{
+  static_assert(sizeof(kin_geometry) == 16 * sizeof(float), "kin_geometry is all floats");
+  if (!kin_all_sane(&g->L1, 16)) return false;
+  for (uint8_t k = 0; k < 3; ++k)
+    if (kin_order_key((&g->L1)[k]) <= 0) return false;
+  if (kin_order_key(g->base_min) > kin_order_key(g->base_max) || g->base_max - g->base_min > 360.0f) return false;
+  const int32_t half_turn = kin_order_key(180.0f);
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    int32_t low = kin_order_key(g->joint_min[j]), high = kin_order_key(g->joint_max[j]);
+    if (low > high || low < -half_turn || high > half_turn) return false;
+  }
+  return true;
 }
 
 // The base servo angle equal to `heading` (in (-180, 180]) modulo a turn, if one is
@@ -119,39 +161,21 @@ static bool kin_fit_base_range(const kin_geometry *g, float heading, float *base
   return true;
 }
 
-static float kin_clamp_base(const kin_geometry *g, float base)
+KIN_NOINLINE float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
 {
-  float fitted;
+  float base = warm ? warm->base : 0.0f, fitted;
   if (kin_fit_base_range(g, base, &fitted)) return fitted;
-  float to_min = fabsf(kin_wrap_degrees(base - g->base_min));
-  float to_max = fabsf(kin_wrap_degrees(base - g->base_max));
+  float to_min = fabsf(kin_wrap(base - g->base_min, 180.0f));
+  float to_max = fabsf(kin_wrap(base - g->base_max, 180.0f));
   return to_min < to_max ? g->base_min : g->base_max;
 }
 
-// A key that orders like the float it comes from, so that range checks are integer
-// compares (float compares cost ~80 cycles each on the AVR).
-static int32_t kin_order_key(float value)
-{
-  int32_t bits;
-  memcpy(&bits, &value, sizeof(bits));
-  return bits >= 0 ? bits : -(bits & 0x7FFFFFFFL);
-}
-
-static bool kin_geometry_sane(const kin_geometry *g)
-{
-  static_assert(sizeof(kin_geometry) == 16 * sizeof(float), "kin_geometry is all floats");
-  const float *field = &g->L1;
-  for (uint8_t k = 0; k < sizeof(kin_geometry) / sizeof(float); ++k)
-    if (!kin_sane(field[k])) return false;
-  if (kin_order_key(g->L1) <= 0 || kin_order_key(g->L2) <= 0 || kin_order_key(g->L3) <= 0) return false;
-  if (kin_order_key(g->base_min) > kin_order_key(g->base_max) || g->base_max - g->base_min > 360.0f) return false;
-  const int32_t half_turn = kin_order_key(180.0f), minus_half_turn = kin_order_key(-180.0f);
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    int32_t low = kin_order_key(g->joint_min[j]), high = kin_order_key(g->joint_max[j]);
-    if (low > high || low < minus_half_turn || high > half_turn) return false;
-  }
-  return true;
-}
+// The planar problem of one base orientation.
+typedef struct {
+  float base;               // deg
+  float reach;              // signed: negative leans back over the base
+  float toward_x, toward_y; // world direction of positive reach (unit vector)
+} kin_orientation;
 
 // Fills up to two orientations; the first faces the target (or is kept, on the axis).
 static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_pose *warm,
@@ -159,13 +183,13 @@ static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_
 {
   *count = 0;
   float dx = x - g->arm_x, dy = y - g->arm_y;
-  float reach = sqrtf(dx * dx + dy * dy);
+  float reach = kin_hypot(dx, dy);
   if (reach < KIN_AXIS_RADIUS_MM) {
     // Straight above or below the axis every base angle is right: do not turn, and reach
     // along the kept heading (the miss across it is below KIN_AXIS_RADIUS_MM).
     float base = kin_axis_base(g, warm);
-    float s, c;
-    kin_trig_fast_sincos(kin_radians(g->arm_yaw + base), &s, &c);
+    float heading = (g->arm_yaw + base) * KIN_DEG;
+    float c = cosf(heading), s = sinf(heading);
     orientation[0].base = base;
     orientation[0].reach = dx * c + dy * s;
     orientation[0].toward_x = c;
@@ -173,9 +197,7 @@ static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_
     *count = 1;
     return KIN_OK;
   }
-  // Integer atan2 on 1/64 mm: exact signs in all four quadrants, no libm.
-  int32_t angle = kin_trig_atan2((int32_t)(dy * 64.0f), (int32_t)(dx * 64.0f));
-  float facing = kin_wrap_degrees((float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE) - g->arm_yaw);
+  float facing = kin_wrap(atan2f(dy, dx) * (1.0f / KIN_DEG) - g->arm_yaw, 180.0f);
   // Facing the target, then turned half a turn with the arm leaning back.
   float heading = facing, sign = 1.0f / reach;
   for (uint8_t turned = 0; turned < 2; ++turned) {
@@ -186,7 +208,7 @@ static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_
       o->toward_y = dy * sign;
       ++*count;
     }
-    heading = kin_wrap_degrees(heading + 180.0f);
+    heading = kin_wrap(heading + 180.0f, 180.0f);
     sign = -sign;
   }
   if (*count == 0) {
@@ -201,7 +223,8 @@ kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float 
 {
   *base_deg = 0.0f;
   *reach = 0.0f;
-  if (!kin_geometry_sane(geometry) || !kin_sane(x) || !kin_sane(y)) return KIN_BAD_INPUT;
+  const float point[2] = {x, y};
+  if (!kin_geometry_sane(geometry) || !kin_all_sane(point, 2)) return KIN_BAD_INPUT;
   kin_orientation orientation[2];
   uint8_t count;
   kin_status status = kin_orient(geometry, x, y, 0, orientation, &count);
@@ -210,132 +233,190 @@ kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float 
   return status;
 }
 
-static bool kin_pose_sane(const kin_pose *pose)
+// Validation (KIN_BAD_INPUT), the table, the chain's length, then the base orientations.
+static kin_status kin_prepare(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+                              kin_orientation orientation[2], uint8_t *count)
 {
-  if (!kin_sane(pose->base)) return false;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    if (!kin_sane(pose->joint[j])) return false;
-  return true;
+  *count = 0;
+  if (!g || !target || !kin_geometry_sane(g) || !kin_all_sane(&target->x, 3)) return KIN_BAD_INPUT;
+  if (target->has_pitch && !kin_all_sane(&target->pitch, 1)) return KIN_BAD_INPUT;
+  if (warm && !kin_all_sane(&warm->base, 1 + KIN_JOINTS)) return KIN_BAD_INPUT;
+  if (kin_order_key(target->z) < 0) return KIN_BELOW_TABLE;
+  float dx = target->x - g->arm_x, dy = target->y - g->arm_y;
+  float total = g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM;
+  if (kin_hypot(kin_hypot(dx, dy), target->z - g->base_h) > total) return KIN_TOO_FAR;
+  return kin_orient(g, target->x, target->y, warm, orientation, count);
 }
 
-KIN_NOINLINE kin_status kin_check_input(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm)
+// The planar problem in radians and millimetres.
+typedef struct {
+  float link[3];
+  float lower[3], upper[3];
+  float reach, height;  // the target from the shoulder axis
+  float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
+  float elbow;          // the preferred elbow branch: +1 or -1, 0 on a cold start (by the reach's side)
+  float wrist_squared;  // the last pinned 2-link problem's squared span (the goal's: the wrist point's)
+} kin_plan;
+
+KIN_NOINLINE static float kin_clamp(float value, float low, float high) { return fminf(fmaxf(value, low), high); }
+
+static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *target, const kin_pose *warm)
 {
-  if (!geometry || !target || !kin_geometry_sane(geometry)) return KIN_BAD_INPUT;
-  if (!kin_sane(target->x) || !kin_sane(target->y) || !kin_sane(target->z)) return KIN_BAD_INPUT;
-  if (target->has_pitch && !kin_sane(target->pitch)) return KIN_BAD_INPUT;
-  if (warm && !kin_pose_sane(warm)) return KIN_BAD_INPUT;
-  if (kin_order_key(target->z) < 0) return KIN_BELOW_TABLE;
+  for (uint8_t j = 0; j < 3; ++j) {
+    p->link[j] = (&g->L1)[j];
+    p->lower[j] = g->joint_min[j] * KIN_DEG;
+    p->upper[j] = g->joint_max[j] * KIN_DEG;
+  }
+  p->height = target->z - g->base_h;
+  p->goal = ((target->has_pitch ? target->pitch : g->default_pitch) + 90.0f) * KIN_DEG;
+  p->elbow = warm ? (warm->joint[1] >= 0 ? 1.0f : -1.0f) : 0.0f;
+}
+
+// What an edge pins: 0..5 a joint at a limit (joint * 2 + upper), KIN_PIN_STRAIGHT the
+// elbow at its straightest, KIN_PIN_GOAL the sum at the goal.
+enum { KIN_PIN_STRAIGHT = 6, KIN_PIN_GOAL = 7 };
+
+// The pose with one thing pinned at `value` and the tip on the target, on the branch
+// `sign` of the 2-link problem left. Seen from the shoulder (links 1, 2, 3), pinning j1
+// fixes the first link's direction and pinning j2 the angle between the first two; seen
+// from the tip (links 3, 2, 1 back to the shoulder), the sum and j3 are the same two cases.
+// KIN_OK within the limits (rounding clamped), else why not.
+KIN_NOINLINE static kin_status kin_pinned(kin_plan *p, uint8_t pin, float value, float sign, float joint[3])
+{
+  const uint8_t pinned = pin == KIN_PIN_STRAIGHT ? 1 : pin >> 1;  // 0 j1, 1 j2, 2 j3, 3 the sum
+  const bool reversed = pinned >= 2, direction = pinned == 0 || pinned == 3;
+  float link[3], x = p->reach, y = p->height;
+  for (uint8_t k = 0; k < 3; ++k) link[k] = p->link[reversed ? 2 - k : k];
+  if (reversed) {
+    x = -x;
+    y = -y;
+    value = pinned == 3 ? value + KIN_PI : -value;  // the last link turned round; j3 seen backwards
+  }
+  const float s = sinf(value), c = cosf(value);
+  float a = link[1], b = link[2], turn = 0;
+  if (direction) {  // the first link fixed: a 2-link problem from its end
+    x -= link[0] * s;
+    y -= link[0] * c;
+  } else {  // the first two links at a fixed angle are one rigid link, turned from the first
+    const float across = link[1] * s, along = link[0] + link[1] * c;
+    turn = atan2f(across, along);
+    a = kin_hypot(across, along);
+  }
+  // 2-link (a, b) to (x, y), with A = (a + b)^2 - d^2 and B = d^2 - (a - b)^2: the bend is
+  // atan2(2 sqrt(AB), B - A), the first link atan2(sqrt(AB), a^2 + d^2 - b^2) off the aim;
+  // both well conditioned at full stretch and full fold.
+  const float d2 = x * x + y * y, slack = 1e-5f * (a + b) * (a + b);  // rounding a hair beyond reach
+  p->wrist_squared = d2;
+  const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
+  if (to_stretch < -slack) return KIN_TOO_FAR;
+  if (to_fold < -slack) return KIN_TOO_CLOSE;
+  const float area = sqrtf(fmaxf(to_stretch, 0) * fmaxf(to_fold, 0));
+  const float first = atan2f(x, y) - sign * atan2f(area, a * a + d2 - b * b);
+  float phi[3];  // absolute link directions along the chain as seen
+  phi[0] = direction ? value : first - turn;
+  phi[1] = direction ? first : phi[0] + value;
+  phi[2] = first + sign * atan2f(2 * area, to_fold - to_stretch);
+  float previous = 0;
+  for (uint8_t j = 0; j < 3; ++j) {
+    const float absolute = reversed ? phi[2 - j] - KIN_PI : phi[j];
+    joint[j] = kin_wrap(absolute - previous, KIN_PI);
+    previous = absolute;
+  }
+  for (uint8_t j = 0; j < 3; ++j) {
+    if (joint[j] < p->lower[j] - KIN_LIMIT_SLACK_RAD || joint[j] > p->upper[j] + KIN_LIMIT_SLACK_RAD)
+      return KIN_JOINT_LIMITS;  // the pose is left as it is: its sum still tells where the edge is
+    joint[j] = kin_clamp(joint[j], p->lower[j], p->upper[j]);
+  }
   return KIN_OK;
 }
 
-KIN_NOINLINE float kin_axis_base(const kin_geometry *geometry, const kin_pose *warm)
+// Squared shoulder-wrist span with the elbow at `elbow`.
+KIN_NOINLINE static float kin_span_squared(const kin_plan *p, float elbow)
 {
-  return kin_clamp_base(geometry, warm ? warm->base : 0.0f);
+  return p->link[0] * p->link[0] + p->link[1] * p->link[1] + 2 * p->link[0] * p->link[1] * cosf(elbow);
 }
 
-kin_status kin_prepare(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
-                       kin_orientation orientation[2], uint8_t *count)
+// The goal sum, preferred elbow first (seen from the tip the elbow's sign is mirrored).
+// With the pitch free and the goal out of reach: the edge pose whose sum is nearest the
+// goal. When the goal's wrist point is beyond the elbow's straightest span (or within its
+// most bent), the sums that are not are an arc whose two ends that edge gives: the nearer
+// end, if it is within the limits, is the answer without trying the other edges.
+static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
 {
-  *count = 0;
-  kin_status status = kin_check_input(geometry, target, warm);
-  if (status != KIN_OK) return status;
-  float dx = target->x - geometry->arm_x, dy = target->y - geometry->arm_y;
-  float height = target->z - geometry->base_h;
-  float total = geometry->L1 + geometry->L2 + geometry->L3;
-  if (dx * dx + dy * dy + height * height > (total + KIN_REACH_SLACK_MM) * (total + KIN_REACH_SLACK_MM))
-    return KIN_TOO_FAR;
-  return kin_orient(geometry, target->x, target->y, warm, orientation, count);
-}
-
-float kin_goal_pitch(const kin_geometry *geometry, const kin_target *target)
-{
-  return target->has_pitch ? target->pitch : geometry->default_pitch;
-}
-
-static float kin_clamp(float value, float low, float high)
-{
-  return value < low ? low : (value > high ? high : value);
-}
-
-// Planar FK with the table sine: the solvers' own view, without pulling libm sin/cos
-// into a firmware that links only them.
-static void kin_fast_planar_fk(const kin_geometry *g, const float joint_deg[KIN_JOINTS], float *reach, float *height)
-{
-  const float link[3] = {g->L1, g->L2, g->L3};
-  float absolute = 0;
-  *reach = 0;
-  *height = 0;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    absolute += joint_deg[j];
-    float s, c;
-    kin_trig_fast_sincos(kin_radians(absolute), &s, &c);
-    *reach += link[j] * s;
-    *height += link[j] * c;
+  const float elbow = p->elbow != 0 ? p->elbow : (p->reach >= 0 ? 1.0f : -1.0f);
+  kin_status status = kin_pinned(p, KIN_PIN_GOAL, p->goal, -elbow, joint);
+  if (status == KIN_OK || (status = kin_pinned(p, KIN_PIN_GOAL, p->goal, elbow, joint)) == KIN_OK ||
+      has_pitch)
+    return status;
+  const float straightest = kin_clamp(0, p->lower[1], p->upper[1]);
+  const uint8_t bent = -p->lower[1] >= p->upper[1] ? 2 : 3;
+  const float wrist_squared = p->wrist_squared;
+  uint8_t first = 0;
+  if (wrist_squared > kin_span_squared(p, straightest)) first = KIN_PIN_STRAIGHT;
+  else if (wrist_squared < kin_span_squared(p, (bent & 1 ? p->upper : p->lower)[1])) first = bent;
+  float nearest = 4 * KIN_PI, bound = 0;
+  for (uint8_t tried = 0; tried <= 2 * KIN_PIN_STRAIGHT + 2; ++tried) {
+    const uint8_t edge = tried < 2 ? (uint8_t)(2 * first + tried) : (uint8_t)(tried - 2);
+    const uint8_t pin = edge >> 1;
+    const float value = pin == KIN_PIN_STRAIGHT ? straightest : (pin & 1 ? p->upper : p->lower)[pin >> 1];
+    float pose[3];
+    const kin_status reached = kin_pinned(p, pin, value, edge & 1 ? -1.0f : 1.0f, pose);
+    float apart = 0;  // an edge out of reach bounds nothing
+    if (reached == KIN_OK || reached == KIN_JOINT_LIMITS) apart = fabsf(kin_wrap(pose[0] + pose[1] + pose[2] - p->goal, KIN_PI));
+    if (reached == KIN_OK && apart < nearest) {
+      nearest = apart;
+      memcpy(joint, pose, sizeof(pose));
+    }
+    if (tried < 2 && first != 0) {
+      bound = tried ? fminf(bound, apart) : apart;
+      if (tried == 1 && nearest <= bound) return KIN_OK;
+    }
   }
+  return nearest < 4 * KIN_PI ? KIN_OK : KIN_JOINT_LIMITS;
 }
 
-static float kin_shoulder_distance(const kin_geometry *g, float elbow, float wrist)
+// Why the planar problem has no solution: a requested pitch's wrist point out of the
+// elbow's span, the target beyond the chain's outer radius (elbow and wrist as straight
+// as allowed) or inside its inner one (at the corners of their ranges: exact for ranges
+// like the default +-90 deg), else the joint limits.
+static kin_status kin_classify(const kin_geometry *g, kin_plan *p, uint8_t has_pitch)
 {
-  const float joint[KIN_JOINTS] = {0.0f, elbow, wrist};
-  float reach, height;
-  kin_fast_planar_fk(g, joint, &reach, &height);
-  return sqrtf(reach * reach + height * height);
-}
-
-// Farthest the tip gets from the shoulder: the two outer joints as straight as allowed.
-static float kin_outer_radius(const kin_geometry *g)
-{
-  return kin_shoulder_distance(g, kin_clamp(0.0f, g->joint_min[1], g->joint_max[1]),
-                               kin_clamp(0.0f, g->joint_min[2], g->joint_max[2]));
-}
-
-// Nearest the tip gets to the shoulder, taken at the corners of the elbow and wrist
-// ranges: exact for ranges like the default +-90 deg, where folding both joints as far
-// as allowed the same way is the tightest the chain gets.
-static float kin_inner_radius(const kin_geometry *g)
-{
+  float joint[KIN_JOINTS] = {0, 0, 0};
+  if (has_pitch) {
+    const kin_status wrist = kin_pinned(p, KIN_PIN_GOAL, p->goal, 1.0f, joint);
+    if (wrist == KIN_TOO_FAR || wrist == KIN_TOO_CLOSE) return wrist;
+  }
+  const float distance = kin_hypot(p->reach, p->height);
   float nearest = g->L1 + g->L2 + g->L3;
-  for (uint8_t corner = 0; corner < 4; ++corner) {
-    float distance = kin_shoulder_distance(g, corner & 1 ? g->joint_max[1] : g->joint_min[1],
-                                           corner & 2 ? g->joint_max[2] : g->joint_min[2]);
-    if (distance < nearest) nearest = distance;
+  for (uint8_t corner = 0; corner < 5; ++corner) {
+    float reach, height;
+    joint[0] = 0;
+    for (uint8_t j = 1; j < 3; ++j)
+      joint[j] = corner == 4 ? kin_clamp(0, g->joint_min[j], g->joint_max[j]) : (corner & j ? g->joint_max : g->joint_min)[j];
+    kin_planar_fk(g, joint, &reach, &height);
+    const float radius = kin_hypot(reach, height);
+    if (corner == 4 && distance > radius + KIN_REACH_SLACK_MM) return KIN_TOO_FAR;
+    if (corner < 4) nearest = fminf(nearest, radius);
   }
-  return nearest;
+  if (distance < nearest - KIN_REACH_SLACK_MM) return KIN_TOO_CLOSE;
+  return KIN_JOINT_LIMITS;
 }
 
-kin_status kin_classify_failure(const kin_geometry *geometry, const kin_target *target, float reach,
-                                uint8_t came_close)
+// Fills the result from the solved joints (degrees): the achieved tip by the forward
+// kinematics, pitch, residual. A solution farther than KIN_ACCEPT_MM is never ok.
+static kin_status kin_finish(const kin_geometry *g, const kin_target *target, const kin_orientation *o,
+                             const float joint_deg[KIN_JOINTS], kin_result *result)
 {
-  float height = target->z - geometry->base_h;
-  if (target->has_pitch) {
-    float s, c;
-    kin_trig_fast_sincos(kin_radians(target->pitch + 90.0f), &s, &c);
-    float wx = reach - geometry->L3 * s, wy = height - geometry->L3 * c;
-    float wrist = sqrtf(wx * wx + wy * wy);
-    if (wrist > geometry->L1 + geometry->L2) return KIN_TOO_FAR;
-    if (wrist < fabsf(geometry->L1 - geometry->L2)) return KIN_TOO_CLOSE;
-  }
-  float distance = sqrtf(reach * reach + height * height);
-  if (distance > kin_outer_radius(geometry) + KIN_REACH_SLACK_MM) return KIN_TOO_FAR;
-  if (distance < kin_inner_radius(geometry) - KIN_REACH_SLACK_MM) return KIN_TOO_CLOSE;
-  return came_close ? KIN_NOT_CONVERGED : KIN_JOINT_LIMITS;
-}
-
-kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, const kin_orientation *orientation,
-                      const float joint_deg[KIN_JOINTS], float reach, float height, uint8_t iterations,
-                      kin_result *result)
-{
-  result->pose.base = orientation->base;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = joint_deg[j];
+  result->pose.base = o->base;
+  memcpy(result->pose.joint, joint_deg, sizeof(result->pose.joint));
   // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
-  float pitch = joint_deg[0] + joint_deg[1] + joint_deg[2] - 90.0f;
-  result->pitch = pitch - 360.0f * floorf((pitch + 180.0f) / 360.0f);
-  result->x = geometry->arm_x + reach * orientation->toward_x;
-  result->y = geometry->arm_y + reach * orientation->toward_y;
-  result->z = geometry->base_h + height;
-  float ex = result->x - target->x, ey = result->y - target->y, ez = result->z - target->z;
-  result->residual = sqrtf(ex * ex + ey * ey + ez * ez);
-  result->iterations = iterations;
+  result->pitch = -kin_wrap(90.0f - joint_deg[0] - joint_deg[1] - joint_deg[2], 180.0f);
+  float reach, height;
+  kin_planar_fk(g, joint_deg, &reach, &height);
+  result->x = g->arm_x + reach * o->toward_x;
+  result->y = g->arm_y + reach * o->toward_y;
+  result->z = g->base_h + height;
+  result->residual = kin_hypot(kin_hypot(result->x - target->x, result->y - target->y), result->z - target->z);
   result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }
@@ -343,34 +424,103 @@ kin_status kin_finish(const kin_geometry *geometry, const kin_target *target, co
 kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                      kin_result *result)
 {
-  return kin_solve_with<kin_math_float>(geometry, target, warm, result);
+  memset(result, 0, sizeof(*result));
+  kin_orientation orientation[2];
+  uint8_t count;
+  kin_status status = kin_prepare(geometry, target, warm, orientation, &count);
+  if (status == KIN_OK) {
+    kin_plan plan;
+    kin_plan_init(&plan, geometry, target, warm);
+    for (uint8_t i = 0; i < count; ++i) {
+      plan.reach = orientation[i].reach;
+      float joint[KIN_JOINTS];
+      if (kin_plan_solve(&plan, target->has_pitch, joint) == KIN_OK) {
+        for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] *= 1.0f / KIN_DEG;
+        return kin_finish(geometry, target, &orientation[i], joint, result);
+      }
+    }
+    plan.reach = orientation[0].reach;
+    status = kin_classify(geometry, &plan, target->has_pitch);
+  }
+  result->status = status;
+  return status;
+}
+
+// One damped-least-squares step (deg): J^T (J J^T + lambda^2 I)^-1 e over the columns
+// not zeroed, the error and the step clamped.
+static void kin_dls_step(const kin_geometry *g, float jacobian[2][KIN_JOINTS], float e0, float e1,
+                         float step[KIN_JOINTS])
+{
+  const float total = g->L1 + g->L2 + g->L3, limit = total / 8;
+  const float size = kin_hypot(e0, e1);
+  if (size > limit) {
+    e0 *= limit / size;
+    e1 *= limit / size;
+  }
+  const float damping = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total);
+  float a00 = damping, a01 = 0, a11 = damping;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    a00 += jacobian[0][j] * jacobian[0][j];
+    a01 += jacobian[0][j] * jacobian[1][j];
+    a11 += jacobian[1][j] * jacobian[1][j];
+  }
+  const float inverse_det = 1.0f / (a00 * a11 - a01 * a01);
+  const float y0 = (a11 * e0 - a01 * e1) * inverse_det, y1 = (a00 * e1 - a01 * e0) * inverse_det;
+  float largest = 0;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
+    largest = fmaxf(largest, fabsf(step[j]));
+  }
+  const float scale = (largest > KIN_MAX_STEP_RAD ? KIN_MAX_STEP_RAD / largest : 1.0f) / KIN_DEG;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] *= scale;
 }
 
 kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target, const kin_pose *start,
                          uint8_t max_iterations, kin_result *result)
 {
-  typedef kin_math_float M;
   memset(result, 0, sizeof(*result));
   kin_orientation orientation[2];
-  uint8_t count = 0;
+  uint8_t count;
   kin_status status = kin_prepare(geometry, target, start, orientation, &count);
-  M::Model model;
-  M::init(&model, geometry);
   if (status != KIN_OK) {
     result->status = status;
     return status;
   }
-  kin_planar<M>::problem problem;
-  kin_make_problem<M>(&model, geometry, target, start, orientation[0].reach, &problem);
-  float begin[KIN_JOINTS] = {0.0f, 0.0f, 0.0f};
-  if (start)
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) begin[j] = M::angle_from_degrees(start->joint[j]);
+  const kin_geometry *g = geometry;
+  kin_plan plan;
+  kin_plan_init(&plan, g, target, start);
+  plan.reach = orientation[0].reach;
   float joint[KIN_JOINTS];
-  if (kin_planar<M>::solve_dls_only(&problem, begin, max_iterations, joint))
-    return kin_report<M>(&problem, geometry, target, &orientation[0], joint, problem.iterations, result);
-  result->iterations = problem.iterations;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+    joint[j] = kin_clamp(kin_wrap(start ? start->joint[j] : 0.0f, 180.0f), g->joint_min[j], g->joint_max[j]);
+  for (uint8_t n = 0;; ++n) {
+    float reach, height;
+    kin_planar_fk(g, joint, &reach, &height);
+    const float e0 = plan.reach - reach, e1 = plan.height - height, miss = kin_hypot(e0, e1);
+    if (miss <= KIN_DLS_TOLERANCE_MM) {
+      result->iterations = n;
+      return kin_finish(g, target, &orientation[0], joint, result);
+    }
+    if (n == max_iterations) {
+      result->iterations = n;
+      break;
+    }
+    // Joints at a limit and pushed further out sit still: their columns leave the
+    // Jacobian and the others take the whole error.
+    float jacobian[2][KIN_JOINTS], step[KIN_JOINTS];
+    kin_planar_jacobian(g, joint, jacobian);
+    for (uint8_t pass = 0; pass < 2; ++pass) {
+      kin_dls_step(g, jacobian, e0, e1, step);
+      for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+        if ((joint[j] <= g->joint_min[j] && step[j] < 0) || (joint[j] >= g->joint_max[j] && step[j] > 0))
+          jacobian[0][j] = jacobian[1][j] = 0;
+    }
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+      joint[j] = kin_clamp(kin_wrap(joint[j] + step[j], 180.0f), g->joint_min[j], g->joint_max[j]);
+  }
   // One local search proves nothing about the joint limits: only the workspace bounds are certain.
-  status = kin_classify_failure(geometry, target, orientation[0].reach, problem.came_close);
-  result->status = status == KIN_JOINT_LIMITS ? KIN_NOT_CONVERGED : status;
-  return result->status;
+  status = kin_classify(g, &plan, 0);
+  if (status == KIN_JOINT_LIMITS) status = KIN_NOT_CONVERGED;
+  result->status = status;
+  return status;
 }

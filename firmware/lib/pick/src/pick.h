@@ -12,13 +12,13 @@
 
 #include "kinematics.h"
 
-// The IK solver of the firmware: fixed point by default (on the AVR about half the cycles
-// of float: 1.0 ms against 3.0 ms a solve, measured by tools/bench-avr),
-// float with -D HUEPICK_IK_FLOAT. Tests and fuzzing use the same choice.
-#ifdef HUEPICK_IK_FLOAT
-#define PICK_KIN_SOLVE kin_solve
-#else
+// The IK solver of the firmware: kin_solve (float, closed form, avr-libc's libm) by default,
+// the smallest (about 3 KB of flash against 13 KB for kin_solve_fixed, measured by
+// tools/build-firmware); fixed point with -D HUEPICK_IK_FIXED. Tests and fuzzing use the same choice.
+#ifdef HUEPICK_IK_FIXED
 #define PICK_KIN_SOLVE kin_solve_fixed
+#else
+#define PICK_KIN_SOLVE kin_solve
 #endif
 
 typedef enum : uint8_t {
