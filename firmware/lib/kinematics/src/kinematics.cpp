@@ -134,7 +134,7 @@ KIN_NOINLINE static bool kin_all_sane(const float *value, uint8_t count)
   return true;
 }
 
-static bool kin_geometry_sane(const kin_geometry *g)
+KIN_NOINLINE static bool kin_geometry_sane(const kin_geometry *g)
 {
   static_assert(sizeof(kin_geometry) == 16 * sizeof(float), "kin_geometry is all floats");
   if (!kin_all_sane(&g->L1, 16)) return false;
@@ -151,7 +151,7 @@ static bool kin_geometry_sane(const kin_geometry *g)
 
 // The base servo angle equal to `heading` (in (-180, 180]) modulo a turn, if one is
 // within range: the range spans at most a turn, so one shift by a turn is enough.
-static bool kin_fit_base_range(const kin_geometry *g, float heading, float *base)
+KIN_NOINLINE static bool kin_fit_base_range(const kin_geometry *g, float heading, float *base)
 {
   float low = g->base_min - KIN_RANGE_SLACK_DEG, high = g->base_max + KIN_RANGE_SLACK_DEG;
   if (heading < low) heading += 360.0f;
@@ -178,7 +178,7 @@ typedef struct {
 } kin_orientation;
 
 // Fills up to two orientations; the first faces the target (or is kept, on the axis).
-static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_pose *warm,
+KIN_NOINLINE static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_pose *warm,
                              kin_orientation orientation[2], uint8_t *count)
 {
   *count = 0;
@@ -234,7 +234,7 @@ kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float 
 }
 
 // Validation (KIN_BAD_INPUT), the table, the chain's length, then the base orientations.
-static kin_status kin_prepare(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+KIN_NOINLINE static kin_status kin_prepare(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
                               kin_orientation orientation[2], uint8_t *count)
 {
   *count = 0;
@@ -256,11 +256,12 @@ typedef struct {
   float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
   float elbow;          // the preferred elbow branch: +1 or -1, 0 on a cold start (by the reach's side)
   float wrist_squared;  // the last pinned 2-link problem's squared span (the goal's: the wrist point's)
+  kin_status why;       // the last pinned problem: KIN_OK, or why no pose is within the limits
 } kin_plan;
 
 KIN_NOINLINE static float kin_clamp(float value, float low, float high) { return fminf(fmaxf(value, low), high); }
 
-static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *target, const kin_pose *warm)
+KIN_NOINLINE static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *target, const kin_pose *warm)
 {
   for (uint8_t j = 0; j < 3; ++j) {
     p->link[j] = (&g->L1)[j];
@@ -276,12 +277,13 @@ static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *
 // elbow at its straightest, KIN_PIN_GOAL the sum at the goal.
 enum { KIN_PIN_STRAIGHT = 6, KIN_PIN_GOAL = 7 };
 
-// The pose with one thing pinned at `value` and the tip on the target, on the branch
-// `sign` of the 2-link problem left. Seen from the shoulder (links 1, 2, 3), pinning j1
+// The two poses (the branches of the 2-link problem left) with one thing pinned at
+// `value` and the tip on the target. Seen from the shoulder (links 1, 2, 3), pinning j1
 // fixes the first link's direction and pinning j2 the angle between the first two; seen
 // from the tip (links 3, 2, 1 back to the shoulder), the sum and j3 are the same two cases.
-// KIN_OK within the limits (rounding clamped), else why not.
-KIN_NOINLINE static kin_status kin_pinned(kin_plan *p, uint8_t pin, float value, float sign, float joint[3])
+// Returns a bit per branch within the limits (rounding clamped; a pose out of them is
+// left as it is, its sum still tells where the edge is); p->why says why not.
+KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, float pose[2][3])
 {
   const uint8_t pinned = pin == KIN_PIN_STRAIGHT ? 1 : pin >> 1;  // 0 j1, 1 j2, 2 j3, 3 the sum
   const bool reversed = pinned >= 2, direction = pinned == 0 || pinned == 3;
@@ -308,26 +310,32 @@ KIN_NOINLINE static kin_status kin_pinned(kin_plan *p, uint8_t pin, float value,
   const float d2 = x * x + y * y, slack = 1e-5f * (a + b) * (a + b);  // rounding a hair beyond reach
   p->wrist_squared = d2;
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
-  if (to_stretch < -slack) return KIN_TOO_FAR;
-  if (to_fold < -slack) return KIN_TOO_CLOSE;
+  p->why = to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS;
+  if (p->why != KIN_JOINT_LIMITS) return 0;
   const float area = sqrtf(fmaxf(to_stretch, 0) * fmaxf(to_fold, 0));
-  const float first = atan2f(x, y) - sign * atan2f(area, a * a + d2 - b * b);
-  float phi[3];  // absolute link directions along the chain as seen
-  phi[0] = direction ? value : first - turn;
-  phi[1] = direction ? first : phi[0] + value;
-  phi[2] = first + sign * atan2f(2 * area, to_fold - to_stretch);
-  float previous = 0;
-  for (uint8_t j = 0; j < 3; ++j) {
-    const float absolute = reversed ? phi[2 - j] - KIN_PI : phi[j];
-    joint[j] = kin_wrap(absolute - previous, KIN_PI);
-    previous = absolute;
+  const float aim = atan2f(x, y), offset = atan2f(area, a * a + d2 - b * b);
+  const float bend = atan2f(2 * area, to_fold - to_stretch);
+  uint8_t within = 0;
+  for (uint8_t branch = 0; branch < 2; ++branch) {
+    const float sign = branch ? -1.0f : 1.0f, first = aim - sign * offset;
+    float phi[3];  // absolute link directions along the chain as seen
+    phi[0] = direction ? value : first - turn;
+    phi[1] = direction ? first : phi[0] + value;
+    phi[2] = first + sign * bend;
+    float *joint = pose[branch], previous = 0;
+    bool fits = true;
+    for (uint8_t j = 0; j < 3; ++j) {
+      const float absolute = reversed ? phi[2 - j] - KIN_PI : phi[j];
+      joint[j] = kin_wrap(absolute - previous, KIN_PI);
+      previous = absolute;
+      fits = fits && joint[j] >= p->lower[j] - KIN_LIMIT_SLACK_RAD && joint[j] <= p->upper[j] + KIN_LIMIT_SLACK_RAD;
+    }
+    if (!fits) continue;
+    for (uint8_t j = 0; j < 3; ++j) joint[j] = kin_clamp(joint[j], p->lower[j], p->upper[j]);
+    within |= (uint8_t)(1 << branch);
   }
-  for (uint8_t j = 0; j < 3; ++j) {
-    if (joint[j] < p->lower[j] - KIN_LIMIT_SLACK_RAD || joint[j] > p->upper[j] + KIN_LIMIT_SLACK_RAD)
-      return KIN_JOINT_LIMITS;  // the pose is left as it is: its sum still tells where the edge is
-    joint[j] = kin_clamp(joint[j], p->lower[j], p->upper[j]);
-  }
-  return KIN_OK;
+  if (within) p->why = KIN_OK;
+  return within;
 }
 
 // Squared shoulder-wrist span with the elbow at `elbow`.
@@ -336,41 +344,45 @@ KIN_NOINLINE static float kin_span_squared(const kin_plan *p, float elbow)
   return p->link[0] * p->link[0] + p->link[1] * p->link[1] + 2 * p->link[0] * p->link[1] * cosf(elbow);
 }
 
-// The goal sum, preferred elbow first (seen from the tip the elbow's sign is mirrored).
-// With the pitch free and the goal out of reach: the edge pose whose sum is nearest the
-// goal. When the goal's wrist point is beyond the elbow's straightest span (or within its
-// most bent), the sums that are not are an arc whose two ends that edge gives: the nearer
-// end, if it is within the limits, is the answer without trying the other edges.
-static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
+// The goal sum, preferred elbow first (seen from the tip, the branch of a negative elbow
+// is the first). With the pitch free and the goal out of reach: the edge pose whose sum is
+// nearest the goal. When the goal's wrist point is beyond the elbow's straightest span (or
+// within its most bent), the sums that are not form an arc whose two ends that edge gives:
+// the nearer end, if it is within the limits, is the answer without trying the others.
+KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
 {
-  const float elbow = p->elbow != 0 ? p->elbow : (p->reach >= 0 ? 1.0f : -1.0f);
-  kin_status status = kin_pinned(p, KIN_PIN_GOAL, p->goal, -elbow, joint);
-  if (status == KIN_OK || (status = kin_pinned(p, KIN_PIN_GOAL, p->goal, elbow, joint)) == KIN_OK ||
-      has_pitch)
-    return status;
+  float pose[2][3];
+  uint8_t within = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose);
+  if (within) {
+    const uint8_t preferred = (p->elbow != 0 ? p->elbow > 0 : p->reach >= 0) ? 1 : 0;
+    memcpy(joint, pose[(within >> preferred) & 1 ? preferred : 1 - preferred], 3 * sizeof(float));
+    return KIN_OK;
+  }
+  if (has_pitch) return p->why;
   const float straightest = kin_clamp(0, p->lower[1], p->upper[1]);
   const uint8_t bent = -p->lower[1] >= p->upper[1] ? 2 : 3;
   const float wrist_squared = p->wrist_squared;
-  uint8_t first = 0;
+  uint8_t first = KIN_PIN_GOAL;  // none
   if (wrist_squared > kin_span_squared(p, straightest)) first = KIN_PIN_STRAIGHT;
   else if (wrist_squared < kin_span_squared(p, (bent & 1 ? p->upper : p->lower)[1])) first = bent;
-  float nearest = 4 * KIN_PI, bound = 0;
-  for (uint8_t tried = 0; tried <= 2 * KIN_PIN_STRAIGHT + 2; ++tried) {
-    const uint8_t edge = tried < 2 ? (uint8_t)(2 * first + tried) : (uint8_t)(tried - 2);
-    const uint8_t pin = edge >> 1;
+  float nearest = 4 * KIN_PI;
+  for (uint8_t tried = 0; tried <= KIN_PIN_STRAIGHT + 1; ++tried) {
+    const uint8_t pin = tried ? tried - 1 : first;
+    if (pin == KIN_PIN_GOAL || (tried && pin == first)) continue;
     const float value = pin == KIN_PIN_STRAIGHT ? straightest : (pin & 1 ? p->upper : p->lower)[pin >> 1];
-    float pose[3];
-    const kin_status reached = kin_pinned(p, pin, value, edge & 1 ? -1.0f : 1.0f, pose);
-    float apart = 0;  // an edge out of reach bounds nothing
-    if (reached == KIN_OK || reached == KIN_JOINT_LIMITS) apart = fabsf(kin_wrap(pose[0] + pose[1] + pose[2] - p->goal, KIN_PI));
-    if (reached == KIN_OK && apart < nearest) {
-      nearest = apart;
-      memcpy(joint, pose, sizeof(pose));
+    within = kin_pinned(p, pin, value, pose);
+    float bound = 4 * KIN_PI;
+    for (uint8_t branch = 0; branch < 2; ++branch) {
+      float apart = 0;  // an edge out of reach bounds nothing
+      if (p->why != KIN_TOO_FAR && p->why != KIN_TOO_CLOSE)
+        apart = fabsf(kin_wrap(pose[branch][0] + pose[branch][1] + pose[branch][2] - p->goal, KIN_PI));
+      bound = fminf(bound, apart);
+      if ((within >> branch) & 1 && apart < nearest) {
+        nearest = apart;
+        memcpy(joint, pose[branch], 3 * sizeof(float));
+      }
     }
-    if (tried < 2 && first != 0) {
-      bound = tried ? fminf(bound, apart) : apart;
-      if (tried == 1 && nearest <= bound) return KIN_OK;
-    }
+    if (!tried && nearest <= bound) return KIN_OK;
   }
   return nearest < 4 * KIN_PI ? KIN_OK : KIN_JOINT_LIMITS;
 }
@@ -379,12 +391,13 @@ static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
 // elbow's span, the target beyond the chain's outer radius (elbow and wrist as straight
 // as allowed) or inside its inner one (at the corners of their ranges: exact for ranges
 // like the default +-90 deg), else the joint limits.
-static kin_status kin_classify(const kin_geometry *g, kin_plan *p, uint8_t has_pitch)
+KIN_NOINLINE static kin_status kin_classify(const kin_geometry *g, kin_plan *p, uint8_t has_pitch)
 {
-  float joint[KIN_JOINTS] = {0, 0, 0};
+  float joint[KIN_JOINTS];
   if (has_pitch) {
-    const kin_status wrist = kin_pinned(p, KIN_PIN_GOAL, p->goal, 1.0f, joint);
-    if (wrist == KIN_TOO_FAR || wrist == KIN_TOO_CLOSE) return wrist;
+    float pose[2][3];
+    kin_pinned(p, KIN_PIN_GOAL, p->goal, pose);
+    if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return p->why;
   }
   const float distance = kin_hypot(p->reach, p->height);
   float nearest = g->L1 + g->L2 + g->L3;
@@ -404,7 +417,7 @@ static kin_status kin_classify(const kin_geometry *g, kin_plan *p, uint8_t has_p
 
 // Fills the result from the solved joints (degrees): the achieved tip by the forward
 // kinematics, pitch, residual. A solution farther than KIN_ACCEPT_MM is never ok.
-static kin_status kin_finish(const kin_geometry *g, const kin_target *target, const kin_orientation *o,
+KIN_NOINLINE static kin_status kin_finish(const kin_geometry *g, const kin_target *target, const kin_orientation *o,
                              const float joint_deg[KIN_JOINTS], kin_result *result)
 {
   result->pose.base = o->base;
