@@ -257,6 +257,8 @@ typedef struct {
   float elbow;          // the preferred elbow branch: +1 or -1, 0 on a cold start (by the reach's side)
   float wrist_squared;  // the last pinned 2-link problem's squared span (the goal's: the wrist point's)
   kin_status why;       // the last pinned problem: KIN_OK, or why no pose is within the limits
+  float miss;           // the last pinned problem: how far its poses miss the target (a wrist
+                        // point a rounding beyond reach), else 0
 } kin_plan;
 
 KIN_NOINLINE static float kin_clamp(float value, float low, float high) { return fminf(fmaxf(value, low), high); }
@@ -283,8 +285,14 @@ enum { KIN_PIN_STRAIGHT = 6, KIN_PIN_GOAL = 7 };
 // from the tip (links 3, 2, 1 back to the shoulder), the sum and j3 are the same two cases.
 // Returns a bit per branch within the limits (rounding clamped; a pose out of them is
 // left as it is, its sum still tells where the edge is); p->why says why not.
+#ifdef KIN_DEBUG_COUNT
+int kin_debug_pins;
+#endif
 KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, float pose[2][3])
 {
+#ifdef KIN_DEBUG_COUNT
+  ++kin_debug_pins;
+#endif
   const uint8_t pinned = pin == KIN_PIN_STRAIGHT ? 1 : pin >> 1;  // 0 j1, 1 j2, 2 j3, 3 the sum
   const bool reversed = pinned >= 2, direction = pinned == 0 || pinned == 3;
   float link[3], x = p->reach, y = p->height;
@@ -312,6 +320,11 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
   p->why = to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS;
   if (p->why != KIN_JOINT_LIMITS) return 0;
+  p->miss = 0;
+  if (to_stretch < 0 || to_fold < 0) {  // the arm straight (or folded) along the aim, short of it
+    const float d = sqrtf(d2);
+    p->miss = fmaxf(d - a - b, fabsf(a - b) - d);
+  }
   const float area = sqrtf(fmaxf(to_stretch, 0) * fmaxf(to_fold, 0));
   const float aim = atan2f(x, y), offset = atan2f(area, a * a + d2 - b * b);
   const float bend = atan2f(2 * area, to_fold - to_stretch);
@@ -344,45 +357,76 @@ KIN_NOINLINE static float kin_span_squared(const kin_plan *p, float elbow)
   return p->link[0] * p->link[0] + p->link[1] * p->link[1] + 2 * p->link[0] * p->link[1] * cosf(elbow);
 }
 
+// The pin of the first limit a pose breaks, KIN_PIN_GOAL (none) if it is within them.
+KIN_NOINLINE static uint8_t kin_broken(const kin_plan *p, const float pose[3])
+{
+  uint8_t pin = KIN_PIN_GOAL;
+  for (uint8_t j = 3; j-- > 0;) {
+    if (pose[j] < p->lower[j] - KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j);
+    if (pose[j] > p->upper[j] + KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j + 1);
+  }
+  return pin;
+}
+
+// An edge's two poses: one within the limits whose sum is nearer the goal than `nearest`
+// replaces `joint`. Returns how far the nearer pose's sum is from the goal (0 when the
+// edge is out of reach), and in *next the pin of the first limit that pose breaks.
+KIN_NOINLINE static float kin_edge(kin_plan *p, uint8_t pin, float *nearest, float joint[3], uint8_t *next)
+{
+  const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->lower[1], p->upper[1])
+                                              : (pin & 1 ? p->upper : p->lower)[pin >> 1];
+  float pose[2][3], apart[2];
+  const uint8_t within = kin_pinned(p, pin, value, pose);
+  *next = KIN_PIN_GOAL;
+  if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return 0;
+  for (uint8_t branch = 0; branch < 2; ++branch) {
+    apart[branch] = fabsf(kin_wrap(pose[branch][0] + pose[branch][1] + pose[branch][2] - p->goal, KIN_PI));
+    if ((within >> branch) & 1 && apart[branch] < *nearest) {
+      *nearest = apart[branch];
+      memcpy(joint, pose[branch], 3 * sizeof(float));
+    }
+  }
+  const uint8_t nearer = apart[1] < apart[0] ? 1 : 0;
+  *next = kin_broken(p, pose[nearer]);
+  return apart[nearer];
+}
+
 // The goal sum, preferred elbow first (seen from the tip, the branch of a negative elbow
-// is the first). With the pitch free and the goal out of reach: the edge pose whose sum is
-// nearest the goal. When the goal's wrist point is beyond the elbow's straightest span (or
-// within its most bent), the sums that are not form an arc whose two ends that edge gives:
-// the nearer end, if it is within the limits, is the answer without trying the others.
+// is the first). With the pitch free and the goal out of reach, the edge pose whose sum is
+// nearest the goal. Two edges are tried first: when the goal's wrist point is beyond the
+// elbow's straightest span (or within its most bent), the sums that are not form an arc
+// whose two ends that edge gives, and the nearer end, if within the limits, is the answer;
+// else the edge of the limit the nearer pose breaks (its nearest pose taken). Failing both,
+// every edge.
 KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
 {
   float pose[2][3];
-  uint8_t within = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose);
+  const uint8_t within = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose);
+  const uint8_t preferred = (p->elbow != 0 ? p->elbow > 0 : p->reach >= 0) ? 1 : 0;
   if (within) {
-    const uint8_t preferred = (p->elbow != 0 ? p->elbow > 0 : p->reach >= 0) ? 1 : 0;
     memcpy(joint, pose[(within >> preferred) & 1 ? preferred : 1 - preferred], 3 * sizeof(float));
     return KIN_OK;
   }
   if (has_pitch) return p->why;
-  const float straightest = kin_clamp(0, p->lower[1], p->upper[1]);
   const uint8_t bent = -p->lower[1] >= p->upper[1] ? 2 : 3;
-  const float wrist_squared = p->wrist_squared;
-  uint8_t first = KIN_PIN_GOAL;  // none
-  if (wrist_squared > kin_span_squared(p, straightest)) first = KIN_PIN_STRAIGHT;
-  else if (wrist_squared < kin_span_squared(p, (bent & 1 ? p->upper : p->lower)[1])) first = bent;
+  uint8_t pin = KIN_PIN_GOAL, exact = 1;
+  if (p->why == KIN_TOO_FAR) {
+    pin = KIN_PIN_STRAIGHT;
+  } else if (p->wrist_squared < kin_span_squared(p, (bent & 1 ? p->upper : p->lower)[1])) {
+    pin = bent;
+  } else if (p->why == KIN_JOINT_LIMITS) {
+    pin = kin_broken(p, pose[preferred]);
+    exact = 0;
+  }
   float nearest = 4 * KIN_PI;
-  for (uint8_t tried = 0; tried <= KIN_PIN_STRAIGHT + 1; ++tried) {
-    const uint8_t pin = tried ? tried - 1 : first;
-    if (pin == KIN_PIN_GOAL || (tried && pin == first)) continue;
-    const float value = pin == KIN_PIN_STRAIGHT ? straightest : (pin & 1 ? p->upper : p->lower)[pin >> 1];
-    within = kin_pinned(p, pin, value, pose);
-    float bound = 4 * KIN_PI;
-    for (uint8_t branch = 0; branch < 2; ++branch) {
-      float apart = 0;  // an edge out of reach bounds nothing
-      if (p->why != KIN_TOO_FAR && p->why != KIN_TOO_CLOSE)
-        apart = fabsf(kin_wrap(pose[branch][0] + pose[branch][1] + pose[branch][2] - p->goal, KIN_PI));
-      bound = fminf(bound, apart);
-      if ((within >> branch) & 1 && apart < nearest) {
-        nearest = apart;
-        memcpy(joint, pose[branch], 3 * sizeof(float));
-      }
-    }
-    if (!tried && nearest <= bound) return KIN_OK;
+  for (uint8_t step = 0; step < 2 && pin != KIN_PIN_GOAL; ++step) {
+    const float bound = kin_edge(p, pin, &nearest, joint, &pin);
+    if (nearest <= (exact ? bound : 2 * KIN_PI)) return KIN_OK;
+    exact = 0;
+  }
+  for (pin = 0; pin <= KIN_PIN_STRAIGHT; ++pin) {
+    uint8_t ignored;
+    kin_edge(p, pin, &nearest, joint, &ignored);
   }
   return nearest < 4 * KIN_PI ? KIN_OK : KIN_JOINT_LIMITS;
 }
@@ -415,21 +459,21 @@ KIN_NOINLINE static kin_status kin_classify(const kin_geometry *g, kin_plan *p, 
   return KIN_JOINT_LIMITS;
 }
 
-// Fills the result from the solved joints (degrees): the achieved tip by the forward
-// kinematics, pitch, residual. A solution farther than KIN_ACCEPT_MM is never ok.
+// Fills the result from the solved joints (degrees) and the planar tip they reach, `miss`
+// short of the target's: pitch, world position, residual. A solution farther than
+// KIN_ACCEPT_MM is never ok.
 KIN_NOINLINE static kin_status kin_finish(const kin_geometry *g, const kin_target *target, const kin_orientation *o,
-                             const float joint_deg[KIN_JOINTS], kin_result *result)
+                                          const float joint_deg[KIN_JOINTS], float reach, float height, float miss,
+                                          kin_result *result)
 {
   result->pose.base = o->base;
   memcpy(result->pose.joint, joint_deg, sizeof(result->pose.joint));
   // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
   result->pitch = -kin_wrap(90.0f - joint_deg[0] - joint_deg[1] - joint_deg[2], 180.0f);
-  float reach, height;
-  kin_planar_fk(g, joint_deg, &reach, &height);
   result->x = g->arm_x + reach * o->toward_x;
   result->y = g->arm_y + reach * o->toward_y;
   result->z = g->base_h + height;
-  result->residual = kin_hypot(kin_hypot(result->x - target->x, result->y - target->y), result->z - target->z);
+  result->residual = kin_hypot(kin_hypot(result->x - target->x, result->y - target->y), result->z - target->z) + miss;
   result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }
@@ -449,7 +493,7 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
       float joint[KIN_JOINTS];
       if (kin_plan_solve(&plan, target->has_pitch, joint) == KIN_OK) {
         for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] *= 1.0f / KIN_DEG;
-        return kin_finish(geometry, target, &orientation[i], joint, result);
+        return kin_finish(geometry, target, &orientation[i], joint, plan.reach, plan.height, plan.miss, result);
       }
     }
     plan.reach = orientation[0].reach;
@@ -512,7 +556,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     const float e0 = plan.reach - reach, e1 = plan.height - height, miss = kin_hypot(e0, e1);
     if (miss <= KIN_DLS_TOLERANCE_MM) {
       result->iterations = n;
-      return kin_finish(g, target, &orientation[0], joint, result);
+      return kin_finish(g, target, &orientation[0], joint, reach, height, 0, result);
     }
     if (n == max_iterations) {
       result->iterations = n;
