@@ -242,10 +242,11 @@ KIN_NOINLINE static kin_status kin_prepare(const kin_geometry *g, const kin_targ
   if (target->has_pitch && !kin_all_sane(&target->pitch, 1)) return KIN_BAD_INPUT;
   if (warm && !kin_all_sane(&warm->base, 1 + KIN_JOINTS)) return KIN_BAD_INPUT;
   if (kin_order_key(target->z) < 0) return KIN_BELOW_TABLE;
-  float dx = target->x - g->arm_x, dy = target->y - g->arm_y;
-  float total = g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM;
-  if (kin_hypot(kin_hypot(dx, dy), target->z - g->base_h) > total) return KIN_TOO_FAR;
-  return kin_orient(g, target->x, target->y, warm, orientation, count);
+  const kin_status status = kin_orient(g, target->x, target->y, warm, orientation, count);
+  const float total = g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM, height = target->z - g->base_h;
+  const float reach = orientation[0].reach;  // +-, or refused by the base: both as far
+  if (reach * reach + height * height > total * total) return KIN_TOO_FAR;
+  return status;
 }
 
 // The planar problem in radians and millimetres.
@@ -279,6 +280,17 @@ KIN_NOINLINE static void kin_plan_init(kin_plan *p, const kin_geometry *g, const
 // elbow at its straightest, KIN_PIN_GOAL the sum at the goal.
 enum { KIN_PIN_STRAIGHT = 6, KIN_PIN_GOAL = 7 };
 
+// The pin of the first limit a pose breaks, KIN_PIN_GOAL (none) if it is within them.
+KIN_NOINLINE static uint8_t kin_broken(const kin_plan *p, const float pose[3])
+{
+  uint8_t pin = KIN_PIN_GOAL;
+  for (uint8_t j = 3; j-- > 0;) {
+    if (pose[j] < p->lower[j] - KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j);
+    if (pose[j] > p->upper[j] + KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j + 1);
+  }
+  return pin;
+}
+
 // The two poses (the branches of the 2-link problem left) with one thing pinned at
 // `value` and the tip on the target. Seen from the shoulder (links 1, 2, 3), pinning j1
 // fixes the first link's direction and pinning j2 the angle between the first two; seen
@@ -288,7 +300,7 @@ enum { KIN_PIN_STRAIGHT = 6, KIN_PIN_GOAL = 7 };
 #ifdef KIN_DEBUG_COUNT
 int kin_debug_pins;
 #endif
-KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, float pose[2][3])
+KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, float pose[2][3], uint8_t order)
 {
 #ifdef KIN_DEBUG_COUNT
   ++kin_debug_pins;
@@ -302,19 +314,24 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
     y = -y;
     value = pinned == 3 ? value + KIN_PI : -value;  // the last link turned round; j3 seen backwards
   }
-  const float s = sinf(value), c = cosf(value);
+  float s = 0, c = 1;  // the straight elbow's 0 needs no libm
+  if (value != 0) {
+    s = sinf(value);
+    c = cosf(value);
+  }
   float a = link[1], b = link[2], turn = 0;
   if (direction) {  // the first link fixed: a 2-link problem from its end
     x -= link[0] * s;
     y -= link[0] * c;
   } else {  // the first two links at a fixed angle are one rigid link, turned from the first
     const float across = link[1] * s, along = link[0] + link[1] * c;
-    turn = atan2f(across, along);
+    if (s != 0) turn = atan2f(across, along);
     a = kin_hypot(across, along);
   }
   // 2-link (a, b) to (x, y), with A = (a + b)^2 - d^2 and B = d^2 - (a - b)^2: the bend is
-  // atan2(2 sqrt(AB), B - A), the first link atan2(sqrt(AB), a^2 + d^2 - b^2) off the aim;
-  // both well conditioned at full stretch and full fold.
+  // atan2(2 sqrt(AB), B - A), and the first link is the aim turned by the angle whose
+  // cosine and sine go as a^2 + d^2 - b^2 and sqrt(AB); well conditioned at full stretch
+  // and full fold.
   const float d2 = x * x + y * y, slack = 1e-5f * (a + b) * (a + b);  // rounding a hair beyond reach
   p->wrist_squared = d2;
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
@@ -325,27 +342,27 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
     const float d = sqrtf(d2);
     p->miss = fmaxf(d - a - b, fabsf(a - b) - d);
   }
-  const float area = sqrtf(fmaxf(to_stretch, 0) * fmaxf(to_fold, 0));
-  const float aim = atan2f(x, y), offset = atan2f(area, a * a + d2 - b * b);
+  const float area = sqrtf(fmaxf(to_stretch, 0) * fmaxf(to_fold, 0)), cosine = a * a + d2 - b * b;
   const float bend = atan2f(2 * area, to_fold - to_stretch);
   uint8_t within = 0;
-  for (uint8_t branch = 0; branch < 2; ++branch) {
-    const float sign = branch ? -1.0f : 1.0f, first = aim - sign * offset;
+  for (uint8_t k = 0; k < 2; ++k) {
+    const uint8_t branch = (uint8_t)(k ^ (order & 1));
+    const float sign = branch ? -1.0f : 1.0f, sine = sign * area;
+    const float first = atan2f(x * cosine - y * sine, y * cosine + x * sine);
     float phi[3];  // absolute link directions along the chain as seen
     phi[0] = direction ? value : first - turn;
     phi[1] = direction ? first : phi[0] + value;
     phi[2] = first + sign * bend;
     float *joint = pose[branch], previous = 0;
-    bool fits = true;
     for (uint8_t j = 0; j < 3; ++j) {
       const float absolute = reversed ? phi[2 - j] - KIN_PI : phi[j];
       joint[j] = kin_wrap(absolute - previous, KIN_PI);
       previous = absolute;
-      fits = fits && joint[j] >= p->lower[j] - KIN_LIMIT_SLACK_RAD && joint[j] <= p->upper[j] + KIN_LIMIT_SLACK_RAD;
     }
-    if (!fits) continue;
+    if (kin_broken(p, joint) != KIN_PIN_GOAL) continue;
     for (uint8_t j = 0; j < 3; ++j) joint[j] = kin_clamp(joint[j], p->lower[j], p->upper[j]);
     within |= (uint8_t)(1 << branch);
+    if (order & 2) break;  // the first branch within the limits is enough
   }
   if (within) p->why = KIN_OK;
   return within;
@@ -357,17 +374,6 @@ KIN_NOINLINE static float kin_span_squared(const kin_plan *p, float elbow)
   return p->link[0] * p->link[0] + p->link[1] * p->link[1] + 2 * p->link[0] * p->link[1] * cosf(elbow);
 }
 
-// The pin of the first limit a pose breaks, KIN_PIN_GOAL (none) if it is within them.
-KIN_NOINLINE static uint8_t kin_broken(const kin_plan *p, const float pose[3])
-{
-  uint8_t pin = KIN_PIN_GOAL;
-  for (uint8_t j = 3; j-- > 0;) {
-    if (pose[j] < p->lower[j] - KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j);
-    if (pose[j] > p->upper[j] + KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j + 1);
-  }
-  return pin;
-}
-
 // An edge's two poses: one within the limits whose sum is nearer the goal than `nearest`
 // replaces `joint`. Returns how far the nearer pose's sum is from the goal (0 when the
 // edge is out of reach), and in *next the pin of the first limit that pose breaks.
@@ -376,7 +382,7 @@ KIN_NOINLINE static float kin_edge(kin_plan *p, uint8_t pin, float *nearest, flo
   const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->lower[1], p->upper[1])
                                               : (pin & 1 ? p->upper : p->lower)[pin >> 1];
   float pose[2][3], apart[2];
-  const uint8_t within = kin_pinned(p, pin, value, pose);
+  const uint8_t within = kin_pinned(p, pin, value, pose, 0);
   *next = KIN_PIN_GOAL;
   if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return 0;
   for (uint8_t branch = 0; branch < 2; ++branch) {
@@ -401,10 +407,10 @@ KIN_NOINLINE static float kin_edge(kin_plan *p, uint8_t pin, float *nearest, flo
 KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
 {
   float pose[2][3];
-  const uint8_t within = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose);
   const uint8_t preferred = (p->elbow != 0 ? p->elbow > 0 : p->reach >= 0) ? 1 : 0;
+  const uint8_t within = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, (uint8_t)(2 | preferred));
   if (within) {
-    memcpy(joint, pose[(within >> preferred) & 1 ? preferred : 1 - preferred], 3 * sizeof(float));
+    memcpy(joint, pose[within >> 1], 3 * sizeof(float));
     return KIN_OK;
   }
   if (has_pitch) return p->why;
@@ -440,7 +446,7 @@ KIN_NOINLINE static kin_status kin_classify(const kin_geometry *g, kin_plan *p, 
   float joint[KIN_JOINTS];
   if (has_pitch) {
     float pose[2][3];
-    kin_pinned(p, KIN_PIN_GOAL, p->goal, pose);
+    kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, 2);
     if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return p->why;
   }
   const float distance = kin_hypot(p->reach, p->height);
@@ -473,7 +479,8 @@ KIN_NOINLINE static kin_status kin_finish(const kin_geometry *g, const kin_targe
   result->x = g->arm_x + reach * o->toward_x;
   result->y = g->arm_y + reach * o->toward_y;
   result->z = g->base_h + height;
-  result->residual = kin_hypot(kin_hypot(result->x - target->x, result->y - target->y), result->z - target->z) + miss;
+  const float ex = result->x - target->x, ey = result->y - target->y, ez = result->z - target->z;
+  result->residual = sqrtf(ex * ex + ey * ey + ez * ez) + miss;
   result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }
