@@ -12,6 +12,7 @@
 #include "kinematics.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "kin_internal.h"
@@ -70,6 +71,11 @@ KIN_NOINLINE static float kin_wrap(float a, float half)
 }
 
 KIN_NOINLINE static float kin_hypot(float a, float b) { return sqrtf(a * a + b * b); }
+
+KIN_NOINLINE static float kin_clamp(float value, float low, float high)
+{
+  return value < low ? low : (value > high ? high : value);
+}
 
 // The link vectors (length x sine and cosine of the absolute angle), shared by FK and Jacobian.
 KIN_NOINLINE static void kin_link_terms(const kin_geometry *g, const float joint[KIN_JOINTS], float along_sin[3],
@@ -140,11 +146,13 @@ KIN_NOINLINE static bool kin_geometry_sane(const kin_geometry *g)
   if (!kin_all_sane(&g->L1, 16)) return false;
   for (uint8_t k = 0; k < 3; ++k)
     if (kin_order_key((&g->L1)[k]) <= 0) return false;
-  if (kin_order_key(g->base_min) > kin_order_key(g->base_max) || g->base_max - g->base_min > 360.0f) return false;
+  if (g->base_max - g->base_min > 360.0f) return false;
+  // Each range in order: the base's, then the joints' (within half a turn either way).
   const int32_t half_turn = kin_order_key(180.0f);
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    int32_t low = kin_order_key(g->joint_min[j]), high = kin_order_key(g->joint_max[j]);
-    if (low > high || low < -half_turn || high > half_turn) return false;
+  for (uint8_t k = 0; k <= KIN_JOINTS; ++k) {
+    const float *range = k ? &g->joint_min[k - 1] : &g->base_min;
+    const int32_t low = kin_order_key(range[0]), high = kin_order_key(range[k ? KIN_JOINTS : 1]);
+    if (low > high || (k && (low < -half_turn || high > half_turn))) return false;
   }
   return true;
 }
@@ -163,11 +171,7 @@ KIN_NOINLINE static bool kin_fit_base_range(const kin_geometry *g, float heading
 
 KIN_NOINLINE float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
 {
-  float base = warm ? warm->base : 0.0f, fitted;
-  if (kin_fit_base_range(g, base, &fitted)) return fitted;
-  float to_min = fabsf(kin_wrap(base - g->base_min, 180.0f));
-  float to_max = fabsf(kin_wrap(base - g->base_max, 180.0f));
-  return to_min < to_max ? g->base_min : g->base_max;
+  return kin_clamp(warm ? warm->base : 0.0f, g->base_min, g->base_max);
 }
 
 // The planar problem of one base orientation.
@@ -252,25 +256,21 @@ KIN_NOINLINE static kin_status kin_prepare(const kin_geometry *g, const kin_targ
 // The planar problem in radians and millimetres.
 typedef struct {
   float link[3];
-  float lower[3], upper[3];
+  float range[2 * KIN_JOINTS];  // joint limits: the lower three, then the upper three
   float reach, height;  // the target from the shoulder axis
   float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
   float elbow;          // the preferred elbow branch: +1 or -1, 0 on a cold start (by the reach's side)
-  float wrist_squared;  // the last pinned 2-link problem's squared span (the goal's: the wrist point's)
   kin_status why;       // the last pinned problem: KIN_OK, or why no pose is within the limits
-  float miss;           // the last pinned problem: how far its poses miss the target (a wrist
-                        // point a rounding beyond reach), else 0
 } kin_plan;
 
-KIN_NOINLINE static float kin_clamp(float value, float low, float high) { return fminf(fmaxf(value, low), high); }
 
 KIN_NOINLINE static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *target, const kin_pose *warm)
 {
-  for (uint8_t j = 0; j < 3; ++j) {
-    p->link[j] = (&g->L1)[j];
-    p->lower[j] = g->joint_min[j] * KIN_DEG;
-    p->upper[j] = g->joint_max[j] * KIN_DEG;
-  }
+  static_assert(offsetof(kin_geometry, joint_max) == offsetof(kin_geometry, joint_min) + KIN_JOINTS * sizeof(float),
+                "joint_max follows joint_min");
+  memcpy(p->link, &g->L1, sizeof(p->link));
+  memcpy(p->range, g->joint_min, sizeof(p->range));
+  for (uint8_t k = 0; k < 2 * KIN_JOINTS; ++k) p->range[k] *= KIN_DEG;
   p->height = target->z - g->base_h;
   p->goal = ((target->has_pitch ? target->pitch : g->default_pitch) + 90.0f) * KIN_DEG;
   p->elbow = warm ? (warm->joint[1] >= 0 ? 1.0f : -1.0f) : 0.0f;
@@ -285,8 +285,8 @@ KIN_NOINLINE static uint8_t kin_broken(const kin_plan *p, const float pose[3])
 {
   uint8_t pin = KIN_PIN_GOAL;
   for (uint8_t j = 3; j-- > 0;) {
-    if (pose[j] < p->lower[j] - KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j);
-    if (pose[j] > p->upper[j] + KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j + 1);
+    if (pose[j] < p->range[j] - KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j);
+    if (pose[j] > p->range[3 + j] + KIN_LIMIT_SLACK_RAD) pin = (uint8_t)(2 * j + 1);
   }
   return pin;
 }
@@ -333,16 +333,10 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   // cosine and sine go as a^2 + d^2 - b^2 and sqrt(AB); well conditioned at full stretch
   // and full fold.
   const float d2 = x * x + y * y, slack = 1e-5f * (a + b) * (a + b);  // rounding a hair beyond reach
-  p->wrist_squared = d2;
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
   p->why = to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS;
   if (p->why != KIN_JOINT_LIMITS) return 0;
-  p->miss = 0;
-  if (to_stretch < 0 || to_fold < 0) {  // the arm straight (or folded) along the aim, short of it
-    const float d = sqrtf(d2);
-    p->miss = fmaxf(d - a - b, fabsf(a - b) - d);
-  }
-  const float area = sqrtf(fmaxf(to_stretch, 0) * fmaxf(to_fold, 0)), cosine = a * a + d2 - b * b;
+  const float area = sqrtf(kin_clamp(to_stretch, 0, to_stretch) * kin_clamp(to_fold, 0, to_fold)), cosine = a * a + d2 - b * b;
   const float bend = atan2f(2 * area, to_fold - to_stretch);
   uint8_t within = 0;
   for (uint8_t k = 0; k < 2; ++k) {
@@ -360,7 +354,7 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
       previous = absolute;
     }
     if (kin_broken(p, joint) != KIN_PIN_GOAL) continue;
-    for (uint8_t j = 0; j < 3; ++j) joint[j] = kin_clamp(joint[j], p->lower[j], p->upper[j]);
+    for (uint8_t j = 0; j < 3; ++j) joint[j] = kin_clamp(joint[j], p->range[j], p->range[3 + j]);
     within |= (uint8_t)(1 << branch);
     if (order & 2) break;  // the first branch within the limits is enough
   }
@@ -368,19 +362,13 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   return within;
 }
 
-// Squared shoulder-wrist span with the elbow at `elbow`.
-KIN_NOINLINE static float kin_span_squared(const kin_plan *p, float elbow)
-{
-  return p->link[0] * p->link[0] + p->link[1] * p->link[1] + 2 * p->link[0] * p->link[1] * cosf(elbow);
-}
-
 // An edge's two poses: one within the limits whose sum is nearer the goal than `nearest`
 // replaces `joint`. Returns how far the nearer pose's sum is from the goal (0 when the
 // edge is out of reach), and in *next the pin of the first limit that pose breaks.
 KIN_NOINLINE static float kin_edge(kin_plan *p, uint8_t pin, float *nearest, float joint[3], uint8_t *next)
 {
-  const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->lower[1], p->upper[1])
-                                              : (pin & 1 ? p->upper : p->lower)[pin >> 1];
+  const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->range[1], p->range[3 + 1])
+                                              : p->range[3 * (pin & 1) + (pin >> 1)];
   float pose[2][3], apart[2];
   const uint8_t within = kin_pinned(p, pin, value, pose, 0);
   *next = KIN_PIN_GOAL;
@@ -414,12 +402,9 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
     return KIN_OK;
   }
   if (has_pitch) return p->why;
-  const uint8_t bent = -p->lower[1] >= p->upper[1] ? 2 : 3;
   uint8_t pin = KIN_PIN_GOAL, exact = 1;
   if (p->why == KIN_TOO_FAR) {
     pin = KIN_PIN_STRAIGHT;
-  } else if (p->wrist_squared < kin_span_squared(p, (bent & 1 ? p->upper : p->lower)[1])) {
-    pin = bent;
   } else if (p->why == KIN_JOINT_LIMITS) {
     pin = kin_broken(p, pose[preferred]);
     exact = 0;
@@ -459,28 +444,33 @@ KIN_NOINLINE static kin_status kin_classify(const kin_geometry *g, kin_plan *p, 
     kin_planar_fk(g, joint, &reach, &height);
     const float radius = kin_hypot(reach, height);
     if (corner == 4 && distance > radius + KIN_REACH_SLACK_MM) return KIN_TOO_FAR;
-    if (corner < 4) nearest = fminf(nearest, radius);
+    if (corner < 4 && radius < nearest) nearest = radius;
   }
   if (distance < nearest - KIN_REACH_SLACK_MM) return KIN_TOO_CLOSE;
   return KIN_JOINT_LIMITS;
 }
 
-// Fills the result from the solved joints (degrees) and the planar tip they reach, `miss`
-// short of the target's: pitch, world position, residual. A solution farther than
+// Fills the result from the solved joints (degrees) and the planar tip they reach: pitch,
+// world position, residual. A solution farther than
 // KIN_ACCEPT_MM is never ok.
 KIN_NOINLINE static kin_status kin_finish(const kin_geometry *g, const kin_target *target, const kin_orientation *o,
-                                          const float joint_deg[KIN_JOINTS], float reach, float height, float miss,
+                                          const float joint_deg[KIN_JOINTS], float reach, float height,
                                           kin_result *result)
 {
   result->pose.base = o->base;
   memcpy(result->pose.joint, joint_deg, sizeof(result->pose.joint));
   // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
-  result->pitch = -kin_wrap(90.0f - joint_deg[0] - joint_deg[1] - joint_deg[2], 180.0f);
-  result->x = g->arm_x + reach * o->toward_x;
-  result->y = g->arm_y + reach * o->toward_y;
-  result->z = g->base_h + height;
-  const float ex = result->x - target->x, ey = result->y - target->y, ez = result->z - target->z;
-  result->residual = sqrtf(ex * ex + ey * ey + ez * ez) + miss;
+  float down = 90.0f;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) down -= joint_deg[j];
+  result->pitch = -kin_wrap(down, 180.0f);
+  float squared = 0;
+  for (uint8_t k = 0; k < 3; ++k) {  // x and y along the reach, z from the height
+    float *achieved = &result->x + k;
+    *achieved = k < 2 ? (&g->arm_x)[k] + reach * (&o->toward_x)[k] : g->base_h + height;
+    const float error = *achieved - (&target->x)[k];
+    squared += error * error;
+  }
+  result->residual = sqrtf(squared);
   result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }
@@ -500,7 +490,7 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
       float joint[KIN_JOINTS];
       if (kin_plan_solve(&plan, target->has_pitch, joint) == KIN_OK) {
         for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] *= 1.0f / KIN_DEG;
-        return kin_finish(geometry, target, &orientation[i], joint, plan.reach, plan.height, plan.miss, result);
+        return kin_finish(geometry, target, &orientation[i], joint, plan.reach, plan.height, result);
       }
     }
     plan.reach = orientation[0].reach;
@@ -563,7 +553,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     const float e0 = plan.reach - reach, e1 = plan.height - height, miss = kin_hypot(e0, e1);
     if (miss <= KIN_DLS_TOLERANCE_MM) {
       result->iterations = n;
-      return kin_finish(g, target, &orientation[0], joint, reach, height, 0, result);
+      return kin_finish(g, target, &orientation[0], joint, reach, height, result);
     }
     if (n == max_iterations) {
       result->iterations = n;
