@@ -212,7 +212,7 @@ KIN_NOINLINE static kin_status kin_orient(const kin_geometry *g, float x, float 
       o->toward_y = dy * sign;
       ++*count;
     }
-    heading = kin_wrap(heading + 180.0f, 180.0f);
+    heading += 180.0f;  // in (0, 360]: the range fit shifts it by a turn as needed
     sign = -sign;
   }
   if (*count == 0) {
@@ -242,8 +242,8 @@ KIN_NOINLINE static kin_status kin_prepare(const kin_geometry *g, const kin_targ
                               kin_orientation orientation[2], uint8_t *count)
 {
   *count = 0;
-  if (!g || !target || !kin_geometry_sane(g) || !kin_all_sane(&target->x, 3)) return KIN_BAD_INPUT;
-  if (target->has_pitch && !kin_all_sane(&target->pitch, 1)) return KIN_BAD_INPUT;
+  if (!g || !target || !kin_geometry_sane(g) || !kin_all_sane(&target->x, target->has_pitch ? 4 : 3))
+    return KIN_BAD_INPUT;
   if (warm && !kin_all_sane(&warm->base, 1 + KIN_JOINTS)) return KIN_BAD_INPUT;
   if (kin_order_key(target->z) < 0) return KIN_BELOW_TABLE;
   const kin_status status = kin_orient(g, target->x, target->y, warm, orientation, count);
@@ -426,23 +426,25 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
 // elbow's span, the target beyond the chain's outer radius (elbow and wrist as straight
 // as allowed) or inside its inner one (at the corners of their ranges: exact for ranges
 // like the default +-90 deg), else the joint limits.
-KIN_NOINLINE static kin_status kin_classify(const kin_geometry *g, kin_plan *p, uint8_t has_pitch)
+KIN_NOINLINE static kin_status kin_classify(kin_plan *p, uint8_t has_pitch)
 {
-  float joint[KIN_JOINTS];
   if (has_pitch) {
     float pose[2][3];
     kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, 2);
     if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return p->why;
   }
   const float distance = kin_hypot(p->reach, p->height);
-  float nearest = g->L1 + g->L2 + g->L3;
+  float nearest = p->link[0] + p->link[1] + p->link[2];
   for (uint8_t corner = 0; corner < 5; ++corner) {
-    float reach, height;
-    joint[0] = 0;
-    for (uint8_t j = 1; j < 3; ++j)
-      joint[j] = corner == 4 ? kin_clamp(0, g->joint_min[j], g->joint_max[j]) : (corner & j ? g->joint_max : g->joint_min)[j];
-    kin_planar_fk(g, joint, &reach, &height);
-    const float radius = kin_hypot(reach, height);
+    // The tip from the shoulder, in the first link's frame: elbow and wrist at a corner of
+    // their ranges, or (corner 4) as straight as allowed.
+    float across = 0, along = p->link[0], angle = 0;
+    for (uint8_t j = 1; j < 3; ++j) {
+      angle += corner == 4 ? kin_clamp(0, p->range[j], p->range[3 + j]) : p->range[3 * ((corner >> (j - 1)) & 1) + j];
+      across += p->link[j] * sinf(angle);
+      along += p->link[j] * cosf(angle);
+    }
+    const float radius = kin_hypot(across, along);
     if (corner == 4 && distance > radius + KIN_REACH_SLACK_MM) return KIN_TOO_FAR;
     if (corner < 4 && radius < nearest) nearest = radius;
   }
@@ -494,7 +496,7 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
       }
     }
     plan.reach = orientation[0].reach;
-    status = kin_classify(geometry, &plan, target->has_pitch);
+    status = kin_classify(&plan, target->has_pitch);
   }
   result->status = status;
   return status;
@@ -573,7 +575,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
       joint[j] = kin_clamp(kin_wrap(joint[j] + step[j], 180.0f), g->joint_min[j], g->joint_max[j]);
   }
   // One local search proves nothing about the joint limits: only the workspace bounds are certain.
-  status = kin_classify(g, &plan, 0);
+  status = kin_classify(&plan, 0);
   if (status == KIN_JOINT_LIMITS) status = KIN_NOT_CONVERGED;
   result->status = status;
   return status;
