@@ -129,6 +129,14 @@ static int32_t kin_order_key(float value)
   return bits >= 0 ? bits : -(bits & 0x7FFFFFFFL);
 }
 
+// The sign bit: -0 counts as negative.
+static bool kin_negative(float value)
+{
+  uint32_t bits;
+  memcpy(&bits, &value, sizeof(bits));
+  return (uint8_t)(bits >> 24) & 0x80;
+}
+
 // `count` floats, each finite and below 2^17 in magnitude (from the exponent bits).
 KIN_NOINLINE static bool kin_all_sane(const float *value, uint8_t count)
 {
@@ -207,7 +215,7 @@ KIN_NOINLINE static kin_status kin_orient(const kin_geometry *g, float x, float 
   for (uint8_t turned = 0; turned < 2; ++turned) {
     kin_orientation *o = &orientation[*count];
     if (kin_fit_base_range(g, heading, &o->base)) {
-      o->reach = reach * sign * reach;
+      o->reach = turned ? -reach : reach;
       o->toward_x = dx * sign;
       o->toward_y = dy * sign;
       ++*count;
@@ -259,7 +267,7 @@ typedef struct {
   float range[2 * KIN_JOINTS];  // joint limits: the lower three, then the upper three
   float reach, height;  // the target from the shoulder axis
   float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
-  float elbow;          // the preferred elbow branch: +1 or -1, 0 on a cold start (by the reach's side)
+  uint8_t elbow;        // the preferred elbow branch: 1 positive, 0 negative, 2 on a cold start (by the reach's side)
   kin_status why;       // the last pinned problem: KIN_OK, or why no pose is within the limits
 } kin_plan;
 
@@ -273,7 +281,7 @@ KIN_NOINLINE static void kin_plan_init(kin_plan *p, const kin_geometry *g, const
   for (uint8_t k = 0; k < 2 * KIN_JOINTS; ++k) p->range[k] *= KIN_DEG;
   p->height = target->z - g->base_h;
   p->goal = ((target->has_pitch ? target->pitch : g->default_pitch) + 90.0f) * KIN_DEG;
-  p->elbow = warm ? (warm->joint[1] >= 0 ? 1.0f : -1.0f) : 0.0f;
+  p->elbow = warm ? !kin_negative(warm->joint[1]) : 2;
 }
 
 // What an edge pins: 0..5 a joint at a limit (joint * 2 + upper), KIN_PIN_STRAIGHT the
@@ -363,16 +371,15 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
 }
 
 // An edge's two poses: one within the limits whose sum is nearer the goal than `nearest`
-// replaces `joint`. Returns how far the nearer pose's sum is from the goal (0 when the
-// edge is out of reach), and in *next the pin of the first limit that pose breaks.
-KIN_NOINLINE static float kin_edge(kin_plan *p, uint8_t pin, float *nearest, float joint[3], uint8_t *next)
+// replaces `joint`; *next gets the pin of the first limit the nearer pose breaks.
+KIN_NOINLINE static void kin_edge(kin_plan *p, uint8_t pin, float *nearest, float joint[3], uint8_t *next)
 {
   const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->range[1], p->range[3 + 1])
                                               : p->range[3 * (pin & 1) + (pin >> 1)];
   float pose[2][3], apart[2];
   const uint8_t within = kin_pinned(p, pin, value, pose, 0);
   *next = KIN_PIN_GOAL;
-  if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return 0;
+  if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return;
   for (uint8_t branch = 0; branch < 2; ++branch) {
     apart[branch] = fabsf(kin_wrap(pose[branch][0] + pose[branch][1] + pose[branch][2] - p->goal, KIN_PI));
     if ((within >> branch) & 1 && apart[branch] < *nearest) {
@@ -380,9 +387,7 @@ KIN_NOINLINE static float kin_edge(kin_plan *p, uint8_t pin, float *nearest, flo
       memcpy(joint, pose[branch], 3 * sizeof(float));
     }
   }
-  const uint8_t nearer = apart[1] < apart[0] ? 1 : 0;
-  *next = kin_broken(p, pose[nearer]);
-  return apart[nearer];
+  *next = kin_broken(p, pose[apart[1] < apart[0] ? 1 : 0]);
 }
 
 // The goal sum, preferred elbow first (seen from the tip, the branch of a negative elbow
@@ -395,25 +400,20 @@ KIN_NOINLINE static float kin_edge(kin_plan *p, uint8_t pin, float *nearest, flo
 KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
 {
   float pose[2][3];
-  const uint8_t preferred = (p->elbow != 0 ? p->elbow > 0 : p->reach >= 0) ? 1 : 0;
+  const uint8_t preferred = p->elbow != 2 ? p->elbow : !kin_negative(p->reach);
   const uint8_t within = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, (uint8_t)(2 | preferred));
   if (within) {
     memcpy(joint, pose[within >> 1], 3 * sizeof(float));
     return KIN_OK;
   }
   if (has_pitch) return p->why;
-  uint8_t pin = KIN_PIN_GOAL, exact = 1;
-  if (p->why == KIN_TOO_FAR) {
-    pin = KIN_PIN_STRAIGHT;
-  } else if (p->why == KIN_JOINT_LIMITS) {
-    pin = kin_broken(p, pose[preferred]);
-    exact = 0;
-  }
+  uint8_t pin = KIN_PIN_GOAL;
+  if (p->why == KIN_TOO_FAR) pin = KIN_PIN_STRAIGHT;
+  else if (p->why == KIN_JOINT_LIMITS) pin = kin_broken(p, pose[preferred]);
   float nearest = 4 * KIN_PI;
   for (uint8_t step = 0; step < 2 && pin != KIN_PIN_GOAL; ++step) {
-    const float bound = kin_edge(p, pin, &nearest, joint, &pin);
-    if (nearest <= (exact ? bound : 2 * KIN_PI)) return KIN_OK;
-    exact = 0;
+    kin_edge(p, pin, &nearest, joint, &pin);
+    if (nearest < 4 * KIN_PI) return KIN_OK;
   }
   for (pin = 0; pin <= KIN_PIN_STRAIGHT; ++pin) {
     uint8_t ignored;
@@ -452,18 +452,17 @@ KIN_NOINLINE static kin_status kin_classify(kin_plan *p, uint8_t has_pitch)
   return KIN_JOINT_LIMITS;
 }
 
-// Fills the result from the solved joints (degrees) and the planar tip they reach: pitch,
-// world position, residual. A solution farther than
+// Fills the result from the solved joints (radians) and the planar tip they reach: pose
+// in degrees, pitch, world position, residual. A solution farther than
 // KIN_ACCEPT_MM is never ok.
 KIN_NOINLINE static kin_status kin_finish(const kin_geometry *g, const kin_target *target, const kin_orientation *o,
-                                          const float joint_deg[KIN_JOINTS], float reach, float height,
+                                          const float joint[KIN_JOINTS], float reach, float height,
                                           kin_result *result)
 {
   result->pose.base = o->base;
-  memcpy(result->pose.joint, joint_deg, sizeof(result->pose.joint));
   // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
   float down = 90.0f;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) down -= joint_deg[j];
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) down -= result->pose.joint[j] = joint[j] * (1.0f / KIN_DEG);
   result->pitch = -kin_wrap(down, 180.0f);
   float squared = 0;
   for (uint8_t k = 0; k < 3; ++k) {  // x and y along the reach, z from the height
@@ -491,7 +490,6 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
       plan.reach = orientation[i].reach;
       float joint[KIN_JOINTS];
       if (kin_plan_solve(&plan, target->has_pitch, joint) == KIN_OK) {
-        for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] *= 1.0f / KIN_DEG;
         return kin_finish(geometry, target, &orientation[i], joint, plan.reach, plan.height, result);
       }
     }
@@ -555,6 +553,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     const float e0 = plan.reach - reach, e1 = plan.height - height, miss = kin_hypot(e0, e1);
     if (miss <= KIN_DLS_TOLERANCE_MM) {
       result->iterations = n;
+      for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] *= KIN_DEG;
       return kin_finish(g, target, &orientation[0], joint, reach, height, result);
     }
     if (n == max_iterations) {
