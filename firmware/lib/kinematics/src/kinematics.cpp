@@ -148,7 +148,7 @@ KIN_NOINLINE static bool kin_all_sane(const float *value, uint8_t count)
   return true;
 }
 
-KIN_NOINLINE static bool kin_geometry_sane(const kin_geometry *g)
+static bool kin_geometry_sane(const kin_geometry *g)
 {
   static_assert(sizeof(kin_geometry) == 16 * sizeof(float), "kin_geometry is all floats");
   if (!kin_all_sane(&g->L1, 16)) return false;
@@ -177,7 +177,7 @@ KIN_NOINLINE static bool kin_fit_base_range(const kin_geometry *g, float heading
   return true;
 }
 
-KIN_NOINLINE float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
+float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
 {
   return kin_clamp(warm ? warm->base : 0.0f, g->base_min, g->base_max);
 }
@@ -272,7 +272,7 @@ typedef struct {
 } kin_plan;
 
 
-KIN_NOINLINE static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *target, const kin_pose *warm)
+static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *target, const kin_pose *warm)
 {
   static_assert(offsetof(kin_geometry, joint_max) == offsetof(kin_geometry, joint_min) + KIN_JOINTS * sizeof(float),
                 "joint_max follows joint_min");
