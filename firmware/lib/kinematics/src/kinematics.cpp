@@ -165,16 +165,18 @@ static bool kin_geometry_sane(const kin_geometry *g)
   return true;
 }
 
-// The base servo angle equal to `heading` (in (-180, 180]) modulo a turn, if one is
-// within range: the range spans at most a turn, so one shift by a turn is enough.
+// The base servo angle equal to `heading` (in (-180, 360]) modulo a turn, if one is
+// within range: the heading itself, else a turn less or more.
 KIN_NOINLINE static bool kin_fit_base_range(const kin_geometry *g, float heading, float *base)
 {
-  float low = g->base_min - KIN_RANGE_SLACK_DEG, high = g->base_max + KIN_RANGE_SLACK_DEG;
-  if (heading < low) heading += 360.0f;
-  else if (heading > high) heading -= 360.0f;
-  if (heading < low || heading > high) return false;
-  *base = heading;
-  return true;
+  for (uint8_t k = 0; k < 3; ++k) {
+    const float fitted = heading + (k == 0 ? 0.0f : k == 1 ? -360.0f : 360.0f);
+    if (fitted >= g->base_min - KIN_RANGE_SLACK_DEG && fitted <= g->base_max + KIN_RANGE_SLACK_DEG) {
+      *base = fitted;
+      return true;
+    }
+  }
+  return false;
 }
 
 float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
@@ -333,8 +335,11 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
     y -= link[0] * c;
   } else {  // the first two links at a fixed angle are one rigid link, turned from the first
     const float across = link[1] * s, along = link[0] + link[1] * c;
-    if (s != 0) turn = atan2f(across, along);
-    a = kin_hypot(across, along);
+    a = along;  // straight: no root
+    if (s != 0) {
+      turn = atan2f(across, along);
+      a = kin_hypot(across, along);
+    }
   }
   // 2-link (a, b) to (x, y), with A = (a + b)^2 - d^2 and B = d^2 - (a - b)^2: the bend is
   // atan2(2 sqrt(AB), B - A), and the first link is the aim turned by the angle whose
@@ -423,16 +428,12 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
 }
 
 // Why the planar problem has no solution: a requested pitch's wrist point out of the
-// elbow's span, the target beyond the chain's outer radius (elbow and wrist as straight
+// elbow's span (`wrist`, as kin_plan_solve found it), the target beyond the chain's outer radius (elbow and wrist as straight
 // as allowed) or inside its inner one (at the corners of their ranges: exact for ranges
 // like the default +-90 deg), else the joint limits.
-KIN_NOINLINE static kin_status kin_classify(kin_plan *p, uint8_t has_pitch)
+KIN_NOINLINE static kin_status kin_classify(kin_plan *p, kin_status wrist)
 {
-  if (has_pitch) {
-    float pose[2][3];
-    kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, 2);
-    if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return p->why;
-  }
+  if (wrist == KIN_TOO_FAR || wrist == KIN_TOO_CLOSE) return wrist;
   const float distance = kin_hypot(p->reach, p->height);
   float nearest = p->link[0] + p->link[1] + p->link[2];
   for (uint8_t corner = 0; corner < 5; ++corner) {
@@ -486,15 +487,18 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
   if (status == KIN_OK) {
     kin_plan plan;
     kin_plan_init(&plan, geometry, target, warm);
+    kin_status wrist = KIN_OK;
     for (uint8_t i = 0; i < count; ++i) {
       plan.reach = orientation[i].reach;
       float joint[KIN_JOINTS];
-      if (kin_plan_solve(&plan, target->has_pitch, joint) == KIN_OK) {
+      const kin_status planar = kin_plan_solve(&plan, target->has_pitch, joint);
+      if (!i) wrist = planar;  // the failure is told for the preferred orientation
+      if (planar == KIN_OK) {
         return kin_finish(geometry, target, &orientation[i], joint, plan.reach, plan.height, result);
       }
     }
     plan.reach = orientation[0].reach;
-    status = kin_classify(&plan, target->has_pitch);
+    status = kin_classify(&plan, wrist);
   }
   result->status = status;
   return status;
@@ -574,7 +578,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
       joint[j] = kin_clamp(kin_wrap(joint[j] + step[j], 180.0f), g->joint_min[j], g->joint_max[j]);
   }
   // One local search proves nothing about the joint limits: only the workspace bounds are certain.
-  status = kin_classify(&plan, 0);
+  status = kin_classify(&plan, KIN_JOINT_LIMITS);
   if (status == KIN_JOINT_LIMITS) status = KIN_NOT_CONVERGED;
   result->status = status;
   return status;
