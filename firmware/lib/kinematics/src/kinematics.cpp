@@ -342,20 +342,19 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
     }
   }
   // 2-link (a, b) to (x, y), with A = (a + b)^2 - d^2 and B = d^2 - (a - b)^2: the bend is
-  // atan2(2 sqrt(AB), B - A), and the first link is the aim turned by the angle whose
-  // cosine and sine go as a^2 + d^2 - b^2 and sqrt(AB); well conditioned at full stretch
-  // and full fold.
+  // atan2(2 sqrt(AB), B - A), and the first link sits atan2(sqrt(AB), a^2 + d^2 - b^2) off
+  // the aim; both well conditioned at full stretch and full fold.
   const float d2 = x * x + y * y, slack = 1e-5f * (a + b) * (a + b);  // rounding a hair beyond reach
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
   p->why = to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS;
   if (p->why != KIN_JOINT_LIMITS) return 0;
   const float area = sqrtf(kin_clamp(to_stretch, 0, to_stretch) * kin_clamp(to_fold, 0, to_fold)), cosine = a * a + d2 - b * b;
-  const float bend = atan2f(2 * area, to_fold - to_stretch);
+  const float aim = atan2f(x, y), offset = atan2f(area, cosine), bend = atan2f(2 * area, to_fold - to_stretch);
   uint8_t within = 0;
   for (uint8_t k = 0; k < 2; ++k) {
     const uint8_t branch = (uint8_t)(k ^ (order & 1));
-    const float sign = branch ? -1.0f : 1.0f, sine = sign * area;
-    const float first = atan2f(x * cosine - y * sine, y * cosine + x * sine);
+    const float sign = branch ? -1.0f : 1.0f;
+    const float first = aim - sign * offset;
     float phi[3];  // absolute link directions along the chain as seen
     phi[0] = direction ? value : first - turn;
     phi[1] = direction ? first : phi[0] + value;
