@@ -349,16 +349,20 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   p->why = to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS;
   if (p->why != KIN_JOINT_LIMITS) return 0;
   const float area = sqrtf(kin_clamp(to_stretch, 0, to_stretch) * kin_clamp(to_fold, 0, to_fold)), cosine = a * a + d2 - b * b;
-  const float aim = atan2f(x, y), offset = atan2f(area, cosine), bend = atan2f(2 * area, to_fold - to_stretch);
+  const float aim = atan2f(x, y);
+  float offset = atan2f(area, cosine), bend = atan2f(2 * area, to_fold - to_stretch);
   uint8_t within = 0;
-  for (uint8_t k = 0; k < 2; ++k) {
+  for (uint8_t k = 0; k < 2; ++k) {  // branch 0 with the offset and bend as they are, 1 mirrored
     const uint8_t branch = (uint8_t)(k ^ (order & 1));
-    const float sign = branch ? -1.0f : 1.0f;
-    const float first = aim - sign * offset;
+    if (k || branch) {
+      offset = -offset;
+      bend = -bend;
+    }
+    const float first = aim - offset;
     float phi[3];  // absolute link directions along the chain as seen
     phi[0] = direction ? value : first - turn;
     phi[1] = direction ? first : phi[0] + value;
-    phi[2] = first + sign * bend;
+    phi[2] = first + bend;
     float *joint = pose[branch], previous = 0;
     for (uint8_t j = 0; j < 3; ++j) {
       const float absolute = reversed ? phi[2 - j] - KIN_PI : phi[j];
