@@ -2,13 +2,19 @@
 // (kin_solve, the one the firmware links, and kin_solve_dls).
 //
 // kin_solve is closed form throughout, written once, in float with libm (on the AVR
-// avr-libc's sin, cos, atan2 and sqrt are small hand-written assembly):
+// avr-libc's sin, cos, atan2 and sqrt are small hand-written assembly, and the float
+// arithmetic is linked by the rest of the firmware anyway):
 //   1. the 2-link solution for the wrist point at the goal sum (pitch + 90 deg), the
 //      preferred elbow branch first;
 //   2. pitch free and the goal sum out of reach: the reachable sums closest to it lie on
 //      an edge where one joint sits at a limit (or the elbow is straightest). Pinning that
-//      joint leaves a 2-link problem in closed form (kin_pinned), so every edge comes with
-//      its exact pose; the pose of the sum nearest the goal wins.
+//      joint leaves a 2-link problem in closed form (kin_pinned, one routine for every
+//      pin), so every edge comes with its exact pose (kin_plan_solve picks among them).
+// The result is the closed form's own: its tip is the target (the world position is the
+// planar tip put back along the base's direction), up to rounding and to clamping a joint
+// a rounding past its limit onto it (KIN_LIMIT_SLACK_RAD, at most 0.02 mm at the tip).
+// On the AVR every float operation is a call with its operands loaded and stored around
+// it: helpers are kept out of line and the code written in loops, as measured smaller.
 #include "kinematics.h"
 
 #include <math.h>
@@ -307,14 +313,8 @@ KIN_NOINLINE static uint8_t kin_broken(const kin_plan *p, const float pose[3])
 // from the tip (links 3, 2, 1 back to the shoulder), the sum and j3 are the same two cases.
 // Returns a bit per branch within the limits (rounding clamped; a pose out of them is
 // left as it is, its sum still tells where the edge is); p->why says why not.
-#ifdef KIN_DEBUG_COUNT
-int kin_debug_pins;
-#endif
 KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, float pose[2][3], uint8_t order)
 {
-#ifdef KIN_DEBUG_COUNT
-  ++kin_debug_pins;
-#endif
   const uint8_t pinned = pin == KIN_PIN_STRAIGHT ? 1 : pin >> 1;  // 0 j1, 1 j2, 2 j3, 3 the sum
   const bool reversed = pinned >= 2, direction = pinned == 0 || pinned == 3;
   float link[3], x = p->reach, y = p->height;
@@ -399,12 +399,11 @@ KIN_NOINLINE static void kin_edge(kin_plan *p, uint8_t pin, float *nearest, floa
 }
 
 // The goal sum, preferred elbow first (seen from the tip, the branch of a negative elbow
-// is the first). With the pitch free and the goal out of reach, the edge pose whose sum is
-// nearest the goal. Two edges are tried first: when the goal's wrist point is beyond the
-// elbow's straightest span (or within its most bent), the sums that are not form an arc
-// whose two ends that edge gives, and the nearer end, if within the limits, is the answer;
-// else the edge of the limit the nearer pose breaks (its nearest pose taken). Failing both,
-// every edge.
+// is the first). With the pitch free and the goal out of reach, an edge pose whose sum is
+// near the goal: first the edge the goal points at (the wrist point beyond reach: the
+// elbow straightest; else the limit the goal's pose breaks), then the edge of the limit
+// that edge's nearer pose breaks, the nearest pose of the first edge that has one taken;
+// failing both, the nearest over every edge.
 KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, float joint[3])
 {
   float pose[2][3];
