@@ -15,10 +15,11 @@
 // a rounding past its limit onto it (KIN_LIMIT_SLACK_RAD, at most 0.02 mm at the tip).
 // On the AVR every float operation is a call with its operands loaded and stored around
 // it: helpers are kept out of line and the code written in loops, as measured smaller.
-// On the AVR, hoisting loop invariants (float constants, limits) into registers makes
-// the loops spill around every float call: measured 96 bytes larger.
+// On the AVR, hoisting loop invariants (float constants, limits) into registers, or
+// sinking computations toward their uses, makes the code spill around every float call:
+// measured 96 and 58 bytes larger.
 #ifdef __AVR__
-#pragma GCC optimize("no-move-loop-invariants")
+#pragma GCC optimize("no-move-loop-invariants,no-tree-sink")
 #endif
 
 #include "kinematics.h"
