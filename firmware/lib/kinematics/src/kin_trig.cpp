@@ -170,21 +170,3 @@ uint32_t kin_trig_isqrt(uint32_t value)
   }
   return root;
 }
-
-int32_t kin_trig_angle_from_radians(float radians)
-{
-  float units = radians * KIN_TRIG_UNITS_PER_RADIAN;
-  return (int32_t)(units < 0.0f ? units - 0.5f : units + 0.5f);
-}
-
-float kin_trig_angle_to_radians(int32_t angle)
-{
-  return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_RADIAN);
-}
-
-void kin_trig_fast_sincos(float radians, float *sine, float *cosine)
-{
-  int32_t angle = kin_trig_angle_from_radians(radians);
-  *sine = (float)kin_trig_sin_q15(angle) * (1.0f / 32768.0f);
-  *cosine = (float)kin_trig_cos_q15(angle) * (1.0f / 32768.0f);
-}

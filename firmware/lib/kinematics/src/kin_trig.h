@@ -1,4 +1,4 @@
-// Integer trigonometry shared by the float and fixed-point solvers.
+// Integer trigonometry of the fixed-point solver.
 //
 // Angles are binary: KIN_TRIG_TURN units per full turn in an int32_t, so wrapping is
 // free and a quarter-wave table with linear interpolation needs only shifts and one
@@ -40,11 +40,5 @@ int32_t kin_trig_fraction_q15(int32_t part, int32_t whole);
 
 // floor(sqrt(value)).
 uint32_t kin_trig_isqrt(uint32_t value);
-
-int32_t kin_trig_angle_from_radians(float radians);
-float kin_trig_angle_to_radians(int32_t angle);
-
-// Table sine and cosine for float code: about 20x cheaper than libm on the AVR.
-void kin_trig_fast_sincos(float radians, float *sine, float *cosine);
 
 #endif

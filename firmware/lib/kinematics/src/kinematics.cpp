@@ -319,7 +319,8 @@ KIN_NOINLINE static uint8_t kin_broken(const kin_plan *p, const float pose[3])
 // fixes the first link's direction and pinning j2 the angle between the first two; seen
 // from the tip (links 3, 2, 1 back to the shoulder), the sum and j3 are the same two cases.
 // Returns a bit per branch within the limits (rounding clamped; a pose out of them is
-// left as it is, its sum still tells where the edge is); p->why says why not.
+// left as it is, its sum still tells where the edge is), the branch `order & 1` first and,
+// with `order & 2`, only until one is within; p->why says why none is.
 KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, float pose[2][3], uint8_t order)
 {
   const uint8_t pinned = pin == KIN_PIN_STRAIGHT ? 1 : pin >> 1;  // 0 j1, 1 j2, 2 j3, 3 the sum
