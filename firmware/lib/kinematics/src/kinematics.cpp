@@ -270,9 +270,9 @@ KIN_NOINLINE static kin_status kin_prepare(const kin_geometry *g, const kin_targ
   if (warm && !kin_all_sane(&warm->base, 1 + KIN_JOINTS)) return KIN_BAD_INPUT;
   if (kin_order_key(target->z) < 0) return KIN_BELOW_TABLE;
   const kin_status status = kin_orient(g, target->x, target->y, warm, orientation, count);
-  const float total = g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM, height = target->z - g->base_h;
-  const float reach = orientation[0].reach;  // +-, or refused by the base: both as far
-  if (reach * reach + height * height > total * total) return KIN_TOO_FAR;
+  // orientation[0].reach: +-, or refused by the base, as far either way.
+  if (kin_hypot(orientation[0].reach, target->z - g->base_h) > g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM)
+    return KIN_TOO_FAR;
   return status;
 }
 
