@@ -64,6 +64,23 @@ TEST(KinBase, ServoRangeFromZeroTo180)
   EXPECT_NEAR(base, 90, 0.01);
 }
 
+TEST(KinBase, RangeAcrossTheBackTakesTheHeadingATurnAway)
+{
+  // A servo range [90, 270]: world headings beyond 180 deg are reached a turn on.
+  kin_geometry g = default_geometry();
+  g.base_min = 90;
+  g.base_max = 270;
+  float base, reach;
+  ASSERT_EQ(kin_base_angle(&g, -200, 0, &base, &reach), KIN_OK);
+  EXPECT_NEAR(base, 180, 0.01);
+  ASSERT_EQ(kin_base_angle(&g, -100, -100, &base, &reach), KIN_OK);
+  EXPECT_NEAR(base, 225, 0.01);
+  EXPECT_NEAR(reach, 100 * sqrt(2.0), 1e-3);
+  ASSERT_EQ(kin_base_angle(&g, 100, 100, &base, &reach), KIN_OK);  // ahead: leaning back from 225
+  EXPECT_NEAR(base, 225, 0.01);
+  EXPECT_NEAR(reach, -100 * sqrt(2.0), 1e-3);
+}
+
 TEST(KinBase, OnTheAxisTheBaseDoesNotTurn)
 {
   kin_geometry g = offset_geometry();

@@ -130,6 +130,27 @@ TEST_P(KinSolve, OutOfReachDefaultPitchFallsBackToTheClosestReachablePitch)
   EXPECT_NE(c.solve(&g, &closer, nullptr, &refused), KIN_OK) << "achieved pitch " << achieved;
 }
 
+TEST_P(KinSolve, NarrowLimitsAreMetOnEveryEdge)
+{
+  // Limits that exclude the straight elbow and the straight wrist and keep the shoulder
+  // forward: the free pitch's answers lie on edges of every joint.
+  const SolverCase &c = GetParam();
+  kin_geometry g = default_geometry();
+  g.joint_min[0] = 10;
+  g.joint_max[0] = 80;
+  g.joint_min[1] = 20;
+  g.joint_max[1] = 120;
+  g.joint_min[2] = -60;
+  g.joint_max[2] = -10;
+  for_reachable_targets(g, 18, 1000, [&](const kin_pose &truth, kin_target target) {
+    kin_result result;
+    ASSERT_EQ(c.solve(&g, &target, nullptr, &result), KIN_OK)
+        << "pose " << truth.joint[0] << " " << truth.joint[1] << " " << truth.joint[2];
+    EXPECT_LE(tip_error(g, target, result.pose), c.error_mm);
+    expect_within_limits(g, result.pose);
+  });
+}
+
 TEST_P(KinSolve, WarmStartKeepsTheElbowBranch)
 {
   // A target both elbow branches reach at the same pitch: cold starts take elbow up,
