@@ -212,15 +212,10 @@ KIN_NOINLINE static kin_status kin_orient(const kin_geometry *g, float x, float 
   float dx = x - g->arm_x, dy = y - g->arm_y;
   float reach = kin_hypot(dx, dy);
   if (reach < KIN_AXIS_RADIUS_MM) {
-    // Straight above or below the axis every base angle is right: do not turn, and reach
-    // along the kept heading (the miss across it is below KIN_AXIS_RADIUS_MM).
-    float base = kin_axis_base(g, warm);
-    float heading = (g->arm_yaw + base) * KIN_DEG;
-    float c = cosf(heading), s = sinf(heading);
-    orientation[0].base = base;
-    orientation[0].reach = dx * c + dy * s;
-    orientation[0].toward_x = c;
-    orientation[0].toward_y = s;
+    // Straight above or below the axis every base angle is right: do not turn, and solve
+    // on the axis (the miss, below KIN_AXIS_RADIUS_MM, is in the residual).
+    memset(orientation, 0, sizeof(*orientation));
+    orientation[0].base = kin_axis_base(g, warm);
     *count = 1;
     return KIN_OK;
   }
