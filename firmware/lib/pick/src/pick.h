@@ -12,13 +12,14 @@
 
 #include "kinematics.h"
 
-// The IK solver of the firmware: fixed point by default (on the AVR about half the cycles
-// of float: 1.0 ms against 3.0 ms a solve, measured by tools/bench-avr),
-// float with -D HUEPICK_IK_FLOAT. Tests and fuzzing use the same choice.
-#ifdef HUEPICK_IK_FLOAT
-#define PICK_KIN_SOLVE kin_solve
-#else
+// The IK solver of the firmware: kin_solve (float, closed form, avr-libc's libm) by default,
+// the smallest (5.7 KB of flash against 11.5 KB for kin_solve_fixed; 2.2 / 2.8 ms a solve,
+// pitch given / free, against 1.0 / 1.4 ms, by tools/build-firmware and tools/bench-avr);
+// fixed point with -D HUEPICK_IK_FIXED. Tests and fuzzing use the same choice.
+#ifdef HUEPICK_IK_FIXED
 #define PICK_KIN_SOLVE kin_solve_fixed
+#else
+#define PICK_KIN_SOLVE kin_solve
 #endif
 
 typedef enum : uint8_t {
