@@ -1,7 +1,7 @@
 // Pick-and-place as a non-blocking sequence, advanced once per PWM frame:
 //   open, hover, descend, close, lift, carry, lower, release, raise, home, done.
 // The vertical steps (descend, lift, lower, raise) follow a straight line in
-// Cartesian space, warm-started IK every PICK_IK_FRAMES frames; the others are joint moves.
+// Cartesian space, a warm-started IK solve every frame; the others are joint moves.
 // Every pose the pick needs is solved in pick_start(), before anything moves. Heights,
 // plate, gripper angles, roll, home pose, speed and accel come from the settings, read
 // as needed (they cannot change during a pick: `set` is refused while the arm moves).
@@ -39,10 +39,6 @@ typedef enum : uint8_t {
 // Time the gripper gets after its move ends, to grip or let go for real.
 #ifndef PICK_GRIP_DWELL_MS
 #define PICK_GRIP_DWELL_MS 300
-#endif
-// Frames per IK solve along a Cartesian line (joint-space blend in between).
-#ifndef PICK_IK_FRAMES
-#define PICK_IK_FRAMES 4
 #endif
 // Shortest Cartesian line (s); longer ones are paced by the joint limits.
 #define PICK_LINE_MIN_S 0.4f
