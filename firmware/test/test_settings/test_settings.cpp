@@ -41,7 +41,9 @@ TEST_F(Settings, DefaultsMatchTheProtocolTable) {
     setting_key k = key(e.name);
     ASSERT_NE(k, SETTING_NONE) << e.name;
     EXPECT_FLOAT_EQ(settings_get(k), e.value) << e.name;
-    EXPECT_STREQ(settings_name(k), e.name);
+    char name[SETTINGS_NAME_MAX];
+    EXPECT_EQ(settings_name(k, name), strlen(e.name));
+    EXPECT_STREQ(name, e.name);
   }
 }
 
@@ -57,6 +59,20 @@ TEST_F(Settings, EveryServoHasItsFieldsInTableOrder) {
   EXPECT_EQ(key("elbow_lo"), settings_joint_low_key(2));
   EXPECT_EQ(key("wrist_hi"), settings_joint_high_key(3));
   EXPECT_EQ(key("home_elbow"), settings_home_key(2));
+}
+
+TEST_F(Settings, EveryNameIsTheTablesAndIsFound) {
+#define SETTINGS_NAME_ENTRY(id, name, value, range, kind) name,
+  const char *names[] = {SETTINGS_TABLE(SETTINGS_NAME_ENTRY)};
+#undef SETTINGS_NAME_ENTRY
+  ASSERT_EQ(sizeof(names) / sizeof(names[0]), (size_t)SETTINGS_COUNT);
+  for (int k = 0; k < SETTINGS_COUNT; k++) {
+    char name[SETTINGS_NAME_MAX];
+    EXPECT_EQ(settings_name((setting_key)k, name), strlen(names[k])) << names[k];
+    EXPECT_STREQ(name, names[k]);
+    EXPECT_LT(strlen(names[k]), (size_t)SETTINGS_NAME_MAX);
+    EXPECT_EQ(key(names[k]), (setting_key)k) << names[k];
+  }
 }
 
 TEST_F(Settings, UnknownNamesAreNotFound) {
@@ -142,7 +158,7 @@ TEST_F(Settings, EveryKeyHoldsItsWholeRange) {
       settings_load_defaults();
       settings_change change = {(setting_key)k, v};
       if (settings_apply(&change, 1)) {
-        EXPECT_NEAR(settings_get((setting_key)k), v, 1e-3) << settings_name((setting_key)k);
+        EXPECT_NEAR(settings_get((setting_key)k), v, 1e-3) << k;
       }
     }
   }
@@ -177,7 +193,7 @@ TEST_F(Settings, RangesAndKinds) {
   for (const auto &c : cases) {
     settings_load_defaults();
     settings_change change = {c.key, c.value};
-    EXPECT_EQ(settings_apply(&change, 1), c.ok) << settings_name(c.key) << "=" << c.value;
+    EXPECT_EQ(settings_apply(&change, 1), c.ok) << (int)c.key << "=" << c.value;
   }
   settings_change unknown = {SETTING_NONE, 1.0f};
   EXPECT_FALSE(settings_apply(&unknown, 1));

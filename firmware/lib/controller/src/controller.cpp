@@ -133,7 +133,8 @@ __attribute__((noinline)) static void reply_begin(const proto_request *request) 
 }
 
 static void report_setting(setting_key key) {
-  report_key(settings_name(key));
+  char name[SETTINGS_NAME_MAX];
+  report_key_text(name, settings_name(key, name));
   report_number(settings_get(key), settings_decimals(key));
 }
 

@@ -5,11 +5,16 @@
 
 #include "flashstr.h"
 
-// The table in flash, compactly: the names one after the other, and per key its default
-// (an int16, hundredths for rates) and its kind and range packed in one byte.
-#define SETTINGS_NAME_ENTRY(id, name, value, range, kind) name "\0"
-static const char setting_names[] FLASH_ATTR = SETTINGS_TABLE(SETTINGS_NAME_ENTRY);
-#undef SETTINGS_NAME_ENTRY
+// The names, put together from parts: the keys before the home pose are whole words;
+// home_<joint>; <servo>_<field> for the servo keys; <joint>_lo / _hi for the limits.
+static const char plain_names[] FLASH_ATTR =
+    "L1\0L2\0L3\0base_h\0arm_x\0arm_y\0arm_yaw\0pitch\0grasp_z\0hover_z\0plate_x\0plate_y\0plate_z\0"
+    "speed\0accel\0grip_open\0grip_closed\0roll\0pca_addr";
+static const char servo_names[] FLASH_ATTR = "base\0shoulder\0elbow\0wrist\0roll\0grip";
+static const char field_names[] FLASH_ATTR = "_ch\0_zero\0_us_deg\0_min\0_max\0_lo\0_hi";
+static_assert(SETTING_HOME_BASE == SETTING_PCA_ADDR + 1 && SETTING_BASE_CH == SETTING_HOME_WRIST + 1 &&
+                  SETTING_BASE_LO == SETTING_GRIP_MAX + 1 && SETTINGS_COUNT == SETTING_WRIST_HI + 1,
+              "the name parts follow the table's groups");
 
 #define SETTINGS_RANGE_ENUM(name, low, high) RANGE_##name,
 typedef enum : uint8_t { SETTINGS_RANGES(SETTINGS_RANGE_ENUM) RANGE_COUNT } setting_range;
@@ -18,54 +23,36 @@ typedef enum : uint8_t { SETTINGS_RANGES(SETTINGS_RANGE_ENUM) RANGE_COUNT } sett
 static const int16_t range_bounds[RANGE_COUNT][2] FLASH_ATTR = {SETTINGS_RANGES(SETTINGS_RANGE_ENTRY)};
 #undef SETTINGS_RANGE_ENTRY
 
-typedef struct {
-  int16_t value;
-  uint8_t kind_range;  // kind << 4 | range
-} setting_entry;
+// Per key: its default (whole units, hundredths for rates) and kind << 4 | range.
+#define SETTINGS_DEFAULT_ENTRY(id, name, value, range, kind) value,
+static const int16_t setting_defaults[SETTINGS_COUNT] FLASH_ATTR = {SETTINGS_TABLE(SETTINGS_DEFAULT_ENTRY)};
+#undef SETTINGS_DEFAULT_ENTRY
+#define SETTINGS_KIND_ENTRY(id, name, value, range, kind) (uint8_t)((kind) << 4 | RANGE_##range),
+static const uint8_t setting_kinds[SETTINGS_COUNT] FLASH_ATTR = {SETTINGS_TABLE(SETTINGS_KIND_ENTRY)};
+#undef SETTINGS_KIND_ENTRY
 
-#define SETTINGS_TABLE_ENTRY(id, name, value, range, kind) {value, (kind) << 4 | RANGE_##range},
-static const setting_entry setting_entries[SETTINGS_COUNT] FLASH_ATTR = {
-    SETTINGS_TABLE(SETTINGS_TABLE_ENTRY)};
-#undef SETTINGS_TABLE_ENTRY
-
-// Values in RAM as int16 to halve their footprint: tenths for real values (0.1 mm,
-// 0.1 deg), hundredths for rates (0.01 µs/deg), whole units for integers.
+// Values in RAM as int16 in their unit: tenths for real values (0.1 mm, 0.1 deg),
+// hundredths for rates (0.01 µs/deg), whole units for integers. As stored.
 static int16_t setting_values[SETTINGS_COUNT];
 
-// Out of line: LTO copies it into every caller otherwise.
-__attribute__((noinline)) static void read_entry(setting_key key, setting_entry *entry) {
-  flash_copy(entry, &setting_entries[key], sizeof(*entry));
-}
+static uint8_t kind_range(uint8_t key) { return (uint8_t)flash_char((const char *)&setting_kinds[key]); }
 
-static uint8_t kind_of(const setting_entry *entry) { return entry->kind_range >> 4; }
+uint8_t settings_decimals(setting_key key) { return kind_range(key) >> 4; }
 
-// Out of line: LTO copies it into every caller otherwise.
-__attribute__((noinline)) static float unit_of(uint8_t kind) {
-  return kind == SETTING_RATE ? 0.01f : kind == SETTING_REAL ? 0.1f : 1.0f;
-}
-
-static uint8_t key_kind(setting_key key) {
-  setting_entry entry;
-  read_entry(key, &entry);
-  return kind_of(&entry);
-}
+static const float units[3] FLASH_ATTR = {1.0f, 0.1f, 0.01f};
 
 // Out of line: LTO copies it into every caller otherwise.
-__attribute__((noinline)) static float decode(setting_key key, int16_t raw) {
-  return raw * unit_of(key_kind(key));
-}
-
-static int16_t encode(setting_key key, float value) {
-  float units = value / unit_of(key_kind(key));
-  return (int16_t)(units < 0.0f ? units - 0.5f : units + 0.5f);
+__attribute__((noinline)) static float decode(uint8_t key, int16_t raw) {
+  float unit;
+  flash_copy(&unit, &units[kind_range(key) >> 4], sizeof(unit));
+  return raw * unit;
 }
 
 void settings_load_defaults(void) {
+  flash_copy(setting_values, setting_defaults, sizeof(setting_values));
+  // Defaults are whole units: reals are kept in tenths.
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    setting_entry entry;
-    read_entry((setting_key)k, &entry);
-    // Defaults are whole units, rates hundredths: the table's int16 as stored.
-    setting_values[k] = kind_of(&entry) == SETTING_REAL ? (int16_t)(entry.value * 10) : entry.value;
+    if ((kind_range(k) >> 4) == SETTING_REAL) setting_values[k] = (int16_t)(setting_values[k] * 10);
   }
 }
 
@@ -74,40 +61,59 @@ float settings_get(setting_key key) {
   return decode(key, setting_values[key]);
 }
 
-const char *settings_name(setting_key key) {
-  const char *name = setting_names;
-  for (uint8_t k = 0; k < key; k++) {
-    while (flash_char(name) != '\0') name++;
-    name++;
+int16_t settings_raw(setting_key key) { return setting_values[key]; }
+
+static const char *nth(const char *words, uint8_t n) {
+  while (n--) {
+    while (flash_char(words++) != '\0') {
+    }
   }
-  return name;
+  return words;
+}
+
+static uint8_t append(char *name, uint8_t length, const char *word) {
+  while ((name[length] = flash_char(word++)) != '\0') length++;
+  return length;
+}
+
+uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
+  uint8_t k = key;
+  if (k < SETTING_HOME_BASE) return append(name, 0, nth(plain_names, k));
+  if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), nth(servo_names, k - SETTING_HOME_BASE));
+  uint8_t servo, field;
+  if (k < SETTING_BASE_LO) {
+    servo = (uint8_t)((k - SETTING_BASE_CH) / SERVO_FIELDS);
+    field = (uint8_t)((k - SETTING_BASE_CH) % SERVO_FIELDS);
+  } else {
+    servo = (uint8_t)((k - SETTING_BASE_LO) >> 1);
+    field = (uint8_t)(SERVO_FIELDS + ((k - SETTING_BASE_LO) & 1));
+  }
+  return append(name, append(name, 0, nth(servo_names, servo)), nth(field_names, field));
 }
 
 setting_key settings_find(const char *text, uint8_t length) {
-  const char *name = setting_names;
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    if (flash_equals(text, length, name)) return (setting_key)k;
-    while (flash_char(name) != '\0') name++;
-    name++;
+    char name[SETTINGS_NAME_MAX];
+    if (settings_name((setting_key)k, name) == length && memcmp(name, text, length) == 0) return (setting_key)k;
   }
   return SETTING_NONE;
 }
 
-uint8_t settings_decimals(setting_key key) {
-  setting_entry entry;
-  read_entry(key, &entry);
-  return kind_of(&entry) == SETTING_INTEGER ? 0 : kind_of(&entry) == SETTING_REAL ? 1 : 2;
-}
-
-static bool value_in_range(setting_key key, float value) {
-  setting_entry entry;
-  read_entry(key, &entry);
+// The value in the key's unit, when it is in range and of the key's kind.
+static bool encode(uint8_t key, float value, int16_t *raw) {
+  uint8_t kind = kind_range(key);
   int16_t bounds[2];
-  flash_copy(bounds, range_bounds[entry.kind_range & 0x0F], sizeof(bounds));
+  flash_copy(bounds, range_bounds[kind & 0x0F], sizeof(bounds));
+  kind >>= 4;
   if (!(value >= bounds[0] && value <= bounds[1])) return false;  // NaN fails too
-  // In range, so the int16 holds it: whole when the round trip keeps it.
-  if (kind_of(&entry) == SETTING_INTEGER && (float)(int16_t)value != value) return false;
-  if (kind_of(&entry) == SETTING_RATE && fabsf(value) < 1.0f) return false;
+  float unit;
+  flash_copy(&unit, &units[kind], sizeof(unit));
+  float units_of = value / unit;
+  int16_t rounded = (int16_t)(units_of < 0.0f ? units_of - 0.5f : units_of + 0.5f);
+  // In range, so the int16 holds it: whole when the rounding kept it.
+  if (kind == SETTING_INTEGER && rounded != value) return false;
+  if (kind == SETTING_RATE && fabsf(value) < 1.0f) return false;
+  *raw = rounded;
   return true;
 }
 
@@ -115,13 +121,10 @@ static bool value_in_range(setting_key key, float value) {
 // do a joint's limits and its home angle.
 static bool consistent(const int16_t *values) {
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    if (values[settings_servo_key(servo, SERVO_MIN)] >= values[settings_servo_key(servo, SERVO_MAX)]) {
-      return false;
-    }
+    const int16_t *fields = values + settings_servo_key(servo, SERVO_CH);
+    if (fields[SERVO_MIN] >= fields[SERVO_MAX]) return false;
     for (uint8_t other = 0; other < servo; other++) {
-      if (values[settings_servo_key(other, SERVO_CH)] == values[settings_servo_key(servo, SERVO_CH)]) {
-        return false;
-      }
+      if (values[settings_servo_key(other, SERVO_CH)] == fields[SERVO_CH]) return false;
     }
   }
   for (uint8_t joint = 0; joint < SETTINGS_JOINTS; joint++) {
@@ -138,9 +141,8 @@ bool settings_apply(const settings_change *changes, uint8_t count) {
   int16_t candidate[SETTINGS_COUNT];
   memcpy(candidate, setting_values, sizeof(candidate));
   for (uint8_t i = 0; i < count; i++) {
-    if ((unsigned)changes[i].key >= SETTINGS_COUNT) return false;
-    if (!value_in_range(changes[i].key, changes[i].value)) return false;
-    candidate[changes[i].key] = encode(changes[i].key, changes[i].value);
+    uint8_t key = changes[i].key;
+    if (key >= SETTINGS_COUNT || !encode(key, changes[i].value, &candidate[key])) return false;
   }
   if (!consistent(candidate)) return false;
   memcpy(setting_values, candidate, sizeof(setting_values));
@@ -157,46 +159,38 @@ uint16_t settings_crc16(const uint8_t *bytes, uint16_t length, uint16_t crc) {
   return crc;
 }
 
-#define CRC_START 0xFFFFu
 #define HEADER_SIZE 4
-#define CRC_ADDRESS (SETTINGS_ADDRESS + HEADER_SIZE + sizeof(setting_values))
-static const uint8_t block_header[HEADER_SIZE] = {'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT};
+#define CRC_AT (HEADER_SIZE + sizeof(setting_values))
+static_assert(SETTINGS_BLOCK_SIZE == CRC_AT + 2, "header, values, CRC");
 
 // Both the AVR and the hosts the tests run on are little-endian: the values' bytes in
 // RAM are the block's bytes.
-static uint16_t crc_in_storage(const settings_storage *storage) {
-  uint16_t crc = CRC_START;
-  for (uint16_t address = SETTINGS_ADDRESS; address < CRC_ADDRESS; address++) {
-    uint8_t byte = storage->read(address);
-    crc = settings_crc16(&byte, 1, crc);
-  }
-  return crc;
+static void read_block(const settings_storage *storage, uint8_t block[SETTINGS_BLOCK_SIZE]) {
+  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) block[i] = storage->read(SETTINGS_ADDRESS + i);
 }
 
-static uint16_t stored_crc(const settings_storage *storage) {
-  return (uint16_t)((uint16_t)storage->read(CRC_ADDRESS) << 8 | storage->read(CRC_ADDRESS + 1));
+static uint16_t block_crc(const uint8_t block[SETTINGS_BLOCK_SIZE]) { return settings_crc16(block, CRC_AT, 0xFFFFu); }
+
+static bool crc_matches(const uint8_t block[SETTINGS_BLOCK_SIZE]) {
+  uint16_t crc = block_crc(block);
+  return block[CRC_AT] == (uint8_t)(crc >> 8) && block[CRC_AT + 1] == (uint8_t)crc;
 }
 
 // Out of line: inlined into the sketch's setup(), and with it into main(), its buffer
 // would stay on the stack for good.
 __attribute__((noinline)) settings_origin settings_load(const settings_storage *storage) {
   settings_load_defaults();
-  if (storage->read(SETTINGS_ADDRESS) != block_header[0] ||
-      storage->read(SETTINGS_ADDRESS + 1) != block_header[1]) {
-    return SETTINGS_BLANK;
-  }
+  uint8_t block[SETTINGS_BLOCK_SIZE];
+  read_block(storage, block);
+  if (block[0] != 'H' || block[1] != 'P') return SETTINGS_BLANK;
   // An older block has another length: its CRC sits elsewhere, so check the version first.
-  if (storage->read(SETTINGS_ADDRESS + 2) != block_header[2] ||
-      storage->read(SETTINGS_ADDRESS + 3) != block_header[3]) {
-    return SETTINGS_OLD_VERSION;
-  }
-  if (crc_in_storage(storage) != stored_crc(storage)) return SETTINGS_BAD_CRC;
-
+  if (block[2] != SETTINGS_VERSION || block[3] != SETTINGS_COUNT) return SETTINGS_OLD_VERSION;
+  if (!crc_matches(block)) return SETTINGS_BAD_CRC;
   int16_t loaded[SETTINGS_COUNT];
-  uint8_t *bytes = (uint8_t *)loaded;
-  for (uint16_t i = 0; i < sizeof(loaded); i++) bytes[i] = storage->read(SETTINGS_ADDRESS + HEADER_SIZE + i);
+  memcpy(loaded, block + HEADER_SIZE, sizeof(loaded));
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    if (!value_in_range((setting_key)k, decode((setting_key)k, loaded[k]))) return SETTINGS_OLD_VERSION;
+    int16_t raw;
+    if (!encode(k, decode(k, loaded[k]), &raw)) return SETTINGS_OLD_VERSION;
   }
   if (!consistent(loaded)) return SETTINGS_OLD_VERSION;
   memcpy(setting_values, loaded, sizeof(setting_values));
@@ -204,15 +198,15 @@ __attribute__((noinline)) settings_origin settings_load(const settings_storage *
 }
 
 bool settings_save(const settings_storage *storage) {
-  const uint8_t *values = (const uint8_t *)setting_values;
-  uint16_t crc = settings_crc16(block_header, HEADER_SIZE, CRC_START);
-  crc = settings_crc16(values, sizeof(setting_values), crc);
-  for (uint8_t i = 0; i < HEADER_SIZE; i++) storage->write(SETTINGS_ADDRESS + i, block_header[i]);
-  for (uint16_t i = 0; i < sizeof(setting_values); i++) {
-    storage->write(SETTINGS_ADDRESS + HEADER_SIZE + i, values[i]);
-  }
-  storage->write(CRC_ADDRESS, (uint8_t)(crc >> 8));
-  storage->write(CRC_ADDRESS + 1, (uint8_t)crc);
+  uint8_t block[SETTINGS_BLOCK_SIZE] = {'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT};
+  memcpy(block + HEADER_SIZE, setting_values, sizeof(setting_values));
+  uint16_t crc = block_crc(block);
+  block[CRC_AT] = (uint8_t)(crc >> 8);
+  block[CRC_AT + 1] = (uint8_t)crc;
+  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) storage->write(SETTINGS_ADDRESS + i, block[i]);
   // Read back: a worn or write-protected EEPROM must not be reported as saved.
-  return crc_in_storage(storage) == crc && stored_crc(storage) == crc;
+  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) {
+    if (storage->read(SETTINGS_ADDRESS + i) != block[i]) return false;
+  }
+  return true;
 }

@@ -12,10 +12,11 @@
 #define SETTINGS_VERSION 1
 #define SETTINGS_ADDRESS 0  // first storage byte of the block
 
-// Value kinds: a real kept to 0.1; an integer; a rate kept to 0.01 with |v| >= 1
-// (a rate's default is written in hundredths). |value / unit| must fit an int16.
-#define SETTING_REAL 0
-#define SETTING_INTEGER 1
+// Value kinds, numbered by their decimals: an integer; a real kept to 0.1; a rate kept
+// to 0.01 with |v| >= 1 (a rate's default is written in hundredths). |value / unit| must
+// fit an int16.
+#define SETTING_INTEGER 0
+#define SETTING_REAL 1
 #define SETTING_RATE 2
 
 // Ranges shared by several keys: X(name, low, high).
@@ -128,9 +129,15 @@ settings_origin settings_load(const settings_storage *storage);
 bool settings_save(const settings_storage *storage);
 
 float settings_get(setting_key key);
+// The stored int16 (whole units for integer keys: channels, pulses, the address).
+int16_t settings_raw(setting_key key);
 // SETTING_NONE when the name is not in the table.
 setting_key settings_find(const char *name, uint8_t length);
-const char *settings_name(setting_key key);  // flash string
+// Longest name plus its NUL ("shoulder_us_deg").
+#define SETTINGS_NAME_MAX 16
+// Writes the key's name, NUL-terminated, into `name`; returns its length. The names are
+// put together from parts (servo or joint + field), as the table above spells them.
+uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]);
 uint8_t settings_decimals(setting_key key);  // the key's unit: 0 integers, 1 reals, 2 rates
 
 typedef struct {
