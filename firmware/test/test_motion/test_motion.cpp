@@ -265,16 +265,16 @@ TEST(Motion, PulsesNeverLeaveTheCalibratedRange) {
   for (int round = 0; round < 100000; round++) {
     motion_servo servo;
     float a = bound(random), b = bound(random);
-    servo.min = std::floor(std::min(a, b));
-    servo.max = std::floor(std::max(a, b)) + 1;
-    servo.zero = bound(random);
-    servo.us_deg = rate(random);
+    servo.min = (int16_t)std::floor(std::min(a, b));
+    servo.max = (int16_t)(std::floor(std::max(a, b)) + 1);
+    servo.zero = (int16_t)bound(random);
+    servo.us_deg = (int16_t)(rate(random) * 100);
     float angle = round % 10 == 0 ? specials[random() % 6] : wide(random) * (round % 3 == 0 ? 1e-4f : 1.0f);
     uint16_t pulse = motion_pulse_us(&servo, angle);
     ASSERT_GE(pulse, servo.min) << angle;
     ASSERT_LE(pulse, servo.max) << angle;
   }
-  motion_servo servo = {1500, -11.11f, 500, 2500};
+  motion_servo servo = {1500, -1111, 500, 2500};
   EXPECT_EQ(motion_pulse_us(&servo, 0), 1500);
   EXPECT_EQ(motion_pulse_us(&servo, 45), 1000);
   EXPECT_EQ(motion_pulse_us(&servo, -90), 2500);

@@ -21,9 +21,12 @@ static uint8_t move_pending;  // a move or home awaits its arrived event
 // The eased start changes the first frame's pulse by less than one count; the frame
 // after a motion command still writes the registers, so the start is seen at once.
 static uint8_t write_next_frame;
-static uint8_t move_has_id, pick_has_id;
+// Ids of the move and the pick, NO_ID when the request had none (ids are never negative).
+#define NO_ID (-1L)
 static int32_t move_id, pick_id;
 static const char *error_why;  // flash string added to the next error reply
+
+static int32_t id_of(const proto_request *request) { return request->has_id ? request->id : NO_ID; }
 
 // ---- settings views ----
 
@@ -48,9 +51,6 @@ __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
   }
 }
 
-static float move_speed(void) { return settings_get(SETTING_SPEED); }
-static float move_accel(void) { return settings_get(SETTING_ACCEL); }
-
 static void home_axes(float axes[MOTION_AXES], float grip) {
   for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
   axes[4] = settings_get(SETTING_ROLL);
@@ -66,7 +66,7 @@ static bool grip_is_open(void) {
 
 // ---- PWM output ----
 
-static_assert(sizeof(motion_servo) == 4 * sizeof(float) && SERVO_MAX == SERVO_ZERO + 3,
+static_assert(sizeof(motion_servo) == 4 * sizeof(int16_t) && SERVO_MAX == SERVO_ZERO + 3,
               "motion_servo is zero, us_deg, min, max: the servo's keys from SERVO_ZERO on");
 
 // The pulses of the current pose (µs), always inside each servo's calibrated range.
@@ -74,18 +74,14 @@ static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
   float axes[MOTION_AXES];
   motion_position(axes);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    // zero, us_deg, min, max: the motion_servo fields in order, consecutive keys
-    motion_servo calibration;
-    for (uint8_t i = 0; i < 4; i++) {
-      float value = settings_get(settings_servo_key(servo, (servo_field)(SERVO_ZERO + i)));
-      memcpy((char *)&calibration + i * sizeof(float), &value, sizeof(value));
-    }
+    motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
+    memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
     pulses[servo] = motion_pulse_us(&calibration, axes[servo]);
   }
 }
 
 static void enter_fault(void) {
-  if (pick_active()) pick_abort();
+  pick_abort();
   motion_stop();
   move_pending = 0;
   pwm_fault = 1;
@@ -94,12 +90,34 @@ static void enter_fault(void) {
   report_end();
 }
 
-// Writes the channels whose counts changed; a failed write puts the arm in fault.
-static void write_pulses(const uint16_t pulses[SETTINGS_SERVOS]) {
+static void rewrite_all_channels(void) { memset(written, 0, sizeof(written)); }
+
+static bool start_pwm(void) {
+  pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
+  rewrite_all_channels();
+  return pca_init(&io.bus, pwm_address, PCA_PRESCALE_50HZ) == 0;
+}
+
+// The pulses of the current pose to the board, the channels whose counts changed; a
+// failed write puts the arm in fault; while in fault, the board is tried again now and then.
+// Out of line: its buffer is not on the stack while the pick's IK runs.
+__attribute__((noinline)) static void output_frame(void) {
+  if (write_next_frame) {
+    write_next_frame = 0;
+    rewrite_all_channels();
+  }
+  if (pwm_fault) {
+    if (++fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
+    fault_frames = 0;
+    if (start_pwm()) pwm_fault = 0;
+    return;  // written from the next frame on
+  }
+  uint16_t pulses[SETTINGS_SERVOS];
+  compute_pulses(pulses);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
     uint16_t counts = pca_counts_from_us(pulses[servo], PCA_PRESCALE_50HZ);
     if (counts == written[servo]) continue;
-    uint8_t channel = (uint8_t)settings_get(settings_servo_key(servo, SERVO_CH));
+    uint8_t channel = (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH));
     if (pca_write_counts(&io.bus, pwm_address, channel, counts) != 0) {
       enter_fault();
       return;
@@ -108,17 +126,9 @@ static void write_pulses(const uint16_t pulses[SETTINGS_SERVOS]) {
   }
 }
 
-static void rewrite_all_channels(void) { memset(written, 0, sizeof(written)); }
-
-static void start_motion(const float axes[MOTION_AXES]) {
-  motion_move_to(axes, move_speed(), move_accel());
+static void start_motion(const float axes[MOTION_AXES], float speed) {
+  motion_move_to(axes, speed, settings_get(SETTING_ACCEL));
   write_next_frame = 1;
-}
-
-static bool start_pwm(void) {
-  pwm_address = (uint8_t)settings_get(SETTING_PCA_ADDR);
-  rewrite_all_channels();
-  return pca_init(&io.bus, pwm_address, PCA_PRESCALE_50HZ) == 0;
 }
 
 // ---- replies ----
@@ -128,32 +138,30 @@ static void report_angles(const float axes[]) {
   report_fixed_array(axes, 4, 1);
 }
 
-__attribute__((noinline)) static void reply_begin(const proto_request *request) {
+static void report_id(int32_t id) {
+  if (id == NO_ID) return;
+  report_key(FLASH_STR("id"));
+  report_integer(id);
+}
+
+// {"ok":true[,"id":N],"angles":[...]  (the caller ends the line)
+__attribute__((noinline)) static void reply_angles(const proto_request *request, const float axes[]) {
   report_reply_begin(true, request->has_id, request->id);
+  report_angles(axes);
 }
 
-static void report_setting(setting_key key) {
-  char name[SETTINGS_NAME_MAX];
-  report_key_text(name, settings_name(key, name));
-  report_number(settings_get(key), settings_decimals(key));
-}
-
-// kin_status_name()'s words, kept in flash (a string literal would sit in RAM). Out of
-// line: inlined, its switch was copied into both callers.
-__attribute__((noinline)) static const char *why_of(kin_status status) {
-  switch (status) {
-    case KIN_TOO_FAR: return FLASH_STR("too_far");
-    case KIN_TOO_CLOSE: return FLASH_STR("too_close");
-    case KIN_BELOW_TABLE: return FLASH_STR("below_table");
-    case KIN_BASE_RANGE: return FLASH_STR("base_range");
-    case KIN_JOINT_LIMITS: return FLASH_STR("joint_limits");
-    default: return FLASH_STR("not_converged");
-  }
-}
+// kin_status_name()'s words, kept in flash (a string literal would sit in RAM), in
+// kin_status order from KIN_TOO_FAR; not_converged stands for anything else.
+static const char why_words[] FLASH_ATTR = "too_far\0too_close\0below_table\0base_range\0joint_limits\0not_converged";
 
 static proto_status unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return PROTO_BAD_VALUE;
-  error_why = why_of(status);
+  const char *why = why_words;
+  for (uint8_t k = KIN_TOO_FAR; k < status && k < KIN_NOT_CONVERGED; k++) {
+    while (flash_char(why++) != '\0') {
+    }
+  }
+  error_why = why;
   return PROTO_UNREACHABLE;
 }
 
@@ -162,13 +170,17 @@ static proto_status unreachable(kin_status status) {
 // on the stack under the IK solve (the deepest path of the firmware).
 #define COMMAND __attribute__((noinline)) static
 
+static float grasp_z(const proto_request *request) {
+  return (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
+}
+
 COMMAND proto_status command_move(const proto_request *request, const char *) {
   kin_geometry geometry;
   build_geometry(&geometry);
   kin_target target;
   target.x = request->x;
   target.y = request->y;
-  target.z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
+  target.z = grasp_z(request);
   target.pitch = request->pitch;
   target.has_pitch = (request->has & PROTO_HAS_PITCH) != 0;
   union {  // a kin_pose is the first four axes: one buffer less on the stack under the IK
@@ -182,18 +194,14 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
 
   float *axes = current.axes;
   motion_target(axes);  // the gripper and roll keep their targets
-  axes[0] = result.pose.base;
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = result.pose.joint[j];
-  float speed = move_speed();
+  memcpy(axes, &result.pose, sizeof(kin_pose));  // base, then the joints
+  float speed = settings_get(SETTING_SPEED);
   if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
-  motion_move_to(axes, speed, move_accel());
-  write_next_frame = 1;
+  start_motion(axes, speed);
   move_pending = 1;
-  move_has_id = request->has_id;
-  move_id = request->id;
+  move_id = id_of(request);
 
-  reply_begin(request);
-  report_angles(axes);
+  reply_angles(request, axes);
   report_key(FLASH_STR("pitch"));
   report_fixed(result.pitch, 1);
   report_end();
@@ -203,13 +211,11 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
 COMMAND proto_status command_pick(const proto_request *request, const char *) {
   kin_geometry geometry;
   build_geometry(&geometry);
-  float z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
-  kin_status status = pick_start(&geometry, request->x, request->y, z);
+  kin_status status = pick_start(&geometry, request->x, request->y, grasp_z(request));
   if (status != KIN_OK) return unreachable(status);
   move_pending = 0;  // a move under way is taken over by the pick
   write_next_frame = 1;
-  pick_has_id = request->has_id;
-  pick_id = request->id;
+  pick_id = id_of(request);
   return PROTO_OK;
 }
 
@@ -217,7 +223,7 @@ COMMAND proto_status command_grip(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_target(axes);
   axes[5] = settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  start_motion(axes);
+  start_motion(axes, settings_get(SETTING_SPEED));
   return PROTO_OK;
 }
 
@@ -225,42 +231,32 @@ COMMAND proto_status command_home(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_target(axes);
   home_axes(axes, axes[5]);
-  start_motion(axes);
+  start_motion(axes, settings_get(SETTING_SPEED));
   move_pending = 1;
-  move_has_id = request->has_id;
-  move_id = request->id;
-  reply_begin(request);
-  report_angles(axes);
+  move_id = id_of(request);
+  reply_angles(request, axes);
   report_end();
   return PROTO_OK;
 }
 
 COMMAND proto_status command_stop(const proto_request *request, const char *) {
-  bool halted = false, halted_has_id = false;
-  int32_t halted_id = 0;
+  bool halted = true;
+  int32_t halted_id = move_pending ? move_id : NO_ID;
   if (pick_active()) {
     pick_abort();
-    halted = true;
-    halted_has_id = pick_has_id;
     halted_id = pick_id;
-  } else if (motion_busy()) {
-    halted = true;
-    halted_has_id = move_pending && move_has_id;
-    halted_id = move_id;
+  } else if (!motion_busy()) {
+    halted = false;
   }
   motion_stop();
   move_pending = 0;
   float axes[MOTION_AXES];
   motion_position(axes);
-  reply_begin(request);
-  report_angles(axes);
+  reply_angles(request, axes);
   report_end();
   if (halted) {
     report_event_begin(FLASH_STR("stopped"));
-    if (halted_has_id) {
-      report_key(FLASH_STR("id"));
-      report_integer(halted_id);
-    }
+    report_id(halted_id);
     report_end();
   }
   return PROTO_OK;
@@ -269,7 +265,7 @@ COMMAND proto_status command_stop(const proto_request *request, const char *) {
 COMMAND proto_status command_status(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_position(axes);
-  reply_begin(request);
+  report_reply_begin(true, request->has_id, request->id);
   report_key(FLASH_STR("state"));
   report_string(pick_active()   ? FLASH_STR("picking")
                 : motion_busy() ? FLASH_STR("moving")
@@ -286,16 +282,18 @@ COMMAND proto_status command_status(const proto_request *request, const char *) 
 }
 
 COMMAND proto_status command_get(const proto_request *request, const char *line) {
+  uint8_t first = 0, last = SETTINGS_COUNT;
   if (request->has & PROTO_HAS_KEY) {
-    setting_key key = settings_find(line + request->key.start, request->key.length);
-    if (key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
-    reply_begin(request);
-    report_setting(key);
-    report_end();
-    return PROTO_OK;
+    first = settings_find(line + request->key.start, request->key.length);
+    if (first == SETTING_NONE) return PROTO_UNKNOWN_KEY;
+    last = first + 1;
   }
-  reply_begin(request);
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) report_setting((setting_key)k);
+  report_reply_begin(true, request->has_id, request->id);
+  for (uint8_t k = first; k < last; k++) {
+    char name[SETTINGS_NAME_MAX];
+    report_key_text(name, settings_name((setting_key)k, name));
+    report_number(settings_get((setting_key)k), settings_decimals((setting_key)k));
+  }
   report_end();
   return PROTO_OK;
 }
@@ -310,12 +308,10 @@ static void settings_changed(bool was_open) {
   if (axes[4] != roll || axes[5] != grip) {
     axes[4] = roll;
     axes[5] = grip;
-    start_motion(axes);
+    start_motion(axes, settings_get(SETTING_SPEED));
   }
   rewrite_all_channels();
 }
-
-static bool idle(void) { return !pick_active() && !motion_busy(); }
 
 COMMAND proto_status command_set(const proto_request *request, const char *line) {
   settings_change changes[PROTO_MAX_SETTINGS];
@@ -332,8 +328,7 @@ COMMAND proto_status command_set(const proto_request *request, const char *line)
 }
 
 COMMAND proto_status command_save(const proto_request *, const char *) {
-  if (!settings_save(&io.storage)) return PROTO_EEPROM;
-  return PROTO_OK;
+  return settings_save(&io.storage) ? PROTO_OK : PROTO_EEPROM;
 }
 
 COMMAND proto_status command_defaults(const proto_request *, const char *) {
@@ -375,12 +370,12 @@ static_assert(sizeof(commands) / sizeof(commands[0]) == PROTO_CMD_DEFAULTS + 1,
 static proto_status dispatch(const proto_request *request, const char *line) {
   command_entry entry;
   flash_copy(&entry, &commands[request->command], sizeof(entry));
-  if ((entry.needs & NEEDS_NO_PICK) && pick_active()) return PROTO_BUSY;
+  if ((entry.needs & (NEEDS_NO_PICK | NEEDS_IDLE)) && pick_active()) return PROTO_BUSY;
   if ((entry.needs & NEEDS_PWM) && pwm_fault) return PROTO_PWM_FAULT;
-  if ((entry.needs & NEEDS_IDLE) && !idle()) return PROTO_BUSY;
+  if ((entry.needs & NEEDS_IDLE) && motion_busy()) return PROTO_BUSY;
   proto_status status = entry.run(request, line);
   if (status == PROTO_OK && (entry.needs & REPLIES_PLAIN)) {
-    reply_begin(request);
+    report_reply_begin(true, request->has_id, request->id);
     report_end();
   }
   return status;
@@ -399,60 +394,28 @@ __attribute__((noinline)) static void handle_line(char *line, uint8_t length) {
 }
 
 bool controller_receive(uint8_t byte) {
-  switch (proto_framer_push(&framer, byte)) {
-    case PROTO_LINE_READY:
-      handle_line(framer.line, framer.length);
-      return true;
-    case PROTO_LINE_OVERFLOW:
-      report_error(PROTO_LINE_TOO_LONG, false, 0, NULL);
-      return true;
-    case PROTO_LINE_BINARY:
-      report_error(PROTO_BAD_JSON, false, 0, NULL);
-      return true;
-    default:
-      return false;
+  proto_line_event event = proto_framer_push(&framer, byte);
+  if (event == PROTO_LINE_PENDING) return false;
+  if (event == PROTO_LINE_READY) {
+    handle_line(framer.line, framer.length);
+  } else {
+    report_error(event == PROTO_LINE_OVERFLOW ? PROTO_LINE_TOO_LONG : PROTO_BAD_JSON, false, 0, NULL);
   }
+  return true;
 }
 
 // ---- frames ----
-
-static void report_pick_step(pick_step step) {
-  report_event_begin(FLASH_STR("pick"));
-  report_key(FLASH_STR("step"));
-  report_string(pick_step_name(step));
-  if (pick_has_id) {
-    report_key(FLASH_STR("id"));
-    report_integer(pick_id);
-  }
-  report_end();
-}
-
-static void retry_pwm(void) {
-  if (++fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
-  fault_frames = 0;
-  if (start_pwm()) pwm_fault = 0;
-}
-
-// Out of line: its buffer is not on the stack while the pick's IK runs.
-__attribute__((noinline)) static void output_frame(void) {
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
-  if (write_next_frame) {
-    write_next_frame = 0;
-    rewrite_all_channels();
-  }
-  if (pwm_fault) {
-    retry_pwm();
-  } else {
-    write_pulses(pulses);
-  }
-}
 
 __attribute__((noinline)) static void run_pick_frame(void) {
   kin_geometry geometry;
   build_geometry(&geometry);
   pick_step step = pick_tick(&geometry);
-  if (step != PICK_NONE) report_pick_step(step);
+  if (step == PICK_NONE) return;
+  report_event_begin(FLASH_STR("pick"));
+  report_key(FLASH_STR("step"));
+  report_string(pick_step_name(step));
+  report_id(pick_id);
+  report_end();
 }
 
 void controller_tick(void) {
@@ -465,10 +428,7 @@ void controller_tick(void) {
     float axes[MOTION_AXES];
     motion_position(axes);
     report_event_begin(FLASH_STR("arrived"));
-    if (move_has_id) {
-      report_key(FLASH_STR("id"));
-      report_integer(move_id);
-    }
+    report_id(move_id);
     report_angles(axes);
     report_end();
   }
@@ -481,8 +441,8 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   report_init(io.output);
   proto_framer_init(&framer);
   pick_abort();
-  move_pending = move_has_id = pick_has_id = write_next_frame = 0;
-  move_id = pick_id = 0;
+  move_pending = write_next_frame = 0;
+  move_id = pick_id = NO_ID;
   pwm_fault = 0;
   fault_frames = 0;
 
@@ -504,13 +464,11 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   float axes[MOTION_AXES];
   home_axes(axes, settings_get(SETTING_GRIP_OPEN));
   motion_init(axes);
-  if (!start_pwm()) {
+  if (start_pwm()) {
+    output_frame();
+  } else {
     enter_fault();
-    return;
   }
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
-  write_pulses(pulses);
 }
 
 bool controller_pwm_fault(void) { return pwm_fault != 0; }

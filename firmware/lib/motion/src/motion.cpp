@@ -25,10 +25,17 @@ static uint8_t followed;
 #define FOR_EACH_AXIS(a) for (axis_state *a = axes; a < axes + MOTION_AXES; a++)
 
 uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
-  float pulse = servo->zero + servo->us_deg * angle;
-  if (!(pulse >= servo->min)) pulse = servo->min;
+  // The offset from zero in whole µs, rounded half up; far out (or NaN) it is clamped
+  // before it becomes an integer.
+  float offset = servo->us_deg * 0.01f * angle;
+  int16_t pulse = servo->min;  // NaN too
+  if (offset > -4000.0f) {
+    pulse = servo->max;
+    if (offset < 4000.0f) pulse = (int16_t)(servo->zero + ((int16_t)(offset + 4096.5f) - 4096));
+  }
+  if (pulse < servo->min) pulse = servo->min;
   if (pulse > servo->max) pulse = servo->max;
-  return (uint16_t)(pulse + 0.5f);
+  return (uint16_t)pulse;
 }
 
 void motion_init(const float pose[MOTION_AXES]) {

@@ -23,10 +23,11 @@
 // The check aims this far below the limits so the peaks between samples stay inside.
 #define MOTION_LIMIT_MARGIN 0.97f
 
+// A servo's calibration as the settings keep it (int16 each, in this order).
 typedef struct {
-  float zero;    // pulse at angle 0 (µs)
-  float us_deg;  // µs per degree, signed
-  float min, max;  // the calibrated pulse range (µs)
+  int16_t zero;      // pulse at angle 0 (µs)
+  int16_t us_deg;    // hundredths of a µs per degree, signed
+  int16_t min, max;  // the calibrated pulse range (µs)
 } motion_servo;
 
 // The pulse for an angle, always inside [min, max] (NaN gives min).

@@ -148,31 +148,37 @@ static void start_line(const kin_pose *from, const kin_pose *to) {
   line_frames = (uint16_t)ceilf(duration / MOTION_FRAME_S);
 }
 
+// The roll and gripper axes of a step: the roll held, the gripper open or closed.
+__attribute__((noinline)) static void wrist_axes(float axes[MOTION_AXES], uint8_t plan) {
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = settings_get((plan & 0x10) ? SETTING_GRIP_CLOSED : SETTING_GRIP_OPEN);
+}
+
 // One frame along the vertical line: the IK of this frame's point on a minimum-jerk
 // profile, warm from the arm's pose; true on the frame it ends.
 static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
   float axes[MOTION_AXES];
-  motion_position(axes);
-  frames++;
   const float *from = &poses[PLAN_FROM(plan)].base, *to = &poses[PLAN_TO(plan)].base;
-  float u = (float)frames / (float)line_frames;
-  if (u > 1.0f) u = 1.0f;
-  float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
-  kin_target target;
-  point_of(PLAN_TO(plan), &target);
-  float z_to = target.z;
-  point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
-  target.z += (z_to - target.z) * s;
-  if (frames >= line_frames) {
+  bool last = ++frames >= line_frames;
+  if (last) {
     memcpy(axes, to, sizeof(kin_pose));
-  } else if (solve(geometry, &target, (const kin_pose *)axes, (kin_pose *)axes) != KIN_OK) {
-    // Both ends are valid; a rare failure in between falls back to the joint-space blend.
-    for (uint8_t j = 0; j < 4; j++) axes[j] = from[j] + (to[j] - from[j]) * s;
+  } else {
+    motion_position(axes);
+    float u = (float)frames / (float)line_frames;
+    float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
+    kin_target target;
+    point_of(PLAN_TO(plan), &target);
+    float z_to = target.z;
+    point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
+    target.z += (z_to - target.z) * s;
+    if (solve(geometry, &target, (const kin_pose *)axes, (kin_pose *)axes) != KIN_OK) {
+      // Both ends are valid; a rare failure in between falls back to the joint-space blend.
+      for (uint8_t j = 0; j < 4; j++) axes[j] = from[j] + (to[j] - from[j]) * s;
+    }
   }
-  axes[4] = settings_get(SETTING_ROLL);
-  axes[5] = settings_get((plan & 0x10) ? SETTING_GRIP_CLOSED : SETTING_GRIP_OPEN);
+  wrist_axes(axes, plan);
   motion_follow(axes);
-  return frames >= line_frames;
+  return last;
 }
 
 static void begin_step(uint8_t plan) {
@@ -189,8 +195,7 @@ static void begin_step(uint8_t plan) {
   } else if (action == ACTION_HOME) {
     for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
   }
-  axes[4] = settings_get(SETTING_ROLL);
-  axes[5] = settings_get((plan & 0x10) ? SETTING_GRIP_CLOSED : SETTING_GRIP_OPEN);
+  wrist_axes(axes, plan);
   motion_move_to(axes, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
 }
 

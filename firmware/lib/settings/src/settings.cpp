@@ -61,7 +61,7 @@ float settings_get(setting_key key) {
   return decode(key, setting_values[key]);
 }
 
-int16_t settings_raw(setting_key key) { return setting_values[key]; }
+const int16_t *settings_raw(setting_key key) { return &setting_values[key]; }
 
 static const char *nth(const char *words, uint8_t n) {
   while (n--) {

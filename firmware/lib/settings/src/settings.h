@@ -129,8 +129,9 @@ settings_origin settings_load(const settings_storage *storage);
 bool settings_save(const settings_storage *storage);
 
 float settings_get(setting_key key);
-// The stored int16 (whole units for integer keys: channels, pulses, the address).
-int16_t settings_raw(setting_key key);
+// Where the stored int16 of a key is (whole units for integer keys: channels, pulses, the
+// address); the keys of one servo follow each other.
+const int16_t *settings_raw(setting_key key);
 // SETTING_NONE when the name is not in the table.
 setting_key settings_find(const char *name, uint8_t length);
 // Longest name plus its NUL ("shoulder_us_deg").
