@@ -153,7 +153,7 @@ TEST(Motion, LowerSpeedOnRetargetOnlySlowsDown) {
   recorder r;
   r.start();
   r.run(60);
-  float fast = velocity()[0];  // the analytic velocity the new plan starts from
+  float fast = velocity()[0];  // the velocity the new plan starts from (the last step's)
   motion_move_to(goal.data(), 20, 180);
   size_t retarget = r.frames.size();
   r.run(1000);

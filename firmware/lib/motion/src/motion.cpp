@@ -57,7 +57,7 @@ void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
 
 void motion_follow(const float pose[MOTION_AXES]) {
   FOR_EACH_AXIS(a) {
-    a->velocity = (*pose - a->position) / MOTION_FRAME_S;
+    a->velocity = (*pose - a->position) * (1.0f / MOTION_FRAME_S);
     a->position = a->target = *pose++;
   }
   mode = MODE_FOLLOW;
@@ -77,20 +77,6 @@ static void halt_at(bool at_target) {
 void motion_stop(void) {
   halt_at(false);
   replan = 0;
-}
-
-// The basis polynomials of motion.h and their slopes by u, for one frame:
-// rest = 1 - s, carry = h (times T), s1 = s', h1 = h'.
-typedef struct {
-  float rest, carry, s1, h1;
-} basis;
-
-static void basis_at(float u, basis *b) {
-  float w = 1.0f - u, u2 = u * u;
-  b->rest = 1.0f - u2 * u * (10.0f + u * (-15.0f + 6.0f * u));
-  b->carry = u + u2 * u * (-6.0f + u * (8.0f - 3.0f * u));
-  b->s1 = 30.0f * u2 * w * w;
-  b->h1 = 1.0f + u2 * (-18.0f + u * (32.0f - 15.0f * u));
 }
 
 // The slopes s', h', s'', h'' at the check points u = k / 16, computed by the compiler:
@@ -133,15 +119,15 @@ static bool within_limits(float duration) {
 }
 
 static void plan(void) {
-  float duration = MOTION_FRAME_S;
+  float distance = 0.0f;
   FOR_EACH_AXIS(a) {
     a->delta = a->target - a->position;
     a->start_velocity = a->velocity;
-    // The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the first guess.
-    float distance = fabsf(a->delta);
-    duration = fmaxf(duration, 1.875f * distance / speed_limit);
-    duration = fmaxf(duration, sqrtf(5.7735f * distance / accel_limit));
+    distance = fmaxf(distance, fabsf(a->delta));
   }
+  // The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the first guess.
+  float duration = fmaxf(MOTION_FRAME_S, 1.875f * distance / speed_limit);
+  duration = fmaxf(duration, sqrtf(5.7735f * distance / accel_limit));
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration); attempt++) {
     duration *= 1.15f;
   }
@@ -150,13 +136,16 @@ static void plan(void) {
   mode = MODE_PLANNED;
 }
 
+// The pose of the plan at `time`: q = target - D (1 - s(u)) + v0 T h(u) (motion.h); the
+// velocity kept is the one of the frame's step, as the servos see it.
 static void evaluate(float time) {
-  basis b;
-  basis_at(time / plan_duration, &b);
-  float carry = plan_duration * b.carry;
+  float u = time / plan_duration, u3 = u * u * u;
+  float rest = 1.0f - u3 * (10.0f + u * (-15.0f + 6.0f * u));
+  float carry = plan_duration * (u + u3 * (-6.0f + u * (8.0f - 3.0f * u)));
   FOR_EACH_AXIS(a) {
-    a->position = a->target - a->delta * b.rest + a->start_velocity * carry;
-    a->velocity = a->delta * b.s1 / plan_duration + a->start_velocity * b.h1;
+    float position = a->target - a->delta * rest + a->start_velocity * carry;
+    a->velocity = (position - a->position) * (1.0f / MOTION_FRAME_S);
+    a->position = position;
   }
 }
 

@@ -48,7 +48,7 @@ bool motion_tick(void);
 
 bool motion_busy(void);  // planned or streaming, or a move waiting for its tick
 void motion_position(float pose[MOTION_AXES]);
-void motion_velocity(float velocity[MOTION_AXES]);
+void motion_velocity(float velocity[MOTION_AXES]);  // of the last frame's step (deg/s)
 void motion_target(float target[MOTION_AXES]);  // where the current or pending move ends
 float motion_duration(void);  // of the current plan (s)
 
