@@ -195,16 +195,16 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
   float *axes = current.axes;
   motion_target(axes);  // the gripper and roll keep their targets
   memcpy(axes, &result.pose, sizeof(kin_pose));  // base, then the joints
+  reply_angles(request, axes);
+  report_key(FLASH_STR("pitch"));
+  report_fixed(result.pitch, 1);
+  report_end();
+  // Planned after the reply: the reply is not kept waiting for the plan.
   float speed = settings_get(SETTING_SPEED);
   if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
   start_motion(axes, speed);
   move_pending = 1;
   move_id = id_of(request);
-
-  reply_angles(request, axes);
-  report_key(FLASH_STR("pitch"));
-  report_fixed(result.pitch, 1);
-  report_end();
   return PROTO_OK;
 }
 
@@ -231,11 +231,11 @@ COMMAND proto_status command_home(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_target(axes);
   home_axes(axes, axes[5]);
+  reply_angles(request, axes);
+  report_end();
   start_motion(axes, settings_get(SETTING_SPEED));
   move_pending = 1;
   move_id = id_of(request);
-  reply_angles(request, axes);
-  report_end();
   return PROTO_OK;
 }
 

@@ -17,9 +17,7 @@ typedef struct {
 
 static axis_state axes[MOTION_AXES];
 static float plan_time, plan_duration;
-static float speed_limit, accel_limit;
 static uint8_t mode;
-static uint8_t replan;
 static uint8_t followed;
 
 #define FOR_EACH_AXIS(a) for (axis_state *a = axes; a < axes + MOTION_AXES; a++)
@@ -42,17 +40,16 @@ void motion_init(const float pose[MOTION_AXES]) {
   memset(axes, 0, sizeof(axes));
   FOR_EACH_AXIS(a) a->target = a->position = *pose++;
   plan_time = plan_duration = 0.0f;
-  speed_limit = accel_limit = 1.0f;
   mode = MODE_IDLE;
-  replan = 0;
   followed = 0;
 }
 
+// Forward: planned at once, from the position and velocity of the last frame.
+static void plan(float speed_limit, float accel_limit);
+
 void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
   FOR_EACH_AXIS(a) a->target = *target++;
-  speed_limit = speed;
-  accel_limit = accel;
-  replan = 1;
+  plan(speed, accel);
 }
 
 void motion_follow(const float pose[MOTION_AXES]) {
@@ -61,7 +58,6 @@ void motion_follow(const float pose[MOTION_AXES]) {
     a->position = a->target = *pose++;
   }
   mode = MODE_FOLLOW;
-  replan = 0;
   followed = 1;
 }
 
@@ -74,10 +70,7 @@ static void halt_at(bool at_target) {
   mode = MODE_IDLE;
 }
 
-void motion_stop(void) {
-  halt_at(false);
-  replan = 0;
-}
+void motion_stop(void) { halt_at(false); }
 
 // The slopes s', h', s'', h'' at the check points u = k / 16, computed by the compiler:
 // planning tries several durations, and evaluating the polynomials at every point of
@@ -94,7 +87,7 @@ static const float check_points[MOTION_CHECK_SAMPLES + 1][4] FLASH_ATTR = {
     CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15), CHECK_POINT(16)};
 #undef CHECK_POINT
 
-static bool within_limits(float duration) {
+static bool within_limits(float duration, float speed_limit, float accel_limit) {
   float inverse = 1.0f / duration;
   float accel = MOTION_LIMIT_MARGIN * accel_limit;
   for (uint8_t k = 0; k <= MOTION_CHECK_SAMPLES; k++) {
@@ -118,7 +111,7 @@ static bool within_limits(float duration) {
   return true;
 }
 
-static void plan(void) {
+static void plan(float speed_limit, float accel_limit) {
   float distance = 0.0f;
   FOR_EACH_AXIS(a) {
     a->delta = a->target - a->position;
@@ -128,7 +121,7 @@ static void plan(void) {
   // The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the first guess.
   float duration = fmaxf(MOTION_FRAME_S, 1.875f * distance / speed_limit);
   duration = fmaxf(duration, sqrtf(5.7735f * distance / accel_limit));
-  for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration); attempt++) {
+  for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }
   plan_duration = ceilf(duration / MOTION_FRAME_S - 1e-3f) * MOTION_FRAME_S;
@@ -150,10 +143,6 @@ static void evaluate(float time) {
 }
 
 bool motion_tick(void) {
-  if (replan) {
-    replan = 0;
-    plan();
-  }
   if (mode == MODE_PLANNED) {
     plan_time += MOTION_FRAME_S;
     if (plan_time >= plan_duration - 1e-4f) {
@@ -168,7 +157,7 @@ bool motion_tick(void) {
   return false;
 }
 
-bool motion_busy(void) { return mode != MODE_IDLE || replan; }
+bool motion_busy(void) { return mode != MODE_IDLE; }
 void motion_position(float pose[MOTION_AXES]) {
   FOR_EACH_AXIS(a) *pose++ = a->position;
 }

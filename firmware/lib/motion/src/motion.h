@@ -35,8 +35,9 @@ uint16_t motion_pulse_us(const motion_servo *servo, float angle);
 
 // At rest at `pose`.
 void motion_init(const float pose[MOTION_AXES]);
-// Head for `target` with these limits (deg/s, deg/s^2). Planned on the next tick, from
-// the position and velocity of the last frame; a later call before that tick wins.
+// Head for `target` with these limits (deg/s, deg/s^2). Planned at once, from the
+// position and velocity of the last frame; the next tick takes the first step, and a
+// later call before that tick wins.
 void motion_move_to(const float target[MOTION_AXES], float speed, float accel);
 // Stream mode: this frame's pose is `pose` (the pick's Cartesian lines); the velocity
 // follows from the step, so a later move_to continues smoothly.
@@ -46,7 +47,7 @@ void motion_stop(void);
 // Advances one frame. True on the frame a planned move reaches its target.
 bool motion_tick(void);
 
-bool motion_busy(void);  // planned or streaming, or a move waiting for its tick
+bool motion_busy(void);  // planned or streaming
 void motion_position(float pose[MOTION_AXES]);
 void motion_velocity(float velocity[MOTION_AXES]);  // of the last frame's step (deg/s)
 void motion_target(float target[MOTION_AXES]);  // where the current or pending move ends
