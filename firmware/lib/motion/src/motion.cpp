@@ -89,21 +89,22 @@ static const float check_points[MOTION_CHECK_SAMPLES + 1][4] FLASH_ATTR = {
 
 static bool within_limits(float duration, float speed_limit, float accel_limit) {
   float inverse = 1.0f / duration;
-  float accel = MOTION_LIMIT_MARGIN * accel_limit;
-  for (uint8_t k = 0; k <= MOTION_CHECK_SAMPLES; k++) {
-    float slope[4];  // s', h', s'', h''
-    flash_copy(slope, check_points[k], sizeof(slope));
-    FOR_EACH_AXIS(a) {
-      float d = a->delta * inverse, v0 = a->start_velocity;
-      if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
-      // A start faster than a new, lower limit can only be slowed down, not undone.
-      float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
-      if (fabsf(d * slope[0] + v0 * slope[1]) > speed) return false;
-      if (fabsf((d * slope[2] + v0 * slope[3]) * inverse) > accel) return false;
-      // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
-      // not speed up at first, where the samples are too sparse to see it.
-      if (k == 0 && fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit &&
-          v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
+  // |(D/T s'' + v0 h'') / T| <= accel, as |D/T s'' + v0 h''| <= accel T
+  float accel = MOTION_LIMIT_MARGIN * accel_limit * duration;
+  FOR_EACH_AXIS(a) {
+    float d = a->delta * inverse, v0 = a->start_velocity;
+    if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
+    // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
+    // not speed up at first, where the samples are too sparse to see it.
+    if (fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit && v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
+      return false;
+    }
+    // A start faster than a new, lower limit can only be slowed down, not undone.
+    float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
+    for (uint8_t k = 0; k <= MOTION_CHECK_SAMPLES; k++) {
+      float slope[4];  // s', h', s'', h''
+      flash_copy(slope, check_points[k], sizeof(slope));
+      if (fabsf(d * slope[0] + v0 * slope[1]) > speed || fabsf(d * slope[2] + v0 * slope[3]) > accel) {
         return false;
       }
     }
