@@ -138,15 +138,19 @@ static void report_angles(const float axes[]) {
   report_fixed_array(axes, 4, 1);
 }
 
-static void report_id(int32_t id) {
+__attribute__((noinline)) static void report_id(int32_t id) {
   if (id == NO_ID) return;
   report_key(FLASH_STR("id"));
   report_integer(id);
 }
 
-// {"ok":true[,"id":N],"angles":[...]  (the caller ends the line)
-__attribute__((noinline)) static void reply_angles(const proto_request *request, const float axes[]) {
+__attribute__((noinline)) static void reply_begin(const proto_request *request) {
   report_reply_begin(true, request->has_id, request->id);
+}
+
+// {"ok":true[,"id":N],"angles":[...]  (the caller ends the line)
+static void reply_angles(const proto_request *request, const float axes[]) {
+  reply_begin(request);
   report_angles(axes);
 }
 
@@ -170,7 +174,7 @@ static proto_status unreachable(kin_status status) {
 // on the stack under the IK solve (the deepest path of the firmware).
 #define COMMAND __attribute__((noinline)) static
 
-static float grasp_z(const proto_request *request) {
+__attribute__((noinline)) static float grasp_z(const proto_request *request) {
   return (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
 }
 
@@ -265,7 +269,7 @@ COMMAND proto_status command_stop(const proto_request *request, const char *) {
 COMMAND proto_status command_status(const proto_request *request, const char *) {
   float axes[MOTION_AXES];
   motion_position(axes);
-  report_reply_begin(true, request->has_id, request->id);
+  reply_begin(request);
   report_key(FLASH_STR("state"));
   report_string(pick_active()   ? FLASH_STR("picking")
                 : motion_busy() ? FLASH_STR("moving")
@@ -288,7 +292,7 @@ COMMAND proto_status command_get(const proto_request *request, const char *line)
     if (first == SETTING_NONE) return PROTO_UNKNOWN_KEY;
     last = first + 1;
   }
-  report_reply_begin(true, request->has_id, request->id);
+  reply_begin(request);
   for (uint8_t k = first; k < last; k++) {
     char name[SETTINGS_NAME_MAX];
     report_key_text(name, settings_name((setting_key)k, name));
@@ -375,7 +379,7 @@ static proto_status dispatch(const proto_request *request, const char *line) {
   if ((entry.needs & NEEDS_IDLE) && motion_busy()) return PROTO_BUSY;
   proto_status status = entry.run(request, line);
   if (status == PROTO_OK && (entry.needs & REPLIES_PLAIN)) {
-    report_reply_begin(true, request->has_id, request->id);
+    reply_begin(request);
     report_end();
   }
   return status;

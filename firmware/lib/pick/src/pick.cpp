@@ -14,7 +14,6 @@ static_assert(sizeof(kin_pose) == 4 * sizeof(float), "a kin_pose is the first fo
 typedef enum : uint8_t { POSE_OBJECT = 0, POSE_HOVER, POSE_PLATE, POSE_PLATE_HOVER, POSE_COUNT } pick_pose;
 
 static kin_pose poses[POSE_COUNT];
-static float object_x, object_y, object_z;
 static uint8_t step;
 static uint8_t step_started;  // the step's action has been issued
 static uint16_t frames;       // in the current step (dwell, line progress)
@@ -57,14 +56,24 @@ kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
   return KIN_OK;
 }
 
-// The Cartesian point of a pose the pick needs (see pick_pose).
+// The Cartesian point of a pose the pick needs (see pick_pose): per coordinate a
+// setting, or the object's own coordinate (OBJECT).
+#define OBJECT SETTING_NONE
+static const uint8_t pose_points[POSE_COUNT][3] FLASH_ATTR = {
+    {OBJECT, OBJECT, OBJECT},                             // object
+    {OBJECT, OBJECT, SETTING_HOVER_Z},                    // hover
+    {SETTING_PLATE_X, SETTING_PLATE_Y, SETTING_PLATE_Z},  // plate
+    {SETTING_PLATE_X, SETTING_PLATE_Y, SETTING_HOVER_Z},  // plate hover
+};
+static float object[3];  // x, y, grasp z
+static_assert(offsetof(kin_target, z) == offsetof(kin_target, x) + 2 * sizeof(float), "kin_target: x, y, z");
+
 static void point_of(uint8_t which, kin_target *target) {
-  bool at_plate = which >= POSE_PLATE;
-  target->x = at_plate ? settings_get(SETTING_PLATE_X) : object_x;
-  target->y = at_plate ? settings_get(SETTING_PLATE_Y) : object_y;
-  target->z = which == POSE_OBJECT  ? object_z
-              : which == POSE_PLATE ? settings_get(SETTING_PLATE_Z)
-                                    : settings_get(SETTING_HOVER_Z);
+  float *point = &target->x;  // x, y, z: consecutive floats
+  for (uint8_t i = 0; i < 3; i++) {
+    uint8_t key = (uint8_t)flash_char((const char *)&pose_points[which][i]);
+    point[i] = key == OBJECT ? object[i] : settings_get((setting_key)key);
+  }
 }
 
 // The settings' pitch is a preference: where straight down is out of the joints' reach
@@ -87,9 +96,9 @@ static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOV
 kin_status pick_start(const kin_geometry *geometry, float x, float y, float grasp_z) {
   // Solved straight into place (no pick runs, see pick.h): no second set on the stack.
   step = PICK_NONE;
-  object_x = x;
-  object_y = y;
-  object_z = grasp_z;
+  object[0] = x;
+  object[1] = y;
+  object[2] = grasp_z;
   // The arm's pose warm-starts the first solve from the hover slot, solved only later.
   float axes[MOTION_AXES];
   motion_position(axes);
