@@ -1,13 +1,20 @@
 #include "pca9685.h"
 
+#include "flashstr.h"
+
+// Register, value: PRESCALE can only be written while the oscillator sleeps; the
+// restart waits for the datasheet's 500 µs oscillator start-up. (The prescale itself
+// is filled in.)
+static const uint8_t init_writes[] FLASH_ATTR = {
+    PCA_REG_MODE1, PCA_MODE1_SLEEP | PCA_MODE1_AI, PCA_REG_PRESCALE, 0,
+    PCA_REG_MODE2, PCA_MODE2_OUTDRV,               PCA_REG_MODE1,    PCA_MODE1_AI,
+    PCA_REG_MODE1, PCA_MODE1_RESTART | PCA_MODE1_AI,
+};
+
 uint8_t pca_init(const pca_bus *bus, uint8_t address, uint8_t prescale) {
-  // Register, value: PRESCALE can only be written while the oscillator sleeps; the
-  // restart waits for the datasheet's 500 µs oscillator start-up.
-  const uint8_t writes[] = {
-      PCA_REG_MODE1, PCA_MODE1_SLEEP | PCA_MODE1_AI, PCA_REG_PRESCALE, prescale,
-      PCA_REG_MODE2, PCA_MODE2_OUTDRV,               PCA_REG_MODE1,    PCA_MODE1_AI,
-      PCA_REG_MODE1, PCA_MODE1_RESTART | PCA_MODE1_AI,
-  };
+  uint8_t writes[sizeof(init_writes)];
+  flash_copy(writes, init_writes, sizeof(writes));
+  writes[3] = prescale;
   for (uint8_t i = 0; i < sizeof(writes); i += 2) {
     if (i == sizeof(writes) - 2) bus->wait_us(500);
     uint8_t error = bus->write(address, &writes[i], 2);

@@ -159,54 +159,53 @@ uint16_t settings_crc16(const uint8_t *bytes, uint16_t length, uint16_t crc) {
   return crc;
 }
 
-#define HEADER_SIZE 4
-#define CRC_AT (HEADER_SIZE + sizeof(setting_values))
-static_assert(SETTINGS_BLOCK_SIZE == CRC_AT + 2, "header, values, CRC");
+// The block as it is stored. Both the AVR and the hosts the tests run on are
+// little-endian: the values' bytes in RAM are the block's bytes.
+typedef union {
+  uint8_t bytes[SETTINGS_BLOCK_SIZE];
+  struct {
+    uint8_t header[4];  // 'H' 'P' version count
+    int16_t values[SETTINGS_COUNT];
+    uint8_t crc[2];  // high byte first
+  } fields;
+} settings_block;
+static_assert(sizeof(settings_block) == SETTINGS_BLOCK_SIZE, "header, values, CRC");
 
-// Both the AVR and the hosts the tests run on are little-endian: the values' bytes in
-// RAM are the block's bytes.
-static void read_block(const settings_storage *storage, uint8_t block[SETTINGS_BLOCK_SIZE]) {
-  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) block[i] = storage->read(SETTINGS_ADDRESS + i);
-}
-
-static uint16_t block_crc(const uint8_t block[SETTINGS_BLOCK_SIZE]) { return settings_crc16(block, CRC_AT, 0xFFFFu); }
-
-static bool crc_matches(const uint8_t block[SETTINGS_BLOCK_SIZE]) {
-  uint16_t crc = block_crc(block);
-  return block[CRC_AT] == (uint8_t)(crc >> 8) && block[CRC_AT + 1] == (uint8_t)crc;
+static uint16_t block_crc(const settings_block *block) {
+  return settings_crc16(block->bytes, SETTINGS_BLOCK_SIZE - 2, 0xFFFFu);
 }
 
 // Out of line: inlined into the sketch's setup(), and with it into main(), its buffer
 // would stay on the stack for good.
 __attribute__((noinline)) settings_origin settings_load(const settings_storage *storage) {
   settings_load_defaults();
-  uint8_t block[SETTINGS_BLOCK_SIZE];
-  read_block(storage, block);
-  if (block[0] != 'H' || block[1] != 'P') return SETTINGS_BLANK;
+  settings_block block;
+  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) block.bytes[i] = storage->read(SETTINGS_ADDRESS + i);
+  const uint8_t *header = block.fields.header;
+  if (header[0] != 'H' || header[1] != 'P') return SETTINGS_BLANK;
   // An older block has another length: its CRC sits elsewhere, so check the version first.
-  if (block[2] != SETTINGS_VERSION || block[3] != SETTINGS_COUNT) return SETTINGS_OLD_VERSION;
-  if (!crc_matches(block)) return SETTINGS_BAD_CRC;
-  int16_t loaded[SETTINGS_COUNT];
-  memcpy(loaded, block + HEADER_SIZE, sizeof(loaded));
+  if (header[2] != SETTINGS_VERSION || header[3] != SETTINGS_COUNT) return SETTINGS_OLD_VERSION;
+  uint16_t crc = block_crc(&block);
+  if (block.fields.crc[0] != (uint8_t)(crc >> 8) || block.fields.crc[1] != (uint8_t)crc) return SETTINGS_BAD_CRC;
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
     int16_t raw;
-    if (!encode(k, decode(k, loaded[k]), &raw)) return SETTINGS_OLD_VERSION;
+    if (!encode(k, decode(k, block.fields.values[k]), &raw)) return SETTINGS_OLD_VERSION;
   }
-  if (!consistent(loaded)) return SETTINGS_OLD_VERSION;
-  memcpy(setting_values, loaded, sizeof(setting_values));
+  if (!consistent(block.fields.values)) return SETTINGS_OLD_VERSION;
+  memcpy(setting_values, block.fields.values, sizeof(setting_values));
   return SETTINGS_FROM_STORAGE;
 }
 
 bool settings_save(const settings_storage *storage) {
-  uint8_t block[SETTINGS_BLOCK_SIZE] = {'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT};
-  memcpy(block + HEADER_SIZE, setting_values, sizeof(setting_values));
-  uint16_t crc = block_crc(block);
-  block[CRC_AT] = (uint8_t)(crc >> 8);
-  block[CRC_AT + 1] = (uint8_t)crc;
-  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) storage->write(SETTINGS_ADDRESS + i, block[i]);
+  settings_block block = {{'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT}};
+  memcpy(block.fields.values, setting_values, sizeof(setting_values));
+  uint16_t crc = block_crc(&block);
+  block.fields.crc[0] = (uint8_t)(crc >> 8);
+  block.fields.crc[1] = (uint8_t)crc;
+  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) storage->write(SETTINGS_ADDRESS + i, block.bytes[i]);
   // Read back: a worn or write-protected EEPROM must not be reported as saved.
   for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) {
-    if (storage->read(SETTINGS_ADDRESS + i) != block[i]) return false;
+    if (storage->read(SETTINGS_ADDRESS + i) != block.bytes[i]) return false;
   }
   return true;
 }
