@@ -101,16 +101,22 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
     }
     // A start faster than a new, lower limit can only be slowed down, not undone.
     float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
-    for (uint8_t k = 0; k <= MOTION_CHECK_SAMPLES; k++) {
-      float slope[4];  // s', h', s'', h''
-      flash_copy(slope, check_points[k], sizeof(slope));
-      if (fabsf(d * slope[0] + v0 * slope[1]) > speed || fabsf(d * slope[2] + v0 * slope[3]) > accel) {
-        return false;
-      }
+    const float *slope = &check_points[0][0];  // s', h' (velocity), s'', h'' (acceleration)
+    for (uint8_t k = 0; k < 2 * (MOTION_CHECK_SAMPLES + 1); k++, slope += 2) {
+      float pair[2];
+      flash_copy(pair, slope, sizeof(pair));
+      if (fabsf(d * pair[0] + v0 * pair[1]) > ((k & 1) ? accel : speed)) return false;
     }
   }
   return true;
 }
+
+// The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the duration.
+float motion_rest_duration(float distance, float speed, float accel) {
+  return fmaxf(1.875f * distance / speed, sqrtf(5.7735f * distance / accel));
+}
+
+float motion_ease(float u) { return u * u * u * (10.0f + u * (-15.0f + 6.0f * u)); }
 
 static void plan(float speed_limit, float accel_limit) {
   float distance = 0.0f;
@@ -119,9 +125,7 @@ static void plan(float speed_limit, float accel_limit) {
     a->start_velocity = a->velocity;
     distance = fmaxf(distance, fabsf(a->delta));
   }
-  // The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the first guess.
-  float duration = fmaxf(MOTION_FRAME_S, 1.875f * distance / speed_limit);
-  duration = fmaxf(duration, sqrtf(5.7735f * distance / accel_limit));
+  float duration = fmaxf(MOTION_FRAME_S, motion_rest_duration(distance, speed_limit, accel_limit));
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }
@@ -133,9 +137,9 @@ static void plan(float speed_limit, float accel_limit) {
 // The pose of the plan at `time`: q = target - D (1 - s(u)) + v0 T h(u) (motion.h); the
 // velocity kept is the one of the frame's step, as the servos see it.
 static void evaluate(float time) {
-  float u = time / plan_duration, u3 = u * u * u;
-  float rest = 1.0f - u3 * (10.0f + u * (-15.0f + 6.0f * u));
-  float carry = plan_duration * (u + u3 * (-6.0f + u * (8.0f - 3.0f * u)));
+  float u = time / plan_duration;
+  float rest = 1.0f - motion_ease(u);
+  float carry = plan_duration * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
   FOR_EACH_AXIS(a) {
     float position = a->target - a->delta * rest + a->start_velocity * carry;
     a->velocity = (position - a->position) * (1.0f / MOTION_FRAME_S);

@@ -47,6 +47,11 @@ void motion_stop(void);
 // Advances one frame. True on the frame a planned move reaches its target.
 bool motion_tick(void);
 
+// Shortest rest-to-rest move over `distance` (deg) within the limits (s).
+float motion_rest_duration(float distance, float speed, float accel);
+// s(u) of motion.h: 0 at u = 0, 1 at u = 1, flat at both ends.
+float motion_ease(float u);
+
 bool motion_busy(void);  // planned or streaming
 void motion_position(float pose[MOTION_AXES]);
 void motion_velocity(float velocity[MOTION_AXES]);  // of the last frame's step (deg/s)

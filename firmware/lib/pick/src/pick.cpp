@@ -146,15 +146,14 @@ static uint8_t current_plan(void) { return (uint8_t)flash_char((const char *)&st
 #define PLAN_FROM(plan) (((plan) >> 2) & 3)
 #define PLAN_TO(plan) ((plan) & 3)
 
-// Frames for a Cartesian line between two solved poses: the rest-to-rest peaks
-// (1.875 D/T, 5.77 D/T^2) of the joint distances, with room for the path's curvature.
+// Frames for a Cartesian line between two solved poses: a joint move's over the largest
+// joint distance, a third longer for the path's curvature.
 static void start_line(const kin_pose *from, const kin_pose *to) {
   const float *a = &from->base, *b = &to->base;
   float distance = 0.0f;
   for (uint8_t j = 0; j < 4; j++) distance = fmaxf(distance, fabsf(b[j] - a[j]));
-  float duration = fmaxf(PICK_LINE_MIN_S, 2.5f * distance / settings_get(SETTING_SPEED));
-  duration = fmaxf(duration, sqrtf(8.0f * distance / settings_get(SETTING_ACCEL)));
-  line_frames = (uint16_t)ceilf(duration / MOTION_FRAME_S);
+  float duration = 1.334f * motion_rest_duration(distance, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
+  line_frames = (uint16_t)ceilf(fmaxf(PICK_LINE_MIN_S, duration) / MOTION_FRAME_S);
 }
 
 // The roll and gripper axes of a step: the roll held, the gripper open or closed.
@@ -174,7 +173,7 @@ static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
   } else {
     motion_position(axes);
     float u = (float)frames / (float)line_frames;
-    float s = u * u * u * (10.0f + u * (-15.0f + 6.0f * u));
+    float s = motion_ease(u);
     kin_target target;
     point_of(PLAN_TO(plan), &target);
     float z_to = target.z;
