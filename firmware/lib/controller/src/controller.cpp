@@ -52,7 +52,7 @@ __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
 }
 
 static void home_axes(float axes[MOTION_AXES], float grip) {
-  for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
+  settings_get_run(SETTING_HOME_BASE, 4, axes);
   axes[4] = settings_get(SETTING_ROLL);
   axes[5] = grip;
 }

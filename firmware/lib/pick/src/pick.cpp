@@ -166,10 +166,9 @@ __attribute__((noinline)) static void wrist_axes(float axes[MOTION_AXES], uint8_
 // profile, warm from the arm's pose; true on the frame it ends.
 static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
   float axes[MOTION_AXES];
-  const float *from = &poses[PLAN_FROM(plan)].base, *to = &poses[PLAN_TO(plan)].base;
   bool last = ++frames >= line_frames;
   if (last) {
-    memcpy(axes, to, sizeof(kin_pose));
+    memcpy(axes, &poses[PLAN_TO(plan)], sizeof(kin_pose));
   } else {
     motion_position(axes);
     float u = (float)frames / (float)line_frames;
@@ -179,10 +178,8 @@ static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
     float z_to = target.z;
     point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
     target.z += (z_to - target.z) * s;
-    if (solve(geometry, &target, (const kin_pose *)axes, (kin_pose *)axes) != KIN_OK) {
-      // Both ends are valid; a rare failure in between falls back to the joint-space blend.
-      for (uint8_t j = 0; j < 4; j++) axes[j] = from[j] + (to[j] - from[j]) * s;
-    }
+    // Both ends are valid; on a rare failure in between the arm keeps this frame's pose.
+    solve(geometry, &target, (const kin_pose *)axes, (kin_pose *)axes);
   }
   wrist_axes(axes, plan);
   motion_follow(axes);
@@ -201,7 +198,7 @@ static void begin_step(uint8_t plan) {
   if (action == ACTION_MOVE) {
     memcpy(axes, &poses[PLAN_TO(plan)], sizeof(kin_pose));  // base, then the joints
   } else if (action == ACTION_HOME) {
-    for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
+    settings_get_run(SETTING_HOME_BASE, 4, axes);
   }
   wrist_axes(axes, plan);
   motion_move_to(axes, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));

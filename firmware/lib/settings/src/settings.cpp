@@ -61,6 +61,10 @@ float settings_get(setting_key key) {
   return decode(key, setting_values[key]);
 }
 
+void settings_get_run(setting_key first, uint8_t count, float *values) {
+  for (uint8_t k = first; k < first + count; k++) *values++ = settings_get((setting_key)k);
+}
+
 const int16_t *settings_raw(setting_key key) { return &setting_values[key]; }
 
 static const char *nth(const char *words, uint8_t n) {

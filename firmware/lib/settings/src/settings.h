@@ -129,6 +129,8 @@ settings_origin settings_load(const settings_storage *storage);
 bool settings_save(const settings_storage *storage);
 
 float settings_get(setting_key key);
+// The values of `count` consecutive keys from `first` (the home pose: 4 from SETTING_HOME_BASE).
+void settings_get_run(setting_key first, uint8_t count, float *values);
 // Where the stored int16 of a key is (whole units for integer keys: channels, pulses, the
 // address); the keys of one servo follow each other.
 const int16_t *settings_raw(setting_key key);
