@@ -79,9 +79,21 @@ static constexpr float slope_s1(float u) { return 30.0f * u * u * (1.0f - u) * (
 static constexpr float slope_h1(float u) { return 1.0f + u * u * (-18.0f + u * (32.0f - 15.0f * u)); }
 static constexpr float slope_s2(float u) { return 60.0f * u * (1.0f - u) * (1.0f - 2.0f * u); }
 static constexpr float slope_h2(float u) { return u * (-36.0f + u * (96.0f - 60.0f * u)); }
+// Kept as the upper 16 bits of each float (8 bits of mantissa, within 0.4 %: the limit
+// margin is 3 %), rounded to nearest; a float is read back by appending two zero bytes.
+static constexpr int exponent_of(float a, int e) {
+  return a >= 2.0f ? exponent_of(a / 2.0f, e + 1) : a < 1.0f ? exponent_of(a * 2.0f, e - 1) : e;
+}
+static constexpr float power_of_two(int e) { return e == 0 ? 1.0f : e > 0 ? 2.0f * power_of_two(e - 1) : 0.5f * power_of_two(e + 1); }
+static constexpr uint16_t upper_bits(float a, int e) {
+  return (uint16_t)(((e + 127) << 7) + (uint16_t)((a / power_of_two(e) - 1.0f) * 128.0f + 0.5f));
+}
+static constexpr uint16_t half(float f) {
+  return f == 0.0f ? 0 : f < 0.0f ? (uint16_t)(0x8000u | upper_bits(-f, exponent_of(-f, 0))) : upper_bits(f, exponent_of(f, 0));
+}
 #define CHECK_POINT(k) \
-  {slope_s1((k) / 16.0f), slope_h1((k) / 16.0f), slope_s2((k) / 16.0f), slope_h2((k) / 16.0f)}
-static const float check_points[MOTION_CHECK_SAMPLES + 1][4] FLASH_ATTR = {
+  {half(slope_s1((k) / 16.0f)), half(slope_h1((k) / 16.0f)), half(slope_s2((k) / 16.0f)), half(slope_h2((k) / 16.0f))}
+static const uint16_t check_points[MOTION_CHECK_SAMPLES + 1][4] FLASH_ATTR = {
     CHECK_POINT(0),  CHECK_POINT(1),  CHECK_POINT(2),  CHECK_POINT(3),  CHECK_POINT(4),  CHECK_POINT(5),
     CHECK_POINT(6),  CHECK_POINT(7),  CHECK_POINT(8),  CHECK_POINT(9),  CHECK_POINT(10), CHECK_POINT(11),
     CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15), CHECK_POINT(16)};
@@ -101,10 +113,15 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
     }
     // A start faster than a new, lower limit can only be slowed down, not undone.
     float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
-    const float *slope = &check_points[0][0];  // s', h' (velocity), s'', h'' (acceleration)
+    const uint16_t *slope = &check_points[0][0];  // s', h' (velocity), s'', h'' (acceleration)
     for (uint8_t k = 0; k < 2 * (MOTION_CHECK_SAMPLES + 1); k++, slope += 2) {
+      uint16_t halves[2];
+      flash_copy(halves, slope, sizeof(halves));
       float pair[2];
-      flash_copy(pair, slope, sizeof(pair));
+      for (uint8_t i = 0; i < 2; i++) {
+        uint32_t bits = (uint32_t)halves[i] << 16;
+        memcpy(&pair[i], &bits, sizeof(bits));
+      }
       if (fabsf(d * pair[0] + v0 * pair[1]) > ((k & 1) ? accel : speed)) return false;
     }
   }
