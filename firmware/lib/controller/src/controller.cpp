@@ -58,11 +58,7 @@ static void home_axes(float axes[MOTION_AXES], float grip) {
 }
 
 // The gripper only ever heads for the two angles of the settings; closed is the one.
-static bool grip_is_open(void) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  return axes[5] != settings_get(SETTING_GRIP_CLOSED);
-}
+static bool grip_is_open(void) { return motion_targets()[5] != settings_get(SETTING_GRIP_CLOSED); }
 
 // ---- PWM output ----
 
@@ -71,8 +67,7 @@ static_assert(sizeof(motion_servo) == 4 * sizeof(int16_t) && SERVO_MAX == SERVO_
 
 // The pulses of the current pose (µs), always inside each servo's calibrated range.
 static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
-  float axes[MOTION_AXES];
-  motion_position(axes);
+  const float *axes = motion_positions();
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
     motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
     memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
@@ -254,9 +249,7 @@ COMMAND proto_status command_stop(const proto_request *request, const char *) {
   }
   motion_stop();
   move_pending = 0;
-  float axes[MOTION_AXES];
-  motion_position(axes);
-  reply_angles(request, axes);
+  reply_angles(request, motion_positions());
   report_end();
   if (halted) {
     report_event_begin(FLASH_STR("stopped"));
@@ -267,14 +260,12 @@ COMMAND proto_status command_stop(const proto_request *request, const char *) {
 }
 
 COMMAND proto_status command_status(const proto_request *request, const char *) {
-  float axes[MOTION_AXES];
-  motion_position(axes);
   reply_begin(request);
   report_key(FLASH_STR("state"));
   report_string(pick_active()   ? FLASH_STR("picking")
                 : motion_busy() ? FLASH_STR("moving")
                                 : FLASH_STR("idle"));
-  report_angles(axes);
+  report_angles(motion_positions());
   uint16_t pulses[SETTINGS_SERVOS];
   compute_pulses(pulses);
   report_key(FLASH_STR("pulses"));
@@ -429,11 +420,9 @@ void controller_tick(void) {
   output_frame();
   if (arrived && move_pending && !pick_active()) {
     move_pending = 0;
-    float axes[MOTION_AXES];
-    motion_position(axes);
     report_event_begin(FLASH_STR("arrived"));
     report_id(move_id);
-    report_angles(axes);
+    report_angles(motion_positions());
     report_end();
   }
   CYCLE_MARK_END(CYCLE_MARK_MOTION);

@@ -8,19 +8,19 @@
 typedef enum : uint8_t { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
 
 typedef struct {
-  float target;
   float delta;           // target - position at the plan's start
   float start_velocity;  // deg/s at the plan's start
-  float position;
-  float velocity;
+  float velocity;        // of the last frame's step
 } axis_state;
 
 static axis_state axes[MOTION_AXES];
+// Poses as arrays, so that readers take them in place.
+static float positions[MOTION_AXES], targets[MOTION_AXES];
 static float plan_time, plan_duration;
 static uint8_t mode;
 static uint8_t followed;
 
-#define FOR_EACH_AXIS(a) for (axis_state *a = axes; a < axes + MOTION_AXES; a++)
+#define FOR_EACH_AXIS(i) for (uint8_t i = 0; i < MOTION_AXES; i++)
 
 uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
   // The offset from zero in whole µs, rounded half up; far out (or NaN) it is clamped
@@ -38,7 +38,8 @@ uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
 
 void motion_init(const float pose[MOTION_AXES]) {
   memset(axes, 0, sizeof(axes));
-  FOR_EACH_AXIS(a) a->target = a->position = *pose++;
+  memcpy(positions, pose, sizeof(positions));
+  memcpy(targets, pose, sizeof(targets));
   plan_time = plan_duration = 0.0f;
   mode = MODE_IDLE;
   followed = 0;
@@ -48,24 +49,24 @@ void motion_init(const float pose[MOTION_AXES]) {
 static void plan(float speed_limit, float accel_limit);
 
 void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
-  FOR_EACH_AXIS(a) a->target = *target++;
+  memcpy(targets, target, sizeof(targets));
   plan(speed, accel);
 }
 
 void motion_follow(const float pose[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) {
-    a->velocity = (*pose - a->position) * (1.0f / MOTION_FRAME_S);
-    a->position = a->target = *pose++;
+  FOR_EACH_AXIS(i) {
+    axes[i].velocity = (pose[i] - positions[i]) * (1.0f / MOTION_FRAME_S);
+    positions[i] = targets[i] = pose[i];
   }
   mode = MODE_FOLLOW;
   followed = 1;
 }
 
 static void halt_at(bool at_target) {
-  FOR_EACH_AXIS(a) {
-    if (at_target) a->position = a->target;
-    a->target = a->position;
-    a->velocity = 0.0f;
+  FOR_EACH_AXIS(i) {
+    if (at_target) positions[i] = targets[i];
+    targets[i] = positions[i];
+    axes[i].velocity = 0.0f;
   }
   mode = MODE_IDLE;
 }
@@ -103,7 +104,7 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
   float inverse = 1.0f / duration;
   // |(D/T s'' + v0 h'') / T| <= accel, as |D/T s'' + v0 h''| <= accel T
   float accel = MOTION_LIMIT_MARGIN * accel_limit * duration;
-  FOR_EACH_AXIS(a) {
+  for (const axis_state *a = axes; a < axes + MOTION_AXES; a++) {
     float d = a->delta * inverse, v0 = a->start_velocity;
     if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
     // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
@@ -137,8 +138,9 @@ float motion_ease(float u) { return u * u * u * (10.0f + u * (-15.0f + 6.0f * u)
 
 static void plan(float speed_limit, float accel_limit) {
   float distance = 0.0f;
-  FOR_EACH_AXIS(a) {
-    a->delta = a->target - a->position;
+  FOR_EACH_AXIS(i) {
+    axis_state *a = &axes[i];
+    a->delta = targets[i] - positions[i];
     a->start_velocity = a->velocity;
     distance = fmaxf(distance, fabsf(a->delta));
   }
@@ -157,10 +159,11 @@ static void evaluate(float time) {
   float u = time / plan_duration;
   float rest = 1.0f - motion_ease(u);
   float carry = plan_duration * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
-  FOR_EACH_AXIS(a) {
-    float position = a->target - a->delta * rest + a->start_velocity * carry;
-    a->velocity = (position - a->position) * (1.0f / MOTION_FRAME_S);
-    a->position = position;
+  FOR_EACH_AXIS(i) {
+    axis_state *a = &axes[i];
+    float position = targets[i] - a->delta * rest + a->start_velocity * carry;
+    a->velocity = (position - positions[i]) * (1.0f / MOTION_FRAME_S);
+    positions[i] = position;
   }
 }
 
@@ -180,13 +183,11 @@ bool motion_tick(void) {
 }
 
 bool motion_busy(void) { return mode != MODE_IDLE; }
-void motion_position(float pose[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) *pose++ = a->position;
-}
+const float *motion_positions(void) { return positions; }
+const float *motion_targets(void) { return targets; }
+void motion_position(float pose[MOTION_AXES]) { memcpy(pose, positions, sizeof(positions)); }
 void motion_velocity(float velocity[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) *velocity++ = a->velocity;
+  FOR_EACH_AXIS(i) velocity[i] = axes[i].velocity;
 }
-void motion_target(float target[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) *target++ = a->target;
-}
+void motion_target(float target[MOTION_AXES]) { memcpy(target, targets, sizeof(targets)); }
 float motion_duration(void) { return plan_duration; }

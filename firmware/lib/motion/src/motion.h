@@ -53,7 +53,11 @@ float motion_rest_duration(float distance, float speed, float accel);
 float motion_ease(float u);
 
 bool motion_busy(void);  // planned or streaming
-void motion_position(float pose[MOTION_AXES]);
+// The current pose and the target, in place (MOTION_AXES floats each; a kin_pose is
+// the first four), valid until the next motion call.
+const float *motion_positions(void);
+const float *motion_targets(void);
+void motion_position(float pose[MOTION_AXES]);  // copies
 void motion_velocity(float velocity[MOTION_AXES]);  // of the last frame's step (deg/s)
 void motion_target(float target[MOTION_AXES]);  // where the current or pending move ends
 float motion_duration(void);  // of the current plan (s)

@@ -100,9 +100,7 @@ kin_status pick_start(const kin_geometry *geometry, float x, float y, float gras
   object[1] = y;
   object[2] = grasp_z;
   // The arm's pose warm-starts the first solve from the hover slot, solved only later.
-  float axes[MOTION_AXES];
-  motion_position(axes);
-  memcpy(&poses[POSE_HOVER], axes, sizeof(kin_pose));
+  memcpy(&poses[POSE_HOVER], motion_positions(), sizeof(kin_pose));
   const kin_pose *last = &poses[POSE_HOVER];
   for (uint8_t i = 0; i < POSE_COUNT; i++) {
     uint8_t which = (uint8_t)flash_char((const char *)&solve_order[i]);
