@@ -177,10 +177,11 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
   kin_geometry geometry;
   build_geometry(&geometry);
   kin_target target;
-  target.x = request->x;
-  target.y = request->y;
+  static_assert(offsetof(kin_target, pitch) == 3 * sizeof(float) &&
+                    offsetof(proto_request, pitch) == offsetof(proto_request, x) + 3 * sizeof(float),
+                "x, y, z, pitch: consecutive floats in both");
+  memcpy(&target, &request->x, 4 * sizeof(float));
   target.z = grasp_z(request);
-  target.pitch = request->pitch;
   target.has_pitch = (request->has & PROTO_HAS_PITCH) != 0;
   union {  // a kin_pose is the first four axes: one buffer less on the stack under the IK
     kin_pose warm;
