@@ -13,20 +13,23 @@
 
 static controller_io io;
 static proto_framer framer;
-static uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)
-static uint8_t pwm_address;
-static uint8_t pwm_fault;
-static uint8_t fault_frames;
-static uint8_t move_pending;  // a move or home awaits its arrived event
-// The eased start changes the first frame's pulse by less than one count; the frame
-// after a motion command still writes the registers, so the start is seen at once.
-static uint8_t write_next_frame;
-// Ids of the move and the pick, NO_ID when the request had none (ids are never negative).
-#define NO_ID (-1L)
-static int32_t move_id, pick_id;
-static const char *error_why;  // flash string added to the next error reply
+// Everything else, cleared at once by controller_init().
+static struct {
+  uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)
+  uint8_t pwm_address;
+  uint8_t pwm_fault;
+  uint8_t fault_frames;
+  uint8_t move_pending;  // a move or home awaits its arrived event
+  // The eased start changes the first frame's pulse by less than one count; the frame
+  // after a motion command still writes the registers, so the start is seen at once.
+  uint8_t write_next_frame;
+  // Ids of the move and the pick, plus one: 0 when the request had none.
+  uint32_t move_id, pick_id;
+  const char *error_why;  // flash string added to the next error reply
+} state;
 
-static int32_t id_of(const proto_request *request) { return request->has_id ? request->id : NO_ID; }
+#define NO_ID 0u
+static uint32_t id_of(const proto_request *request) { return request->has_id ? (uint32_t)request->id + 1u : NO_ID; }
 
 // ---- settings views ----
 
@@ -78,52 +81,52 @@ static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
 static void enter_fault(void) {
   pick_abort();
   motion_stop();
-  move_pending = 0;
-  pwm_fault = 1;
-  fault_frames = 0;
+  state.move_pending = 0;
+  state.pwm_fault = 1;
+  state.fault_frames = 0;
   report_text(FLASH_STR("{\"event\":\"fault\",\"error\":\"pwm_i2c\""));
   report_end();
 }
 
-static void rewrite_all_channels(void) { memset(written, 0, sizeof(written)); }
+static void rewrite_all_channels(void) { memset(state.written, 0, sizeof(state.written)); }
 
 static bool start_pwm(void) {
-  pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
+  state.pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
   rewrite_all_channels();
-  return pca_init(&io.bus, pwm_address, PCA_PRESCALE_50HZ) == 0;
+  return pca_init(&io.bus, state.pwm_address, PCA_PRESCALE_50HZ) == 0;
 }
 
 // The pulses of the current pose to the board, the channels whose counts changed; a
 // failed write puts the arm in fault; while in fault, the board is tried again now and then.
 // Out of line: its buffer is not on the stack while the pick's IK runs.
 __attribute__((noinline)) static void output_frame(void) {
-  if (write_next_frame) {
-    write_next_frame = 0;
+  if (state.write_next_frame) {
+    state.write_next_frame = 0;
     rewrite_all_channels();
   }
-  if (pwm_fault) {
-    if (++fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
-    fault_frames = 0;
-    if (start_pwm()) pwm_fault = 0;
+  if (state.pwm_fault) {
+    if (++state.fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
+    state.fault_frames = 0;
+    if (start_pwm()) state.pwm_fault = 0;
     return;  // written from the next frame on
   }
   uint16_t pulses[SETTINGS_SERVOS];
   compute_pulses(pulses);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
     uint16_t counts = pca_counts_from_us(pulses[servo], PCA_PRESCALE_50HZ);
-    if (counts == written[servo]) continue;
+    if (counts == state.written[servo]) continue;
     uint8_t channel = (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH));
-    if (pca_write_counts(&io.bus, pwm_address, channel, counts) != 0) {
+    if (pca_write_counts(&io.bus, state.pwm_address, channel, counts) != 0) {
       enter_fault();
       return;
     }
-    written[servo] = counts;
+    state.written[servo] = counts;
   }
 }
 
 static void start_motion(const float axes[MOTION_AXES], float speed) {
   motion_move_to(axes, speed, settings_get(SETTING_ACCEL));
-  write_next_frame = 1;
+  state.write_next_frame = 1;
 }
 
 // ---- replies ----
@@ -133,10 +136,10 @@ static void report_angles(const float axes[]) {
   report_fixed_array(axes, 4, 1);
 }
 
-__attribute__((noinline)) static void report_id(int32_t id) {
+__attribute__((noinline)) static void report_id(uint32_t id) {
   if (id == NO_ID) return;
   report_key(FLASH_STR("id"));
-  report_integer(id);
+  report_integer((int32_t)(id - 1u));
 }
 
 __attribute__((noinline)) static void reply_begin(const proto_request *request) {
@@ -160,7 +163,7 @@ static proto_status unreachable(kin_status status) {
     while (flash_char(why++) != '\0') {
     }
   }
-  error_why = why;
+  state.error_why = why;
   return PROTO_UNREACHABLE;
 }
 
@@ -203,8 +206,8 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
   float speed = settings_get(SETTING_SPEED);
   if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
   start_motion(axes, speed);
-  move_pending = 1;
-  move_id = id_of(request);
+  state.move_pending = 1;
+  state.move_id = id_of(request);
   return PROTO_OK;
 }
 
@@ -213,9 +216,9 @@ COMMAND proto_status command_pick(const proto_request *request, const char *) {
   build_geometry(&geometry);
   kin_status status = pick_start(&geometry, request->x, request->y, grasp_z(request));
   if (status != KIN_OK) return unreachable(status);
-  move_pending = 0;  // a move under way is taken over by the pick
-  write_next_frame = 1;
-  pick_id = id_of(request);
+  state.move_pending = 0;  // a move under way is taken over by the pick
+  state.write_next_frame = 1;
+  state.pick_id = id_of(request);
   return PROTO_OK;
 }
 
@@ -234,22 +237,22 @@ COMMAND proto_status command_home(const proto_request *request, const char *) {
   reply_angles(request, axes);
   report_end();
   start_motion(axes, settings_get(SETTING_SPEED));
-  move_pending = 1;
-  move_id = id_of(request);
+  state.move_pending = 1;
+  state.move_id = id_of(request);
   return PROTO_OK;
 }
 
 COMMAND proto_status command_stop(const proto_request *request, const char *) {
   bool halted = true;
-  int32_t halted_id = move_pending ? move_id : NO_ID;
+  uint32_t halted_id = state.move_pending ? state.move_id : NO_ID;
   if (pick_active()) {
     pick_abort();
-    halted_id = pick_id;
+    halted_id = state.pick_id;
   } else if (!motion_busy()) {
     halted = false;
   }
   motion_stop();
-  move_pending = 0;
+  state.move_pending = 0;
   reply_angles(request, motion_positions());
   report_end();
   if (halted) {
@@ -367,7 +370,7 @@ static proto_status dispatch(const proto_request *request, const char *line) {
   command_entry entry;
   flash_copy(&entry, &commands[request->command], sizeof(entry));
   if ((entry.needs & (NEEDS_NO_PICK | NEEDS_IDLE)) && pick_active()) return PROTO_BUSY;
-  if ((entry.needs & NEEDS_PWM) && pwm_fault) return PROTO_PWM_FAULT;
+  if ((entry.needs & NEEDS_PWM) && state.pwm_fault) return PROTO_PWM_FAULT;
   if ((entry.needs & NEEDS_IDLE) && motion_busy()) return PROTO_BUSY;
   proto_status status = entry.run(request, line);
   if (status == PROTO_OK && (entry.needs & REPLIES_PLAIN)) {
@@ -382,10 +385,10 @@ static proto_status dispatch(const proto_request *request, const char *line) {
 __attribute__((noinline)) static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
   proto_request request;
-  error_why = NULL;
+  state.error_why = NULL;
   proto_status status = proto_parse(line, length, &request);
   if (status == PROTO_OK) status = dispatch(&request, line);
-  if (status != PROTO_OK) report_error(status, request.has_id, request.id, error_why);
+  if (status != PROTO_OK) report_error(status, request.has_id, request.id, state.error_why);
   CYCLE_MARK_END(CYCLE_MARK_LINE);
 }
 
@@ -410,7 +413,7 @@ __attribute__((noinline)) static void run_pick_frame(void) {
   report_event_begin(FLASH_STR("pick"));
   report_key(FLASH_STR("step"));
   report_string(pick_step_name(step));
-  report_id(pick_id);
+  report_id(state.pick_id);
   report_end();
 }
 
@@ -419,10 +422,10 @@ void controller_tick(void) {
   if (pick_active()) run_pick_frame();
   bool arrived = motion_tick();
   output_frame();
-  if (arrived && move_pending && !pick_active()) {
-    move_pending = 0;
+  if (arrived && state.move_pending && !pick_active()) {
+    state.move_pending = 0;
     report_event_begin(FLASH_STR("arrived"));
-    report_id(move_id);
+    report_id(state.move_id);
     report_angles(motion_positions());
     report_end();
   }
@@ -435,10 +438,7 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   report_init(io.output);
   proto_framer_init(&framer);
   pick_abort();
-  move_pending = write_next_frame = 0;
-  move_id = pick_id = NO_ID;
-  pwm_fault = 0;
-  fault_frames = 0;
+  memset(&state, 0, sizeof(state));
 
   settings_origin origin = settings_load(&io.storage);
   report_text(FLASH_STR("{\"event\":\"boot\",\"fw\":\"huepick\",\"version\":\"" CONTROLLER_FIRMWARE_VERSION
@@ -465,5 +465,5 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   }
 }
 
-bool controller_pwm_fault(void) { return pwm_fault != 0; }
+bool controller_pwm_fault(void) { return state.pwm_fault != 0; }
 void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]) { compute_pulses(pulses); }

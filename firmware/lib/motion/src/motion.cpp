@@ -13,12 +13,15 @@ typedef struct {
   float velocity;        // of the last frame's step
 } axis_state;
 
-static axis_state axes[MOTION_AXES];
-// Poses as arrays, so that readers take them in place.
-static float positions[MOTION_AXES], targets[MOTION_AXES];
-static float plan_time, plan_duration;
-static uint8_t mode;
-static uint8_t followed;
+// All of it, cleared at once by motion_init().
+static struct {
+  axis_state axes[MOTION_AXES];
+  // Poses as arrays, so that readers take them in place.
+  float positions[MOTION_AXES], targets[MOTION_AXES];
+  float plan_time, plan_duration;
+  uint8_t mode;
+  uint8_t followed;
+} m;
 
 #define FOR_EACH_AXIS(i) for (uint8_t i = 0; i < MOTION_AXES; i++)
 
@@ -37,38 +40,35 @@ uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
 }
 
 void motion_init(const float pose[MOTION_AXES]) {
-  memset(axes, 0, sizeof(axes));
-  memcpy(positions, pose, sizeof(positions));
-  memcpy(targets, pose, sizeof(targets));
-  plan_time = plan_duration = 0.0f;
-  mode = MODE_IDLE;
-  followed = 0;
+  memset(&m, 0, sizeof(m));  // idle, no plan
+  memcpy(m.positions, pose, sizeof(m.positions));
+  memcpy(m.targets, pose, sizeof(m.targets));
 }
 
 // Forward: planned at once, from the position and velocity of the last frame.
 static void plan(float speed_limit, float accel_limit);
 
 void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
-  memcpy(targets, target, sizeof(targets));
+  memcpy(m.targets, target, sizeof(m.targets));
   plan(speed, accel);
 }
 
 void motion_follow(const float pose[MOTION_AXES]) {
   FOR_EACH_AXIS(i) {
-    axes[i].velocity = (pose[i] - positions[i]) * (1.0f / MOTION_FRAME_S);
-    positions[i] = targets[i] = pose[i];
+    m.axes[i].velocity = (pose[i] - m.positions[i]) * (1.0f / MOTION_FRAME_S);
+    m.positions[i] = m.targets[i] = pose[i];
   }
-  mode = MODE_FOLLOW;
-  followed = 1;
+  m.mode = MODE_FOLLOW;
+  m.followed = 1;
 }
 
 static void halt_at(bool at_target) {
   FOR_EACH_AXIS(i) {
-    if (at_target) positions[i] = targets[i];
-    targets[i] = positions[i];
-    axes[i].velocity = 0.0f;
+    if (at_target) m.positions[i] = m.targets[i];
+    m.targets[i] = m.positions[i];
+    m.axes[i].velocity = 0.0f;
   }
-  mode = MODE_IDLE;
+  m.mode = MODE_IDLE;
 }
 
 void motion_stop(void) { halt_at(false); }
@@ -104,7 +104,7 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
   float inverse = 1.0f / duration;
   // |(D/T s'' + v0 h'') / T| <= accel, as |D/T s'' + v0 h''| <= accel T
   float accel = MOTION_LIMIT_MARGIN * accel_limit * duration;
-  for (const axis_state *a = axes; a < axes + MOTION_AXES; a++) {
+  for (const axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
     float d = a->delta * inverse, v0 = a->start_velocity;
     if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
     // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
@@ -138,9 +138,9 @@ float motion_ease(float u) { return u * u * u * (10.0f + u * (-15.0f + 6.0f * u)
 
 static void plan(float speed_limit, float accel_limit) {
   float distance = 0.0f;
-  FOR_EACH_AXIS(i) {
-    axis_state *a = &axes[i];
-    a->delta = targets[i] - positions[i];
+  const float *position = m.positions, *target = m.targets;
+  for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
+    a->delta = *target++ - *position++;
     a->start_velocity = a->velocity;
     distance = fmaxf(distance, fabsf(a->delta));
   }
@@ -148,46 +148,47 @@ static void plan(float speed_limit, float accel_limit) {
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }
-  plan_duration = ceilf(duration / MOTION_FRAME_S - 1e-3f) * MOTION_FRAME_S;
-  plan_time = 0.0f;
-  mode = MODE_PLANNED;
+  m.plan_duration = ceilf(duration / MOTION_FRAME_S - 1e-3f) * MOTION_FRAME_S;
+  m.plan_time = 0.0f;
+  m.mode = MODE_PLANNED;
 }
 
 // The pose of the plan at `time`: q = target - D (1 - s(u)) + v0 T h(u) (motion.h); the
 // velocity kept is the one of the frame's step, as the servos see it.
 static void evaluate(float time) {
-  float u = time / plan_duration;
+  float u = time / m.plan_duration;
   float rest = 1.0f - motion_ease(u);
-  float carry = plan_duration * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
-  FOR_EACH_AXIS(i) {
-    axis_state *a = &axes[i];
-    float position = targets[i] - a->delta * rest + a->start_velocity * carry;
-    a->velocity = (position - positions[i]) * (1.0f / MOTION_FRAME_S);
-    positions[i] = position;
+  float carry = m.plan_duration * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
+  float *position = m.positions;
+  const float *target = m.targets;
+  for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
+    float next = *target++ - a->delta * rest + a->start_velocity * carry;
+    a->velocity = (next - *position) * (1.0f / MOTION_FRAME_S);
+    *position = next;
   }
 }
 
 bool motion_tick(void) {
-  if (mode == MODE_PLANNED) {
-    plan_time += MOTION_FRAME_S;
-    if (plan_time >= plan_duration - 1e-4f) {
+  if (m.mode == MODE_PLANNED) {
+    m.plan_time += MOTION_FRAME_S;
+    if (m.plan_time >= m.plan_duration - 1e-4f) {
       halt_at(true);
       return true;
     }
-    evaluate(plan_time);
-  } else if (mode == MODE_FOLLOW) {
-    if (!followed) halt_at(false);
-    followed = 0;
+    evaluate(m.plan_time);
+  } else if (m.mode == MODE_FOLLOW) {
+    if (!m.followed) halt_at(false);
+    m.followed = 0;
   }
   return false;
 }
 
-bool motion_busy(void) { return mode != MODE_IDLE; }
-const float *motion_positions(void) { return positions; }
-const float *motion_targets(void) { return targets; }
-void motion_position(float pose[MOTION_AXES]) { memcpy(pose, positions, sizeof(positions)); }
+bool motion_busy(void) { return m.mode != MODE_IDLE; }
+const float *motion_positions(void) { return m.positions; }
+const float *motion_targets(void) { return m.targets; }
+void motion_position(float pose[MOTION_AXES]) { memcpy(pose, m.positions, sizeof(m.positions)); }
 void motion_velocity(float velocity[MOTION_AXES]) {
-  FOR_EACH_AXIS(i) velocity[i] = axes[i].velocity;
+  FOR_EACH_AXIS(i) velocity[i] = m.axes[i].velocity;
 }
-void motion_target(float target[MOTION_AXES]) { memcpy(target, targets, sizeof(targets)); }
-float motion_duration(void) { return plan_duration; }
+void motion_target(float target[MOTION_AXES]) { memcpy(target, m.targets, sizeof(m.targets)); }
+float motion_duration(void) { return m.plan_duration; }
