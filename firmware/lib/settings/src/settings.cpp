@@ -23,8 +23,8 @@ typedef enum : uint8_t { SETTINGS_RANGES(SETTINGS_RANGE_ENUM) RANGE_COUNT } sett
 static const int16_t range_bounds[RANGE_COUNT][2] FLASH_ATTR = {SETTINGS_RANGES(SETTINGS_RANGE_ENTRY)};
 #undef SETTINGS_RANGE_ENTRY
 
-// Per key: its default (whole units, hundredths for rates) and kind << 4 | range.
-#define SETTINGS_DEFAULT_ENTRY(id, name, value, range, kind) value,
+// Per key: its default in the key's unit (as kept) and kind << 4 | range.
+#define SETTINGS_DEFAULT_ENTRY(id, name, value, range, kind) (int16_t)((kind) == SETTING_REAL ? (value) * 10 : (value)),
 static const int16_t setting_defaults[SETTINGS_COUNT] FLASH_ATTR = {SETTINGS_TABLE(SETTINGS_DEFAULT_ENTRY)};
 #undef SETTINGS_DEFAULT_ENTRY
 #define SETTINGS_KIND_ENTRY(id, name, value, range, kind) (uint8_t)((kind) << 4 | RANGE_##range),
@@ -48,13 +48,7 @@ __attribute__((noinline)) static float decode(uint8_t key, int16_t raw) {
   return raw * unit;
 }
 
-void settings_load_defaults(void) {
-  flash_copy(setting_values, setting_defaults, sizeof(setting_values));
-  // Defaults are whole units: reals are kept in tenths.
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
-    if ((kind_range(k) >> 4) == SETTING_REAL) setting_values[k] = (int16_t)(setting_values[k] * 10);
-  }
-}
+void settings_load_defaults(void) { flash_copy(setting_values, setting_defaults, sizeof(setting_values)); }
 
 float settings_get(setting_key key) {
   if ((unsigned)key >= SETTINGS_COUNT) return 0.0f;
