@@ -54,11 +54,6 @@ __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
   }
 }
 
-static void home_axes(float axes[MOTION_AXES], float grip) {
-  settings_get_run(SETTING_HOME_BASE, 4, axes);
-  axes[4] = settings_get(SETTING_ROLL);
-  axes[5] = grip;
-}
 
 // The gripper only ever heads for the two angles of the settings; closed is the one.
 static bool grip_is_open(void) { return motion_targets()[5] != settings_get(SETTING_GRIP_CLOSED); }
@@ -127,6 +122,17 @@ __attribute__((noinline)) static void output_frame(void) {
 static void start_motion(const float axes[MOTION_AXES], float speed) {
   motion_move_to(axes, speed, settings_get(SETTING_ACCEL));
   state.write_next_frame = 1;
+}
+
+// Heads for where the arm was heading (or, with `home`, the home pose), the roll at
+// its setting and the gripper at `grip`.
+__attribute__((noinline)) static void retarget(bool home, float grip) {
+  float axes[MOTION_AXES];
+  motion_target(axes);
+  if (home) settings_get_run(SETTING_HOME_BASE, 4, axes);
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = grip;
+  start_motion(axes, settings_get(SETTING_SPEED));
 }
 
 // ---- replies ----
@@ -223,20 +229,14 @@ COMMAND proto_status command_pick(const proto_request *request, const char *) {
 }
 
 COMMAND proto_status command_grip(const proto_request *request, const char *) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  axes[5] = settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  start_motion(axes, settings_get(SETTING_SPEED));
+  retarget(false, settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED));
   return PROTO_OK;
 }
 
 COMMAND proto_status command_home(const proto_request *request, const char *) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  home_axes(axes, axes[5]);
-  reply_angles(request, axes);
+  retarget(true, motion_targets()[5]);
+  reply_angles(request, motion_targets());
   report_end();
-  start_motion(axes, settings_get(SETTING_SPEED));
   state.move_pending = 1;
   state.move_id = id_of(request);
   return PROTO_OK;
@@ -300,15 +300,9 @@ COMMAND proto_status command_get(const proto_request *request, const char *line)
 // After new settings the roll and gripper head for their (possibly new) angles, and
 // every channel is written again (a channel or calibration may have changed).
 static void settings_changed(bool was_open) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  float roll = settings_get(SETTING_ROLL);
+  const float *target = motion_targets();
   float grip = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  if (axes[4] != roll || axes[5] != grip) {
-    axes[4] = roll;
-    axes[5] = grip;
-    start_motion(axes, settings_get(SETTING_SPEED));
-  }
+  if (target[4] != settings_get(SETTING_ROLL) || target[5] != grip) retarget(false, grip);
   rewrite_all_channels();
 }
 
@@ -456,7 +450,9 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
 
   // The servos get the home pose once, at once: there is no way to know where they are.
   float axes[MOTION_AXES];
-  home_axes(axes, settings_get(SETTING_GRIP_OPEN));
+  settings_get_run(SETTING_HOME_BASE, 4, axes);
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = settings_get(SETTING_GRIP_OPEN);
   motion_init(axes);
   if (start_pwm()) {
     output_frame();
