@@ -49,7 +49,7 @@ bool motion_tick(void);
 
 // Shortest rest-to-rest move over `distance` (deg) within the limits (s).
 float motion_rest_duration(float distance, float speed, float accel);
-// s(u) of motion.h: 0 at u = 0, 1 at u = 1, flat at both ends.
+// s(u) above: 0 at u = 0, 1 at u = 1, flat at both ends.
 float motion_ease(float u);
 
 bool motion_busy(void);  // planned or streaming
@@ -59,7 +59,7 @@ const float *motion_positions(void);
 const float *motion_targets(void);
 void motion_position(float pose[MOTION_AXES]);  // copies
 void motion_velocity(float velocity[MOTION_AXES]);  // of the last frame's step (deg/s)
-void motion_target(float target[MOTION_AXES]);  // where the current or pending move ends
+void motion_target(float target[MOTION_AXES]);  // copies: where the current move ends
 float motion_duration(void);  // of the current plan (s)
 
 #endif
