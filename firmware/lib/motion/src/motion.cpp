@@ -113,7 +113,7 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
       return false;
     }
     // A start faster than a new, lower limit can only be slowed down, not undone.
-    float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
+    float speed = motion_larger(fabsf(v0) * 1.0001f, MOTION_LIMIT_MARGIN * speed_limit);
     const uint16_t *slope = &check_points[0][0];  // s', h' (velocity), s'', h'' (acceleration)
     for (uint8_t k = 0; k < 2 * (MOTION_CHECK_SAMPLES + 1); k++, slope += 2) {
       uint16_t halves[2];
@@ -129,9 +129,11 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
   return true;
 }
 
+__attribute__((noinline)) float motion_larger(float value, float than) { return value > than ? value : than; }
+
 // The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the duration.
 float motion_rest_duration(float distance, float speed, float accel) {
-  return fmaxf(1.875f * distance / speed, sqrtf(5.7735f * distance / accel));
+  return motion_larger(1.875f * distance / speed, sqrtf(5.7735f * distance / accel));
 }
 
 float motion_ease(float u) { return u * u * u * (10.0f + u * (-15.0f + 6.0f * u)); }
@@ -142,9 +144,9 @@ static void plan(float speed_limit, float accel_limit) {
   for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
     a->delta = *target++ - *position++;
     a->start_velocity = a->velocity;
-    distance = fmaxf(distance, fabsf(a->delta));
+    distance = motion_larger(fabsf(a->delta), distance);
   }
-  float duration = fmaxf(MOTION_FRAME_S, motion_rest_duration(distance, speed_limit, accel_limit));
+  float duration = motion_larger(motion_rest_duration(distance, speed_limit, accel_limit), MOTION_FRAME_S);
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }

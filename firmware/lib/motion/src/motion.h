@@ -47,6 +47,8 @@ void motion_stop(void);
 // Advances one frame. True on the frame a planned move reaches its target.
 bool motion_tick(void);
 
+// The larger of the two (`than` when `value` is NaN): fmaxf without libm's.
+float motion_larger(float value, float than);
 // Shortest rest-to-rest move over `distance` (deg) within the limits (s).
 float motion_rest_duration(float distance, float speed, float accel);
 // s(u) above: 0 at u = 0, 1 at u = 1, flat at both ends.

@@ -170,9 +170,9 @@ static uint8_t current_plan(void) { return (uint8_t)flash_char((const char *)&st
 static void start_line(const kin_pose *from, const kin_pose *to) {
   const float *a = &from->base, *b = &to->base;
   float distance = 0.0f;
-  for (uint8_t j = 0; j < 4; j++) distance = fmaxf(distance, fabsf(b[j] - a[j]));
+  for (uint8_t j = 0; j < 4; j++) distance = motion_larger(fabsf(b[j] - a[j]), distance);
   float duration = 1.334f * motion_rest_duration(distance, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
-  line_frames = (uint16_t)ceilf(fmaxf(PICK_LINE_MIN_S, duration) / MOTION_FRAME_S);
+  line_frames = (uint16_t)ceilf(motion_larger(duration, PICK_LINE_MIN_S) / MOTION_FRAME_S);
 }
 
 // The roll and gripper axes of a step: the roll held, the gripper open or closed.
