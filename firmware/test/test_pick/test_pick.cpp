@@ -18,9 +18,8 @@ class Pick : public ::testing::Test {
   std::vector<std::vector<float>> frames;  // motion position after every tick
   std::vector<pick_step> steps_at;         // pick_current() at every tick
 
-  // The pick reads the arm's geometry, its heights, plate, gripper and home pose from the
-  // settings; the defaults are the kinematics' default geometry, hover 60, plate
-  // (60, -150, 20), gripper 60/0, home (0, 0, 60, 60).
+  // The pick reads its heights, plate, gripper and home pose from the settings; the
+  // defaults are hover 60, plate (60, -150, 20), gripper 60/0, home (0, 0, 60, 60).
   void SetUp() override {
     settings_load_defaults();
     kin_default_geometry(&geometry);
@@ -37,7 +36,7 @@ class Pick : public ::testing::Test {
   std::vector<pick_step> run(int max_frames) {
     std::vector<pick_step> events;
     for (int frame = 0; frame < max_frames && pick_active(); frame++) {
-      pick_step step = pick_tick();
+      pick_step step = pick_tick(&geometry);
       if (step != PICK_NONE) events.push_back(step);
       motion_tick();
       std::vector<float> axes(MOTION_AXES);
@@ -59,7 +58,7 @@ class Pick : public ::testing::Test {
 }  // namespace
 
 TEST_F(Pick, RunsEveryStepInOrder) {
-  ASSERT_EQ(pick_start(120, 80, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
   EXPECT_TRUE(pick_active());
   std::vector<pick_step> events = run(5000);
   std::vector<pick_step> expected = {PICK_OPEN, PICK_HOVER, PICK_DESCEND, PICK_CLOSE,
@@ -77,7 +76,7 @@ TEST_F(Pick, RunsEveryStepInOrder) {
 }
 
 TEST_F(Pick, VerticalStepsAreStraightLines) {
-  ASSERT_EQ(pick_start(120, 80, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
   run(5000);
   int checked = 0;
   for (size_t k = 0; k < frames.size(); k++) {
@@ -97,7 +96,7 @@ TEST_F(Pick, VerticalStepsAreStraightLines) {
 }
 
 TEST_F(Pick, GripperClosesOnTheObjectAndOpensOnThePlate) {
-  ASSERT_EQ(pick_start(120, 80, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
   run(5000);
   for (size_t k = 0; k < frames.size(); k++) {
     if (steps_at[k] == PICK_LIFT || steps_at[k] == PICK_CARRY || steps_at[k] == PICK_LOWER) {
@@ -110,7 +109,7 @@ TEST_F(Pick, GripperClosesOnTheObjectAndOpensOnThePlate) {
 }
 
 TEST_F(Pick, JointMotionStaysNearTheLimits) {
-  ASSERT_EQ(pick_start(150, -60, 15), KIN_OK);
+  ASSERT_EQ(pick_start(&geometry, 150, -60, 15), KIN_OK);
   run(5000);
   for (size_t k = 1; k < frames.size(); k++) {
     for (int axis = 0; axis < MOTION_AXES; axis++) {
@@ -121,31 +120,31 @@ TEST_F(Pick, JointMotionStaysNearTheLimits) {
 }
 
 TEST_F(Pick, UnreachablePicksMoveNothing) {
-  EXPECT_EQ(pick_start(900, 0, 15), KIN_TOO_FAR);
+  EXPECT_EQ(pick_start(&geometry, 900, 0, 15), KIN_TOO_FAR);
   EXPECT_FALSE(pick_active());
   EXPECT_FALSE(motion_busy());
-  EXPECT_EQ(pick_start(120, 80, -5), KIN_BELOW_TABLE);
+  EXPECT_EQ(pick_start(&geometry, 120, 80, -5), KIN_BELOW_TABLE);
   EXPECT_FALSE(pick_active());
   set(SETTING_PLATE_X, 1000);  // the object is fine, the plate is not
-  EXPECT_NE(pick_start(120, 80, 15), KIN_OK);
+  EXPECT_NE(pick_start(&geometry, 120, 80, 15), KIN_OK);
   EXPECT_FALSE(pick_active());
   set(SETTING_PLATE_X, 60);
   set(SETTING_HOVER_Z, 400);  // hover out of reach
-  EXPECT_NE(pick_start(120, 80, 15), KIN_OK);
+  EXPECT_NE(pick_start(&geometry, 120, 80, 15), KIN_OK);
   EXPECT_FALSE(pick_active());
-  EXPECT_EQ(pick_tick(), PICK_NONE);
+  EXPECT_EQ(pick_tick(&geometry), PICK_NONE);
   EXPECT_FALSE(motion_busy());
 }
 
 TEST_F(Pick, AbortEndsTheSequenceAnywhere) {
   for (int stop_after = 1; stop_after < 400; stop_after += 37) {
     SetUp();
-    ASSERT_EQ(pick_start(120, 80, 15), KIN_OK);
+    ASSERT_EQ(pick_start(&geometry, 120, 80, 15), KIN_OK);
     run(stop_after);
     pick_abort();
     motion_stop();
     EXPECT_FALSE(pick_active());
-    EXPECT_EQ(pick_tick(), PICK_NONE);
+    EXPECT_EQ(pick_tick(&geometry), PICK_NONE);
     std::vector<float> here(MOTION_AXES), later(MOTION_AXES);
     motion_position(here.data());
     for (int i = 0; i < 20; i++) motion_tick();

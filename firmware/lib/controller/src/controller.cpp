@@ -33,6 +33,28 @@ static uint32_t id_of(const proto_request *request) { return request->has_id ? (
 
 // ---- settings views ----
 
+// The setting of every kin_geometry field, in field order (all of them floats).
+static const uint8_t geometry_keys[] FLASH_ATTR = {
+    SETTING_L1,          SETTING_L2,          SETTING_L3,         SETTING_BASE_H,
+    SETTING_ARM_X,       SETTING_ARM_Y,       SETTING_ARM_YAW,    SETTING_BASE_LO,
+    SETTING_BASE_HI,     SETTING_SHOULDER_LO, SETTING_ELBOW_LO,   SETTING_WRIST_LO,
+    SETTING_SHOULDER_HI, SETTING_ELBOW_HI,    SETTING_WRIST_HI,   SETTING_PITCH,
+};
+static_assert(sizeof(kin_geometry) == sizeof(geometry_keys) * sizeof(float),
+              "geometry_keys must name every kin_geometry field");
+static_assert(offsetof(kin_geometry, joint_max) == 12 * sizeof(float) &&
+                  offsetof(kin_geometry, default_pitch) == 15 * sizeof(float),
+              "kin_geometry fields moved: update geometry_keys");
+
+__attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
+  char *field = (char *)geometry;
+  for (uint8_t i = 0; i < sizeof(geometry_keys); i++, field += sizeof(float)) {
+    float value = settings_get((setting_key)flash_char((const char *)&geometry_keys[i]));
+    memcpy(field, &value, sizeof(value));
+  }
+}
+
+
 // The gripper only ever heads for the two angles of the settings; closed is the one.
 static bool grip_is_open(void) { return motion_targets()[5] != settings_get(SETTING_GRIP_CLOSED); }
 
@@ -161,6 +183,8 @@ __attribute__((noinline)) static float grasp_z(const proto_request *request) {
 }
 
 COMMAND proto_status command_move(const proto_request *request, const char *) {
+  kin_geometry geometry;
+  build_geometry(&geometry);
   kin_target target;
   static_assert(offsetof(kin_target, pitch) == 3 * sizeof(float) &&
                     offsetof(proto_request, pitch) == offsetof(proto_request, x) + 3 * sizeof(float),
@@ -174,7 +198,7 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
   } current;
   motion_position(current.axes);
   kin_result result;
-  kin_status status = pick_solve(&target, &current.warm, &result);
+  kin_status status = pick_solve(&geometry, &target, &current.warm, &result);
   if (status != KIN_OK) return unreachable(status);
 
   float *axes = current.axes;
@@ -194,7 +218,9 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
 }
 
 COMMAND proto_status command_pick(const proto_request *request, const char *) {
-  kin_status status = pick_start(request->x, request->y, grasp_z(request));
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  kin_status status = pick_start(&geometry, request->x, request->y, grasp_z(request));
   if (status != KIN_OK) return unreachable(status);
   state.move_pending = 0;  // a move under way is taken over by the pick
   state.write_next_frame = 1;
@@ -349,7 +375,7 @@ static proto_status dispatch(const proto_request *request, const char *line) {
 }
 
 // Out of line, like run_pick_frame(): the sketch's loop() would otherwise hold the
-// request and the tick's locals in one frame, both under every IK solve.
+// request and the tick's geometry in one frame, both under every IK solve.
 __attribute__((noinline)) static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
   proto_request request;
@@ -374,7 +400,9 @@ bool controller_receive(uint8_t byte) {
 // ---- frames ----
 
 __attribute__((noinline)) static void run_pick_frame(void) {
-  pick_step step = pick_tick();
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  pick_step step = pick_tick(&geometry);
   if (step == PICK_NONE) return;
   report_event_begin(FLASH_STR("pick"));
   report_key(FLASH_STR("step"));

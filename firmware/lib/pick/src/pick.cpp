@@ -40,33 +40,10 @@ static bool finite(float value) {
   return (bits & 0x7F800000ul) != 0x7F800000ul;
 }
 
-// The setting of every kin_geometry field, in field order (all of them floats).
-static const uint8_t geometry_keys[] FLASH_ATTR = {
-    SETTING_L1,          SETTING_L2,          SETTING_L3,         SETTING_BASE_H,
-    SETTING_ARM_X,       SETTING_ARM_Y,       SETTING_ARM_YAW,    SETTING_BASE_LO,
-    SETTING_BASE_HI,     SETTING_SHOULDER_LO, SETTING_ELBOW_LO,   SETTING_WRIST_LO,
-    SETTING_SHOULDER_HI, SETTING_ELBOW_HI,    SETTING_WRIST_HI,   SETTING_PITCH,
-};
-static_assert(sizeof(kin_geometry) == sizeof(geometry_keys) * sizeof(float),
-              "geometry_keys must name every kin_geometry field");
-static_assert(offsetof(kin_geometry, joint_max) == 12 * sizeof(float) &&
-                  offsetof(kin_geometry, default_pitch) == 15 * sizeof(float),
-              "kin_geometry fields moved: update geometry_keys");
-
-static void build_geometry(kin_geometry *geometry) {
-  char *field = (char *)geometry;
-  for (uint8_t i = 0; i < sizeof(geometry_keys); i++, field += sizeof(float)) {
-    float value = settings_get((setting_key)flash_char((const char *)&geometry_keys[i]));
-    memcpy(field, &value, sizeof(value));
-  }
-}
-
-
-kin_status pick_solve(const kin_target *target, const kin_pose *warm, kin_result *result) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
+kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
+                      const kin_pose *warm, kin_result *result) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_status status = PICK_KIN_SOLVE(&geometry, target, warm, result);
+  kin_status status = PICK_KIN_SOLVE(geometry, target, warm, result);
   CYCLE_MARK_END(CYCLE_MARK_IK);
   if (status != KIN_OK) return status;
   // pose (base, 3 joints) and pitch are consecutive floats of kin_result
@@ -102,11 +79,13 @@ static void point_of(uint8_t which, kin_target *target) {
 // The settings' pitch is a preference: where straight down is out of the joints' reach
 // (the hover points, often) the solver tilts the gripper instead of refusing.
 // Out of line: a kin_result on the stack only here.
-__attribute__((noinline)) static kin_status solve(kin_target *target, const kin_pose *warm, kin_pose *pose) {
+__attribute__((noinline)) static kin_status solve(const kin_geometry *geometry, kin_target *target,
+                                                  const kin_pose *warm, kin_pose *pose) {
+  target->pitch = geometry->default_pitch;
   target->has_pitch = 0;
   kin_result result;
-  kin_status status = pick_solve(target, warm, &result);
-  if (status == KIN_OK) memcpy(pose, &result.pose, sizeof(*pose));
+  kin_status status = pick_solve(geometry, target, warm, &result);
+  if (status == KIN_OK) *pose = result.pose;
   return status;
 }
 
@@ -114,7 +93,7 @@ __attribute__((noinline)) static kin_status solve(kin_target *target, const kin_
 static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOVER, POSE_PLATE_HOVER,
                                                            POSE_PLATE};
 
-kin_status pick_start(float x, float y, float grasp_z) {
+kin_status pick_start(const kin_geometry *geometry, float x, float y, float grasp_z) {
   // Solved straight into place (no pick runs, see pick.h): no second set on the stack.
   step = PICK_NONE;
   object[0] = x;
@@ -127,7 +106,7 @@ kin_status pick_start(float x, float y, float grasp_z) {
     uint8_t which = (uint8_t)flash_char((const char *)&solve_order[i]);
     kin_target target;
     point_of(which, &target);
-    kin_status status = solve(&target, last, &poses[which]);
+    kin_status status = solve(geometry, &target, last, &poses[which]);
     if (status != KIN_OK) return status;
     last = &poses[which];
   }
@@ -183,7 +162,7 @@ __attribute__((noinline)) static void wrist_axes(float axes[MOTION_AXES], uint8_
 
 // One frame along the vertical line: the IK of this frame's point on a minimum-jerk
 // profile, warm from the arm's pose; true on the frame it ends.
-static bool follow_line(uint8_t plan) {
+static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
   float axes[MOTION_AXES];
   bool last = ++frames >= line_frames;
   if (last) {
@@ -198,7 +177,7 @@ static bool follow_line(uint8_t plan) {
     point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
     target.z += (z_to - target.z) * s;
     // Both ends are valid; on a rare failure in between the arm keeps this frame's pose.
-    solve(&target, (const kin_pose *)axes, (kin_pose *)axes);
+    solve(geometry, &target, (const kin_pose *)axes, (kin_pose *)axes);
   }
   wrist_axes(axes, plan);
   motion_follow(axes);
@@ -224,18 +203,18 @@ static void begin_step(uint8_t plan) {
 }
 
 // One frame of the running step; true when it is finished.
-static bool run_step(uint8_t plan) {
+static bool run_step(const kin_geometry *geometry, uint8_t plan) {
   uint8_t action = PLAN_ACTION(plan);
-  if (action == ACTION_LINE) return follow_line(plan);
+  if (action == ACTION_LINE) return follow_line(geometry, plan);
   if (motion_busy()) return false;
   return action != ACTION_GRIP || ++frames >= PICK_GRIP_DWELL_MS / MOTION_FRAME_MS;
 }
 
-pick_step pick_tick(void) {
+pick_step pick_tick(const kin_geometry *geometry) {
   if (step == PICK_NONE) return PICK_NONE;
   if (step_started) {
     // The next step begins in the same frame, so the arm never idles between steps.
-    if (!run_step(current_plan())) return PICK_NONE;
+    if (!run_step(geometry, current_plan())) return PICK_NONE;
     step++;
   }
   step_started = 1;
@@ -247,6 +226,6 @@ pick_step pick_tick(void) {
   uint8_t plan = current_plan();
   begin_step(plan);
   // A line moves on its first frame already; the other steps are planned by this tick.
-  if (PLAN_ACTION(plan) == ACTION_LINE) run_step(plan);
+  if (PLAN_ACTION(plan) == ACTION_LINE) run_step(geometry, plan);
   return (pick_step)step;
 }

@@ -43,17 +43,17 @@ typedef enum : uint8_t {
 // Shortest Cartesian line (s); longer ones are paced by the joint limits.
 #define PICK_LINE_MIN_S 0.4f
 
-// The firmware's one IK call (the move command uses it too): the arm's geometry from the
-// settings (their pitch the preference when the target asks for none), the solver chosen
-// above, between the IK cycle marks, and never an OK with a non-finite angle.
-kin_status pick_solve(const kin_target *target, const kin_pose *warm, kin_result *result);
+// The firmware's one IK call (the move command uses it too): the solver chosen above,
+// between the IK cycle marks, and never an OK with a non-finite angle.
+kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
+                      const kin_pose *warm, kin_result *result);
 
 // Validates every pose (object, hover, plate, plate hover) and starts the sequence.
 // Anything but KIN_OK means nothing was started. Not to be called while a pick runs
 // (the controller answers `busy` first).
-kin_status pick_start(float x, float y, float grasp_z);
+kin_status pick_start(const kin_geometry *geometry, float x, float y, float grasp_z);
 // One frame: drives the motion module. Returns the step entered this frame, or PICK_NONE.
-pick_step pick_tick(void);
+pick_step pick_tick(const kin_geometry *geometry);
 void pick_abort(void);
 bool pick_active(void);
 pick_step pick_current(void);
