@@ -200,9 +200,9 @@ bool settings_save(const settings_storage *storage) {
   uint16_t crc = block_crc(&block);
   block.fields.crc[0] = (uint8_t)(crc >> 8);
   block.fields.crc[1] = (uint8_t)crc;
-  for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) storage->write(SETTINGS_ADDRESS + i, block.bytes[i]);
-  // Read back: a worn or write-protected EEPROM must not be reported as saved.
+  // Each byte read back: a worn or write-protected EEPROM must not be reported as saved.
   for (uint8_t i = 0; i < SETTINGS_BLOCK_SIZE; i++) {
+    storage->write(SETTINGS_ADDRESS + i, block.bytes[i]);
     if (storage->read(SETTINGS_ADDRESS + i) != block.bytes[i]) return false;
   }
   return true;
