@@ -143,6 +143,7 @@ static uint8_t current_plan(void) { return (uint8_t)flash_char((const char *)&st
 #define PLAN_ACTION(plan) ((plan) >> 5)
 #define PLAN_FROM(plan) (((plan) >> 2) & 3)
 #define PLAN_TO(plan) ((plan) & 3)
+#define PLAN_CLOSED(plan) (((plan) & 0x10) != 0)
 
 // Frames for a Cartesian line between two solved poses: a joint move's over the largest
 // joint distance, a third longer for the path's curvature.
@@ -157,16 +158,20 @@ static void start_line(const kin_pose *from, const kin_pose *to) {
 // The roll and gripper axes of a step: the roll held, the gripper open or closed.
 __attribute__((noinline)) static void wrist_axes(float axes[MOTION_AXES], uint8_t plan) {
   axes[4] = settings_get(SETTING_ROLL);
-  axes[5] = settings_get((plan & 0x10) ? SETTING_GRIP_CLOSED : SETTING_GRIP_OPEN);
+  axes[5] = settings_get(PLAN_CLOSED(plan) ? SETTING_GRIP_CLOSED : SETTING_GRIP_OPEN);
 }
 
 // One frame along the vertical line: the IK of this frame's point on a minimum-jerk
 // profile, warm from the arm's pose; true on the frame it ends.
 static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
-  float axes[MOTION_AXES];
+  union {  // a kin_pose is the first four axes
+    kin_pose pose;
+    float axes[MOTION_AXES];
+  } frame;
+  float *axes = frame.axes;
   bool last = ++frames >= line_frames;
   if (last) {
-    memcpy(axes, &poses[PLAN_TO(plan)], sizeof(kin_pose));
+    frame.pose = poses[PLAN_TO(plan)];
   } else {
     motion_position(axes);
     float u = (float)frames / (float)line_frames;
@@ -177,7 +182,7 @@ static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
     point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
     target.z += (z_to - target.z) * s;
     // Both ends are valid; on a rare failure in between the arm keeps this frame's pose.
-    solve(geometry, &target, (const kin_pose *)axes, (kin_pose *)axes);
+    solve(geometry, &target, &frame.pose, &frame.pose);
   }
   wrist_axes(axes, plan);
   motion_follow(axes);
