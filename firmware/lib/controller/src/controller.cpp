@@ -29,7 +29,7 @@ static struct {
 } state;
 
 #define NO_ID 0u
-static uint32_t id_of(const proto_request *request) { return request->has_id ? (uint32_t)request->id + 1u : NO_ID; }
+__attribute__((noinline)) static uint32_t id_of(const proto_request *request) { return request->has_id ? (uint32_t)request->id + 1u : NO_ID; }
 
 // ---- settings views ----
 
