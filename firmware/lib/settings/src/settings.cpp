@@ -35,9 +35,9 @@ static const uint8_t setting_kinds[SETTINGS_COUNT] FLASH_ATTR = {SETTINGS_TABLE(
 // hundredths for rates (0.01 µs/deg), whole units for integers. As stored.
 static int16_t setting_values[SETTINGS_COUNT];
 
-static uint8_t kind_range(uint8_t key) { return (uint8_t)flash_char((const char *)&setting_kinds[key]); }
+__attribute__((noinline)) static uint8_t kind_range(uint8_t key) { return (uint8_t)flash_char((const char *)&setting_kinds[key]); }
 
-uint8_t settings_decimals(setting_key key) { return kind_range(key) >> 4; }
+__attribute__((noinline)) uint8_t settings_decimals(setting_key key) { return kind_range(key) >> 4; }
 
 static const float units[3] FLASH_ATTR = {1.0f, 0.1f, 0.01f};
 
@@ -50,7 +50,7 @@ __attribute__((noinline)) static float decode(uint8_t key, int16_t raw) {
 
 void settings_load_defaults(void) { flash_copy(setting_values, setting_defaults, sizeof(setting_values)); }
 
-float settings_get(setting_key key) {
+__attribute__((noinline)) float settings_get(setting_key key) {
   if ((unsigned)key >= SETTINGS_COUNT) return 0.0f;
   return decode(key, setting_values[key]);
 }
