@@ -146,12 +146,14 @@ static uint8_t current_plan(void) { return (uint8_t)flash_char((const char *)&st
 #define PLAN_CLOSED(plan) (((plan) & 0x10) != 0)
 
 // Frames for a Cartesian line between two solved poses: a joint move's over the largest
-// joint distance, a third longer for the path's curvature.
+// joint distance, with room for the path's curvature.
 static void start_line(const kin_pose *from, const kin_pose *to) {
   const float *a = &from->base, *b = &to->base;
   float distance = 0.0f;
   for (uint8_t j = 0; j < 4; j++) distance = motion_larger(fabsf(b[j] - a[j]), distance);
-  float duration = 1.334f * motion_rest_duration(distance, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
+  // 1.3846 times the distance: the acceleration's room of 8 D/T^2 against 5.77 (and 2.6 D/T
+  // against 1.875 for the speed), for the path's curvature.
+  float duration = motion_rest_duration(1.3846f * distance, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
   line_frames = (uint16_t)ceilf(motion_larger(duration, PICK_LINE_MIN_S) / MOTION_FRAME_S);
 }
 
