@@ -94,10 +94,12 @@ static constexpr uint16_t half(float f) {
 }
 #define CHECK_POINT(k) \
   {half(slope_s1((k) / 16.0f)), half(slope_h1((k) / 16.0f)), half(slope_s2((k) / 16.0f)), half(slope_h2((k) / 16.0f))}
-static const uint16_t check_points[MOTION_CHECK_SAMPLES + 1][4] FLASH_ATTR = {
-    CHECK_POINT(0),  CHECK_POINT(1),  CHECK_POINT(2),  CHECK_POINT(3),  CHECK_POINT(4),  CHECK_POINT(5),
+// The ends (u = 0 and 1) are left out: there the velocity is v0 and 0 and the
+// acceleration 0, always within the limits.
+static const uint16_t check_points[MOTION_CHECK_SAMPLES - 1][4] FLASH_ATTR = {
+    CHECK_POINT(1),  CHECK_POINT(2),  CHECK_POINT(3),  CHECK_POINT(4),  CHECK_POINT(5),
     CHECK_POINT(6),  CHECK_POINT(7),  CHECK_POINT(8),  CHECK_POINT(9),  CHECK_POINT(10), CHECK_POINT(11),
-    CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15), CHECK_POINT(16)};
+    CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15)};
 #undef CHECK_POINT
 
 static bool within_limits(float duration, float speed_limit, float accel_limit) {
@@ -115,7 +117,7 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
     // A start faster than a new, lower limit can only be slowed down, not undone.
     float speed = motion_larger(fabsf(v0) * 1.0001f, MOTION_LIMIT_MARGIN * speed_limit);
     const uint16_t *slope = &check_points[0][0];  // s', h' (velocity), s'', h'' (acceleration)
-    for (uint8_t k = 0; k < 2 * (MOTION_CHECK_SAMPLES + 1); k++, slope += 2) {
+    for (uint8_t k = 0; k < 2 * (MOTION_CHECK_SAMPLES - 1); k++, slope += 2) {
       uint16_t halves[2];
       flash_copy(halves, slope, sizeof(halves));
       float pair[2];
