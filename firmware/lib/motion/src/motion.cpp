@@ -102,20 +102,21 @@ static const uint16_t check_points[MOTION_CHECK_SAMPLES - 1][4] FLASH_ATTR = {
     CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15)};
 #undef CHECK_POINT
 
+// The limits come with MOTION_LIMIT_MARGIN applied.
 static bool within_limits(float duration, float speed_limit, float accel_limit) {
   float inverse = 1.0f / duration;
   // |(D/T s'' + v0 h'') / T| <= accel, as |D/T s'' + v0 h''| <= accel T
-  float accel = MOTION_LIMIT_MARGIN * accel_limit * duration;
+  float accel = accel_limit * duration;
   for (const axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
     float d = a->delta * inverse, v0 = a->start_velocity;
     if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
     // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
     // not speed up at first, where the samples are too sparse to see it.
-    if (fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit && v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
+    if (fabsf(v0) >= 0.9f * speed_limit && v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
       return false;
     }
     // A start faster than a new, lower limit can only be slowed down, not undone.
-    float speed = motion_larger(fabsf(v0) * 1.0001f, MOTION_LIMIT_MARGIN * speed_limit);
+    float speed = motion_larger(fabsf(v0) * 1.0001f, speed_limit);
     const uint16_t *slope = &check_points[0][0];  // s', h' (velocity), s'', h'' (acceleration)
     for (uint8_t k = 0; k < 2 * (MOTION_CHECK_SAMPLES - 1); k++, slope += 2) {
       uint16_t halves[2];
@@ -149,6 +150,8 @@ static void plan(float speed_limit, float accel_limit) {
     distance = motion_larger(fabsf(a->delta), distance);
   }
   float duration = motion_larger(motion_rest_duration(distance, speed_limit, accel_limit), MOTION_FRAME_S);
+  speed_limit *= MOTION_LIMIT_MARGIN;
+  accel_limit *= MOTION_LIMIT_MARGIN;
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }
