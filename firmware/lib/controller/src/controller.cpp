@@ -174,8 +174,9 @@ static proto_status unreachable(kin_status status) {
 }
 
 // ---- commands: each returns an error, or writes its one success reply ----
-// Kept out of line: inlined into one frame, the locals of all commands would add up
-// on the stack under the IK solve (the deepest path of the firmware).
+// The two that solve the IK are kept out of line: inlined into one frame, their locals
+// would add up with the others' on the stack under the IK solve (the deepest path of
+// the firmware).
 #define COMMAND __attribute__((noinline)) static
 
 __attribute__((noinline)) static float grasp_z(const proto_request *request) {
@@ -228,12 +229,12 @@ COMMAND proto_status command_pick(const proto_request *request, const char *) {
   return PROTO_OK;
 }
 
-COMMAND proto_status command_grip(const proto_request *request, const char *) {
+static proto_status command_grip(const proto_request *request, const char *) {
   retarget(false, settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED));
   return PROTO_OK;
 }
 
-COMMAND proto_status command_home(const proto_request *request, const char *) {
+static proto_status command_home(const proto_request *request, const char *) {
   retarget(true, motion_targets()[5]);
   reply_angles(request, motion_targets());
   report_end();
@@ -242,7 +243,7 @@ COMMAND proto_status command_home(const proto_request *request, const char *) {
   return PROTO_OK;
 }
 
-COMMAND proto_status command_stop(const proto_request *request, const char *) {
+static proto_status command_stop(const proto_request *request, const char *) {
   bool halted = true;
   uint32_t halted_id = state.move_pending ? state.move_id : NO_ID;
   if (pick_active()) {
@@ -263,7 +264,7 @@ COMMAND proto_status command_stop(const proto_request *request, const char *) {
   return PROTO_OK;
 }
 
-COMMAND proto_status command_status(const proto_request *request, const char *) {
+static proto_status command_status(const proto_request *request, const char *) {
   reply_begin(request);
   report_key(FLASH_STR("state"));
   report_string(pick_active()   ? FLASH_STR("picking")
@@ -280,7 +281,7 @@ COMMAND proto_status command_status(const proto_request *request, const char *) 
   return PROTO_OK;
 }
 
-COMMAND proto_status command_get(const proto_request *request, const char *line) {
+static proto_status command_get(const proto_request *request, const char *line) {
   uint8_t first = 0, last = SETTINGS_COUNT;
   if (request->has & PROTO_HAS_KEY) {
     first = settings_find(line + request->key.start, request->key.length);
@@ -338,36 +339,43 @@ COMMAND proto_status command_defaults(const proto_request *, const char *) {
 #define REPLIES_PLAIN 0x08  // the handler writes no reply of its own: {"ok":true}
 #define MOTION_COMMAND (NEEDS_NO_PICK | NEEDS_PWM)
 
-typedef proto_status (*command_handler)(const proto_request *request, const char *line);
-typedef struct {
-  command_handler run;
-  uint8_t needs;
-} command_entry;
-
 // Indexed by proto_command.
-static const command_entry commands[] FLASH_ATTR = {
-    {command_move, MOTION_COMMAND},
-    {command_pick, MOTION_COMMAND | REPLIES_PLAIN},
-    {command_grip, MOTION_COMMAND | REPLIES_PLAIN},
-    {command_home, MOTION_COMMAND},
-    {command_stop, 0},
-    {command_status, 0},
-    {command_get, 0},
-    {command_set, NEEDS_IDLE | REPLIES_PLAIN},
-    {command_save, NEEDS_IDLE | REPLIES_PLAIN},
-    {command_defaults, NEEDS_IDLE | REPLIES_PLAIN},
+static const uint8_t command_needs[] FLASH_ATTR = {
+    MOTION_COMMAND,                  // move
+    MOTION_COMMAND | REPLIES_PLAIN,  // pick
+    MOTION_COMMAND | REPLIES_PLAIN,  // grip
+    MOTION_COMMAND,                  // home
+    0,                               // stop
+    0,                               // status
+    0,                               // get
+    NEEDS_IDLE | REPLIES_PLAIN,      // set
+    NEEDS_IDLE | REPLIES_PLAIN,      // save
+    NEEDS_IDLE | REPLIES_PLAIN,      // defaults
 };
-static_assert(sizeof(commands) / sizeof(commands[0]) == PROTO_CMD_DEFAULTS + 1,
-              "one entry per proto_command");
+static_assert(sizeof(command_needs) == PROTO_CMD_DEFAULTS + 1, "one entry per proto_command");
+
+static proto_status run_command(const proto_request *request, const char *line) {
+  switch (request->command) {
+    case PROTO_CMD_MOVE: return command_move(request, line);
+    case PROTO_CMD_PICK: return command_pick(request, line);
+    case PROTO_CMD_GRIP: return command_grip(request, line);
+    case PROTO_CMD_HOME: return command_home(request, line);
+    case PROTO_CMD_STOP: return command_stop(request, line);
+    case PROTO_CMD_STATUS: return command_status(request, line);
+    case PROTO_CMD_GET: return command_get(request, line);
+    case PROTO_CMD_SET: return command_set(request, line);
+    case PROTO_CMD_SAVE: return command_save(request, line);
+    default: return command_defaults(request, line);
+  }
+}
 
 static proto_status dispatch(const proto_request *request, const char *line) {
-  command_entry entry;
-  flash_copy(&entry, &commands[request->command], sizeof(entry));
-  if ((entry.needs & (NEEDS_NO_PICK | NEEDS_IDLE)) && pick_active()) return PROTO_BUSY;
-  if ((entry.needs & NEEDS_PWM) && state.pwm_fault) return PROTO_PWM_FAULT;
-  if ((entry.needs & NEEDS_IDLE) && motion_busy()) return PROTO_BUSY;
-  proto_status status = entry.run(request, line);
-  if (status == PROTO_OK && (entry.needs & REPLIES_PLAIN)) {
+  uint8_t needs = (uint8_t)flash_char((const char *)&command_needs[request->command]);
+  if ((needs & (NEEDS_NO_PICK | NEEDS_IDLE)) && pick_active()) return PROTO_BUSY;
+  if ((needs & NEEDS_PWM) && state.pwm_fault) return PROTO_PWM_FAULT;
+  if ((needs & NEEDS_IDLE) && motion_busy()) return PROTO_BUSY;
+  proto_status status = run_command(request, line);
+  if (status == PROTO_OK && (needs & REPLIES_PLAIN)) {
     reply_begin(request);
     report_end();
   }
