@@ -325,7 +325,7 @@ COMMAND proto_status command_save(const proto_request *, const char *) {
   return settings_save(&io.storage) ? PROTO_OK : PROTO_EEPROM;
 }
 
-COMMAND proto_status command_defaults(const proto_request *, const char *) {
+static proto_status command_defaults(const proto_request *, const char *) {
   bool was_open = grip_is_open();
   settings_load_defaults();
   settings_changed(was_open);
