@@ -321,7 +321,7 @@ COMMAND proto_status command_set(const proto_request *request, const char *line)
   return PROTO_OK;
 }
 
-COMMAND proto_status command_save(const proto_request *, const char *) {
+static proto_status command_save(const proto_request *, const char *) {
   return settings_save(&io.storage) ? PROTO_OK : PROTO_EEPROM;
 }
 

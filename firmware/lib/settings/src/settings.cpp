@@ -194,7 +194,7 @@ __attribute__((noinline)) settings_origin settings_load(const settings_storage *
   return SETTINGS_FROM_STORAGE;
 }
 
-bool settings_save(const settings_storage *storage) {
+__attribute__((noinline)) bool settings_save(const settings_storage *storage) {
   settings_block block = {{'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT}};
   memcpy(block.fields.values, setting_values, sizeof(setting_values));
   uint16_t crc = block_crc(&block);
