@@ -13,17 +13,23 @@
 
 static controller_io io;
 static proto_framer framer;
-static uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)
-static uint8_t pwm_address;
-static uint8_t pwm_fault;
-static uint8_t fault_frames;
-static uint8_t move_pending;  // a move or home awaits its arrived event
-// The eased start changes the first frame's pulse by less than one count; the frame
-// after a motion command still writes the registers, so the start is seen at once.
-static uint8_t write_next_frame;
-static uint8_t move_has_id, pick_has_id;
-static int32_t move_id, pick_id;
-static const char *error_why;  // flash string added to the next error reply
+// Everything else, cleared at once by controller_init().
+static struct {
+  uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)
+  uint8_t pwm_address;
+  uint8_t pwm_fault;
+  uint8_t fault_frames;
+  uint8_t move_pending;  // a move or home awaits its arrived event
+  // The eased start changes the first frame's pulse by less than one count; the frame
+  // after a motion command still writes the registers, so the start is seen at once.
+  uint8_t write_next_frame;
+  // Ids of the move and the pick, plus one: 0 when the request had none.
+  uint32_t move_id, pick_id;
+  const char *error_why;  // flash string added to the next error reply
+} state;
+
+#define NO_ID 0u
+__attribute__((noinline)) static uint32_t id_of(const proto_request *request) { return request->has_id ? (uint32_t)request->id + 1u : NO_ID; }
 
 // ---- settings views ----
 
@@ -48,77 +54,85 @@ __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
   }
 }
 
-static float move_speed(void) { return settings_get(SETTING_SPEED); }
-static float move_accel(void) { return settings_get(SETTING_ACCEL); }
-
-static void home_axes(float axes[MOTION_AXES], float grip) {
-  for (uint8_t j = 0; j < 4; j++) axes[j] = settings_get(settings_home_key(j));
-  axes[4] = settings_get(SETTING_ROLL);
-  axes[5] = grip;
-}
 
 // The gripper only ever heads for the two angles of the settings; closed is the one.
-static bool grip_is_open(void) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  return axes[5] != settings_get(SETTING_GRIP_CLOSED);
-}
+static bool grip_is_open(void) { return motion_targets()[5] != settings_get(SETTING_GRIP_CLOSED); }
 
 // ---- PWM output ----
 
-static_assert(sizeof(motion_servo) == 4 * sizeof(float) && SERVO_MAX == SERVO_ZERO + 3,
+static_assert(sizeof(motion_servo) == 4 * sizeof(int16_t) && SERVO_MAX == SERVO_ZERO + 3,
               "motion_servo is zero, us_deg, min, max: the servo's keys from SERVO_ZERO on");
 
 // The pulses of the current pose (µs), always inside each servo's calibrated range.
 static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
-  float axes[MOTION_AXES];
-  motion_position(axes);
+  const float *axes = motion_positions();
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    // zero, us_deg, min, max: the motion_servo fields in order, consecutive keys
-    motion_servo calibration;
-    for (uint8_t i = 0; i < 4; i++) {
-      float value = settings_get(settings_servo_key(servo, (servo_field)(SERVO_ZERO + i)));
-      memcpy((char *)&calibration + i * sizeof(float), &value, sizeof(value));
-    }
+    motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
+    memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
     pulses[servo] = motion_pulse_us(&calibration, axes[servo]);
   }
 }
 
 static void enter_fault(void) {
-  if (pick_active()) pick_abort();
+  pick_abort();
   motion_stop();
-  move_pending = 0;
-  pwm_fault = 1;
-  fault_frames = 0;
+  state.move_pending = 0;
+  state.pwm_fault = 1;
+  state.fault_frames = 0;
   report_text(FLASH_STR("{\"event\":\"fault\",\"error\":\"pwm_i2c\""));
   report_end();
 }
 
-// Writes the channels whose counts changed; a failed write puts the arm in fault.
-static void write_pulses(const uint16_t pulses[SETTINGS_SERVOS]) {
+static void rewrite_all_channels(void) { memset(state.written, 0, sizeof(state.written)); }
+
+static bool start_pwm(void) {
+  state.pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
+  rewrite_all_channels();
+  return pca_init(&io.bus, state.pwm_address, PCA_PRESCALE_50HZ) == 0;
+}
+
+// The pulses of the current pose to the board, the channels whose counts changed; a
+// failed write puts the arm in fault; while in fault, the board is tried again now and then.
+// Out of line: its buffer is not on the stack while the pick's IK runs.
+__attribute__((noinline)) static void output_frame(void) {
+  if (state.write_next_frame) {
+    state.write_next_frame = 0;
+    rewrite_all_channels();
+  }
+  if (state.pwm_fault) {
+    if (++state.fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
+    state.fault_frames = 0;
+    if (start_pwm()) state.pwm_fault = 0;
+    return;  // written from the next frame on
+  }
+  uint16_t pulses[SETTINGS_SERVOS];
+  compute_pulses(pulses);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
     uint16_t counts = pca_counts_from_us(pulses[servo], PCA_PRESCALE_50HZ);
-    if (counts == written[servo]) continue;
-    uint8_t channel = (uint8_t)settings_get(settings_servo_key(servo, SERVO_CH));
-    if (pca_write_counts(&io.bus, pwm_address, channel, counts) != 0) {
+    if (counts == state.written[servo]) continue;
+    uint8_t channel = (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH));
+    if (pca_write_counts(&io.bus, state.pwm_address, channel, counts) != 0) {
       enter_fault();
       return;
     }
-    written[servo] = counts;
+    state.written[servo] = counts;
   }
 }
 
-static void rewrite_all_channels(void) { memset(written, 0, sizeof(written)); }
-
-static void start_motion(const float axes[MOTION_AXES]) {
-  motion_move_to(axes, move_speed(), move_accel());
-  write_next_frame = 1;
+static void start_motion(const float axes[MOTION_AXES], float speed) {
+  motion_move_to(axes, speed, settings_get(SETTING_ACCEL));
+  state.write_next_frame = 1;
 }
 
-static bool start_pwm(void) {
-  pwm_address = (uint8_t)settings_get(SETTING_PCA_ADDR);
-  rewrite_all_channels();
-  return pca_init(&io.bus, pwm_address, PCA_PRESCALE_50HZ) == 0;
+// Heads for where the arm was heading (or, with `home`, the home pose), the roll at
+// its setting and the gripper at `grip`.
+__attribute__((noinline)) static void retarget(bool home, float grip) {
+  float axes[MOTION_AXES];
+  motion_target(axes);
+  if (home) settings_get_run(SETTING_HOME_BASE, 4, axes);
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = grip;
+  start_motion(axes, settings_get(SETTING_SPEED));
 }
 
 // ---- replies ----
@@ -128,47 +142,56 @@ static void report_angles(const float axes[]) {
   report_fixed_array(axes, 4, 1);
 }
 
+__attribute__((noinline)) static void report_id(uint32_t id) {
+  if (id == NO_ID) return;
+  report_key(FLASH_STR("id"));
+  report_integer((int32_t)(id - 1u));
+}
+
 __attribute__((noinline)) static void reply_begin(const proto_request *request) {
   report_reply_begin(true, request->has_id, request->id);
 }
 
-static void report_setting(setting_key key) {
-  report_key(settings_name(key));
-  report_number(settings_get(key), settings_decimals(key));
+// {"ok":true[,"id":N],"angles":[...]  (the caller ends the line)
+static void reply_angles(const proto_request *request, const float axes[]) {
+  reply_begin(request);
+  report_angles(axes);
 }
 
-// kin_status_name()'s words, kept in flash (a string literal would sit in RAM). Out of
-// line: inlined, its switch was copied into both callers.
-__attribute__((noinline)) static const char *why_of(kin_status status) {
-  switch (status) {
-    case KIN_TOO_FAR: return FLASH_STR("too_far");
-    case KIN_TOO_CLOSE: return FLASH_STR("too_close");
-    case KIN_BELOW_TABLE: return FLASH_STR("below_table");
-    case KIN_BASE_RANGE: return FLASH_STR("base_range");
-    case KIN_JOINT_LIMITS: return FLASH_STR("joint_limits");
-    default: return FLASH_STR("not_converged");
-  }
-}
+// kin_status_name()'s words, kept in flash (a string literal would sit in RAM), in
+// kin_status order from KIN_TOO_FAR; not_converged stands for anything else.
+static const char why_words[] FLASH_ATTR = "too_far\0too_close\0below_table\0base_range\0joint_limits\0not_converged";
 
 static proto_status unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return PROTO_BAD_VALUE;
-  error_why = why_of(status);
+  const char *why = why_words;
+  for (uint8_t k = KIN_TOO_FAR; k < status && k < KIN_NOT_CONVERGED; k++) {
+    while (flash_char(why++) != '\0') {
+    }
+  }
+  state.error_why = why;
   return PROTO_UNREACHABLE;
 }
 
 // ---- commands: each returns an error, or writes its one success reply ----
-// Kept out of line: inlined into one frame, the locals of all commands would add up
-// on the stack under the IK solve (the deepest path of the firmware).
+// The two that solve the IK are kept out of line: inlined into one frame, their locals
+// would add up with the others' on the stack under the IK solve (the deepest path of
+// the firmware).
 #define COMMAND __attribute__((noinline)) static
+
+__attribute__((noinline)) static float grasp_z(const proto_request *request) {
+  return (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
+}
 
 COMMAND proto_status command_move(const proto_request *request, const char *) {
   kin_geometry geometry;
   build_geometry(&geometry);
   kin_target target;
-  target.x = request->x;
-  target.y = request->y;
-  target.z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
-  target.pitch = request->pitch;
+  static_assert(offsetof(kin_target, pitch) == 3 * sizeof(float) &&
+                    offsetof(proto_request, pitch) == offsetof(proto_request, x) + 3 * sizeof(float),
+                "x, y, z, pitch: consecutive floats in both");
+  memcpy(&target, &request->x, 4 * sizeof(float));
+  target.z = grasp_z(request);
   target.has_pitch = (request->has & PROTO_HAS_PITCH) != 0;
   union {  // a kin_pose is the first four axes: one buffer less on the stack under the IK
     kin_pose warm;
@@ -181,99 +204,73 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
 
   float *axes = current.axes;
   motion_target(axes);  // the gripper and roll keep their targets
-  axes[0] = result.pose.base;
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = result.pose.joint[j];
-  float speed = move_speed();
-  if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
-  motion_move_to(axes, speed, move_accel());
-  write_next_frame = 1;
-  move_pending = 1;
-  move_has_id = request->has_id;
-  move_id = request->id;
-
-  reply_begin(request);
-  report_angles(axes);
+  memcpy(axes, &result.pose, sizeof(kin_pose));  // base, then the joints
+  reply_angles(request, axes);
   report_key(FLASH_STR("pitch"));
   report_fixed(result.pitch, 1);
   report_end();
+  // Planned after the reply: the reply is not kept waiting for the plan.
+  float speed = settings_get(SETTING_SPEED);
+  if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
+  start_motion(axes, speed);
+  state.move_pending = 1;
+  state.move_id = id_of(request);
   return PROTO_OK;
 }
 
 COMMAND proto_status command_pick(const proto_request *request, const char *) {
   kin_geometry geometry;
   build_geometry(&geometry);
-  float z = (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
-  kin_status status = pick_start(&geometry, request->x, request->y, z);
+  kin_status status = pick_start(&geometry, request->x, request->y, grasp_z(request));
   if (status != KIN_OK) return unreachable(status);
-  move_pending = 0;  // a move under way is taken over by the pick
-  write_next_frame = 1;
-  pick_has_id = request->has_id;
-  pick_id = request->id;
+  state.move_pending = 0;  // a move under way is taken over by the pick
+  state.write_next_frame = 1;
+  state.pick_id = id_of(request);
   return PROTO_OK;
 }
 
-COMMAND proto_status command_grip(const proto_request *request, const char *) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  axes[5] = settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  start_motion(axes);
+static proto_status command_grip(const proto_request *request, const char *) {
+  retarget(false, settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED));
   return PROTO_OK;
 }
 
-COMMAND proto_status command_home(const proto_request *request, const char *) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  home_axes(axes, axes[5]);
-  start_motion(axes);
-  move_pending = 1;
-  move_has_id = request->has_id;
-  move_id = request->id;
-  reply_begin(request);
-  report_angles(axes);
+static proto_status command_home(const proto_request *request, const char *) {
+  retarget(true, motion_targets()[5]);
+  reply_angles(request, motion_targets());
   report_end();
+  state.move_pending = 1;
+  state.move_id = id_of(request);
   return PROTO_OK;
 }
 
-COMMAND proto_status command_stop(const proto_request *request, const char *) {
-  bool halted = false, halted_has_id = false;
-  int32_t halted_id = 0;
+static proto_status command_stop(const proto_request *request, const char *) {
+  bool halted = true;
+  uint32_t halted_id = state.move_pending ? state.move_id : NO_ID;
   if (pick_active()) {
     pick_abort();
-    halted = true;
-    halted_has_id = pick_has_id;
-    halted_id = pick_id;
-  } else if (motion_busy()) {
-    halted = true;
-    halted_has_id = move_pending && move_has_id;
-    halted_id = move_id;
+    halted_id = state.pick_id;
+  } else if (!motion_busy()) {
+    halted = false;
   }
   motion_stop();
-  move_pending = 0;
-  float axes[MOTION_AXES];
-  motion_position(axes);
-  reply_begin(request);
-  report_angles(axes);
+  state.move_pending = 0;
+  reply_angles(request, motion_positions());
   report_end();
   if (halted) {
     report_event_begin(FLASH_STR("stopped"));
-    if (halted_has_id) {
-      report_key(FLASH_STR("id"));
-      report_integer(halted_id);
-    }
+    report_id(halted_id);
     report_end();
   }
   return PROTO_OK;
 }
 
-COMMAND proto_status command_status(const proto_request *request, const char *) {
-  float axes[MOTION_AXES];
-  motion_position(axes);
+static proto_status command_status(const proto_request *request, const char *) {
   reply_begin(request);
   report_key(FLASH_STR("state"));
   report_string(pick_active()   ? FLASH_STR("picking")
                 : motion_busy() ? FLASH_STR("moving")
                                 : FLASH_STR("idle"));
-  report_angles(axes);
+  report_angles(motion_positions());
   uint16_t pulses[SETTINGS_SERVOS];
   compute_pulses(pulses);
   report_key(FLASH_STR("pulses"));
@@ -284,17 +281,19 @@ COMMAND proto_status command_status(const proto_request *request, const char *) 
   return PROTO_OK;
 }
 
-COMMAND proto_status command_get(const proto_request *request, const char *line) {
+static proto_status command_get(const proto_request *request, const char *line) {
+  uint8_t first = 0, last = SETTINGS_COUNT;
   if (request->has & PROTO_HAS_KEY) {
-    setting_key key = settings_find(line + request->key.start, request->key.length);
-    if (key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
-    reply_begin(request);
-    report_setting(key);
-    report_end();
-    return PROTO_OK;
+    first = settings_find(line + request->key.start, request->key.length);
+    if (first == SETTING_NONE) return PROTO_UNKNOWN_KEY;
+    last = first + 1;
   }
   reply_begin(request);
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++) report_setting((setting_key)k);
+  for (uint8_t k = first; k < last; k++) {
+    char name[SETTINGS_NAME_MAX];
+    report_key_text(name, settings_name((setting_key)k, name));
+    report_number(settings_get((setting_key)k), settings_decimals((setting_key)k));
+  }
   report_end();
   return PROTO_OK;
 }
@@ -302,19 +301,11 @@ COMMAND proto_status command_get(const proto_request *request, const char *line)
 // After new settings the roll and gripper head for their (possibly new) angles, and
 // every channel is written again (a channel or calibration may have changed).
 static void settings_changed(bool was_open) {
-  float axes[MOTION_AXES];
-  motion_target(axes);
-  float roll = settings_get(SETTING_ROLL);
+  const float *target = motion_targets();
   float grip = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  if (axes[4] != roll || axes[5] != grip) {
-    axes[4] = roll;
-    axes[5] = grip;
-    start_motion(axes);
-  }
+  if (target[4] != settings_get(SETTING_ROLL) || target[5] != grip) retarget(false, grip);
   rewrite_all_channels();
 }
-
-static bool idle(void) { return !pick_active() && !motion_busy(); }
 
 COMMAND proto_status command_set(const proto_request *request, const char *line) {
   settings_change changes[PROTO_MAX_SETTINGS];
@@ -330,12 +321,11 @@ COMMAND proto_status command_set(const proto_request *request, const char *line)
   return PROTO_OK;
 }
 
-COMMAND proto_status command_save(const proto_request *, const char *) {
-  if (!settings_save(&io.storage)) return PROTO_EEPROM;
-  return PROTO_OK;
+static proto_status command_save(const proto_request *, const char *) {
+  return settings_save(&io.storage) ? PROTO_OK : PROTO_EEPROM;
 }
 
-COMMAND proto_status command_defaults(const proto_request *, const char *) {
+static proto_status command_defaults(const proto_request *, const char *) {
   bool was_open = grip_is_open();
   settings_load_defaults();
   settings_changed(was_open);
@@ -349,36 +339,43 @@ COMMAND proto_status command_defaults(const proto_request *, const char *) {
 #define REPLIES_PLAIN 0x08  // the handler writes no reply of its own: {"ok":true}
 #define MOTION_COMMAND (NEEDS_NO_PICK | NEEDS_PWM)
 
-typedef proto_status (*command_handler)(const proto_request *request, const char *line);
-typedef struct {
-  command_handler run;
-  uint8_t needs;
-} command_entry;
-
 // Indexed by proto_command.
-static const command_entry commands[] FLASH_ATTR = {
-    {command_move, MOTION_COMMAND},
-    {command_pick, MOTION_COMMAND | REPLIES_PLAIN},
-    {command_grip, MOTION_COMMAND | REPLIES_PLAIN},
-    {command_home, MOTION_COMMAND},
-    {command_stop, 0},
-    {command_status, 0},
-    {command_get, 0},
-    {command_set, NEEDS_IDLE | REPLIES_PLAIN},
-    {command_save, NEEDS_IDLE | REPLIES_PLAIN},
-    {command_defaults, NEEDS_IDLE | REPLIES_PLAIN},
+static const uint8_t command_needs[] FLASH_ATTR = {
+    MOTION_COMMAND,                  // move
+    MOTION_COMMAND | REPLIES_PLAIN,  // pick
+    MOTION_COMMAND | REPLIES_PLAIN,  // grip
+    MOTION_COMMAND,                  // home
+    0,                               // stop
+    0,                               // status
+    0,                               // get
+    NEEDS_IDLE | REPLIES_PLAIN,      // set
+    NEEDS_IDLE | REPLIES_PLAIN,      // save
+    NEEDS_IDLE | REPLIES_PLAIN,      // defaults
 };
-static_assert(sizeof(commands) / sizeof(commands[0]) == PROTO_CMD_DEFAULTS + 1,
-              "one entry per proto_command");
+static_assert(sizeof(command_needs) == PROTO_CMD_DEFAULTS + 1, "one entry per proto_command");
+
+static proto_status run_command(const proto_request *request, const char *line) {
+  switch (request->command) {
+    case PROTO_CMD_MOVE: return command_move(request, line);
+    case PROTO_CMD_PICK: return command_pick(request, line);
+    case PROTO_CMD_GRIP: return command_grip(request, line);
+    case PROTO_CMD_HOME: return command_home(request, line);
+    case PROTO_CMD_STOP: return command_stop(request, line);
+    case PROTO_CMD_STATUS: return command_status(request, line);
+    case PROTO_CMD_GET: return command_get(request, line);
+    case PROTO_CMD_SET: return command_set(request, line);
+    case PROTO_CMD_SAVE: return command_save(request, line);
+    default: return command_defaults(request, line);
+  }
+}
 
 static proto_status dispatch(const proto_request *request, const char *line) {
-  command_entry entry;
-  flash_copy(&entry, &commands[request->command], sizeof(entry));
-  if ((entry.needs & NEEDS_NO_PICK) && pick_active()) return PROTO_BUSY;
-  if ((entry.needs & NEEDS_PWM) && pwm_fault) return PROTO_PWM_FAULT;
-  if ((entry.needs & NEEDS_IDLE) && !idle()) return PROTO_BUSY;
-  proto_status status = entry.run(request, line);
-  if (status == PROTO_OK && (entry.needs & REPLIES_PLAIN)) {
+  uint8_t needs = (uint8_t)flash_char((const char *)&command_needs[request->command]);
+  if ((needs & (NEEDS_NO_PICK | NEEDS_IDLE)) && pick_active()) return PROTO_BUSY;
+  if ((needs & NEEDS_PWM) && state.pwm_fault) return PROTO_PWM_FAULT;
+  if ((needs & NEEDS_IDLE) && motion_busy()) return PROTO_BUSY;
+  proto_status status = run_command(request, line);
+  if (status == PROTO_OK && (needs & REPLIES_PLAIN)) {
     reply_begin(request);
     report_end();
   }
@@ -390,68 +387,36 @@ static proto_status dispatch(const proto_request *request, const char *line) {
 __attribute__((noinline)) static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
   proto_request request;
-  error_why = NULL;
+  state.error_why = NULL;
   proto_status status = proto_parse(line, length, &request);
   if (status == PROTO_OK) status = dispatch(&request, line);
-  if (status != PROTO_OK) report_error(status, request.has_id, request.id, error_why);
+  if (status != PROTO_OK) report_error(status, request.has_id, request.id, state.error_why);
   CYCLE_MARK_END(CYCLE_MARK_LINE);
 }
 
 bool controller_receive(uint8_t byte) {
-  switch (proto_framer_push(&framer, byte)) {
-    case PROTO_LINE_READY:
-      handle_line(framer.line, framer.length);
-      return true;
-    case PROTO_LINE_OVERFLOW:
-      report_error(PROTO_LINE_TOO_LONG, false, 0, NULL);
-      return true;
-    case PROTO_LINE_BINARY:
-      report_error(PROTO_BAD_JSON, false, 0, NULL);
-      return true;
-    default:
-      return false;
+  proto_line_event event = proto_framer_push(&framer, byte);
+  if (event == PROTO_LINE_PENDING) return false;
+  if (event == PROTO_LINE_READY) {
+    handle_line(framer.line, framer.length);
+  } else {
+    report_error(event == PROTO_LINE_OVERFLOW ? PROTO_LINE_TOO_LONG : PROTO_BAD_JSON, false, 0, NULL);
   }
+  return true;
 }
 
 // ---- frames ----
-
-static void report_pick_step(pick_step step) {
-  report_event_begin(FLASH_STR("pick"));
-  report_key(FLASH_STR("step"));
-  report_string(pick_step_name(step));
-  if (pick_has_id) {
-    report_key(FLASH_STR("id"));
-    report_integer(pick_id);
-  }
-  report_end();
-}
-
-static void retry_pwm(void) {
-  if (++fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
-  fault_frames = 0;
-  if (start_pwm()) pwm_fault = 0;
-}
-
-// Out of line: its buffer is not on the stack while the pick's IK runs.
-__attribute__((noinline)) static void output_frame(void) {
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
-  if (write_next_frame) {
-    write_next_frame = 0;
-    rewrite_all_channels();
-  }
-  if (pwm_fault) {
-    retry_pwm();
-  } else {
-    write_pulses(pulses);
-  }
-}
 
 __attribute__((noinline)) static void run_pick_frame(void) {
   kin_geometry geometry;
   build_geometry(&geometry);
   pick_step step = pick_tick(&geometry);
-  if (step != PICK_NONE) report_pick_step(step);
+  if (step == PICK_NONE) return;
+  report_event_begin(FLASH_STR("pick"));
+  report_key(FLASH_STR("step"));
+  report_string(pick_step_name(step));
+  report_id(state.pick_id);
+  report_end();
 }
 
 void controller_tick(void) {
@@ -459,16 +424,11 @@ void controller_tick(void) {
   if (pick_active()) run_pick_frame();
   bool arrived = motion_tick();
   output_frame();
-  if (arrived && move_pending && !pick_active()) {
-    move_pending = 0;
-    float axes[MOTION_AXES];
-    motion_position(axes);
+  if (arrived && state.move_pending && !pick_active()) {
+    state.move_pending = 0;
     report_event_begin(FLASH_STR("arrived"));
-    if (move_has_id) {
-      report_key(FLASH_STR("id"));
-      report_integer(move_id);
-    }
-    report_angles(axes);
+    report_id(state.move_id);
+    report_angles(motion_positions());
     report_end();
   }
   CYCLE_MARK_END(CYCLE_MARK_MOTION);
@@ -480,10 +440,7 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   report_init(io.output);
   proto_framer_init(&framer);
   pick_abort();
-  move_pending = move_has_id = pick_has_id = write_next_frame = 0;
-  move_id = pick_id = 0;
-  pwm_fault = 0;
-  fault_frames = 0;
+  memset(&state, 0, sizeof(state));
 
   settings_origin origin = settings_load(&io.storage);
   report_text(FLASH_STR("{\"event\":\"boot\",\"fw\":\"huepick\",\"version\":\"" CONTROLLER_FIRMWARE_VERSION
@@ -501,16 +458,16 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
 
   // The servos get the home pose once, at once: there is no way to know where they are.
   float axes[MOTION_AXES];
-  home_axes(axes, settings_get(SETTING_GRIP_OPEN));
+  settings_get_run(SETTING_HOME_BASE, 4, axes);
+  axes[4] = settings_get(SETTING_ROLL);
+  axes[5] = settings_get(SETTING_GRIP_OPEN);
   motion_init(axes);
-  if (!start_pwm()) {
+  if (start_pwm()) {
+    output_frame();
+  } else {
     enter_fault();
-    return;
   }
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
-  write_pulses(pulses);
 }
 
-bool controller_pwm_fault(void) { return pwm_fault != 0; }
+bool controller_pwm_fault(void) { return state.pwm_fault != 0; }
 void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]) { compute_pulses(pulses); }

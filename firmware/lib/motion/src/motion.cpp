@@ -8,83 +8,70 @@
 typedef enum : uint8_t { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
 
 typedef struct {
-  float target;
   float delta;           // target - position at the plan's start
   float start_velocity;  // deg/s at the plan's start
-  float position;
-  float velocity;
+  float velocity;        // of the last frame's step
 } axis_state;
 
-static axis_state axes[MOTION_AXES];
-static float plan_time, plan_duration;
-static float speed_limit, accel_limit;
-static uint8_t mode;
-static uint8_t replan;
-static uint8_t followed;
+// All of it, cleared at once by motion_init().
+static struct {
+  axis_state axes[MOTION_AXES];
+  // Poses as arrays, so that readers take them in place.
+  float positions[MOTION_AXES], targets[MOTION_AXES];
+  float plan_time, plan_duration;
+  uint8_t mode;
+  uint8_t followed;
+} m;
 
-#define FOR_EACH_AXIS(a) for (axis_state *a = axes; a < axes + MOTION_AXES; a++)
+#define FOR_EACH_AXIS(i) for (uint8_t i = 0; i < MOTION_AXES; i++)
 
 uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
-  float pulse = servo->zero + servo->us_deg * angle;
-  if (!(pulse >= servo->min)) pulse = servo->min;
+  // The offset from zero in whole µs, rounded half up; far out (or NaN) it is clamped
+  // before it becomes an integer.
+  float offset = servo->us_deg * 0.01f * angle;
+  int16_t pulse = servo->min;  // NaN too
+  if (offset > -4000.0f) {
+    pulse = servo->max;
+    if (offset < 4000.0f) pulse = (int16_t)(servo->zero + ((int16_t)(offset + 4096.5f) - 4096));
+  }
+  if (pulse < servo->min) pulse = servo->min;
   if (pulse > servo->max) pulse = servo->max;
-  return (uint16_t)(pulse + 0.5f);
+  return (uint16_t)pulse;
 }
 
 void motion_init(const float pose[MOTION_AXES]) {
-  memset(axes, 0, sizeof(axes));
-  FOR_EACH_AXIS(a) a->target = a->position = *pose++;
-  plan_time = plan_duration = 0.0f;
-  speed_limit = accel_limit = 1.0f;
-  mode = MODE_IDLE;
-  replan = 0;
-  followed = 0;
+  memset(&m, 0, sizeof(m));  // idle, no plan
+  memcpy(m.positions, pose, sizeof(m.positions));
+  memcpy(m.targets, pose, sizeof(m.targets));
 }
 
+// Forward: planned at once, from the position and velocity of the last frame.
+static void plan(float speed_limit, float accel_limit);
+
 void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
-  FOR_EACH_AXIS(a) a->target = *target++;
-  speed_limit = speed;
-  accel_limit = accel;
-  replan = 1;
+  memcpy(m.targets, target, sizeof(m.targets));
+  plan(speed, accel);
 }
 
 void motion_follow(const float pose[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) {
-    a->velocity = (*pose - a->position) / MOTION_FRAME_S;
-    a->position = a->target = *pose++;
+  FOR_EACH_AXIS(i) {
+    m.axes[i].velocity = (pose[i] - m.positions[i]) * (1.0f / MOTION_FRAME_S);
+    m.positions[i] = m.targets[i] = pose[i];
   }
-  mode = MODE_FOLLOW;
-  replan = 0;
-  followed = 1;
+  m.mode = MODE_FOLLOW;
+  m.followed = 1;
 }
 
 static void halt_at(bool at_target) {
-  FOR_EACH_AXIS(a) {
-    if (at_target) a->position = a->target;
-    a->target = a->position;
-    a->velocity = 0.0f;
+  FOR_EACH_AXIS(i) {
+    if (at_target) m.positions[i] = m.targets[i];
+    m.targets[i] = m.positions[i];
+    m.axes[i].velocity = 0.0f;
   }
-  mode = MODE_IDLE;
+  m.mode = MODE_IDLE;
 }
 
-void motion_stop(void) {
-  halt_at(false);
-  replan = 0;
-}
-
-// The basis polynomials of motion.h and their slopes by u, for one frame:
-// rest = 1 - s, carry = h (times T), s1 = s', h1 = h'.
-typedef struct {
-  float rest, carry, s1, h1;
-} basis;
-
-static void basis_at(float u, basis *b) {
-  float w = 1.0f - u, u2 = u * u;
-  b->rest = 1.0f - u2 * u * (10.0f + u * (-15.0f + 6.0f * u));
-  b->carry = u + u2 * u * (-6.0f + u * (8.0f - 3.0f * u));
-  b->s1 = 30.0f * u2 * w * w;
-  b->h1 = 1.0f + u2 * (-18.0f + u * (32.0f - 15.0f * u));
-}
+void motion_stop(void) { halt_at(false); }
 
 // The slopes s', h', s'', h'' at the check points u = k / 16, computed by the compiler:
 // planning tries several durations, and evaluating the polynomials at every point of
@@ -93,93 +80,122 @@ static constexpr float slope_s1(float u) { return 30.0f * u * u * (1.0f - u) * (
 static constexpr float slope_h1(float u) { return 1.0f + u * u * (-18.0f + u * (32.0f - 15.0f * u)); }
 static constexpr float slope_s2(float u) { return 60.0f * u * (1.0f - u) * (1.0f - 2.0f * u); }
 static constexpr float slope_h2(float u) { return u * (-36.0f + u * (96.0f - 60.0f * u)); }
+// Kept as the upper 16 bits of each float (8 bits of mantissa, within 0.4 %: the limit
+// margin is 3 %), rounded to nearest; a float is read back by appending two zero bytes.
+static constexpr int exponent_of(float a, int e) {
+  return a >= 2.0f ? exponent_of(a / 2.0f, e + 1) : a < 1.0f ? exponent_of(a * 2.0f, e - 1) : e;
+}
+static constexpr float power_of_two(int e) { return e == 0 ? 1.0f : e > 0 ? 2.0f * power_of_two(e - 1) : 0.5f * power_of_two(e + 1); }
+static constexpr uint16_t upper_bits(float a, int e) {
+  return (uint16_t)(((e + 127) << 7) + (uint16_t)((a / power_of_two(e) - 1.0f) * 128.0f + 0.5f));
+}
+static constexpr uint16_t half(float f) {
+  return f == 0.0f ? 0 : f < 0.0f ? (uint16_t)(0x8000u | upper_bits(-f, exponent_of(-f, 0))) : upper_bits(f, exponent_of(f, 0));
+}
 #define CHECK_POINT(k) \
-  {slope_s1((k) / 16.0f), slope_h1((k) / 16.0f), slope_s2((k) / 16.0f), slope_h2((k) / 16.0f)}
-static const float check_points[MOTION_CHECK_SAMPLES + 1][4] FLASH_ATTR = {
-    CHECK_POINT(0),  CHECK_POINT(1),  CHECK_POINT(2),  CHECK_POINT(3),  CHECK_POINT(4),  CHECK_POINT(5),
+  {half(slope_s1((k) / 16.0f)), half(slope_h1((k) / 16.0f)), half(slope_s2((k) / 16.0f)), half(slope_h2((k) / 16.0f))}
+// The ends (u = 0 and 1) are left out: there the velocity is v0 and 0 and the
+// acceleration 0, always within the limits.
+static const uint16_t check_points[MOTION_CHECK_SAMPLES - 1][4] FLASH_ATTR = {
+    CHECK_POINT(1),  CHECK_POINT(2),  CHECK_POINT(3),  CHECK_POINT(4),  CHECK_POINT(5),
     CHECK_POINT(6),  CHECK_POINT(7),  CHECK_POINT(8),  CHECK_POINT(9),  CHECK_POINT(10), CHECK_POINT(11),
-    CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15), CHECK_POINT(16)};
+    CHECK_POINT(12), CHECK_POINT(13), CHECK_POINT(14), CHECK_POINT(15)};
 #undef CHECK_POINT
 
-static bool within_limits(float duration) {
+// The limits come with MOTION_LIMIT_MARGIN applied.
+static bool within_limits(float duration, float speed_limit, float accel_limit) {
   float inverse = 1.0f / duration;
-  float accel = MOTION_LIMIT_MARGIN * accel_limit;
-  for (uint8_t k = 0; k <= MOTION_CHECK_SAMPLES; k++) {
-    float slope[4];  // s', h', s'', h''
-    flash_copy(slope, check_points[k], sizeof(slope));
-    FOR_EACH_AXIS(a) {
-      float d = a->delta * inverse, v0 = a->start_velocity;
-      if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
-      // A start faster than a new, lower limit can only be slowed down, not undone.
-      float speed = fmaxf(MOTION_LIMIT_MARGIN * speed_limit, fabsf(v0) * 1.0001f);
-      if (fabsf(d * slope[0] + v0 * slope[1]) > speed) return false;
-      if (fabsf((d * slope[2] + v0 * slope[3]) * inverse) > accel) return false;
-      // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
-      // not speed up at first, where the samples are too sparse to see it.
-      if (k == 0 && fabsf(v0) >= 0.9f * MOTION_LIMIT_MARGIN * speed_limit &&
-          v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
-        return false;
+  // |(D/T s'' + v0 h'') / T| <= accel, as |D/T s'' + v0 h''| <= accel T
+  float accel = accel_limit * duration;
+  for (const axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
+    float d = a->delta * inverse, v0 = a->start_velocity;
+    if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
+    // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
+    // not speed up at first, where the samples are too sparse to see it.
+    if (fabsf(v0) >= 0.9f * speed_limit && v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
+      return false;
+    }
+    // A start faster than a new, lower limit can only be slowed down, not undone.
+    float speed = motion_larger(fabsf(v0) * 1.0001f, speed_limit);
+    const uint16_t *slope = &check_points[0][0];  // s', h' (velocity), s'', h'' (acceleration)
+    for (uint8_t k = 0; k < 2 * (MOTION_CHECK_SAMPLES - 1); k++, slope += 2) {
+      uint16_t halves[2];
+      flash_copy(halves, slope, sizeof(halves));
+      float pair[2];
+      for (uint8_t i = 0; i < 2; i++) {
+        uint32_t bits = (uint32_t)halves[i] << 16;
+        memcpy(&pair[i], &bits, sizeof(bits));
       }
+      if (fabsf(d * pair[0] + v0 * pair[1]) > ((k & 1) ? accel : speed)) return false;
     }
   }
   return true;
 }
 
-static void plan(void) {
-  float duration = MOTION_FRAME_S;
-  FOR_EACH_AXIS(a) {
-    a->delta = a->target - a->position;
-    a->start_velocity = a->velocity;
-    // The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the first guess.
-    float distance = fabsf(a->delta);
-    duration = fmaxf(duration, 1.875f * distance / speed_limit);
-    duration = fmaxf(duration, sqrtf(5.7735f * distance / accel_limit));
-  }
-  for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration); attempt++) {
-    duration *= 1.15f;
-  }
-  plan_duration = ceilf(duration / MOTION_FRAME_S - 1e-3f) * MOTION_FRAME_S;
-  plan_time = 0.0f;
-  mode = MODE_PLANNED;
+__attribute__((noinline)) float motion_larger(float value, float than) { return value > than ? value : than; }
+
+// The rest-to-rest peaks, 1.875 D/T and 5.7735 D/T^2, give the duration.
+float motion_rest_duration(float distance, float speed, float accel) {
+  return motion_larger(1.875f * distance / speed, sqrtf(5.7735f * distance / accel));
 }
 
+float motion_ease(float u) { return u * u * u * (10.0f + u * (-15.0f + 6.0f * u)); }
+
+static void plan(float speed_limit, float accel_limit) {
+  float distance = 0.0f;
+  const float *position = m.positions, *target = m.targets;
+  for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
+    a->delta = *target++ - *position++;
+    a->start_velocity = a->velocity;
+    distance = motion_larger(fabsf(a->delta), distance);
+  }
+  float duration = motion_larger(motion_rest_duration(distance, speed_limit, accel_limit), MOTION_FRAME_S);
+  speed_limit *= MOTION_LIMIT_MARGIN;
+  accel_limit *= MOTION_LIMIT_MARGIN;
+  for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
+    duration *= 1.15f;
+  }
+  m.plan_duration = ceilf(duration / MOTION_FRAME_S - 1e-3f) * MOTION_FRAME_S;
+  m.plan_time = 0.0f;
+  m.mode = MODE_PLANNED;
+}
+
+// The pose of the plan at `time`: q = target - D (1 - s(u)) + v0 T h(u) (motion.h); the
+// velocity kept is the one of the frame's step, as the servos see it.
 static void evaluate(float time) {
-  basis b;
-  basis_at(time / plan_duration, &b);
-  float carry = plan_duration * b.carry;
-  FOR_EACH_AXIS(a) {
-    a->position = a->target - a->delta * b.rest + a->start_velocity * carry;
-    a->velocity = a->delta * b.s1 / plan_duration + a->start_velocity * b.h1;
+  float u = time / m.plan_duration;
+  float rest = 1.0f - motion_ease(u);
+  float carry = m.plan_duration * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
+  float *position = m.positions;
+  const float *target = m.targets;
+  for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
+    float next = *target++ - a->delta * rest + a->start_velocity * carry;
+    a->velocity = (next - *position) * (1.0f / MOTION_FRAME_S);
+    *position = next;
   }
 }
 
 bool motion_tick(void) {
-  if (replan) {
-    replan = 0;
-    plan();
-  }
-  if (mode == MODE_PLANNED) {
-    plan_time += MOTION_FRAME_S;
-    if (plan_time >= plan_duration - 1e-4f) {
+  if (m.mode == MODE_PLANNED) {
+    m.plan_time += MOTION_FRAME_S;
+    if (m.plan_time >= m.plan_duration - 1e-4f) {
       halt_at(true);
       return true;
     }
-    evaluate(plan_time);
-  } else if (mode == MODE_FOLLOW) {
-    if (!followed) halt_at(false);
-    followed = 0;
+    evaluate(m.plan_time);
+  } else if (m.mode == MODE_FOLLOW) {
+    if (!m.followed) halt_at(false);
+    m.followed = 0;
   }
   return false;
 }
 
-bool motion_busy(void) { return mode != MODE_IDLE || replan; }
-void motion_position(float pose[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) *pose++ = a->position;
-}
+bool motion_busy(void) { return m.mode != MODE_IDLE; }
+const float *motion_positions(void) { return m.positions; }
+const float *motion_targets(void) { return m.targets; }
+void motion_position(float pose[MOTION_AXES]) { memcpy(pose, m.positions, sizeof(m.positions)); }
 void motion_velocity(float velocity[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) *velocity++ = a->velocity;
+  FOR_EACH_AXIS(i) velocity[i] = m.axes[i].velocity;
 }
-void motion_target(float target[MOTION_AXES]) {
-  FOR_EACH_AXIS(a) *target++ = a->target;
-}
-float motion_duration(void) { return plan_duration; }
+void motion_target(float target[MOTION_AXES]) { memcpy(target, m.targets, sizeof(m.targets)); }
+float motion_duration(void) { return m.plan_duration; }

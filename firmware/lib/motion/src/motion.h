@@ -23,10 +23,11 @@
 // The check aims this far below the limits so the peaks between samples stay inside.
 #define MOTION_LIMIT_MARGIN 0.97f
 
+// A servo's calibration as the settings keep it (int16 each, in this order).
 typedef struct {
-  float zero;    // pulse at angle 0 (µs)
-  float us_deg;  // µs per degree, signed
-  float min, max;  // the calibrated pulse range (µs)
+  int16_t zero;      // pulse at angle 0 (µs)
+  int16_t us_deg;    // hundredths of a µs per degree, signed
+  int16_t min, max;  // the calibrated pulse range (µs)
 } motion_servo;
 
 // The pulse for an angle, always inside [min, max] (NaN gives min).
@@ -34,8 +35,9 @@ uint16_t motion_pulse_us(const motion_servo *servo, float angle);
 
 // At rest at `pose`.
 void motion_init(const float pose[MOTION_AXES]);
-// Head for `target` with these limits (deg/s, deg/s^2). Planned on the next tick, from
-// the position and velocity of the last frame; a later call before that tick wins.
+// Head for `target` with these limits (deg/s, deg/s^2). Planned at once, from the
+// position and velocity of the last frame; the next tick takes the first step, and a
+// later call before that tick wins.
 void motion_move_to(const float target[MOTION_AXES], float speed, float accel);
 // Stream mode: this frame's pose is `pose` (the pick's Cartesian lines); the velocity
 // follows from the step, so a later move_to continues smoothly.
@@ -45,10 +47,21 @@ void motion_stop(void);
 // Advances one frame. True on the frame a planned move reaches its target.
 bool motion_tick(void);
 
-bool motion_busy(void);  // planned or streaming, or a move waiting for its tick
-void motion_position(float pose[MOTION_AXES]);
-void motion_velocity(float velocity[MOTION_AXES]);
-void motion_target(float target[MOTION_AXES]);  // where the current or pending move ends
+// The larger of the two (`than` when `value` is NaN): fmaxf without libm's.
+float motion_larger(float value, float than);
+// Shortest rest-to-rest move over `distance` (deg) within the limits (s).
+float motion_rest_duration(float distance, float speed, float accel);
+// s(u) above: 0 at u = 0, 1 at u = 1, flat at both ends.
+float motion_ease(float u);
+
+bool motion_busy(void);  // planned or streaming
+// The current pose and the target, in place (MOTION_AXES floats each; a kin_pose is
+// the first four), valid until the next motion call.
+const float *motion_positions(void);
+const float *motion_targets(void);
+void motion_position(float pose[MOTION_AXES]);  // copies
+void motion_velocity(float velocity[MOTION_AXES]);  // of the last frame's step (deg/s)
+void motion_target(float target[MOTION_AXES]);  // copies: where the current move ends
 float motion_duration(void);  // of the current plan (s)
 
 #endif
