@@ -215,6 +215,20 @@ def test_bad_input_gets_one_refusal_per_line_and_moves_nothing(start_sim, firmwa
     assert [row for row in sim.trace() if row[0] > settled_at] == []
 
 
+def test_lines_sent_while_a_pick_is_being_planned_are_all_answered(start_sim, firmware_elf):
+    # A client that does not wait for replies: a whole line arrives while the firmware
+    # solves a pick's poses (~20 ms), and none of its bytes may be lost.
+    sim = start_sim(firmware_elf, "--no-wait-reply")
+    boot(sim)
+    lines = [{"cmd": "pick", "x": 150, "y": 60, "id": 1}] + [{"cmd": "status", "id": n} for n in range(2, 6)]
+    sim.send_raw(b"".join(json.dumps(line, separators=(",", ":")).encode() + b"\n" for line in lines))
+    replies = [m for m in sim.collect_replies(len(lines)) if "ok" in m]
+    assert [m.get("id") for m in replies] == [1, 2, 3, 4, 5]
+    assert all(m["ok"] is True for m in replies), replies
+    sim.send({"cmd": "stop"})
+    assert sim.close() == 0
+
+
 def tip_during_grip_changes(arm, history, t_from, t_to, closing):
     closed = arm.pulse("grip", arm.settings["grip_closed"])
     tips = []
