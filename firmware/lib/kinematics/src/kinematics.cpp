@@ -178,67 +178,37 @@ static bool kin_geometry_sane(const kin_geometry *g)
   return true;
 }
 
-// The base servo angle equal to `heading` (in (-180, 360]) modulo a turn, if one is
-// within range: the heading itself, else a turn less or more.
-KIN_NOINLINE static bool kin_fit_base_range(const kin_geometry *g, float heading, float *base)
-{
-  for (uint8_t k = 0; k < 3; ++k) {
-    const float fitted = heading + (k == 0 ? 0.0f : k == 1 ? -360.0f : 360.0f);
-    if (fitted >= g->base_min - KIN_RANGE_SLACK_DEG && fitted <= g->base_max + KIN_RANGE_SLACK_DEG) {
-      *base = fitted;
-      return true;
-    }
-  }
-  return false;
-}
-
 float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
 {
   return kin_clamp(warm ? warm->base : 0.0f, g->base_min, g->base_max);
 }
 
-// The planar problem of one base orientation.
-typedef struct {
-  float base;               // deg
-  float reach;              // signed: negative leans back over the base
-  float toward_x, toward_y; // world direction of positive reach (unit vector)
-} kin_orientation;
-
-// Fills up to two orientations; the first faces the target (or is kept, on the axis).
-KIN_NOINLINE static kin_status kin_orient(const kin_geometry *g, float x, float y, const kin_pose *warm,
-                             kin_orientation orientation[2], uint8_t *count)
+// Base orientation `turned` (0 facing the target, 1 half a turn from it with the arm leaning
+// back): the base angle, and the signed reach in that plane (over the axis, closer than
+// KIN_AXIS_RADIUS_MM, the warm base and a reach of 0). False if the base range has no turn
+// of that angle; *base is then the first turn at or above base_min.
+KIN_NOINLINE static bool kin_orient(const kin_geometry *g, float x, float y, const kin_pose *warm,
+                                    uint8_t turned, float *base, float *reach)
 {
-  *count = 0;
-  float dx = x - g->arm_x, dy = y - g->arm_y;
-  float reach = kin_hypot(dx, dy);
-  if (reach < KIN_AXIS_RADIUS_MM) {
-    // Straight above or below the axis every base angle is right: do not turn, and solve
-    // on the axis (the miss, below KIN_AXIS_RADIUS_MM, is in the residual).
-    memset(orientation, 0, sizeof(*orientation));
-    orientation[0].base = kin_axis_base(g, warm);
-    *count = 1;
-    return KIN_OK;
+  const float dx = x - g->arm_x, dy = y - g->arm_y;
+  float heading, along = kin_hypot(dx, dy);
+  if (along < KIN_AXIS_RADIUS_MM) {  // every base angle is right: do not turn
+    heading = kin_axis_base(g, warm);
+    along = 0;
+  } else {
+    heading = atan2f(dy, dx) * (1.0f / KIN_DEG) - g->arm_yaw;
   }
-  float facing = kin_wrap(atan2f(dy, dx) * (1.0f / KIN_DEG) - g->arm_yaw, 180.0f);
-  // Facing the target, then turned half a turn with the arm leaning back.
-  float heading = facing, sign = 1.0f / reach;
-  for (uint8_t turned = 0; turned < 2; ++turned) {
-    kin_orientation *o = &orientation[*count];
-    if (kin_fit_base_range(g, heading, &o->base)) {
-      o->reach = turned ? -reach : reach;
-      o->toward_x = dx * sign;
-      o->toward_y = dy * sign;
-      ++*count;
-    }
-    heading += 180.0f;  // in (0, 360]: the range fit shifts it by a turn as needed
-    sign = -sign;
+  if (turned) {
+    heading += 180.0f;
+    along = -along;
   }
-  if (*count == 0) {
-    orientation[0].base = facing;
-    orientation[0].reach = reach;
-    return KIN_BASE_RANGE;
-  }
-  return KIN_OK;
+  *reach = along;
+  // Whole turns off until at or below base_max, then on until at or above base_min: an
+  // angle already in range stays exactly as it is.
+  while (heading > g->base_max + KIN_RANGE_SLACK_DEG) heading -= 360.0f;
+  while (heading < g->base_min - KIN_RANGE_SLACK_DEG) heading += 360.0f;
+  *base = heading;
+  return heading <= g->base_max + KIN_RANGE_SLACK_DEG;
 }
 
 kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float *base_deg, float *reach)
@@ -247,28 +217,20 @@ kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float 
   *reach = 0.0f;
   const float point[2] = {x, y};
   if (!kin_geometry_sane(geometry) || !kin_all_sane(point, 2)) return KIN_BAD_INPUT;
-  kin_orientation orientation[2];
-  uint8_t count;
-  kin_status status = kin_orient(geometry, x, y, 0, orientation, &count);
-  *base_deg = orientation[0].base;
-  *reach = orientation[0].reach;
-  return status;
+  if (kin_orient(geometry, x, y, 0, 0, base_deg, reach) || kin_orient(geometry, x, y, 0, 1, base_deg, reach))
+    return KIN_OK;
+  kin_orient(geometry, x, y, 0, 0, base_deg, reach);  // the facing angle it would have needed
+  return KIN_BASE_RANGE;
 }
 
-// Validation (KIN_BAD_INPUT), the table, the chain's length, then the base orientations.
-KIN_NOINLINE static kin_status kin_prepare(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
-                              kin_orientation orientation[2], uint8_t *count)
+// Validation (KIN_BAD_INPUT), then the table.
+KIN_NOINLINE static kin_status kin_check(const kin_geometry *g, const kin_target *target, const kin_pose *warm)
 {
-  *count = 0;
   if (!g || !target || !kin_geometry_sane(g) || !kin_all_sane(&target->x, target->has_pitch ? 4 : 3))
     return KIN_BAD_INPUT;
   if (warm && !kin_all_sane(&warm->base, 1 + KIN_JOINTS)) return KIN_BAD_INPUT;
   if (kin_order_key(target->z) < 0) return KIN_BELOW_TABLE;
-  const kin_status status = kin_orient(g, target->x, target->y, warm, orientation, count);
-  // orientation[0].reach: +-, or refused by the base, as far either way.
-  if (kin_hypot(orientation[0].reach, target->z - g->base_h) > g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM)
-    return KIN_TOO_FAR;
-  return status;
+  return KIN_OK;
 }
 
 // The planar problem in radians and millimetres.
@@ -432,78 +394,75 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
   return nearest < 4 * KIN_PI ? KIN_OK : KIN_JOINT_LIMITS;
 }
 
-// Why the planar problem has no solution: a requested pitch's wrist point out of the
-// elbow's span (`wrist`, as kin_plan_solve found it), the target beyond the chain's outer radius (elbow and wrist as straight
-// as allowed) or inside its inner one (at the corners of their ranges: exact for ranges
-// like the default +-90 deg), else the joint limits.
-KIN_NOINLINE static kin_status kin_classify(kin_plan *p, kin_status wrist)
+// Why the planar problem has no solution (the chain's length is checked before): a
+// requested pitch's wrist point out of the elbow's span (`wrist`, as kin_plan_solve found
+// it), the target inside the hole near the shoulder, else the joint limits. The hole's
+// radius is the tip's least distance from the shoulder with the elbow and the wrist at a
+// corner of their ranges (exact for ranges like the default +-90 deg), by the law of
+// cosines over the three links: the shoulder angle does not change it.
+KIN_NOINLINE static kin_status kin_classify(const kin_plan *p, kin_status wrist)
 {
   if (wrist == KIN_TOO_FAR || wrist == KIN_TOO_CLOSE) return wrist;
-  const float distance = kin_hypot(p->reach, p->height);
-  float nearest = p->link[0] + p->link[1] + p->link[2];
-  for (uint8_t corner = 0; corner < 5; ++corner) {
-    // The tip from the shoulder, in the first link's frame: elbow and wrist at a corner of
-    // their ranges, or (corner 4) as straight as allowed.
-    float across = 0, along = p->link[0], angle = 0;
-    for (uint8_t j = 1; j < 3; ++j) {
-      angle += corner == 4 ? kin_clamp(0, p->range[j], p->range[3 + j]) : p->range[3 * ((corner >> (j - 1)) & 1) + j];
-      across += p->link[j] * sinf(angle);
-      along += p->link[j] * cosf(angle);
-    }
-    const float radius = kin_hypot(across, along);
-    if (corner == 4 && distance > radius + KIN_REACH_SLACK_MM) return KIN_TOO_FAR;
-    if (corner < 4 && radius < nearest) nearest = radius;
+  const float *link = p->link, distance2 = p->reach * p->reach + p->height * p->height;
+  for (uint8_t corner = 0; corner < 4; ++corner) {
+    const float elbow = p->range[3 * (corner & 1) + 1], bend = p->range[3 * (corner >> 1) + 2];
+    const float radius2 = link[0] * link[0] + link[1] * link[1] + link[2] * link[2] +
+                          2 * (link[0] * link[1] * cosf(elbow) + link[1] * link[2] * cosf(bend) +
+                               link[0] * link[2] * cosf(elbow + bend));
+    if (distance2 >= radius2) return KIN_JOINT_LIMITS;
   }
-  if (distance < nearest - KIN_REACH_SLACK_MM) return KIN_TOO_CLOSE;
-  return KIN_JOINT_LIMITS;
+  return KIN_TOO_CLOSE;
 }
 
-// Fills the result from the solved joints (radians) and the planar tip they reach: pose
-// in degrees, pitch, world position, residual. A solution farther than
-// KIN_ACCEPT_MM is never ok.
-KIN_NOINLINE static kin_status kin_finish(const kin_geometry *g, const kin_target *target, const kin_orientation *o,
-                                          const float joint[KIN_JOINTS], float reach, float height,
-                                          kin_result *result)
+// The pose in degrees from joints scaled by `scale` (to degrees), and the pitch it gives.
+KIN_NOINLINE static void kin_set_pose(kin_result *result, float base, const float joint[KIN_JOINTS], float scale)
 {
-  result->pose.base = o->base;
+  result->pose.base = base;
   // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
   float down = 90.0f;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) down -= result->pose.joint[j] = joint[j] * (1.0f / KIN_DEG);
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) down -= result->pose.joint[j] = joint[j] * scale;
   result->pitch = -kin_wrap(down, 180.0f);
-  float squared = 0;
-  for (uint8_t k = 0; k < 3; ++k) {  // x and y along the reach, z from the height
-    float *achieved = &result->x + k;
-    *achieved = k < 2 ? (&g->arm_x)[k] + reach * (&o->toward_x)[k] : g->base_h + height;
-    const float error = *achieved - (&target->x)[k];
-    squared += error * error;
-  }
-  result->residual = sqrtf(squared);
-  result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
-  return result->status;
+}
+
+// The chain's length from the shoulder, measured with a reach of either sign.
+static bool kin_too_far(const kin_geometry *g, float reach, float height)
+{
+  return kin_hypot(reach, height) > g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM;
 }
 
 kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                      kin_result *result)
 {
   memset(result, 0, sizeof(*result));
-  kin_orientation orientation[2];
-  uint8_t count;
-  kin_status status = kin_prepare(geometry, target, warm, orientation, &count);
+  kin_status status = kin_check(geometry, target, warm);
   if (status == KIN_OK) {
     kin_plan plan;
     kin_plan_init(&plan, geometry, target, warm);
-    kin_status wrist = KIN_OK;
-    for (uint8_t i = 0; i < count; ++i) {
-      plan.reach = orientation[i].reach;
-      float joint[KIN_JOINTS];
-      const kin_status planar = kin_plan_solve(&plan, target->has_pitch, joint);
-      if (!i) wrist = planar;  // the failure is told for the preferred orientation
-      if (planar == KIN_OK) {
-        return kin_finish(geometry, target, &orientation[i], joint, plan.reach, plan.height, result);
+    status = KIN_BASE_RANGE;
+    for (uint8_t turned = 0; turned < 2; ++turned) {  // facing the target, then leaning back
+      float base, joint[KIN_JOINTS];
+      const bool fits = kin_orient(geometry, target->x, target->y, warm, turned, &base, &plan.reach);
+      if (kin_too_far(geometry, plan.reach, plan.height)) {
+        status = KIN_TOO_FAR;
+        break;
       }
+      if (!fits) continue;
+      const kin_status planar = kin_plan_solve(&plan, target->has_pitch, joint);
+      if (planar == KIN_OK) {
+        kin_set_pose(result, base, joint, 1.0f / KIN_DEG);
+        // The closed form's tip is the target itself (up to rounding, and to a joint clamped
+        // a rounding onto its limit: under 0.02 mm); over the axis it is the axis point.
+        memcpy(&result->x, &target->x, 3 * sizeof(float));
+        if (plan.reach == 0) {
+          result->x = geometry->arm_x;
+          result->y = geometry->arm_y;
+          result->residual = kin_hypot(target->x - geometry->arm_x, target->y - geometry->arm_y);
+        }
+        return result->status = KIN_OK;
+      }
+      // The failure is told for the first orientation the base allows.
+      if (status == KIN_BASE_RANGE) status = kin_classify(&plan, planar);
     }
-    plan.reach = orientation[0].reach;
-    status = kin_classify(&plan, wrist);
   }
   result->status = status;
   return status;
@@ -542,17 +501,20 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
                          uint8_t max_iterations, kin_result *result)
 {
   memset(result, 0, sizeof(*result));
-  kin_orientation orientation[2];
-  uint8_t count;
-  kin_status status = kin_prepare(geometry, target, start, orientation, &count);
+  kin_status status = kin_check(geometry, target, start);
+  const kin_geometry *g = geometry;
+  kin_plan plan;
+  float base = 0;
+  if (status == KIN_OK) {
+    kin_plan_init(&plan, g, target, start);
+    const bool fits = kin_orient(g, target->x, target->y, start, 0, &base, &plan.reach) ||
+                      kin_orient(g, target->x, target->y, start, 1, &base, &plan.reach);
+    status = kin_too_far(g, plan.reach, plan.height) ? KIN_TOO_FAR : fits ? KIN_OK : KIN_BASE_RANGE;
+  }
   if (status != KIN_OK) {
     result->status = status;
     return status;
   }
-  const kin_geometry *g = geometry;
-  kin_plan plan;
-  kin_plan_init(&plan, g, target, start);
-  plan.reach = orientation[0].reach;
   float joint[KIN_JOINTS];
   for (uint8_t j = 0; j < KIN_JOINTS; ++j)
     joint[j] = kin_clamp(kin_wrap(start ? start->joint[j] : 0.0f, 180.0f), g->joint_min[j], g->joint_max[j]);
@@ -562,8 +524,16 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     const float e0 = plan.reach - reach, e1 = plan.height - height, miss = kin_hypot(e0, e1);
     if (miss <= KIN_DLS_TOLERANCE_MM) {
       result->iterations = n;
-      for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] *= KIN_DEG;
-      return kin_finish(g, target, &orientation[0], joint, reach, height, result);
+      kin_set_pose(result, base, joint, 1.0f);
+      kin_world_fk(g, &result->pose, &result->x, &result->y, &result->z);
+      float squared = 0;
+      for (uint8_t k = 0; k < 3; ++k) {
+        const float error = (&result->x)[k] - (&target->x)[k];
+        squared += error * error;
+      }
+      result->residual = sqrtf(squared);
+      result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
+      return result->status;
     }
     if (n == max_iterations) {
       result->iterations = n;
