@@ -205,10 +205,11 @@ KIN_NOINLINE static bool kin_orient(const kin_geometry *g, float x, float y, con
   *reach = along;
   // Whole turns off until at or below base_max, then on until at or above base_min: an
   // angle already in range stays exactly as it is.
-  while (heading > g->base_max + KIN_RANGE_SLACK_DEG) heading -= 360.0f;
-  while (heading < g->base_min - KIN_RANGE_SLACK_DEG) heading += 360.0f;
+  const float low = g->base_min - KIN_RANGE_SLACK_DEG, high = g->base_max + KIN_RANGE_SLACK_DEG;
+  while (heading > high) heading -= 360.0f;
+  while (heading < low) heading += 360.0f;
   *base = heading;
-  return heading <= g->base_max + KIN_RANGE_SLACK_DEG;
+  return heading <= high;
 }
 
 kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float *base_deg, float *reach)
@@ -394,9 +395,9 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
   return nearest < 4 * KIN_PI ? KIN_OK : KIN_JOINT_LIMITS;
 }
 
-// Why the planar problem has no solution (the chain's length is checked before): a
-// requested pitch's wrist point out of the elbow's span (`wrist`, as kin_plan_solve found
-// it), the target inside the hole near the shoulder, else the joint limits. The hole's
+// Why the planar problem has no solution: a requested pitch's wrist point out of the
+// elbow's span (`wrist`, as kin_plan_solve found it), the target beyond the chain's length
+// or inside the hole near the shoulder, else the joint limits. The hole's
 // radius is the tip's least distance from the shoulder with the elbow and the wrist at a
 // corner of their ranges (exact for ranges like the default +-90 deg), by the law of
 // cosines over the three links: the shoulder angle does not change it.
@@ -404,6 +405,8 @@ KIN_NOINLINE static kin_status kin_classify(const kin_plan *p, kin_status wrist)
 {
   if (wrist == KIN_TOO_FAR || wrist == KIN_TOO_CLOSE) return wrist;
   const float *link = p->link, distance2 = p->reach * p->reach + p->height * p->height;
+  const float length = link[0] + link[1] + link[2] + KIN_REACH_SLACK_MM;
+  if (distance2 > length * length) return KIN_TOO_FAR;
   for (uint8_t corner = 0; corner < 4; ++corner) {
     const float elbow = p->range[3 * (corner & 1) + 1], bend = p->range[3 * (corner >> 1) + 2];
     const float radius2 = link[0] * link[0] + link[1] * link[1] + link[2] * link[2] +
@@ -424,12 +427,6 @@ KIN_NOINLINE static void kin_set_pose(kin_result *result, float base, const floa
   result->pitch = -kin_wrap(down, 180.0f);
 }
 
-// The chain's length from the shoulder, measured with a reach of either sign.
-static bool kin_too_far(const kin_geometry *g, float reach, float height)
-{
-  return kin_hypot(reach, height) > g->L1 + g->L2 + g->L3 + KIN_REACH_SLACK_MM;
-}
-
 kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                      kin_result *result)
 {
@@ -442,10 +439,6 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
     for (uint8_t turned = 0; turned < 2; ++turned) {  // facing the target, then leaning back
       float base, joint[KIN_JOINTS];
       const bool fits = kin_orient(geometry, target->x, target->y, warm, turned, &base, &plan.reach);
-      if (kin_too_far(geometry, plan.reach, plan.height)) {
-        status = KIN_TOO_FAR;
-        break;
-      }
       if (!fits) continue;
       const kin_status planar = kin_plan_solve(&plan, target->has_pitch, joint);
       if (planar == KIN_OK) {
@@ -509,7 +502,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     kin_plan_init(&plan, g, target, start);
     const bool fits = kin_orient(g, target->x, target->y, start, 0, &base, &plan.reach) ||
                       kin_orient(g, target->x, target->y, start, 1, &base, &plan.reach);
-    status = kin_too_far(g, plan.reach, plan.height) ? KIN_TOO_FAR : fits ? KIN_OK : KIN_BASE_RANGE;
+    if (!fits) status = KIN_BASE_RANGE;
   }
   if (status != KIN_OK) {
     result->status = status;
