@@ -399,8 +399,8 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
 // elbow's span (`wrist`, as kin_plan_solve found it), the target beyond the chain's length
 // or inside the hole near the shoulder, else the joint limits. The hole's
 // radius is the tip's least distance from the shoulder with the elbow and the wrist at a
-// corner of their ranges (exact for ranges like the default +-90 deg), by the law of
-// cosines over the three links: the shoulder angle does not change it.
+// corner of their ranges (exact for ranges like the default +-90 deg); the shoulder angle
+// does not change it.
 KIN_NOINLINE static kin_status kin_classify(const kin_plan *p, kin_status wrist)
 {
   if (wrist == KIN_TOO_FAR || wrist == KIN_TOO_CLOSE) return wrist;
@@ -408,11 +408,14 @@ KIN_NOINLINE static kin_status kin_classify(const kin_plan *p, kin_status wrist)
   const float length = link[0] + link[1] + link[2] + KIN_REACH_SLACK_MM;
   if (distance2 > length * length) return KIN_TOO_FAR;
   for (uint8_t corner = 0; corner < 4; ++corner) {
-    const float elbow = p->range[3 * (corner & 1) + 1], bend = p->range[3 * (corner >> 1) + 2];
-    const float radius2 = link[0] * link[0] + link[1] * link[1] + link[2] * link[2] +
-                          2 * (link[0] * link[1] * cosf(elbow) + link[1] * link[2] * cosf(bend) +
-                               link[0] * link[2] * cosf(elbow + bend));
-    if (distance2 >= radius2) return KIN_JOINT_LIMITS;
+    // The tip from the shoulder in the first link's frame, elbow and wrist at a corner.
+    float across = 0, along = link[0], angle = 0;
+    for (uint8_t j = 1; j < 3; ++j) {
+      angle += p->range[3 * ((corner >> (j - 1)) & 1) + j];
+      across += link[j] * sinf(angle);
+      along += link[j] * cosf(angle);
+    }
+    if (across * across + along * along <= distance2) return KIN_JOINT_LIMITS;
   }
   return KIN_TOO_CLOSE;
 }
