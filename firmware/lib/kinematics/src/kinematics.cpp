@@ -242,6 +242,7 @@ typedef struct {
   float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
   uint8_t elbow;        // the preferred elbow branch: 1 positive, 0 negative, 2 on a cold start (by the reach's side)
   kin_status why;       // the last pinned problem: KIN_OK, or why no pose is within the limits
+  uint8_t broken[2];    // and, with why KIN_JOINT_LIMITS, each branch's first broken limit (kin_broken)
 } kin_plan;
 
 
@@ -335,7 +336,7 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
       joint[j] = kin_wrap(absolute - previous, KIN_PI);
       previous = absolute;
     }
-    if (kin_broken(p, joint) != KIN_PIN_GOAL) continue;
+    if ((p->broken[branch] = kin_broken(p, joint)) != KIN_PIN_GOAL) continue;
     for (uint8_t j = 0; j < 3; ++j) joint[j] = kin_clamp(joint[j], p->range[j], p->range[3 + j]);
     within |= (uint8_t)(1 << branch);
     if (order & 2) break;  // the first branch within the limits is enough
@@ -361,7 +362,7 @@ KIN_NOINLINE static void kin_edge(kin_plan *p, uint8_t pin, float *nearest, floa
       memcpy(joint, pose[branch], 3 * sizeof(float));
     }
   }
-  *next = kin_broken(p, pose[apart[1] < apart[0] ? 1 : 0]);
+  *next = p->broken[apart[1] < apart[0] ? 1 : 0];
 }
 
 // The goal sum, preferred elbow first (seen from the tip, the branch of a negative elbow
@@ -382,7 +383,7 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
   if (has_pitch) return p->why;
   uint8_t pin = KIN_PIN_GOAL;
   if (p->why == KIN_TOO_FAR) pin = KIN_PIN_STRAIGHT;
-  else if (p->why == KIN_JOINT_LIMITS) pin = kin_broken(p, pose[preferred]);
+  else if (p->why == KIN_JOINT_LIMITS) pin = p->broken[preferred];
   float nearest = 4 * KIN_PI;
   for (uint8_t step = 0; step < 2 && pin != KIN_PIN_GOAL; ++step) {
     kin_edge(p, pin, &nearest, joint, &pin);
