@@ -345,26 +345,6 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   return within;
 }
 
-// An edge's two poses: one within the limits whose sum is nearer the goal than `nearest`
-// replaces `joint`; *next gets the pin of the first limit the nearer pose breaks.
-KIN_NOINLINE static void kin_edge(kin_plan *p, uint8_t pin, float *nearest, float joint[3], uint8_t *next)
-{
-  const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->range[1], p->range[3 + 1])
-                                              : p->range[3 * (pin & 1) + (pin >> 1)];
-  float pose[2][3], apart[2];
-  const uint8_t within = kin_pinned(p, pin, value, pose, 0);
-  *next = KIN_PIN_GOAL;
-  if (p->why == KIN_TOO_FAR || p->why == KIN_TOO_CLOSE) return;
-  for (uint8_t branch = 0; branch < 2; ++branch) {
-    apart[branch] = fabsf(kin_wrap(pose[branch][0] + pose[branch][1] + pose[branch][2] - p->goal, KIN_PI));
-    if ((within >> branch) & 1 && apart[branch] < *nearest) {
-      *nearest = apart[branch];
-      memcpy(joint, pose[branch], 3 * sizeof(float));
-    }
-  }
-  *next = p->broken[apart[1] < apart[0] ? 1 : 0];
-}
-
 // The goal sum, preferred elbow first (seen from the tip, the branch of a negative elbow
 // is the first). With the pitch free and the goal out of reach, an edge pose whose sum is
 // near the goal: first the edge the goal points at (the wrist point beyond reach: the
@@ -375,23 +355,37 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
 {
   float pose[2][3];
   const uint8_t preferred = p->elbow != 2 ? p->elbow : !kin_negative(p->reach);
-  const uint8_t within = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, (uint8_t)(2 | preferred));
-  if (within) {
-    memcpy(joint, pose[within >> 1], 3 * sizeof(float));
+  const uint8_t goal = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, (uint8_t)(2 | preferred));
+  if (goal) {
+    memcpy(joint, pose[goal >> 1], 3 * sizeof(float));
     return KIN_OK;
   }
   if (has_pitch) return p->why;
-  uint8_t pin = KIN_PIN_GOAL;
-  if (p->why == KIN_TOO_FAR) pin = KIN_PIN_STRAIGHT;
-  else if (p->why == KIN_JOINT_LIMITS) pin = p->broken[preferred];
+  uint8_t pin = p->why == KIN_TOO_FAR ? KIN_PIN_STRAIGHT : p->why == KIN_JOINT_LIMITS ? p->broken[preferred] : KIN_PIN_GOAL;
   float nearest = 4 * KIN_PI;
-  for (uint8_t step = 0; step < 2 && pin != KIN_PIN_GOAL; ++step) {
-    kin_edge(p, pin, &nearest, joint, &pin);
-    if (nearest < 4 * KIN_PI) return KIN_OK;
-  }
-  for (pin = 0; pin <= KIN_PIN_STRAIGHT; ++pin) {
-    uint8_t ignored;
-    kin_edge(p, pin, &nearest, joint, &ignored);
+  // Steps 0 and 1 the guided edges (returning at the first pose within the limits), then every edge.
+  for (uint8_t step = 0; step < 2 + KIN_PIN_STRAIGHT + 1; ++step) {
+    if (step >= 2) pin = (uint8_t)(step - 2);
+    if (pin == KIN_PIN_GOAL) continue;
+    const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->range[1], p->range[3 + 1])
+                                                : p->range[3 * (pin & 1) + (pin >> 1)];
+    const uint8_t within = kin_pinned(p, pin, value, pose, 0);
+    uint8_t next = KIN_PIN_GOAL;
+    if (p->why == KIN_JOINT_LIMITS || p->why == KIN_OK) {
+      float apart[2];  // each branch's sum from the goal
+      for (uint8_t branch = 0; branch < 2; ++branch) {
+        apart[branch] = fabsf(kin_wrap(pose[branch][0] + pose[branch][1] + pose[branch][2] - p->goal, KIN_PI));
+        if ((within >> branch) & 1 && apart[branch] < nearest) {
+          nearest = apart[branch];
+          memcpy(joint, pose[branch], 3 * sizeof(float));
+        }
+      }
+      next = p->broken[apart[1] < apart[0] ? 1 : 0];  // the limit the nearer pose breaks
+    }
+    if (step < 2) {
+      if (nearest < 4 * KIN_PI) return KIN_OK;
+      pin = next;
+    }
   }
   return nearest < 4 * KIN_PI ? KIN_OK : KIN_JOINT_LIMITS;
 }
