@@ -361,7 +361,9 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
     return KIN_OK;
   }
   if (has_pitch) return p->why;
-  uint8_t pin = p->why == KIN_TOO_FAR ? KIN_PIN_STRAIGHT : p->why == KIN_JOINT_LIMITS ? p->broken[preferred] : KIN_PIN_GOAL;
+  uint8_t pin = KIN_PIN_GOAL;  // the wrist too close: no edge to guess
+  if (p->why == KIN_TOO_FAR) pin = KIN_PIN_STRAIGHT;
+  else if (p->why == KIN_JOINT_LIMITS) pin = p->broken[preferred];
   float nearest = 4 * KIN_PI;
   // Steps 0 and 1 the guided edges (returning at the first pose within the limits), then every edge.
   for (uint8_t step = 0; step < 2 + KIN_PIN_STRAIGHT + 1; ++step) {
