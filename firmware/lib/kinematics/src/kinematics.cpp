@@ -418,7 +418,8 @@ KIN_NOINLINE static kin_status kin_classify(const kin_plan *p, kin_status wrist)
 }
 
 // The pose in degrees from joints scaled by `scale` (to degrees), and the pitch it gives.
-KIN_NOINLINE static void kin_set_pose(kin_result *result, float base, const float joint[KIN_JOINTS], float scale)
+// (Inlined: the firmware has one call, measured 26 bytes smaller.)
+static inline __attribute__((always_inline)) void kin_set_pose(kin_result *result, float base, const float joint[KIN_JOINTS], float scale)
 {
   result->pose.base = base;
   // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
