@@ -263,7 +263,7 @@ static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *
 enum { KIN_PIN_STRAIGHT = 6, KIN_PIN_GOAL = 7 };
 
 // The pin of the first limit a pose breaks, KIN_PIN_GOAL (none) if it is within them.
-KIN_NOINLINE static uint8_t kin_broken(const kin_plan *p, const float pose[3])
+static uint8_t kin_broken(const kin_plan *p, const float pose[3])
 {
   uint8_t pin = KIN_PIN_GOAL;
   for (uint8_t j = 3; j-- > 0;) {
@@ -315,7 +315,8 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
   p->why = to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS;
   if (p->why != KIN_JOINT_LIMITS) return 0;
-  const float area = sqrtf(kin_clamp(to_stretch, 0, to_stretch) * kin_clamp(to_fold, 0, to_fold)), cosine = a * a + d2 - b * b;
+  // A + B = 4ab > 0: at most one is negative (a rounding), and then the root is 0.
+  const float product = to_stretch * to_fold, area = product > 0 ? sqrtf(product) : 0, cosine = a * a + d2 - b * b;
   const float aim = atan2f(x, y);
   float offset = atan2f(area, cosine), bend = atan2f(2 * area, to_fold - to_stretch);
   uint8_t within = 0;
