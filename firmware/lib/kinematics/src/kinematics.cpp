@@ -409,7 +409,7 @@ KIN_NOINLINE static kin_status kin_classify(const kin_plan *p, kin_status wrist)
     // The tip from the shoulder in the first link's frame, elbow and wrist at a corner.
     float across = 0, along = link[0], angle = 0;
     for (uint8_t j = 1; j < 3; ++j) {
-      angle += p->range[3 * ((corner >> (j - 1)) & 1) + j];
+      angle += p->range[(corner & j ? 3 : 0) + j];  // bit j - 1 of the corner: j's lower or upper limit
       across += link[j] * sinf(angle);
       along += link[j] * cosf(angle);
     }
