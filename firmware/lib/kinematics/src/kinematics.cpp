@@ -291,11 +291,7 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
     y = -y;
     value = pinned == 3 ? value + KIN_PI : -value;  // the last link turned round; j3 seen backwards
   }
-  float s = 0, c = 1;  // the straight elbow's 0 needs no libm
-  if (value != 0) {
-    s = sinf(value);
-    c = cosf(value);
-  }
+  const float s = sinf(value), c = cosf(value);
   float a = link[1], b = link[2], turn = 0;
   if (direction) {  // the first link fixed: a 2-link problem from its end
     x -= link[0] * s;
