@@ -236,7 +236,7 @@ KIN_NOINLINE static kin_status kin_check(const kin_geometry *g, const kin_target
 
 // The planar problem in radians and millimetres.
 typedef struct {
-  float link[3];
+  const float *link;            // L1, L2, L3 of the geometry
   float range[2 * KIN_JOINTS];  // joint limits: the lower three, then the upper three
   float reach, height;  // the target from the shoulder axis
   float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
@@ -250,7 +250,7 @@ static void kin_plan_init(kin_plan *p, const kin_geometry *g, const kin_target *
 {
   static_assert(offsetof(kin_geometry, joint_max) == offsetof(kin_geometry, joint_min) + KIN_JOINTS * sizeof(float),
                 "joint_max follows joint_min");
-  memcpy(p->link, &g->L1, sizeof(p->link));
+  p->link = &g->L1;
   memcpy(p->range, g->joint_min, sizeof(p->range));
   for (uint8_t k = 0; k < 2 * KIN_JOINTS; ++k) p->range[k] *= KIN_DEG;
   p->height = target->z - g->base_h;
@@ -414,14 +414,13 @@ KIN_NOINLINE static kin_status kin_classify(const kin_plan *p, kin_status wrist)
   return KIN_TOO_CLOSE;
 }
 
-// The pose in degrees from joints scaled by `scale` (to degrees), and the pitch it gives.
+// The result's joints scaled by `scale` to degrees, and the pitch they give.
 // (Inlined: the firmware has one call, measured 26 bytes smaller.)
-static inline __attribute__((always_inline)) void kin_set_pose(kin_result *result, float base, const float joint[KIN_JOINTS], float scale)
+static inline __attribute__((always_inline)) void kin_set_pose(kin_result *result, float scale)
 {
-  result->pose.base = base;
   // Within one turn, [-180, 180): leaning back over the base, straight down is 90, not -270.
   float down = 90.0f;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) down -= result->pose.joint[j] = joint[j] * scale;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) down -= result->pose.joint[j] *= scale;
   result->pitch = -kin_wrap(down, 180.0f);
 }
 
@@ -435,12 +434,12 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
     kin_plan_init(&plan, geometry, target, warm);
     status = KIN_BASE_RANGE;
     for (uint8_t turned = 0; turned < 2; ++turned) {  // facing the target, then leaning back
-      float base, joint[KIN_JOINTS];
-      const bool fits = kin_orient(geometry, target->x, target->y, warm, turned, &base, &plan.reach);
+      // Solved straight into the result (on a failure its pose means nothing).
+      const bool fits = kin_orient(geometry, target->x, target->y, warm, turned, &result->pose.base, &plan.reach);
       if (!fits) continue;
-      const kin_status planar = kin_plan_solve(&plan, target->has_pitch, joint);
+      const kin_status planar = kin_plan_solve(&plan, target->has_pitch, result->pose.joint);
       if (planar == KIN_OK) {
-        kin_set_pose(result, base, joint, 1.0f / KIN_DEG);
+        kin_set_pose(result, 1.0f / KIN_DEG);
         // The closed form's tip is the target itself (up to rounding, and to a joint clamped
         // a rounding onto its limit: under 0.02 mm); over the axis it is the axis point.
         memcpy(&result->x, &target->x, 3 * sizeof(float));
@@ -515,7 +514,9 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     const float e0 = plan.reach - reach, e1 = plan.height - height, miss = kin_hypot(e0, e1);
     if (miss <= KIN_DLS_TOLERANCE_MM) {
       result->iterations = n;
-      kin_set_pose(result, base, joint, 1.0f);
+      result->pose.base = base;
+      memcpy(result->pose.joint, joint, sizeof(joint));
+      kin_set_pose(result, 1.0f);
       kin_world_fk(g, &result->pose, &result->x, &result->y, &result->z);
       float squared = 0;
       for (uint8_t k = 0; k < 3; ++k) {
