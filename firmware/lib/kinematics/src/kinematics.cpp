@@ -183,14 +183,14 @@ float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
   return kin_clamp(warm ? warm->base : 0.0f, g->base_min, g->base_max);
 }
 
-// Base orientation `turned` (0 facing the target, 1 half a turn from it with the arm leaning
-// back): the base angle, and the signed reach in that plane (over the axis, closer than
-// KIN_AXIS_RADIUS_MM, the warm base and a reach of 0). False if the base range has no turn
-// of that angle; *base is then the first turn at or above base_min.
-KIN_NOINLINE static bool kin_orient(const kin_geometry *g, float x, float y, const kin_pose *warm,
+// Base orientation `turned` for the world `point` (x, y; 0 facing it, 1 half a turn from it
+// with the arm leaning back): the base angle, and the signed reach in that plane (over the
+// axis, closer than KIN_AXIS_RADIUS_MM, the warm base and a reach of 0). False if the base
+// range has no turn of that angle; *base is then the first turn at or above base_min.
+KIN_NOINLINE static bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm,
                                     uint8_t turned, float *base, float *reach)
 {
-  const float dx = x - g->arm_x, dy = y - g->arm_y;
+  const float dx = point[0] - g->arm_x, dy = point[1] - g->arm_y;
   float heading, along = kin_hypot(dx, dy);
   if (along < KIN_AXIS_RADIUS_MM) {  // every base angle is right: do not turn
     heading = kin_axis_base(g, warm);
@@ -218,9 +218,9 @@ kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float 
   *reach = 0.0f;
   const float point[2] = {x, y};
   if (!kin_geometry_sane(geometry) || !kin_all_sane(point, 2)) return KIN_BAD_INPUT;
-  if (kin_orient(geometry, x, y, 0, 0, base_deg, reach) || kin_orient(geometry, x, y, 0, 1, base_deg, reach))
+  if (kin_orient(geometry, point, 0, 0, base_deg, reach) || kin_orient(geometry, point, 0, 1, base_deg, reach))
     return KIN_OK;
-  kin_orient(geometry, x, y, 0, 0, base_deg, reach);  // the facing angle it would have needed
+  kin_orient(geometry, point, 0, 0, base_deg, reach);  // the facing angle it would have needed
   return KIN_BASE_RANGE;
 }
 
@@ -435,7 +435,7 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
     status = KIN_BASE_RANGE;
     for (uint8_t turned = 0; turned < 2; ++turned) {  // facing the target, then leaning back
       // Solved straight into the result (on a failure its pose means nothing).
-      const bool fits = kin_orient(geometry, target->x, target->y, warm, turned, &result->pose.base, &plan.reach);
+      const bool fits = kin_orient(geometry, &target->x, warm, turned, &result->pose.base, &plan.reach);
       if (!fits) continue;
       const kin_status planar = kin_plan_solve(&plan, target->has_pitch, result->pose.joint);
       if (planar == KIN_OK) {
@@ -497,8 +497,8 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
   float base = 0;
   if (status == KIN_OK) {
     kin_plan_init(&plan, g, target, start);
-    const bool fits = kin_orient(g, target->x, target->y, start, 0, &base, &plan.reach) ||
-                      kin_orient(g, target->x, target->y, start, 1, &base, &plan.reach);
+    const bool fits = kin_orient(g, &target->x, start, 0, &base, &plan.reach) ||
+                      kin_orient(g, &target->x, start, 1, &base, &plan.reach);
     if (!fits) status = KIN_BASE_RANGE;
   }
   if (status != KIN_OK) {
