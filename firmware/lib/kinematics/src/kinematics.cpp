@@ -241,7 +241,7 @@ typedef struct {
   float reach, height;  // the target from the shoulder axis
   float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
   uint8_t elbow;        // the preferred elbow branch: 1 positive, 0 negative, 2 on a cold start (by the reach's side)
-  kin_status why;       // the last pinned problem: KIN_OK, or why no pose is within the limits
+  uint8_t why;          // the last pinned problem: KIN_OK, or why no pose is within the limits (a kin_status)
   uint8_t broken[2];    // and, with why KIN_JOINT_LIMITS, each branch's first broken limit (kin_broken)
 } kin_plan;
 
@@ -309,7 +309,7 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   // the aim; both well conditioned at full stretch and full fold.
   const float d2 = x * x + y * y, slack = 1e-5f * (a + b) * (a + b);  // rounding a hair beyond reach
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
-  p->why = to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS;
+  p->why = (uint8_t)(to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS);
   if (p->why != KIN_JOINT_LIMITS) return 0;
   // A + B = 4ab > 0: at most one is negative (a rounding), and then the root is 0.
   const float product = to_stretch * to_fold, area = product > 0 ? sqrtf(product) : 0, cosine = a * a + d2 - b * b;
@@ -357,7 +357,7 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
     memcpy(joint, pose[goal >> 1], 3 * sizeof(float));
     return KIN_OK;
   }
-  if (has_pitch) return p->why;
+  if (has_pitch) return (kin_status)p->why;
   uint8_t pin = KIN_PIN_GOAL;  // the wrist too close: no edge to guess
   if (p->why == KIN_TOO_FAR) pin = KIN_PIN_STRAIGHT;
   else if (p->why == KIN_JOINT_LIMITS) pin = p->broken[preferred];
