@@ -241,8 +241,8 @@ typedef struct {
   float reach, height;  // the target from the shoulder axis
   float goal;           // j1 + j2 + j3 wanted (pitch + 90 deg)
   uint8_t elbow;        // the preferred elbow branch: 1 positive, 0 negative, 2 on a cold start (by the reach's side)
-  uint8_t why;          // the last pinned problem: KIN_OK, or why no pose is within the limits (a kin_status)
-  uint8_t broken[2];    // and, with why KIN_JOINT_LIMITS, each branch's first broken limit (kin_broken)
+  uint8_t why;          // the last pinned problem: KIN_OK solved, or KIN_TOO_FAR / KIN_TOO_CLOSE (a kin_status)
+  uint8_t broken[2];    // and, solved, each branch's first broken limit (kin_broken; KIN_PIN_GOAL: none)
 } kin_plan;
 
 
@@ -277,11 +277,15 @@ static uint8_t kin_broken(const kin_plan *p, const float pose[3])
 // `value` and the tip on the target. Seen from the shoulder (links 1, 2, 3), pinning j1
 // fixes the first link's direction and pinning j2 the angle between the first two; seen
 // from the tip (links 3, 2, 1 back to the shoulder), the sum and j3 are the same two cases.
-// Returns a bit per branch within the limits (rounding clamped; a pose out of them is
-// left as it is, its sum still tells where the edge is), the branch `order & 1` first and,
-// with `order & 2`, only until one is within; p->why says why none is.
-KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, float pose[2][3], uint8_t order)
+// The pinned value: the goal sum, the elbow's straightest, or a limit. p->why is KIN_OK when
+// the 2-link problem left has a solution (else KIN_TOO_FAR or KIN_TOO_CLOSE), and then
+// p->broken[branch] is KIN_PIN_GOAL for a pose within the limits (rounding clamped), else
+// the first limit it breaks (the pose left as it is: its sum still tells where the edge is).
+KIN_NOINLINE static void kin_pinned(kin_plan *p, uint8_t pin, float pose[2][3])
 {
+  float value = pin == KIN_PIN_GOAL       ? p->goal
+                : pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->range[1], p->range[3 + 1])
+                                          : p->range[3 * (pin & 1) + (pin >> 1)];
   const uint8_t pinned = pin == KIN_PIN_STRAIGHT ? 1 : pin >> 1;  // 0 j1, 1 j2, 2 j3, 3 the sum
   const bool reversed = pinned >= 2, direction = pinned == 0 || pinned == 3;
   float link[3], x = p->reach, y = p->height;
@@ -309,16 +313,14 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
   // the aim; both well conditioned at full stretch and full fold.
   const float d2 = x * x + y * y, slack = 1e-5f * (a + b) * (a + b);  // rounding a hair beyond reach
   const float to_stretch = (a + b) * (a + b) - d2, to_fold = d2 - (a - b) * (a - b);
-  p->why = (uint8_t)(to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_JOINT_LIMITS);
-  if (p->why != KIN_JOINT_LIMITS) return 0;
+  p->why = (uint8_t)(to_stretch < -slack ? KIN_TOO_FAR : to_fold < -slack ? KIN_TOO_CLOSE : KIN_OK);
+  if (p->why != KIN_OK) return;
   // A + B = 4ab > 0: at most one is negative (a rounding), and then the root is 0.
   const float product = to_stretch * to_fold, area = product > 0 ? sqrtf(product) : 0, cosine = a * a + d2 - b * b;
   const float aim = atan2f(x, y);
   float offset = atan2f(area, cosine), bend = atan2f(2 * area, to_fold - to_stretch);
-  uint8_t within = 0;
-  for (uint8_t k = 0; k < 2; ++k) {  // branch 0 with the offset and bend as they are, 1 mirrored
-    const uint8_t branch = (uint8_t)(k ^ (order & 1));
-    if (k || branch) {
+  for (uint8_t branch = 0; branch < 2; ++branch) {  // branch 0 with the offset and bend as they are, 1 mirrored
+    if (branch) {
       offset = -offset;
       bend = -bend;
     }
@@ -335,11 +337,7 @@ KIN_NOINLINE static uint8_t kin_pinned(kin_plan *p, uint8_t pin, float value, fl
     }
     if ((p->broken[branch] = kin_broken(p, joint)) != KIN_PIN_GOAL) continue;
     for (uint8_t j = 0; j < 3; ++j) joint[j] = kin_clamp(joint[j], p->range[j], p->range[3 + j]);
-    within |= (uint8_t)(1 << branch);
-    if (order & 2) break;  // the first branch within the limits is enough
   }
-  if (within) p->why = KIN_OK;
-  return within;
 }
 
 // The goal sum, preferred elbow first (seen from the tip, the branch of a negative elbow
@@ -352,29 +350,31 @@ KIN_NOINLINE static kin_status kin_plan_solve(kin_plan *p, uint8_t has_pitch, fl
 {
   float pose[2][3];
   const uint8_t preferred = p->elbow != 2 ? p->elbow : !kin_negative(p->reach);
-  const uint8_t goal = kin_pinned(p, KIN_PIN_GOAL, p->goal, pose, (uint8_t)(2 | preferred));
-  if (goal) {
-    memcpy(joint, pose[goal >> 1], 3 * sizeof(float));
-    return KIN_OK;
+  kin_pinned(p, KIN_PIN_GOAL, pose);
+  if (p->why == KIN_OK) {
+    const uint8_t branch = p->broken[preferred] == KIN_PIN_GOAL ? preferred : !preferred;
+    if (p->broken[branch] == KIN_PIN_GOAL) {
+      memcpy(joint, pose[branch], 3 * sizeof(float));
+      return KIN_OK;
+    }
+    if (has_pitch) return KIN_JOINT_LIMITS;
   }
   if (has_pitch) return (kin_status)p->why;
   uint8_t pin = KIN_PIN_GOAL;  // the wrist too close: no edge to guess
   if (p->why == KIN_TOO_FAR) pin = KIN_PIN_STRAIGHT;
-  else if (p->why == KIN_JOINT_LIMITS) pin = p->broken[preferred];
+  else if (p->why == KIN_OK) pin = p->broken[preferred];
   float nearest = 4 * KIN_PI;
   // Steps 0 and 1 the guided edges (returning at the first pose within the limits), then every edge.
   for (uint8_t step = 0; step < 2 + KIN_PIN_STRAIGHT + 1; ++step) {
     if (step >= 2) pin = (uint8_t)(step - 2);
     if (pin == KIN_PIN_GOAL) continue;
-    const float value = pin == KIN_PIN_STRAIGHT ? kin_clamp(0, p->range[1], p->range[3 + 1])
-                                                : p->range[3 * (pin & 1) + (pin >> 1)];
-    const uint8_t within = kin_pinned(p, pin, value, pose, 0);
+    kin_pinned(p, pin, pose);
     uint8_t next = KIN_PIN_GOAL;
-    if (p->why == KIN_JOINT_LIMITS || p->why == KIN_OK) {
+    if (p->why == KIN_OK) {
       float apart[2];  // each branch's sum from the goal
       for (uint8_t branch = 0; branch < 2; ++branch) {
         apart[branch] = fabsf(kin_wrap(pose[branch][0] + pose[branch][1] + pose[branch][2] - p->goal, KIN_PI));
-        if ((within >> branch) & 1 && apart[branch] < nearest) {
+        if (p->broken[branch] == KIN_PIN_GOAL && apart[branch] < nearest) {
           nearest = apart[branch];
           memcpy(joint, pose[branch], 3 * sizeof(float));
         }
