@@ -10,9 +10,11 @@
 //      an edge where one joint sits at a limit (or the elbow is straightest). Pinning that
 //      joint leaves a 2-link problem in closed form (kin_pinned, one routine for every
 //      pin), so every edge comes with its exact pose (kin_plan_solve picks among them).
-// The result is the closed form's own: its tip is the planar target (the world position is
-// that put back along the base's direction; over the axis, the axis), up to rounding and to
-// clamping a joint a rounding past its limit onto it (KIN_LIMIT_SLACK_RAD, at most 0.02 mm).
+// The result is the closed form's own: its tip is the target itself (over the axis, the
+// axis point, the miss in the residual), up to rounding and to clamping a joint a rounding
+// past its limit onto it (KIN_LIMIT_SLACK_RAD, at most 0.02 mm), so no forward kinematics
+// checks it. The base orientations (facing, then leaning back) are one routine, kin_orient,
+// and a failure is told by kin_classify from the plan's own numbers.
 // On the AVR every float operation is a call with its operands loaded and stored around
 // it: helpers are kept out of line and the code written in loops, as measured smaller.
 // On the AVR, hoisting loop invariants (float constants, limits) into registers, or
