@@ -13,7 +13,7 @@
 #include "kinematics.h"
 
 // The IK solver of the firmware: kin_solve (float, closed form, avr-libc's libm) by default,
-// the smallest (5.7 KB of flash against 11.5 KB for kin_solve_fixed; 2.2 / 2.8 ms a solve,
+// the smallest (4.8 KB of flash against 11.5 KB for kin_solve_fixed; 2.3 / 2.8 ms a solve,
 // pitch given / free, against 1.0 / 1.4 ms, by tools/build-firmware and tools/bench-avr);
 // fixed point with -D HUEPICK_IK_FIXED. Tests and fuzzing use the same choice.
 #ifdef HUEPICK_IK_FIXED
