@@ -455,6 +455,8 @@ kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, con
       // The failure is told for the first orientation the base allows.
       if (status == KIN_BASE_RANGE) status = kin_classify(&plan, planar);
     }
+    // Neither way allowed: beyond the chain's length is still told first.
+    if (status == KIN_BASE_RANGE && kin_classify(&plan, KIN_OK) == KIN_TOO_FAR) status = KIN_TOO_FAR;
   }
   result->status = status;
   return status;
@@ -501,7 +503,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     kin_plan_init(&plan, g, target, start);
     const bool fits = kin_orient(g, &target->x, start, 0, &base, &plan.reach) ||
                       kin_orient(g, &target->x, start, 1, &base, &plan.reach);
-    if (!fits) status = KIN_BASE_RANGE;
+    if (!fits) status = kin_classify(&plan, KIN_OK) == KIN_TOO_FAR ? KIN_TOO_FAR : KIN_BASE_RANGE;
   }
   if (status != KIN_OK) {
     result->status = status;
