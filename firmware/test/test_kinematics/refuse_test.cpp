@@ -50,6 +50,15 @@ TEST_P(KinRefuse, OutsideTheBaseServoRange)
   EXPECT_EQ(solve(g, target_at(-20, -200, 50)), KIN_BASE_RANGE);
 }
 
+TEST_P(KinRefuse, BeyondTheChainIsTooFarEvenWhereTheBaseCannotFace)
+{
+  kin_geometry g = default_geometry();
+  g.base_min = -45;
+  g.base_max = 45;
+  EXPECT_EQ(solve(g, target_at(0, 500, 50)), KIN_TOO_FAR);
+  EXPECT_EQ(solve(g, target_at(0, 200, 50)), KIN_BASE_RANGE);
+}
+
 TEST_P(KinRefuse, BlockedByTheJointLimits)
 {
   // Shoulder held within 10 deg of vertical: 300 mm ahead at shoulder height is within the
