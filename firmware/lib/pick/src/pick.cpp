@@ -24,7 +24,6 @@ static const char step_words[] FLASH_ATTR =
     "open\0hover\0descend\0close\0lift\0carry\0lower\0release\0raise\0home\0done";
 
 const char *pick_step_name(pick_step which) {
-  if (which == PICK_NONE || which > PICK_DONE) return FLASH_STR("none");
   const char *name = step_words;
   for (uint8_t k = PICK_OPEN; k < which; k++) {
     while (flash_char(name++) != '\0') {

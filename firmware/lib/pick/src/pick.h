@@ -58,6 +58,6 @@ pick_step pick_tick(const kin_geometry *geometry);
 void pick_abort(void);
 bool pick_active(void);
 pick_step pick_current(void);
-const char *pick_step_name(pick_step step);  // flash string
+const char *pick_step_name(pick_step step);  // flash string; of a step from PICK_OPEN to PICK_DONE
 
 #endif

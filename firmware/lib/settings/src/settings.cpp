@@ -51,7 +51,6 @@ __attribute__((noinline)) static float decode(uint8_t key, int16_t raw) {
 void settings_load_defaults(void) { flash_copy(setting_values, setting_defaults, sizeof(setting_values)); }
 
 __attribute__((noinline)) float settings_get(setting_key key) {
-  if ((unsigned)key >= SETTINGS_COUNT) return 0.0f;
   return decode(key, setting_values[key]);
 }
 

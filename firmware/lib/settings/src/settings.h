@@ -128,7 +128,7 @@ settings_origin settings_load(const settings_storage *storage);
 // Writes the block and reads it back; false when the read-back differs.
 bool settings_save(const settings_storage *storage);
 
-float settings_get(setting_key key);
+float settings_get(setting_key key);  // of a key of the table (not SETTING_NONE)
 // The values of `count` consecutive keys from `first` (the home pose: 4 from SETTING_HOME_BASE).
 void settings_get_run(setting_key first, uint8_t count, float *values);
 // Where the stored int16 of a key is (whole units for integer keys: channels, pulses, the
