@@ -119,12 +119,13 @@ bool pick_active(void) { return step != PICK_NONE; }
 pick_step pick_current(void) { return (pick_step)step; }
 
 // What each step does, one byte each, indexed by step - PICK_OPEN:
-// action << 5 | closed << 4 | from << 2 | to  (poses: lines from -> to, moves to).
+// closed << 6 | from << 4 | to << 2 | action  (poses: lines from -> to, moves to);
+// the action, read most, in the low bits: one AND to get it.
 #define ACTION_GRIP 0
 #define ACTION_MOVE 1
 #define ACTION_LINE 2
 #define ACTION_HOME 3
-#define PLAN(action, closed, from, to) (uint8_t)((action) << 5 | (closed) << 4 | (from) << 2 | (to))
+#define PLAN(action, closed, from, to) (uint8_t)((closed) << 6 | (from) << 4 | (to) << 2 | (action))
 static const uint8_t step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {
     PLAN(ACTION_GRIP, 0, 0, 0),                          // open
     PLAN(ACTION_MOVE, 0, 0, POSE_HOVER),                 // hover
@@ -139,10 +140,10 @@ static const uint8_t step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {
 };
 
 static uint8_t current_plan(void) { return (uint8_t)flash_char((const char *)&step_plans[step - PICK_OPEN]); }
-#define PLAN_ACTION(plan) ((plan) >> 5)
-#define PLAN_FROM(plan) (((plan) >> 2) & 3)
-#define PLAN_TO(plan) ((plan) & 3)
-#define PLAN_CLOSED(plan) (((plan) & 0x10) != 0)
+#define PLAN_ACTION(plan) ((plan) & 3)
+#define PLAN_TO(plan) (((plan) >> 2) & 3)
+#define PLAN_FROM(plan) (((plan) >> 4) & 3)
+#define PLAN_CLOSED(plan) (((plan) & 0x40) != 0)
 
 // Frames for a Cartesian line between two solved poses: a joint move's over the largest
 // joint distance, with room for the path's curvature.
