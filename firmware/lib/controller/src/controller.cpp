@@ -23,13 +23,13 @@ static struct {
   // The eased start changes the first frame's pulse by less than one count; the frame
   // after a motion command still writes the registers, so the start is seen at once.
   uint8_t write_next_frame;
-  // Ids of the move and the pick, plus one: 0 when the request had none.
-  uint32_t move_id, pick_id;
+  // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
+  int32_t move_id, pick_id;
   const char *error_why;  // flash string added to the next error reply
 } state;
 
-#define NO_ID 0u
-__attribute__((noinline)) static uint32_t id_of(const proto_request *request) { return request->has_id ? (uint32_t)request->id + 1u : NO_ID; }
+#define NO_ID (-1)
+__attribute__((noinline)) static int32_t id_of(const proto_request *request) { return request->has_id ? request->id : NO_ID; }
 
 // ---- settings views ----
 
@@ -142,10 +142,10 @@ static void report_angles(const float axes[]) {
   report_fixed_array(axes, 4, 1);
 }
 
-__attribute__((noinline)) static void report_id(uint32_t id) {
-  if (id == NO_ID) return;
+__attribute__((noinline)) static void report_id(int32_t id) {
+  if (id < 0) return;  // NO_ID
   report_key(FLASH_STR("id"));
-  report_integer((int32_t)(id - 1u));
+  report_integer(id);
 }
 
 __attribute__((noinline)) static void reply_begin(const proto_request *request) {
@@ -245,7 +245,7 @@ static proto_status command_home(const proto_request *request, const char *) {
 
 static proto_status command_stop(const proto_request *request, const char *) {
   bool halted = true;
-  uint32_t halted_id = state.move_pending ? state.move_id : NO_ID;
+  int32_t halted_id = state.move_pending ? state.move_id : NO_ID;
   if (pick_active()) {
     pick_abort();
     halted_id = state.pick_id;
