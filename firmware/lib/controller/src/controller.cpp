@@ -158,18 +158,23 @@ static void reply_angles(const proto_request *request, const float axes[]) {
   report_angles(axes);
 }
 
+// The n-th of the NUL-separated words of a flash string.
+static const char *word_at(const char *words, uint8_t n) {
+  while (n--) {
+    while (flash_char(words++) != '\0') {
+    }
+  }
+  return words;
+}
+
 // kin_status_name()'s words, kept in flash (a string literal would sit in RAM), in
 // kin_status order from KIN_TOO_FAR; not_converged stands for anything else.
 static const char why_words[] FLASH_ATTR = "too_far\0too_close\0below_table\0base_range\0joint_limits\0not_converged";
 
 static proto_status unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return PROTO_BAD_VALUE;
-  const char *why = why_words;
-  for (uint8_t k = KIN_TOO_FAR; k < status && k < KIN_NOT_CONVERGED; k++) {
-    while (flash_char(why++) != '\0') {
-    }
-  }
-  state.error_why = why;
+  if (status > KIN_NOT_CONVERGED) status = KIN_NOT_CONVERGED;
+  state.error_why = word_at(why_words, status - KIN_TOO_FAR);
   return PROTO_UNREACHABLE;
 }
 
@@ -178,6 +183,13 @@ static proto_status unreachable(kin_status status) {
 // would add up with the others' on the stack under the IK solve (the deepest path of
 // the firmware).
 #define COMMAND __attribute__((noinline)) static
+
+// A move or home under way: its arrived event (with the request's id) is due.
+__attribute__((noinline)) static proto_status awaiting_arrival(const proto_request *request) {
+  state.move_pending = 1;
+  state.move_id = id_of(request);
+  return PROTO_OK;
+}
 
 __attribute__((noinline)) static float grasp_z(const proto_request *request) {
   return (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
@@ -213,9 +225,7 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
   float speed = settings_get(SETTING_SPEED);
   if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
   start_motion(axes, speed);
-  state.move_pending = 1;
-  state.move_id = id_of(request);
-  return PROTO_OK;
+  return awaiting_arrival(request);
 }
 
 COMMAND proto_status command_pick(const proto_request *request, const char *) {
@@ -238,9 +248,7 @@ static proto_status command_home(const proto_request *request, const char *) {
   retarget(true, motion_targets()[5]);
   reply_angles(request, motion_targets());
   report_end();
-  state.move_pending = 1;
-  state.move_id = id_of(request);
-  return PROTO_OK;
+  return awaiting_arrival(request);
 }
 
 static proto_status command_stop(const proto_request *request, const char *) {
@@ -450,9 +458,7 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   } else {
     report_string(FLASH_STR("defaults"));
     report_key(FLASH_STR("why"));
-    report_string(origin == SETTINGS_BLANK     ? FLASH_STR("blank")
-                  : origin == SETTINGS_BAD_CRC ? FLASH_STR("bad_crc")
-                                               : FLASH_STR("old_version"));
+    report_string(word_at(FLASH_STR("blank\0bad_crc\0old_version"), origin - SETTINGS_BLANK));
   }
   report_end();
 
