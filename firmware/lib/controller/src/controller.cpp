@@ -158,15 +158,6 @@ static void reply_angles(const proto_request *request, const float axes[]) {
   report_angles(axes);
 }
 
-// The n-th of the NUL-separated words of a flash string.
-static const char *word_at(const char *words, uint8_t n) {
-  while (n--) {
-    while (flash_char(words++) != '\0') {
-    }
-  }
-  return words;
-}
-
 // kin_status_name()'s words, kept in flash (a string literal would sit in RAM), in
 // kin_status order from KIN_TOO_FAR; not_converged stands for anything else.
 static const char why_words[] FLASH_ATTR = "too_far\0too_close\0below_table\0base_range\0joint_limits\0not_converged";
@@ -174,7 +165,7 @@ static const char why_words[] FLASH_ATTR = "too_far\0too_close\0below_table\0bas
 static proto_status unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return PROTO_BAD_VALUE;
   if (status > KIN_NOT_CONVERGED) status = KIN_NOT_CONVERGED;
-  state.error_why = word_at(why_words, status - KIN_TOO_FAR);
+  state.error_why = settings_word(why_words, status - KIN_TOO_FAR);
   return PROTO_UNREACHABLE;
 }
 
@@ -458,7 +449,7 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   } else {
     report_string(FLASH_STR("defaults"));
     report_key(FLASH_STR("why"));
-    report_string(word_at(FLASH_STR("blank\0bad_crc\0old_version"), origin - SETTINGS_BLANK));
+    report_string(settings_word(FLASH_STR("blank\0bad_crc\0old_version"), origin - SETTINGS_BLANK));
   }
   report_end();
 
