@@ -20,9 +20,6 @@ static struct {
   uint8_t pwm_fault;
   uint8_t fault_frames;
   uint8_t move_pending;  // a move or home awaits its arrived event
-  // The eased start changes the first frame's pulse by less than one count; the frame
-  // after a motion command still writes the registers, so the start is seen at once.
-  uint8_t write_next_frame;
   // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
   int32_t move_id, pick_id;
   const char *error_why;  // flash string added to the next error reply
@@ -83,6 +80,7 @@ static void enter_fault(void) {
   report_end();
 }
 
+// The next frame writes every channel, changed or not.
 static void rewrite_all_channels(void) { memset(state.written, 0, sizeof(state.written)); }
 
 static bool start_pwm(void) {
@@ -95,10 +93,6 @@ static bool start_pwm(void) {
 // failed write puts the arm in fault; while in fault, the board is tried again now and then.
 // Out of line: its buffer is not on the stack while the pick's IK runs.
 __attribute__((noinline)) static void output_frame(void) {
-  if (state.write_next_frame) {
-    state.write_next_frame = 0;
-    rewrite_all_channels();
-  }
   if (state.pwm_fault) {
     if (++state.fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
     state.fault_frames = 0;
@@ -121,7 +115,9 @@ __attribute__((noinline)) static void output_frame(void) {
 
 static void start_motion(const float axes[MOTION_AXES], float speed) {
   motion_move_to(axes, speed, settings_get(SETTING_ACCEL));
-  state.write_next_frame = 1;
+  // The eased start changes the first frame's pulse by less than one count; the frame
+  // after a motion command still writes the registers, so the start is seen at once.
+  rewrite_all_channels();
 }
 
 // Heads for where the arm was heading (or, with `home`, the home pose), the roll at
@@ -225,7 +221,7 @@ COMMAND proto_status command_pick(const proto_request *request, const char *) {
   kin_status status = pick_start(&geometry, request->x, request->y, grasp_z(request));
   if (status != KIN_OK) return unreachable(status);
   state.move_pending = 0;  // a move under way is taken over by the pick
-  state.write_next_frame = 1;
+  rewrite_all_channels();
   state.pick_id = id_of(request);
   return PROTO_OK;
 }
