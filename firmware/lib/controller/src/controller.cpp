@@ -293,38 +293,32 @@ static proto_status command_get(const proto_request *request, const char *line) 
   return PROTO_OK;
 }
 
-// After new settings the roll and gripper head for their (possibly new) angles, and
-// every channel is written again (a channel or calibration may have changed).
-static void settings_changed(bool was_open) {
+// set and defaults: new settings, a set's all checked and taken at once. Then the roll
+// and gripper head for their (possibly new) angles, and every channel is written again
+// (a channel or calibration may have changed).
+COMMAND proto_status command_settings(const proto_request *request, const char *line) {
+  bool was_open = grip_is_open();
+  if (request->command == PROTO_CMD_DEFAULTS) {
+    settings_load_defaults();
+  } else {
+    settings_change changes[PROTO_MAX_SETTINGS];
+    for (uint8_t i = 0; i < request->setting_count; i++) {
+      const proto_setting *setting = &request->settings[i];
+      changes[i].key = settings_find(line + setting->name.start, setting->name.length);
+      if (changes[i].key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
+      changes[i].value = setting->value;
+    }
+    if (!settings_apply(changes, request->setting_count)) return PROTO_BAD_VALUE;
+  }
   const float *target = motion_targets();
   float grip = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
   if (target[4] != settings_get(SETTING_ROLL) || target[5] != grip) retarget(false, grip);
   rewrite_all_channels();
-}
-
-COMMAND proto_status command_set(const proto_request *request, const char *line) {
-  settings_change changes[PROTO_MAX_SETTINGS];
-  for (uint8_t i = 0; i < request->setting_count; i++) {
-    const proto_setting *setting = &request->settings[i];
-    changes[i].key = settings_find(line + setting->name.start, setting->name.length);
-    if (changes[i].key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
-    changes[i].value = setting->value;
-  }
-  bool was_open = grip_is_open();
-  if (!settings_apply(changes, request->setting_count)) return PROTO_BAD_VALUE;
-  settings_changed(was_open);
   return PROTO_OK;
 }
 
 static proto_status command_save(const proto_request *, const char *) {
   return settings_save(&io.storage) ? PROTO_OK : PROTO_EEPROM;
-}
-
-static proto_status command_defaults(const proto_request *, const char *) {
-  bool was_open = grip_is_open();
-  settings_load_defaults();
-  settings_changed(was_open);
-  return PROTO_OK;
 }
 
 // What a command needs before it runs, and whether its success reply is a plain ok.
@@ -358,9 +352,8 @@ static proto_status run_command(const proto_request *request, const char *line) 
     case PROTO_CMD_STOP: return command_stop(request, line);
     case PROTO_CMD_STATUS: return command_status(request, line);
     case PROTO_CMD_GET: return command_get(request, line);
-    case PROTO_CMD_SET: return command_set(request, line);
     case PROTO_CMD_SAVE: return command_save(request, line);
-    default: return command_defaults(request, line);
+    default: return command_settings(request, line);  // set, defaults
   }
 }
 
