@@ -60,12 +60,15 @@ static const uint8_t pose_points[POSE_COUNT][3] FLASH_ATTR = {
 static float object[3];  // x, y, grasp z
 static_assert(offsetof(kin_target, z) == offsetof(kin_target, x) + 2 * sizeof(float), "kin_target: x, y, z");
 
+// Coordinate i (x, y, z) of a pose's point.
+__attribute__((noinline)) static float coordinate(uint8_t which, uint8_t i) {
+  uint8_t key = (uint8_t)flash_char((const char *)&pose_points[which][i]);
+  return key == OBJECT ? object[i] : settings_get((setting_key)key);
+}
+
 static void point_of(uint8_t which, kin_target *target) {
   float *point = &target->x;  // x, y, z: consecutive floats
-  for (uint8_t i = 0; i < 3; i++) {
-    uint8_t key = (uint8_t)flash_char((const char *)&pose_points[which][i]);
-    point[i] = key == OBJECT ? object[i] : settings_get((setting_key)key);
-  }
+  for (uint8_t i = 0; i < 3; i++) point[i] = coordinate(which, i);
 }
 
 // The settings' pitch is a preference: where straight down is out of the joints' reach
@@ -172,10 +175,8 @@ static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
     float u = (float)frames / (float)line_frames;
     float s = motion_ease(u);
     kin_target target;
-    point_of(PLAN_TO(plan), &target);
-    float z_to = target.z;
     point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
-    target.z += (z_to - target.z) * s;
+    target.z += (coordinate(PLAN_TO(plan), 2) - target.z) * s;
     // Both ends are valid; on a rare failure in between the arm keeps this frame's pose.
     solve(geometry, &target, &frame.pose, &frame.pose);
   }
