@@ -18,7 +18,8 @@ static struct {
   axis_state axes[MOTION_AXES];
   // Poses as arrays, so that readers take them in place.
   float positions[MOTION_AXES], targets[MOTION_AXES];
-  float plan_time, plan_duration;
+  // The plan in whole frames, counted exactly (a sum of float frame times drifts).
+  uint16_t frame, plan_frames;
   uint8_t mode;
   uint8_t followed;
 } m;
@@ -155,17 +156,20 @@ static void plan(float speed_limit, float accel_limit) {
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }
-  m.plan_duration = ceilf(duration / MOTION_FRAME_S - 1e-3f) * MOTION_FRAME_S;
-  m.plan_time = 0.0f;
+  // At least 1; at most 65535 (21 minutes: a plan only a 1 deg/s^2 acceleration after a
+  // fast start could ask for more, and it gets the longest one there is).
+  float frames = ceilf(duration / MOTION_FRAME_S - 1e-3f);
+  m.plan_frames = frames < 65535.0f ? (uint16_t)frames : 65535u;
+  m.frame = 0;
   m.mode = MODE_PLANNED;
 }
 
-// The pose of the plan at `time`: q = target - D (1 - s(u)) + v0 T h(u) (motion.h); the
-// velocity kept is the one of the frame's step, as the servos see it.
-static void evaluate(float time) {
-  float u = time / m.plan_duration;
+// The pose of the plan at this frame: q = target - D (1 - s(u)) + v0 T h(u) (motion.h);
+// the velocity kept is the one of the frame's step, as the servos see it.
+static void evaluate(void) {
+  float u = (float)m.frame / (float)m.plan_frames;
   float rest = 1.0f - motion_ease(u);
-  float carry = m.plan_duration * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
+  float carry = motion_duration() * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
   float *position = m.positions;
   const float *target = m.targets;
   for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
@@ -177,12 +181,11 @@ static void evaluate(float time) {
 
 bool motion_tick(void) {
   if (m.mode == MODE_PLANNED) {
-    m.plan_time += MOTION_FRAME_S;
-    if (m.plan_time >= m.plan_duration - 1e-4f) {
+    if (++m.frame >= m.plan_frames) {
       halt_at(true);
       return true;
     }
-    evaluate(m.plan_time);
+    evaluate();
   } else if (m.mode == MODE_FOLLOW) {
     if (!m.followed) halt_at(false);
     m.followed = 0;
@@ -198,4 +201,4 @@ void motion_velocity(float velocity[MOTION_AXES]) {
   FOR_EACH_AXIS(i) velocity[i] = m.axes[i].velocity;
 }
 void motion_target(float target[MOTION_AXES]) { memcpy(target, m.targets, sizeof(m.targets)); }
-float motion_duration(void) { return m.plan_duration; }
+float motion_duration(void) { return m.plan_frames * MOTION_FRAME_S; }
