@@ -32,8 +32,9 @@ static bool finite(float value) {
   return (bits & 0x7F800000ul) != 0x7F800000ul;
 }
 
-kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
-                      const kin_pose *warm, kin_result *result) {
+// Out of line: one copy for the move command and the pick (LTO copied it into both).
+__attribute__((noinline)) kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
+                                                const kin_pose *warm, kin_result *result) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
   kin_status status = PICK_KIN_SOLVE(geometry, target, warm, result);
   CYCLE_MARK_END(CYCLE_MARK_IK);

@@ -168,10 +168,6 @@ typedef union {
 } settings_block;
 static_assert(sizeof(settings_block) == SETTINGS_BLOCK_SIZE, "header, values, CRC");
 
-static uint16_t block_crc(const settings_block *block) {
-  return settings_crc16(block->bytes, SETTINGS_BLOCK_SIZE - 2, 0xFFFFu);
-}
-
 // Out of line: inlined into the sketch's setup(), and with it into main(), its buffer
 // would stay on the stack for good.
 __attribute__((noinline)) settings_origin settings_load(const settings_storage *storage) {
@@ -182,8 +178,9 @@ __attribute__((noinline)) settings_origin settings_load(const settings_storage *
   if (header[0] != 'H' || header[1] != 'P') return SETTINGS_BLANK;
   // An older block has another length: its CRC sits elsewhere, so check the version first.
   if (header[2] != SETTINGS_VERSION || header[3] != SETTINGS_COUNT) return SETTINGS_OLD_VERSION;
-  uint16_t crc = block_crc(&block);
-  if (block.fields.crc[0] != (uint8_t)(crc >> 8) || block.fields.crc[1] != (uint8_t)crc) return SETTINGS_BAD_CRC;
+  // A CRC-16/CCITT over the bytes and their CRC (high byte first, as stored) is 0 when
+  // the CRC matches.
+  if (settings_crc16(block.bytes, SETTINGS_BLOCK_SIZE, 0xFFFFu) != 0) return SETTINGS_BAD_CRC;
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
     int16_t raw;
     if (!encode(k, decode(k, block.fields.values[k]), &raw)) return SETTINGS_OLD_VERSION;
@@ -196,7 +193,7 @@ __attribute__((noinline)) settings_origin settings_load(const settings_storage *
 __attribute__((noinline)) bool settings_save(const settings_storage *storage) {
   settings_block block = {{'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT}};
   memcpy(block.fields.values, setting_values, sizeof(setting_values));
-  uint16_t crc = block_crc(&block);
+  uint16_t crc = settings_crc16(block.bytes, SETTINGS_BLOCK_SIZE - 2, 0xFFFFu);
   block.fields.crc[0] = (uint8_t)(crc >> 8);
   block.fields.crc[1] = (uint8_t)crc;
   // Each byte read back: a worn or write-protected EEPROM must not be reported as saved.
