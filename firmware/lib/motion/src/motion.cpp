@@ -40,10 +40,12 @@ uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
   return (uint16_t)pulse;
 }
 
+static void halt_at(bool at_target);
+
 void motion_init(const float pose[MOTION_AXES]) {
   memset(&m, 0, sizeof(m));  // idle, no plan
-  memcpy(m.positions, pose, sizeof(m.positions));
   memcpy(m.targets, pose, sizeof(m.targets));
+  halt_at(true);  // at rest at the target
 }
 
 // Forward: planned at once, from the position and velocity of the last frame.
