@@ -52,8 +52,13 @@ __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
 }
 
 
+// Whether an axis heads for the angle of a setting.
+__attribute__((noinline)) static bool heads_for(uint8_t axis, setting_key key) {
+  return motion_targets()[axis] == settings_get(key);
+}
+
 // The gripper only ever heads for the two angles of the settings; closed is the one.
-static bool grip_is_open(void) { return motion_targets()[5] != settings_get(SETTING_GRIP_CLOSED); }
+static bool grip_is_open(void) { return !heads_for(5, SETTING_GRIP_CLOSED); }
 
 // ---- PWM output ----
 
@@ -239,14 +244,10 @@ static proto_status command_home(const proto_request *request, const char *) {
 }
 
 static proto_status command_stop(const proto_request *request, const char *) {
-  bool halted = true;
-  int32_t halted_id = state.move_pending ? state.move_id : NO_ID;
-  if (pick_active()) {
-    pick_abort();
-    halted_id = state.pick_id;
-  } else if (!motion_busy()) {
-    halted = false;
-  }
+  // Halted: the pick (its id), else a move under way (a move's or home's id), else nothing.
+  bool halted = pick_active() || motion_busy();
+  int32_t halted_id = pick_active() ? state.pick_id : state.move_pending ? state.move_id : NO_ID;
+  pick_abort();
   motion_stop();
   state.move_pending = 0;
   reply_angles(request, motion_positions());
@@ -310,9 +311,8 @@ COMMAND proto_status command_settings(const proto_request *request, const char *
     }
     if (!settings_apply(changes, request->setting_count)) return PROTO_BAD_VALUE;
   }
-  const float *target = motion_targets();
-  float grip = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  if (target[4] != settings_get(SETTING_ROLL) || target[5] != grip) retarget(false, grip);
+  setting_key grip = was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED;
+  if (!heads_for(4, SETTING_ROLL) || !heads_for(5, grip)) retarget(false, settings_get(grip));
   rewrite_all_channels();
   return PROTO_OK;
 }
