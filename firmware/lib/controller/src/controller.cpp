@@ -412,7 +412,8 @@ void controller_tick(void) {
   if (pick_active()) run_pick_frame();
   bool arrived = motion_tick();
   output_frame();
-  if (arrived && state.move_pending && !pick_active()) {
+  // No move is pending during a pick: the pick takes it over, moves are refused meanwhile.
+  if (arrived && state.move_pending) {
     state.move_pending = 0;
     report_event_begin(FLASH_STR("arrived"));
     report_id(state.move_id);
