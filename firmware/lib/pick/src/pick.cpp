@@ -72,13 +72,13 @@ static void point_of(uint8_t which, kin_target *target) {
   for (uint8_t i = 0; i < 3; i++) point[i] = coordinate(which, i);
 }
 
-// The settings' pitch is a preference: where straight down is out of the joints' reach
-// (the hover points, often) the solver tilts the gripper instead of refusing.
+// No pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as
+// a preference, and where straight down is out of the joints' reach (the hover points,
+// often) it tilts the gripper instead of refusing.
 // Out of line: a kin_result on the stack only here.
 __attribute__((noinline)) static kin_status solve(const kin_geometry *geometry, kin_target *target,
                                                   const kin_pose *warm, kin_pose *pose) {
-  target->pitch = geometry->default_pitch;
-  target->has_pitch = 0;
+  target->has_pitch = 0;  // target->pitch is then not read
   kin_result result;
   kin_status status = pick_solve(geometry, target, warm, &result);
   if (status == KIN_OK) *pose = result.pose;
