@@ -66,11 +66,12 @@ void motion_follow(const float pose[MOTION_AXES]) {
 }
 
 static void halt_at(bool at_target) {
-  FOR_EACH_AXIS(i) {
-    if (at_target) m.positions[i] = m.targets[i];
-    m.targets[i] = m.positions[i];
-    m.axes[i].velocity = 0.0f;
+  if (at_target) {
+    memcpy(m.positions, m.targets, sizeof(m.positions));
+  } else {
+    memcpy(m.targets, m.positions, sizeof(m.targets));
   }
+  FOR_EACH_AXIS(i) m.axes[i].velocity = 0.0f;
   m.mode = MODE_IDLE;
 }
 

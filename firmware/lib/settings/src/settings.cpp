@@ -191,7 +191,9 @@ __attribute__((noinline)) settings_origin settings_load(const settings_storage *
 }
 
 __attribute__((noinline)) bool settings_save(const settings_storage *storage) {
-  settings_block block = {{'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT}};
+  static const uint8_t header[4] FLASH_ATTR = {'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT};
+  settings_block block;  // every byte written below
+  flash_copy(block.fields.header, header, sizeof(header));
   memcpy(block.fields.values, setting_values, sizeof(setting_values));
   uint16_t crc = settings_crc16(block.bytes, SETTINGS_BLOCK_SIZE - 2, 0xFFFFu);
   block.fields.crc[0] = (uint8_t)(crc >> 8);
