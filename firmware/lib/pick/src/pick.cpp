@@ -186,10 +186,13 @@ static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
   return last;
 }
 
-static void begin_step(uint8_t plan) {
+// A step's first frame: a line takes its first point; a joint move is planned, and this
+// frame's motion tick takes its first step.
+static void begin_step(const kin_geometry *geometry, uint8_t plan) {
   uint8_t action = PLAN_ACTION(plan);
   if (action == ACTION_LINE) {
     start_line(&poses[PLAN_FROM(plan)], &poses[PLAN_TO(plan)]);
+    follow_line(geometry, plan);
     return;
   }
   // The arm axes: where it was heading (grip), a solved pose, or the home pose.
@@ -225,9 +228,6 @@ pick_step pick_tick(const kin_geometry *geometry) {
     step = PICK_NONE;
     return PICK_DONE;
   }
-  uint8_t plan = current_plan();
-  begin_step(plan);
-  // A line moves on its first frame already; the other steps are planned by this tick.
-  if (PLAN_ACTION(plan) == ACTION_LINE) run_step(geometry, plan);
+  begin_step(geometry, current_plan());
   return (pick_step)step;
 }
