@@ -65,14 +65,15 @@ static bool grip_is_open(void) { return !heads_for(5, SETTING_GRIP_CLOSED); }
 static_assert(sizeof(motion_servo) == 4 * sizeof(int16_t) && SERVO_MAX == SERVO_ZERO + 3,
               "motion_servo is zero, us_deg, min, max: the servo's keys from SERVO_ZERO on");
 
-// The pulses of the current pose (µs), always inside each servo's calibrated range.
+// A servo's pulse for the current pose (µs), always inside its calibrated range.
+__attribute__((noinline)) static uint16_t pulse_of(uint8_t servo) {
+  motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
+  memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
+  return motion_pulse_us(&calibration, motion_positions()[servo]);
+}
+
 static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
-  const float *axes = motion_positions();
-  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
-    memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
-    pulses[servo] = motion_pulse_us(&calibration, axes[servo]);
-  }
+  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) pulses[servo] = pulse_of(servo);
 }
 
 static void enter_fault(void) {
@@ -96,18 +97,16 @@ static bool start_pwm(void) {
 
 // The pulses of the current pose to the board, the channels whose counts changed; a
 // failed write puts the arm in fault; while in fault, the board is tried again now and then.
-// Out of line: its buffer is not on the stack while the pick's IK runs.
-__attribute__((noinline)) static void output_frame(void) {
+// Each pulse goes straight to its counts: no buffer of pulses on the stack.
+static void output_frame(void) {
   if (state.pwm_fault) {
     if (++state.fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
     state.fault_frames = 0;
     if (start_pwm()) state.pwm_fault = 0;
     return;  // written from the next frame on
   }
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    uint16_t counts = pca_counts_from_us(pulses[servo], PCA_PRESCALE_50HZ);
+    uint16_t counts = pca_counts_from_us(pulse_of(servo), PCA_PRESCALE_50HZ);
     if (counts == state.written[servo]) continue;
     uint8_t channel = (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH));
     if (pca_write_counts(&io.bus, state.pwm_address, channel, counts) != 0) {
