@@ -76,10 +76,15 @@ static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) pulses[servo] = pulse_of(servo);
 }
 
-static void enter_fault(void) {
+// The arm halts where it is: no pick, no plan, no arrival due (stop, a PWM fault).
+__attribute__((noinline)) static void halt(void) {
   pick_abort();
   motion_stop();
   state.move_pending = 0;
+}
+
+static void enter_fault(void) {
+  halt();
   state.pwm_fault = 1;
   state.fault_frames = 0;
   report_text(FLASH_STR("{\"event\":\"fault\",\"error\":\"pwm_i2c\""));
@@ -246,9 +251,7 @@ static proto_status command_stop(const proto_request *request, const char *) {
   // Halted: the pick (its id), else a move under way (a move's or home's id), else nothing.
   bool halted = pick_active() || motion_busy();
   int32_t halted_id = pick_active() ? state.pick_id : state.move_pending ? state.move_id : NO_ID;
-  pick_abort();
-  motion_stop();
-  state.move_pending = 0;
+  halt();
   reply_angles(request, motion_positions());
   report_end();
   if (halted) {
