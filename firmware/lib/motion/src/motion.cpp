@@ -5,7 +5,9 @@
 
 #include "flashstr.h"
 
-typedef enum : uint8_t { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
+// Streaming is FOLLOWED on the frame a pose came, FOLLOW after it: a frame without a
+// new pose in FOLLOW halts the stream.
+typedef enum : uint8_t { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW, MODE_FOLLOWED } motion_mode;
 
 typedef struct {
   float delta;           // target - position at the plan's start
@@ -21,7 +23,6 @@ static struct {
   // The plan in whole frames, counted exactly (a sum of float frame times drifts).
   uint16_t frame, plan_frames;
   uint8_t mode;
-  uint8_t followed;
 } m;
 
 #define FOR_EACH_AXIS(i) for (uint8_t i = 0; i < MOTION_AXES; i++)
@@ -61,8 +62,7 @@ void motion_follow(const float pose[MOTION_AXES]) {
     m.axes[i].velocity = (pose[i] - m.positions[i]) * (1.0f / MOTION_FRAME_S);
     m.positions[i] = m.targets[i] = pose[i];
   }
-  m.mode = MODE_FOLLOW;
-  m.followed = 1;
+  m.mode = MODE_FOLLOWED;
 }
 
 static void halt_at(bool at_target) {
@@ -189,9 +189,10 @@ bool motion_tick(void) {
       return true;
     }
     evaluate();
+  } else if (m.mode == MODE_FOLLOWED) {
+    m.mode = MODE_FOLLOW;
   } else if (m.mode == MODE_FOLLOW) {
-    if (!m.followed) halt_at(false);
-    m.followed = 0;
+    halt_at(false);
   }
   return false;
 }
