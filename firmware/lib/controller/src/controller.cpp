@@ -436,13 +436,12 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   settings_origin origin = settings_load(&io.storage);
   report_text(FLASH_STR("{\"event\":\"boot\",\"fw\":\"huepick\",\"version\":\"" CONTROLLER_FIRMWARE_VERSION
                         "\",\"settings\":"));
-  if (origin == SETTINGS_FROM_STORAGE) {
-    report_string(FLASH_STR("eeprom"));
-  } else {
+  // "settings":"eeprom", or "settings":"defaults","why":"<the origin's word>"
+  if (origin != SETTINGS_FROM_STORAGE) {
     report_string(FLASH_STR("defaults"));
     report_key(FLASH_STR("why"));
-    report_string(settings_word(FLASH_STR("blank\0bad_crc\0old_version"), origin - SETTINGS_BLANK));
   }
+  report_string(settings_word(FLASH_STR("eeprom\0blank\0bad_crc\0old_version"), origin));
   report_end();
 
   // The servos get the home pose once, at once: there is no way to know where they are.
