@@ -159,8 +159,8 @@ static void plan(float speed_limit, float accel_limit) {
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }
-  // At least 1; at most 65535 (21 minutes: a plan only a 1 deg/s^2 acceleration after a
-  // fast start could ask for more, and it gets the longest one there is).
+  // At least 1 (the duration is at least a frame); at most 65535, 21 minutes: only a
+  // fast start under a 1 deg/s^2 acceleration could ask for more, and gets that.
   float frames = ceilf(duration / MOTION_FRAME_S - 1e-3f);
   m.plan_frames = frames < 65535.0f ? (uint16_t)frames : 65535u;
   m.frame = 0;
