@@ -20,16 +20,13 @@ static struct {
   uint8_t pwm_fault;
   uint8_t fault_frames;
   uint8_t move_pending;  // a move or home awaits its arrived event
-  // The eased start changes the first frame's pulse by less than one count; the frame
-  // after a motion command still writes the registers, so the start is seen at once.
-  uint8_t write_next_frame;
-  // Ids of the move and the pick, plus one: 0 when the request had none.
-  uint32_t move_id, pick_id;
+  // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
+  int32_t move_id, pick_id;
   const char *error_why;  // flash string added to the next error reply
 } state;
 
-#define NO_ID 0u
-__attribute__((noinline)) static uint32_t id_of(const proto_request *request) { return request->has_id ? (uint32_t)request->id + 1u : NO_ID; }
+#define NO_ID (-1)
+__attribute__((noinline)) static int32_t id_of(const proto_request *request) { return request->has_id ? request->id : NO_ID; }
 
 // ---- settings views ----
 
@@ -55,34 +52,46 @@ __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
 }
 
 
+// Whether an axis heads for the angle of a setting.
+__attribute__((noinline)) static bool heads_for(uint8_t axis, setting_key key) {
+  return motion_targets()[axis] == settings_get(key);
+}
+
 // The gripper only ever heads for the two angles of the settings; closed is the one.
-static bool grip_is_open(void) { return motion_targets()[5] != settings_get(SETTING_GRIP_CLOSED); }
+static bool grip_is_open(void) { return !heads_for(5, SETTING_GRIP_CLOSED); }
 
 // ---- PWM output ----
 
 static_assert(sizeof(motion_servo) == 4 * sizeof(int16_t) && SERVO_MAX == SERVO_ZERO + 3,
               "motion_servo is zero, us_deg, min, max: the servo's keys from SERVO_ZERO on");
 
-// The pulses of the current pose (µs), always inside each servo's calibrated range.
-static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
-  const float *axes = motion_positions();
-  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
-    memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
-    pulses[servo] = motion_pulse_us(&calibration, axes[servo]);
-  }
+// A servo's pulse for the current pose (µs), always inside its calibrated range.
+__attribute__((noinline)) static uint16_t pulse_of(uint8_t servo) {
+  motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
+  memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
+  return motion_pulse_us(&calibration, motion_positions()[servo]);
 }
 
-static void enter_fault(void) {
+static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
+  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) pulses[servo] = pulse_of(servo);
+}
+
+// The arm halts where it is: no pick, no plan, no arrival due (stop, a PWM fault).
+__attribute__((noinline)) static void halt(void) {
   pick_abort();
   motion_stop();
   state.move_pending = 0;
+}
+
+static void enter_fault(void) {
+  halt();
   state.pwm_fault = 1;
   state.fault_frames = 0;
   report_text(FLASH_STR("{\"event\":\"fault\",\"error\":\"pwm_i2c\""));
   report_end();
 }
 
+// The next frame writes every channel, changed or not.
 static void rewrite_all_channels(void) { memset(state.written, 0, sizeof(state.written)); }
 
 static bool start_pwm(void) {
@@ -93,22 +102,16 @@ static bool start_pwm(void) {
 
 // The pulses of the current pose to the board, the channels whose counts changed; a
 // failed write puts the arm in fault; while in fault, the board is tried again now and then.
-// Out of line: its buffer is not on the stack while the pick's IK runs.
-__attribute__((noinline)) static void output_frame(void) {
-  if (state.write_next_frame) {
-    state.write_next_frame = 0;
-    rewrite_all_channels();
-  }
+// Each pulse goes straight to its counts: no buffer of pulses on the stack.
+static void output_frame(void) {
   if (state.pwm_fault) {
     if (++state.fault_frames < CONTROLLER_FAULT_RETRY_FRAMES) return;
     state.fault_frames = 0;
     if (start_pwm()) state.pwm_fault = 0;
     return;  // written from the next frame on
   }
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    uint16_t counts = pca_counts_from_us(pulses[servo], PCA_PRESCALE_50HZ);
+    uint16_t counts = pca_counts_from_us(pulse_of(servo), PCA_PRESCALE_50HZ);
     if (counts == state.written[servo]) continue;
     uint8_t channel = (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH));
     if (pca_write_counts(&io.bus, state.pwm_address, channel, counts) != 0) {
@@ -121,7 +124,9 @@ __attribute__((noinline)) static void output_frame(void) {
 
 static void start_motion(const float axes[MOTION_AXES], float speed) {
   motion_move_to(axes, speed, settings_get(SETTING_ACCEL));
-  state.write_next_frame = 1;
+  // The eased start changes the first frame's pulse by less than one count; the frame
+  // after a motion command still writes the registers, so the start is seen at once.
+  rewrite_all_channels();
 }
 
 // Heads for where the arm was heading (or, with `home`, the home pose), the roll at
@@ -142,10 +147,10 @@ static void report_angles(const float axes[]) {
   report_fixed_array(axes, 4, 1);
 }
 
-__attribute__((noinline)) static void report_id(uint32_t id) {
-  if (id == NO_ID) return;
+__attribute__((noinline)) static void report_id(int32_t id) {
+  if (id < 0) return;  // NO_ID
   report_key(FLASH_STR("id"));
-  report_integer((int32_t)(id - 1u));
+  report_integer(id);
 }
 
 __attribute__((noinline)) static void reply_begin(const proto_request *request) {
@@ -164,12 +169,8 @@ static const char why_words[] FLASH_ATTR = "too_far\0too_close\0below_table\0bas
 
 static proto_status unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return PROTO_BAD_VALUE;
-  const char *why = why_words;
-  for (uint8_t k = KIN_TOO_FAR; k < status && k < KIN_NOT_CONVERGED; k++) {
-    while (flash_char(why++) != '\0') {
-    }
-  }
-  state.error_why = why;
+  if (status > KIN_NOT_CONVERGED) status = KIN_NOT_CONVERGED;
+  state.error_why = settings_word(why_words, status - KIN_TOO_FAR);
   return PROTO_UNREACHABLE;
 }
 
@@ -178,6 +179,13 @@ static proto_status unreachable(kin_status status) {
 // would add up with the others' on the stack under the IK solve (the deepest path of
 // the firmware).
 #define COMMAND __attribute__((noinline)) static
+
+// A move or home under way: its arrived event (with the request's id) is due.
+__attribute__((noinline)) static proto_status awaiting_arrival(const proto_request *request) {
+  state.move_pending = 1;
+  state.move_id = id_of(request);
+  return PROTO_OK;
+}
 
 __attribute__((noinline)) static float grasp_z(const proto_request *request) {
   return (request->has & PROTO_HAS_Z) ? request->z : settings_get(SETTING_GRASP_Z);
@@ -213,9 +221,7 @@ COMMAND proto_status command_move(const proto_request *request, const char *) {
   float speed = settings_get(SETTING_SPEED);
   if ((request->has & PROTO_HAS_SPEED) && request->speed < speed) speed = request->speed;
   start_motion(axes, speed);
-  state.move_pending = 1;
-  state.move_id = id_of(request);
-  return PROTO_OK;
+  return awaiting_arrival(request);
 }
 
 COMMAND proto_status command_pick(const proto_request *request, const char *) {
@@ -224,7 +230,7 @@ COMMAND proto_status command_pick(const proto_request *request, const char *) {
   kin_status status = pick_start(&geometry, request->x, request->y, grasp_z(request));
   if (status != KIN_OK) return unreachable(status);
   state.move_pending = 0;  // a move under way is taken over by the pick
-  state.write_next_frame = 1;
+  rewrite_all_channels();
   state.pick_id = id_of(request);
   return PROTO_OK;
 }
@@ -238,22 +244,14 @@ static proto_status command_home(const proto_request *request, const char *) {
   retarget(true, motion_targets()[5]);
   reply_angles(request, motion_targets());
   report_end();
-  state.move_pending = 1;
-  state.move_id = id_of(request);
-  return PROTO_OK;
+  return awaiting_arrival(request);
 }
 
 static proto_status command_stop(const proto_request *request, const char *) {
-  bool halted = true;
-  uint32_t halted_id = state.move_pending ? state.move_id : NO_ID;
-  if (pick_active()) {
-    pick_abort();
-    halted_id = state.pick_id;
-  } else if (!motion_busy()) {
-    halted = false;
-  }
-  motion_stop();
-  state.move_pending = 0;
+  // Halted: the pick (its id), else a move under way (a move's or home's id), else nothing.
+  bool halted = pick_active() || motion_busy();
+  int32_t halted_id = pick_active() ? state.pick_id : state.move_pending ? state.move_id : NO_ID;
+  halt();
   reply_angles(request, motion_positions());
   report_end();
   if (halted) {
@@ -298,38 +296,31 @@ static proto_status command_get(const proto_request *request, const char *line) 
   return PROTO_OK;
 }
 
-// After new settings the roll and gripper head for their (possibly new) angles, and
-// every channel is written again (a channel or calibration may have changed).
-static void settings_changed(bool was_open) {
-  const float *target = motion_targets();
-  float grip = settings_get(was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED);
-  if (target[4] != settings_get(SETTING_ROLL) || target[5] != grip) retarget(false, grip);
-  rewrite_all_channels();
-}
-
-COMMAND proto_status command_set(const proto_request *request, const char *line) {
-  settings_change changes[PROTO_MAX_SETTINGS];
-  for (uint8_t i = 0; i < request->setting_count; i++) {
-    const proto_setting *setting = &request->settings[i];
-    changes[i].key = settings_find(line + setting->name.start, setting->name.length);
-    if (changes[i].key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
-    changes[i].value = setting->value;
-  }
+// set and defaults: new settings, a set's all checked and taken at once. Then the roll
+// and gripper head for their (possibly new) angles, and every channel is written again
+// (a channel or calibration may have changed).
+COMMAND proto_status command_settings(const proto_request *request, const char *line) {
   bool was_open = grip_is_open();
-  if (!settings_apply(changes, request->setting_count)) return PROTO_BAD_VALUE;
-  settings_changed(was_open);
+  if (request->command == PROTO_CMD_DEFAULTS) {
+    settings_load_defaults();
+  } else {
+    settings_change changes[PROTO_MAX_SETTINGS];
+    for (uint8_t i = 0; i < request->setting_count; i++) {
+      const proto_setting *setting = &request->settings[i];
+      changes[i].key = settings_find(line + setting->name.start, setting->name.length);
+      if (changes[i].key == SETTING_NONE) return PROTO_UNKNOWN_KEY;
+      changes[i].value = setting->value;
+    }
+    if (!settings_apply(changes, request->setting_count)) return PROTO_BAD_VALUE;
+  }
+  setting_key grip = was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED;
+  if (!heads_for(4, SETTING_ROLL) || !heads_for(5, grip)) retarget(false, settings_get(grip));
+  rewrite_all_channels();
   return PROTO_OK;
 }
 
 static proto_status command_save(const proto_request *, const char *) {
   return settings_save(&io.storage) ? PROTO_OK : PROTO_EEPROM;
-}
-
-static proto_status command_defaults(const proto_request *, const char *) {
-  bool was_open = grip_is_open();
-  settings_load_defaults();
-  settings_changed(was_open);
-  return PROTO_OK;
 }
 
 // What a command needs before it runs, and whether its success reply is a plain ok.
@@ -363,9 +354,8 @@ static proto_status run_command(const proto_request *request, const char *line) 
     case PROTO_CMD_STOP: return command_stop(request, line);
     case PROTO_CMD_STATUS: return command_status(request, line);
     case PROTO_CMD_GET: return command_get(request, line);
-    case PROTO_CMD_SET: return command_set(request, line);
     case PROTO_CMD_SAVE: return command_save(request, line);
-    default: return command_defaults(request, line);
+    default: return command_settings(request, line);  // set, defaults
   }
 }
 
@@ -424,7 +414,8 @@ void controller_tick(void) {
   if (pick_active()) run_pick_frame();
   bool arrived = motion_tick();
   output_frame();
-  if (arrived && state.move_pending && !pick_active()) {
+  // No move is pending during a pick: the pick takes it over, moves are refused meanwhile.
+  if (arrived && state.move_pending) {
     state.move_pending = 0;
     report_event_begin(FLASH_STR("arrived"));
     report_id(state.move_id);
@@ -445,15 +436,12 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   settings_origin origin = settings_load(&io.storage);
   report_text(FLASH_STR("{\"event\":\"boot\",\"fw\":\"huepick\",\"version\":\"" CONTROLLER_FIRMWARE_VERSION
                         "\",\"settings\":"));
-  if (origin == SETTINGS_FROM_STORAGE) {
-    report_string(FLASH_STR("eeprom"));
-  } else {
+  // "settings":"eeprom", or "settings":"defaults","why":"<the origin's word>"
+  if (origin != SETTINGS_FROM_STORAGE) {
     report_string(FLASH_STR("defaults"));
     report_key(FLASH_STR("why"));
-    report_string(origin == SETTINGS_BLANK     ? FLASH_STR("blank")
-                  : origin == SETTINGS_BAD_CRC ? FLASH_STR("bad_crc")
-                                               : FLASH_STR("old_version"));
   }
+  report_string(settings_word(FLASH_STR("eeprom\0blank\0bad_crc\0old_version"), origin));
   report_end();
 
   // The servos get the home pose once, at once: there is no way to know where they are.

@@ -5,7 +5,9 @@
 
 #include "flashstr.h"
 
-typedef enum : uint8_t { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW } motion_mode;
+// Streaming is FOLLOWED on the frame a pose came, FOLLOW after it: a frame without a
+// new pose in FOLLOW halts the stream.
+typedef enum : uint8_t { MODE_IDLE = 0, MODE_PLANNED, MODE_FOLLOW, MODE_FOLLOWED } motion_mode;
 
 typedef struct {
   float delta;           // target - position at the plan's start
@@ -18,9 +20,9 @@ static struct {
   axis_state axes[MOTION_AXES];
   // Poses as arrays, so that readers take them in place.
   float positions[MOTION_AXES], targets[MOTION_AXES];
-  float plan_time, plan_duration;
+  // The plan in whole frames, counted exactly (a sum of float frame times drifts).
+  uint16_t frame, plan_frames;
   uint8_t mode;
-  uint8_t followed;
 } m;
 
 #define FOR_EACH_AXIS(i) for (uint8_t i = 0; i < MOTION_AXES; i++)
@@ -39,10 +41,12 @@ uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
   return (uint16_t)pulse;
 }
 
+static void halt_at(bool at_target);
+
 void motion_init(const float pose[MOTION_AXES]) {
   memset(&m, 0, sizeof(m));  // idle, no plan
-  memcpy(m.positions, pose, sizeof(m.positions));
   memcpy(m.targets, pose, sizeof(m.targets));
+  halt_at(true);  // at rest at the target
 }
 
 // Forward: planned at once, from the position and velocity of the last frame.
@@ -58,16 +62,16 @@ void motion_follow(const float pose[MOTION_AXES]) {
     m.axes[i].velocity = (pose[i] - m.positions[i]) * (1.0f / MOTION_FRAME_S);
     m.positions[i] = m.targets[i] = pose[i];
   }
-  m.mode = MODE_FOLLOW;
-  m.followed = 1;
+  m.mode = MODE_FOLLOWED;
 }
 
 static void halt_at(bool at_target) {
-  FOR_EACH_AXIS(i) {
-    if (at_target) m.positions[i] = m.targets[i];
-    m.targets[i] = m.positions[i];
-    m.axes[i].velocity = 0.0f;
+  if (at_target) {
+    memcpy(m.positions, m.targets, sizeof(m.positions));
+  } else {
+    memcpy(m.targets, m.positions, sizeof(m.targets));
   }
+  FOR_EACH_AXIS(i) m.axes[i].velocity = 0.0f;
   m.mode = MODE_IDLE;
 }
 
@@ -155,17 +159,20 @@ static void plan(float speed_limit, float accel_limit) {
   for (uint8_t attempt = 0; attempt < 60 && !within_limits(duration, speed_limit, accel_limit); attempt++) {
     duration *= 1.15f;
   }
-  m.plan_duration = ceilf(duration / MOTION_FRAME_S - 1e-3f) * MOTION_FRAME_S;
-  m.plan_time = 0.0f;
+  // At least 1 (the duration is at least a frame); at most 65535, 21 minutes: only a
+  // fast start under a 1 deg/s^2 acceleration could ask for more, and gets that.
+  float frames = ceilf(duration / MOTION_FRAME_S - 1e-3f);
+  m.plan_frames = frames < 65535.0f ? (uint16_t)frames : 65535u;
+  m.frame = 0;
   m.mode = MODE_PLANNED;
 }
 
-// The pose of the plan at `time`: q = target - D (1 - s(u)) + v0 T h(u) (motion.h); the
-// velocity kept is the one of the frame's step, as the servos see it.
-static void evaluate(float time) {
-  float u = time / m.plan_duration;
+// The pose of the plan at this frame: q = target - D (1 - s(u)) + v0 T h(u) (motion.h);
+// the velocity kept is the one of the frame's step, as the servos see it.
+static void evaluate(void) {
+  float u = (float)m.frame / (float)m.plan_frames;
   float rest = 1.0f - motion_ease(u);
-  float carry = m.plan_duration * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
+  float carry = motion_duration() * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
   float *position = m.positions;
   const float *target = m.targets;
   for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
@@ -177,15 +184,15 @@ static void evaluate(float time) {
 
 bool motion_tick(void) {
   if (m.mode == MODE_PLANNED) {
-    m.plan_time += MOTION_FRAME_S;
-    if (m.plan_time >= m.plan_duration - 1e-4f) {
+    if (++m.frame >= m.plan_frames) {
       halt_at(true);
       return true;
     }
-    evaluate(m.plan_time);
+    evaluate();
+  } else if (m.mode == MODE_FOLLOWED) {
+    m.mode = MODE_FOLLOW;
   } else if (m.mode == MODE_FOLLOW) {
-    if (!m.followed) halt_at(false);
-    m.followed = 0;
+    halt_at(false);
   }
   return false;
 }
@@ -198,4 +205,4 @@ void motion_velocity(float velocity[MOTION_AXES]) {
   FOR_EACH_AXIS(i) velocity[i] = m.axes[i].velocity;
 }
 void motion_target(float target[MOTION_AXES]) { memcpy(target, m.targets, sizeof(m.targets)); }
-float motion_duration(void) { return m.plan_duration; }
+float motion_duration(void) { return m.plan_frames * MOTION_FRAME_S; }

@@ -23,15 +23,7 @@ static uint16_t line_frames;  // length of the current line
 static const char step_words[] FLASH_ATTR =
     "open\0hover\0descend\0close\0lift\0carry\0lower\0release\0raise\0home\0done";
 
-const char *pick_step_name(pick_step which) {
-  if (which == PICK_NONE || which > PICK_DONE) return FLASH_STR("none");
-  const char *name = step_words;
-  for (uint8_t k = PICK_OPEN; k < which; k++) {
-    while (flash_char(name++) != '\0') {
-    }
-  }
-  return name;
-}
+const char *pick_step_name(pick_step which) { return settings_word(step_words, which - PICK_OPEN); }
 
 // Not a NaN nor an infinity: the exponent bits are not all set.
 static bool finite(float value) {
@@ -40,8 +32,9 @@ static bool finite(float value) {
   return (bits & 0x7F800000ul) != 0x7F800000ul;
 }
 
-kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
-                      const kin_pose *warm, kin_result *result) {
+// Out of line: one copy for the move command and the pick (LTO copied it into both).
+__attribute__((noinline)) kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
+                                                const kin_pose *warm, kin_result *result) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
   kin_status status = PICK_KIN_SOLVE(geometry, target, warm, result);
   CYCLE_MARK_END(CYCLE_MARK_IK);
@@ -68,21 +61,24 @@ static const uint8_t pose_points[POSE_COUNT][3] FLASH_ATTR = {
 static float object[3];  // x, y, grasp z
 static_assert(offsetof(kin_target, z) == offsetof(kin_target, x) + 2 * sizeof(float), "kin_target: x, y, z");
 
-static void point_of(uint8_t which, kin_target *target) {
-  float *point = &target->x;  // x, y, z: consecutive floats
-  for (uint8_t i = 0; i < 3; i++) {
-    uint8_t key = (uint8_t)flash_char((const char *)&pose_points[which][i]);
-    point[i] = key == OBJECT ? object[i] : settings_get((setting_key)key);
-  }
+// Coordinate i (x, y, z) of a pose's point.
+__attribute__((noinline)) static float coordinate(uint8_t which, uint8_t i) {
+  uint8_t key = (uint8_t)flash_char((const char *)&pose_points[which][i]);
+  return key == OBJECT ? object[i] : settings_get((setting_key)key);
 }
 
-// The settings' pitch is a preference: where straight down is out of the joints' reach
-// (the hover points, often) the solver tilts the gripper instead of refusing.
+static void point_of(uint8_t which, kin_target *target) {
+  float *point = &target->x;  // x, y, z: consecutive floats
+  for (uint8_t i = 0; i < 3; i++) point[i] = coordinate(which, i);
+}
+
+// No pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as
+// a preference, and where straight down is out of the joints' reach (the hover points,
+// often) it tilts the gripper instead of refusing.
 // Out of line: a kin_result on the stack only here.
 __attribute__((noinline)) static kin_status solve(const kin_geometry *geometry, kin_target *target,
                                                   const kin_pose *warm, kin_pose *pose) {
-  target->pitch = geometry->default_pitch;
-  target->has_pitch = 0;
+  target->has_pitch = 0;  // target->pitch is then not read
   kin_result result;
   kin_status status = pick_solve(geometry, target, warm, &result);
   if (status == KIN_OK) *pose = result.pose;
@@ -120,12 +116,13 @@ bool pick_active(void) { return step != PICK_NONE; }
 pick_step pick_current(void) { return (pick_step)step; }
 
 // What each step does, one byte each, indexed by step - PICK_OPEN:
-// action << 5 | closed << 4 | from << 2 | to  (poses: lines from -> to, moves to).
+// closed << 6 | from << 4 | to << 2 | action  (poses: lines from -> to, moves to);
+// the action, read most, in the low bits: one AND to get it.
 #define ACTION_GRIP 0
 #define ACTION_MOVE 1
 #define ACTION_LINE 2
 #define ACTION_HOME 3
-#define PLAN(action, closed, from, to) (uint8_t)((action) << 5 | (closed) << 4 | (from) << 2 | (to))
+#define PLAN(action, closed, from, to) (uint8_t)((closed) << 6 | (from) << 4 | (to) << 2 | (action))
 static const uint8_t step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {
     PLAN(ACTION_GRIP, 0, 0, 0),                          // open
     PLAN(ACTION_MOVE, 0, 0, POSE_HOVER),                 // hover
@@ -140,10 +137,10 @@ static const uint8_t step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {
 };
 
 static uint8_t current_plan(void) { return (uint8_t)flash_char((const char *)&step_plans[step - PICK_OPEN]); }
-#define PLAN_ACTION(plan) ((plan) >> 5)
-#define PLAN_FROM(plan) (((plan) >> 2) & 3)
-#define PLAN_TO(plan) ((plan) & 3)
-#define PLAN_CLOSED(plan) (((plan) & 0x10) != 0)
+#define PLAN_ACTION(plan) ((plan) & 3)
+#define PLAN_TO(plan) (((plan) >> 2) & 3)
+#define PLAN_FROM(plan) (((plan) >> 4) & 3)
+#define PLAN_CLOSED(plan) (((plan) & 0x40) != 0)
 
 // Frames for a Cartesian line between two solved poses: a joint move's over the largest
 // joint distance, with room for the path's curvature.
@@ -179,10 +176,8 @@ static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
     float u = (float)frames / (float)line_frames;
     float s = motion_ease(u);
     kin_target target;
-    point_of(PLAN_TO(plan), &target);
-    float z_to = target.z;
     point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
-    target.z += (z_to - target.z) * s;
+    target.z += (coordinate(PLAN_TO(plan), 2) - target.z) * s;
     // Both ends are valid; on a rare failure in between the arm keeps this frame's pose.
     solve(geometry, &target, &frame.pose, &frame.pose);
   }
@@ -191,10 +186,13 @@ static bool follow_line(const kin_geometry *geometry, uint8_t plan) {
   return last;
 }
 
-static void begin_step(uint8_t plan) {
+// A step's first frame: a line takes its first point; a joint move is planned, and this
+// frame's motion tick takes its first step.
+static void begin_step(const kin_geometry *geometry, uint8_t plan) {
   uint8_t action = PLAN_ACTION(plan);
   if (action == ACTION_LINE) {
     start_line(&poses[PLAN_FROM(plan)], &poses[PLAN_TO(plan)]);
+    follow_line(geometry, plan);
     return;
   }
   // The arm axes: where it was heading (grip), a solved pose, or the home pose.
@@ -230,9 +228,6 @@ pick_step pick_tick(const kin_geometry *geometry) {
     step = PICK_NONE;
     return PICK_DONE;
   }
-  uint8_t plan = current_plan();
-  begin_step(plan);
-  // A line moves on its first frame already; the other steps are planned by this tick.
-  if (PLAN_ACTION(plan) == ACTION_LINE) run_step(geometry, plan);
+  begin_step(geometry, current_plan());
   return (pick_step)step;
 }

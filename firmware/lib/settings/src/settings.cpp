@@ -51,7 +51,6 @@ __attribute__((noinline)) static float decode(uint8_t key, int16_t raw) {
 void settings_load_defaults(void) { flash_copy(setting_values, setting_defaults, sizeof(setting_values)); }
 
 __attribute__((noinline)) float settings_get(setting_key key) {
-  if ((unsigned)key >= SETTINGS_COUNT) return 0.0f;
   return decode(key, setting_values[key]);
 }
 
@@ -61,7 +60,7 @@ void settings_get_run(setting_key first, uint8_t count, float *values) {
 
 const int16_t *settings_raw(setting_key key) { return &setting_values[key]; }
 
-static const char *nth(const char *words, uint8_t n) {
+const char *settings_word(const char *words, uint8_t n) {
   while (n--) {
     while (flash_char(words++) != '\0') {
     }
@@ -76,8 +75,8 @@ static uint8_t append(char *name, uint8_t length, const char *word) {
 
 uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
   uint8_t k = key;
-  if (k < SETTING_HOME_BASE) return append(name, 0, nth(plain_names, k));
-  if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), nth(servo_names, k - SETTING_HOME_BASE));
+  if (k < SETTING_HOME_BASE) return append(name, 0, settings_word(plain_names, k));
+  if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), settings_word(servo_names, k - SETTING_HOME_BASE));
   uint8_t servo, field;
   if (k < SETTING_BASE_LO) {
     servo = (uint8_t)((k - SETTING_BASE_CH) / SERVO_FIELDS);
@@ -86,7 +85,7 @@ uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
     servo = (uint8_t)((k - SETTING_BASE_LO) >> 1);
     field = (uint8_t)(SERVO_FIELDS + ((k - SETTING_BASE_LO) & 1));
   }
-  return append(name, append(name, 0, nth(servo_names, servo)), nth(field_names, field));
+  return append(name, append(name, 0, settings_word(servo_names, servo)), settings_word(field_names, field));
 }
 
 setting_key settings_find(const char *text, uint8_t length) {
@@ -169,10 +168,6 @@ typedef union {
 } settings_block;
 static_assert(sizeof(settings_block) == SETTINGS_BLOCK_SIZE, "header, values, CRC");
 
-static uint16_t block_crc(const settings_block *block) {
-  return settings_crc16(block->bytes, SETTINGS_BLOCK_SIZE - 2, 0xFFFFu);
-}
-
 // Out of line: inlined into the sketch's setup(), and with it into main(), its buffer
 // would stay on the stack for good.
 __attribute__((noinline)) settings_origin settings_load(const settings_storage *storage) {
@@ -183,8 +178,9 @@ __attribute__((noinline)) settings_origin settings_load(const settings_storage *
   if (header[0] != 'H' || header[1] != 'P') return SETTINGS_BLANK;
   // An older block has another length: its CRC sits elsewhere, so check the version first.
   if (header[2] != SETTINGS_VERSION || header[3] != SETTINGS_COUNT) return SETTINGS_OLD_VERSION;
-  uint16_t crc = block_crc(&block);
-  if (block.fields.crc[0] != (uint8_t)(crc >> 8) || block.fields.crc[1] != (uint8_t)crc) return SETTINGS_BAD_CRC;
+  // A CRC-16/CCITT over the bytes and their CRC (high byte first, as stored) is 0 when
+  // the CRC matches.
+  if (settings_crc16(block.bytes, SETTINGS_BLOCK_SIZE, 0xFFFFu) != 0) return SETTINGS_BAD_CRC;
   for (uint8_t k = 0; k < SETTINGS_COUNT; k++) {
     int16_t raw;
     if (!encode(k, decode(k, block.fields.values[k]), &raw)) return SETTINGS_OLD_VERSION;
@@ -195,9 +191,11 @@ __attribute__((noinline)) settings_origin settings_load(const settings_storage *
 }
 
 __attribute__((noinline)) bool settings_save(const settings_storage *storage) {
-  settings_block block = {{'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT}};
+  static const uint8_t header[4] FLASH_ATTR = {'H', 'P', SETTINGS_VERSION, SETTINGS_COUNT};
+  settings_block block;  // every byte written below
+  flash_copy(block.fields.header, header, sizeof(header));
   memcpy(block.fields.values, setting_values, sizeof(setting_values));
-  uint16_t crc = block_crc(&block);
+  uint16_t crc = settings_crc16(block.bytes, SETTINGS_BLOCK_SIZE - 2, 0xFFFFu);
   block.fields.crc[0] = (uint8_t)(crc >> 8);
   block.fields.crc[1] = (uint8_t)crc;
   // Each byte read back: a worn or write-protected EEPROM must not be reported as saved.
