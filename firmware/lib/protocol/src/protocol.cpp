@@ -207,13 +207,14 @@ __attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_
 
 // ---- syntax ----
 //
-// jsmn leaves to its caller much of what JSON says between and inside the tokens:
+// Each check is made in one place. jsmn (JSMN_STRICT) checks what it sees anyway: that
+// brackets match and every container is closed, the escapes, at most PROTO_MAX_TOKENS
+// tokens. It leaves to its caller much of what JSON says between and inside the tokens:
 // separators (`{"x" 1}`, `[1,]`, `{"z"::3}`), a primitive's spelling (`tru`, `1.2.3`), a
-// key having exactly one value, blanks other than space and tab. So the line is first
-// checked as JSON here, character by character, on every level (a nested value that
-// is not JSON is refused as well, though only the top-level keys are used); jsmn then
-// checks the escapes, counts the tokens (at most PROTO_MAX_TOKENS) and cuts the line
-// into them.
+// key having exactly one value, blanks other than space and tab. That is checked here
+// first, character by character, on every level (a nested value that is not JSON is
+// refused as well, though only the top-level keys are used); read_request() checks
+// that the object is the whole line.
 
 // What may come next, as bits.
 #define ALLOW_VALUE 0x01
@@ -222,7 +223,8 @@ __attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_
 #define ALLOW_COMMA 0x08
 #define ALLOW_END 0x10  // of the innermost container
 
-// A line of n tokens nests at most n - 1 containers deep.
+// A line of n tokens nests at most n - 1 containers deep: a line that nests deeper than
+// the 31 containers line_is_json() keeps track of is refused by jsmn.
 static_assert(PROTO_MAX_TOKENS <= 32, "line_is_json() keeps at most 31 open containers");
 
 static bool line_is_json(const char *text, const char *end) {
@@ -243,8 +245,8 @@ static bool line_is_json(const char *text, const char *end) {
       allow = in_object ? ALLOW_KEY : ALLOW_VALUE;
       continue;
     }
-    if (c == '}' || c == ']') {
-      if (!(allow & ALLOW_END) || c != (char)(in_object ? '}' : ']')) return false;
+    if (c == '}' || c == ']') {  // which of the two: jsmn checks that
+      if (!(allow & ALLOW_END)) return false;
       open >>= 1;
     } else if (c == '"') {
       do {
@@ -259,7 +261,6 @@ static bool line_is_json(const char *text, const char *end) {
     } else if (!(allow & ALLOW_VALUE)) {
       return false;
     } else if (c == '{' || c == '[') {
-      if (open >> 31) return false;  // deeper than a line of PROTO_MAX_TOKENS tokens can be
       open = open << 1 | (c == '{');
       allow = (c == '{' ? ALLOW_KEY : ALLOW_VALUE) | ALLOW_END;
       continue;
@@ -269,9 +270,9 @@ static bool line_is_json(const char *text, const char *end) {
       if (!primitive_is_json(primitive, (uint8_t)(text - primitive))) return false;
       text--;
     }
-    allow = open != 1u ? ALLOW_COMMA | ALLOW_END : 0;  // a value is complete
+    allow = ALLOW_COMMA | ALLOW_END;  // a value is complete
   }
-  return allow == 0;  // the top-level value is complete
+  return true;
 }
 
 // ---- tokens ----
@@ -339,7 +340,8 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
                                                            proto_request *request) {
   // Token offsets count from the line's first byte, as the request's slices do.
   int count = tokenize(line, end, tokens);
-  if (count <= 0) return PROTO_BAD_JSON;
+  // tokens[0] is the object line_is_json() began with: nothing may follow it.
+  if (count <= 0 || tokens[0].end != end) return PROTO_BAD_JSON;
   const jsmntok_t *last = tokens + count;
   proto_status status = PROTO_OK;
   uint8_t fields = 0, seen = 0;
