@@ -45,11 +45,12 @@ const char proto_literals[] FLASH_ATTR = "true\0false\0null\0";
 
 #define BIT(field) (1u << (field))
 
-// The walk stores x .. speed by field and sets PROTO_HAS_* from the field's bit.
+// The walk stores x .. speed by field; PROTO_HAS_* are the bits of the keys given.
 static_assert(offsetof(proto_request, speed) - offsetof(proto_request, x) == FIELD_SPEED * sizeof(float),
               "x, y, z, pitch, speed are consecutive floats in field order");
 static_assert(PROTO_HAS_Z == BIT(FIELD_Z) >> 2 && PROTO_HAS_PITCH == BIT(FIELD_PITCH) >> 2 &&
-                  PROTO_HAS_SPEED == BIT(FIELD_SPEED) >> 2,
+                  PROTO_HAS_SPEED == BIT(FIELD_SPEED) >> 2 && PROTO_HAS_OPEN == BIT(FIELD_OPEN) >> 2 &&
+                  PROTO_HAS_KEY == BIT(FIELD_KEY) >> 2,
               "PROTO_HAS_* follow the field order");
 #define REQUIRED (BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_OPEN))  // when the command takes them
 
@@ -401,7 +402,6 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
         request->open = literal == 0;
       } else if (which == FIELD_KEY) {
         if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
-        request->has |= PROTO_HAS_KEY;
         request->key = token_slice(value);
       } else {  // x .. speed; NaN and infinities are out of every range
         uint32_t high;
@@ -413,12 +413,12 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
         }
         if (!is_number || bits > high) return PROTO_BAD_VALUE;
         (&request->x)[which] = number;
-        request->has |= (uint8_t)(bit >> 2);  // PROTO_HAS_Z, _PITCH, _SPEED
       }
     }
     if (status != PROTO_OK) return status;
     fields = flash_byte(&command_fields[request->command]);
   }
+  request->has = (uint8_t)(seen >> 2);  // x and y, always given, have no bit
   uint8_t required = fields & REQUIRED;
   if ((seen & required) != required) return PROTO_MISSING_VALUE;
   if (request->command == PROTO_CMD_SET && request->setting_count == 0) return PROTO_MISSING_VALUE;

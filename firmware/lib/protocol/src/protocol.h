@@ -71,11 +71,12 @@ typedef enum : uint8_t {
 #define PROTO_SPEED_MAX 360.0f
 #define PROTO_ID_MAX 2147483647L   // ids are 0 .. 2^31-1
 
-// Bits of proto_request.has for the optional fields.
+// Bits of proto_request.has: which keys the line gave (x and y, when taken, always).
 #define PROTO_HAS_Z 0x01
 #define PROTO_HAS_PITCH 0x02
 #define PROTO_HAS_SPEED 0x04
-#define PROTO_HAS_KEY 0x08
+#define PROTO_HAS_OPEN 0x08  // a grip always has it
+#define PROTO_HAS_KEY 0x10
 
 typedef struct {
   uint8_t start, length;  // bytes of the line
