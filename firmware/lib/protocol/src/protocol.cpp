@@ -78,7 +78,6 @@ __attribute__((noinline)) static uint8_t word_index(const char *text, uint8_t le
 }
 
 const char *proto_status_name(proto_status status) {
-  if ((uint8_t)status >= PROTO_STATUS_COUNT) status = PROTO_BAD_VALUE;
   const char *word = status_words;
   for (; status != 0; status = (proto_status)(status - 1)) {
     while (flash_char(word++) != '\0') {
@@ -89,11 +88,8 @@ const char *proto_status_name(proto_status status) {
 
 // ---- line framing ----
 
-void proto_framer_init(proto_framer *framer) {
-  framer->length = 0;
-  framer->line[0] = '\0';
-  framer->event = PROTO_LINE_PENDING;
-}
+// The first byte begins a new line (see proto_framer_push()).
+void proto_framer_init(proto_framer *framer) { framer->event = PROTO_LINE_PENDING; }
 
 proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
   if (framer->event == PROTO_LINE_PENDING) {

@@ -41,7 +41,7 @@ typedef enum : uint8_t {
   PROTO_STATUS_COUNT
 } proto_status;
 
-// The snake_case word of a status, as a flash string (see flashstr.h).
+// The snake_case word of a status (one of the above), as a flash string (see flashstr.h).
 const char *proto_status_name(proto_status status);
 
 // The JSON literals as one flash string: "true" at PROTO_TRUE, "false" at PROTO_FALSE,
