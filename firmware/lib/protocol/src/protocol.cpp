@@ -196,7 +196,7 @@ __attribute__((noinline)) static bool parse_number(const char *text, uint8_t len
 }
 
 // A primitive as JSON spells it: a number or a literal.
-__attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_t length) {
+static bool primitive_is_json(const char *text, uint8_t length) {
   float number;
   int32_t integer;
   return word_index(text, length, proto_literals) < 3 || parse_number(text, length, &number, &integer);
