@@ -103,8 +103,7 @@ proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
     framer->event = PROTO_LINE_PENDING;
     return event;
   }
-  if (framer->event == PROTO_LINE_OVERFLOW) return PROTO_LINE_PENDING;
-  if (framer->length >= PROTO_LINE_MAX) {
+  if (framer->length >= PROTO_LINE_MAX) {  // from then on every byte up to the '\n' lands here
     framer->event = PROTO_LINE_OVERFLOW;
     return PROTO_LINE_PENDING;
   }
