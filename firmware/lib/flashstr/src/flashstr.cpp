@@ -6,3 +6,11 @@ bool flash_equals(const char *text, uint8_t length, const char *flash) {
   }
   return flash_char(flash) == '\0';
 }
+
+const char *flash_word(const char *words, uint8_t n) {
+  for (; n != 0; n--) {
+    while (flash_char(words++) != '\0') {
+    }
+  }
+  return words;
+}

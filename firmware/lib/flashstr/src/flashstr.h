@@ -33,4 +33,7 @@ static inline const char *flash_pointer(const char *const *flash) { return *flas
 // One copy for the whole firmware (flashstr.cpp).
 bool flash_equals(const char *text, uint8_t length, const char *flash);
 
+// Word n of a word list: one flash string of NUL-terminated words, n below their count.
+const char *flash_word(const char *words, uint8_t n);
+
 #endif

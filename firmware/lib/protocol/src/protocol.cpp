@@ -69,22 +69,13 @@ static_assert(sizeof(command_fields) == PROTO_CMD_DEFAULTS + 1, "one entry per p
 // The index of the RAM bytes text[0..length) in a word list, or the number of words.
 __attribute__((noinline)) static uint8_t word_index(const char *text, uint8_t length, const char *words) {
   uint8_t index = 0;
-  for (; flash_char(words) != '\0'; index++) {
+  for (; flash_char(words) != '\0'; index++, words = flash_word(words, 1)) {
     if (flash_equals(text, length, words)) break;
-    while (flash_char(words++) != '\0') {
-    }
   }
   return index;
 }
 
-const char *proto_status_name(proto_status status) {
-  const char *word = status_words;
-  for (; status != 0; status = (proto_status)(status - 1)) {
-    while (flash_char(word++) != '\0') {
-    }
-  }
-  return word;
-}
+const char *proto_status_name(proto_status status) { return flash_word(status_words, status); }
 
 // ---- line framing ----
 
