@@ -248,8 +248,12 @@ static bool line_is_json(const char *text, const char *end) {
     } else if (!(allow & ALLOW_VALUE)) {
       return false;
     } else if (c == '{' || c == '[') {
-      open = open << 1 | (c == '{');
-      allow = (c == '{' ? ALLOW_KEY : ALLOW_VALUE) | ALLOW_END;
+      open <<= 1;
+      allow = ALLOW_VALUE | ALLOW_END;
+      if (c == '{') {
+        open |= 1u;
+        allow = ALLOW_KEY | ALLOW_END;
+      }
       continue;
     } else {
       const char *primitive = text;
