@@ -68,6 +68,15 @@ TEST(Framer, LineOfExactlyTheMaximumIsAccepted) {
   EXPECT_EQ(push_all(&framer, line + "b\n"), std::vector<proto_line_event>{PROTO_LINE_OVERFLOW});
 }
 
+TEST(Framer, OverlongLineWithNulIsTooLong) {
+  proto_framer framer;
+  proto_framer_init(&framer);
+  std::string bytes(PROTO_LINE_MAX + 3, 'c');
+  bytes[PROTO_LINE_MAX + 1] = '\0';  // past the limit: the line is too long, not binary
+  EXPECT_EQ(push_all(&framer, bytes + "\n{}\n"),
+            (std::vector<proto_line_event>{PROTO_LINE_OVERFLOW, PROTO_LINE_READY}));
+}
+
 TEST(Framer, NulByteMarksTheLineBinary) {
   proto_framer framer;
   proto_framer_init(&framer);
@@ -229,6 +238,9 @@ TEST(Parse, DeepNestingWithinTheTokenLimit) {
   line = "{\"x\":1,\"y\":2,\"w\":" + std::string(24, '[') + "1" + std::string(24, ']') + "}";
   EXPECT_EQ(parse(line), PROTO_BAD_JSON);  // 31
   EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"w\":[[1]]]}"), PROTO_BAD_JSON);
+  // Deeper than the syntax walk keeps track of (31 containers): refused all the same.
+  EXPECT_EQ(parse("{\"w\":" + std::string(40, '[') + std::string(40, ']') + "}"), PROTO_BAD_JSON);
+  EXPECT_EQ(parse("{\"w\":" + std::string(40, '[') + std::string(39, ']') + "}}"), PROTO_BAD_JSON);
   EXPECT_EQ(parse("{\"x\":1,\"y\":2,\"w\":[[1]}"), PROTO_BAD_JSON);
 }
 
