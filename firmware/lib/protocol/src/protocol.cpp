@@ -199,9 +199,9 @@ static bool primitive_is_json(const char *text, uint8_t length) {
 // PROTO_MAX_TOKENS tokens. It leaves to its caller much of what JSON says between and
 // inside the tokens: separators (`{"x" 1}`, `[1,]`, `{"z"::3}`), a primitive's spelling
 // (`tru`, `1.2.3`), a key having exactly one value, blanks other than space and tab.
-// That is checked here first, character by character, on every level (a nested value that is not JSON is
-// refused as well, though only the top-level keys are used); read_request() checks
-// that the object is the whole line.
+// That is checked here first, character by character, on every level (a nested value
+// that is not JSON is refused as well, though only the top-level keys are used);
+// read_request() checks that the object is the whole line.
 
 // What may come next, as bits.
 #define ALLOW_VALUE 0x01
