@@ -45,11 +45,12 @@ const char proto_literals[] FLASH_ATTR = "true\0false\0null\0";
 
 #define BIT(field) (1u << (field))
 
-// The walk stores x .. speed by field and sets PROTO_HAS_* from the field's bit.
+// The walk stores x .. speed by field; PROTO_HAS_* are the bits of the keys given.
 static_assert(offsetof(proto_request, speed) - offsetof(proto_request, x) == FIELD_SPEED * sizeof(float),
               "x, y, z, pitch, speed are consecutive floats in field order");
 static_assert(PROTO_HAS_Z == BIT(FIELD_Z) >> 2 && PROTO_HAS_PITCH == BIT(FIELD_PITCH) >> 2 &&
-                  PROTO_HAS_SPEED == BIT(FIELD_SPEED) >> 2,
+                  PROTO_HAS_SPEED == BIT(FIELD_SPEED) >> 2 && PROTO_HAS_OPEN == BIT(FIELD_OPEN) >> 2 &&
+                  PROTO_HAS_KEY == BIT(FIELD_KEY) >> 2,
               "PROTO_HAS_* follow the field order");
 #define REQUIRED (BIT(FIELD_X) | BIT(FIELD_Y) | BIT(FIELD_OPEN))  // when the command takes them
 
@@ -68,31 +69,18 @@ static_assert(sizeof(command_fields) == PROTO_CMD_DEFAULTS + 1, "one entry per p
 // The index of the RAM bytes text[0..length) in a word list, or the number of words.
 __attribute__((noinline)) static uint8_t word_index(const char *text, uint8_t length, const char *words) {
   uint8_t index = 0;
-  for (; flash_char(words) != '\0'; index++) {
+  for (; flash_char(words) != '\0'; index++, words = flash_word(words, 1)) {
     if (flash_equals(text, length, words)) break;
-    while (flash_char(words++) != '\0') {
-    }
   }
   return index;
 }
 
-const char *proto_status_name(proto_status status) {
-  if ((uint8_t)status >= PROTO_STATUS_COUNT) status = PROTO_BAD_VALUE;
-  const char *word = status_words;
-  for (; status != 0; status = (proto_status)(status - 1)) {
-    while (flash_char(word++) != '\0') {
-    }
-  }
-  return word;
-}
+const char *proto_status_name(proto_status status) { return flash_word(status_words, status); }
 
 // ---- line framing ----
 
-void proto_framer_init(proto_framer *framer) {
-  framer->length = 0;
-  framer->line[0] = '\0';
-  framer->event = PROTO_LINE_PENDING;
-}
+// The first byte begins a new line (see proto_framer_push()).
+void proto_framer_init(proto_framer *framer) { framer->event = PROTO_LINE_PENDING; }
 
 proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
   if (framer->event == PROTO_LINE_PENDING) {
@@ -106,8 +94,7 @@ proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
     framer->event = PROTO_LINE_PENDING;
     return event;
   }
-  if (framer->event == PROTO_LINE_OVERFLOW) return PROTO_LINE_PENDING;
-  if (framer->length >= PROTO_LINE_MAX) {
+  if (framer->length >= PROTO_LINE_MAX) {  // from then on every byte up to the '\n' lands here
     framer->event = PROTO_LINE_OVERFLOW;
     return PROTO_LINE_PENDING;
   }
@@ -199,7 +186,7 @@ __attribute__((noinline)) static bool parse_number(const char *text, uint8_t len
 }
 
 // A primitive as JSON spells it: a number or a literal.
-__attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_t length) {
+static bool primitive_is_json(const char *text, uint8_t length) {
   float number;
   int32_t integer;
   return word_index(text, length, proto_literals) < 3 || parse_number(text, length, &number, &integer);
@@ -207,13 +194,14 @@ __attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_
 
 // ---- syntax ----
 //
-// jsmn leaves to its caller much of what JSON says between and inside the tokens:
-// separators (`{"x" 1}`, `[1,]`, `{"z"::3}`), a primitive's spelling (`tru`, `1.2.3`), a
-// key having exactly one value, blanks other than space and tab. So the line is first
-// checked as JSON here, character by character, on every level (a nested value that
-// is not JSON is refused as well, though only the top-level keys are used); jsmn then
-// checks the escapes, counts the tokens (at most PROTO_MAX_TOKENS) and cuts the line
-// into them.
+// Each check is made in one place. jsmn checks what it sees anyway, with or without
+// JSMN_STRICT: that brackets match and every container is closed, the escapes, at most
+// PROTO_MAX_TOKENS tokens. It leaves to its caller much of what JSON says between and
+// inside the tokens: separators (`{"x" 1}`, `[1,]`, `{"z"::3}`), a primitive's spelling
+// (`tru`, `1.2.3`), a key having exactly one value, blanks other than space and tab.
+// That is checked here first, character by character, on every level (a nested value
+// that is not JSON is refused as well, though only the top-level keys are used);
+// read_request() checks that the object is the whole line.
 
 // What may come next, as bits.
 #define ALLOW_VALUE 0x01
@@ -222,7 +210,8 @@ __attribute__((noinline)) static bool primitive_is_json(const char *text, uint8_
 #define ALLOW_COMMA 0x08
 #define ALLOW_END 0x10  // of the innermost container
 
-// A line of n tokens nests at most n - 1 containers deep.
+// A line of n tokens nests at most n - 1 containers deep: a line that nests deeper than
+// the 31 containers line_is_json() keeps track of is refused by jsmn.
 static_assert(PROTO_MAX_TOKENS <= 32, "line_is_json() keeps at most 31 open containers");
 
 static bool line_is_json(const char *text, const char *end) {
@@ -243,8 +232,8 @@ static bool line_is_json(const char *text, const char *end) {
       allow = in_object ? ALLOW_KEY : ALLOW_VALUE;
       continue;
     }
-    if (c == '}' || c == ']') {
-      if (!(allow & ALLOW_END) || c != (char)(in_object ? '}' : ']')) return false;
+    if (c == '}' || c == ']') {  // which of the two: jsmn checks that
+      if (!(allow & ALLOW_END)) return false;
       open >>= 1;
     } else if (c == '"') {
       do {
@@ -259,9 +248,12 @@ static bool line_is_json(const char *text, const char *end) {
     } else if (!(allow & ALLOW_VALUE)) {
       return false;
     } else if (c == '{' || c == '[') {
-      if (open >> 31) return false;  // deeper than a line of PROTO_MAX_TOKENS tokens can be
-      open = open << 1 | (c == '{');
-      allow = (c == '{' ? ALLOW_KEY : ALLOW_VALUE) | ALLOW_END;
+      open <<= 1;
+      allow = ALLOW_VALUE | ALLOW_END;
+      if (c == '{') {
+        open |= 1u;
+        allow = ALLOW_KEY | ALLOW_END;
+      }
       continue;
     } else {
       const char *primitive = text;
@@ -269,9 +261,9 @@ static bool line_is_json(const char *text, const char *end) {
       if (!primitive_is_json(primitive, (uint8_t)(text - primitive))) return false;
       text--;
     }
-    allow = open != 1u ? ALLOW_COMMA | ALLOW_END : 0;  // a value is complete
+    allow = ALLOW_COMMA | ALLOW_END;  // a value is complete
   }
-  return allow == 0;  // the top-level value is complete
+  return true;
 }
 
 // ---- tokens ----
@@ -339,7 +331,8 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
                                                            proto_request *request) {
   // Token offsets count from the line's first byte, as the request's slices do.
   int count = tokenize(line, end, tokens);
-  if (count <= 0) return PROTO_BAD_JSON;
+  // tokens[0] is the object line_is_json() began with: nothing may follow it.
+  if (count <= 0 || tokens[0].end != end) return PROTO_BAD_JSON;
   const jsmntok_t *last = tokens + count;
   proto_status status = PROTO_OK;
   uint8_t fields = 0, seen = 0;
@@ -399,7 +392,6 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
         request->open = literal == 0;
       } else if (which == FIELD_KEY) {
         if (value->type != JSMN_STRING) return PROTO_BAD_VALUE;
-        request->has |= PROTO_HAS_KEY;
         request->key = token_slice(value);
       } else {  // x .. speed; NaN and infinities are out of every range
         uint32_t high;
@@ -411,12 +403,12 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
         }
         if (!is_number || bits > high) return PROTO_BAD_VALUE;
         (&request->x)[which] = number;
-        request->has |= (uint8_t)(bit >> 2);  // PROTO_HAS_Z, _PITCH, _SPEED
       }
     }
     if (status != PROTO_OK) return status;
     fields = flash_byte(&command_fields[request->command]);
   }
+  request->has = (uint8_t)(seen >> 2);  // x and y, always given, have no bit
   uint8_t required = fields & REQUIRED;
   if ((seen & required) != required) return PROTO_MISSING_VALUE;
   if (request->command == PROTO_CMD_SET && request->setting_count == 0) return PROTO_MISSING_VALUE;
