@@ -170,7 +170,7 @@ static const char why_words[] FLASH_ATTR = "too_far\0too_close\0below_table\0bas
 static proto_status unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return PROTO_BAD_VALUE;
   if (status > KIN_NOT_CONVERGED) status = KIN_NOT_CONVERGED;
-  state.error_why = settings_word(why_words, status - KIN_TOO_FAR);
+  state.error_why = flash_word(why_words, status - KIN_TOO_FAR);
   return PROTO_UNREACHABLE;
 }
 
@@ -441,7 +441,7 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
     report_string(FLASH_STR("defaults"));
     report_key(FLASH_STR("why"));
   }
-  report_string(settings_word(FLASH_STR("eeprom\0blank\0bad_crc\0old_version"), origin));
+  report_string(flash_word(FLASH_STR("eeprom\0blank\0bad_crc\0old_version"), origin));
   report_end();
 
   // The servos get the home pose once, at once: there is no way to know where they are.

@@ -23,7 +23,7 @@ static uint16_t line_frames;  // length of the current line
 static const char step_words[] FLASH_ATTR =
     "open\0hover\0descend\0close\0lift\0carry\0lower\0release\0raise\0home\0done";
 
-const char *pick_step_name(pick_step which) { return settings_word(step_words, which - PICK_OPEN); }
+const char *pick_step_name(pick_step which) { return flash_word(step_words, which - PICK_OPEN); }
 
 // Not a NaN nor an infinity: the exponent bits are not all set.
 static bool finite(float value) {

@@ -60,14 +60,6 @@ void settings_get_run(setting_key first, uint8_t count, float *values) {
 
 const int16_t *settings_raw(setting_key key) { return &setting_values[key]; }
 
-const char *settings_word(const char *words, uint8_t n) {
-  while (n--) {
-    while (flash_char(words++) != '\0') {
-    }
-  }
-  return words;
-}
-
 static uint8_t append(char *name, uint8_t length, const char *word) {
   while ((name[length] = flash_char(word++)) != '\0') length++;
   return length;
@@ -75,8 +67,8 @@ static uint8_t append(char *name, uint8_t length, const char *word) {
 
 uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
   uint8_t k = key;
-  if (k < SETTING_HOME_BASE) return append(name, 0, settings_word(plain_names, k));
-  if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), settings_word(servo_names, k - SETTING_HOME_BASE));
+  if (k < SETTING_HOME_BASE) return append(name, 0, flash_word(plain_names, k));
+  if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), flash_word(servo_names, k - SETTING_HOME_BASE));
   uint8_t servo, field;
   if (k < SETTING_BASE_LO) {
     servo = (uint8_t)((k - SETTING_BASE_CH) / SERVO_FIELDS);
@@ -85,7 +77,7 @@ uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
     servo = (uint8_t)((k - SETTING_BASE_LO) >> 1);
     field = (uint8_t)(SERVO_FIELDS + ((k - SETTING_BASE_LO) & 1));
   }
-  return append(name, append(name, 0, settings_word(servo_names, servo)), settings_word(field_names, field));
+  return append(name, append(name, 0, flash_word(servo_names, servo)), flash_word(field_names, field));
 }
 
 setting_key settings_find(const char *text, uint8_t length) {

@@ -142,9 +142,6 @@ setting_key settings_find(const char *name, uint8_t length);
 // put together from parts (servo or joint + field), as the table above spells them.
 uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]);
 uint8_t settings_decimals(setting_key key);  // the key's unit: 0 integers, 1 reals, 2 rates
-// The n-th word of a flash string of NUL-separated words ("a\0b\0c"): the names' parts
-// here, and the controller's and the pick's word lists.
-const char *settings_word(const char *words, uint8_t n);
 
 typedef struct {
   setting_key key;
