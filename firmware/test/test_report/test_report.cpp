@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "report.h"
 
@@ -18,65 +19,63 @@ class Report : public ::testing::Test {
 };
 }  // namespace
 
+// One number written alone: report_fixed keeps every decimal, report_number drops
+// trailing zeros.
+enum number_writer { FIXED, TRIMMED };
+struct number_case {
+  number_writer writer;
+  float value;
+  uint8_t decimals;
+  const char *text;
+};
+
+void expect_numbers(const std::vector<number_case> &cases) {
+  for (const number_case &c : cases) {
+    output.clear();
+    if (c.writer == FIXED)
+      report_fixed(c.value, c.decimals);
+    else
+      report_number(c.value, c.decimals);
+    EXPECT_EQ(output, c.text) << c.value << " with " << int(c.decimals) << " decimals";
+  }
+}
+
 TEST_F(Report, FixedDecimalsRoundHalfAwayFromZero) {
-  report_fixed(12.34f, 1);
-  output += ' ';
-  report_fixed(-12.35f, 1);
-  output += ' ';
-  report_fixed(0.04f, 1);
-  output += ' ';
-  report_fixed(-0.04f, 1);
-  output += ' ';
-  report_fixed(90.0f, 1);
-  output += ' ';
-  report_fixed(1500.0f, 0);
-  output += ' ';
-  report_fixed(-7.0f, 3);
-  EXPECT_EQ(output, "12.3 -12.4 0.0 0.0 90.0 1500 -7.000");
+  expect_numbers({{FIXED, 12.34f, 1, "12.3"},
+                  {FIXED, -12.35f, 1, "-12.4"},
+                  {FIXED, 0.04f, 1, "0.0"},
+                  {FIXED, -0.04f, 1, "0.0"},
+                  {FIXED, 90.0f, 1, "90.0"},
+                  {FIXED, 1500.0f, 0, "1500"},
+                  {FIXED, -7.0f, 3, "-7.000"}});
 }
 
 TEST_F(Report, NumbersDropTrailingZeros) {
-  report_number(105.0f, 2);
-  output += ' ';
-  report_number(11.11f, 2);
-  output += ' ';
-  report_number(-11.11f, 2);
-  output += ' ';
-  report_number(-0.5f, 2);
-  output += ' ';
-  report_number(2.999f, 2);
-  output += ' ';
-  report_number(64.0f, 0);
-  EXPECT_EQ(output, "105 11.11 -11.11 -0.5 3 64");
+  expect_numbers({{TRIMMED, 105.0f, 2, "105"},
+                  {TRIMMED, 11.11f, 2, "11.11"},
+                  {TRIMMED, -11.11f, 2, "-11.11"},
+                  {TRIMMED, -0.5f, 2, "-0.5"},
+                  {TRIMMED, 2.999f, 2, "3"},
+                  {TRIMMED, 64.0f, 0, "64"}});
 }
 
 TEST_F(Report, AtMostFourDecimals) {
-  report_fixed(1.5f, 9);
-  output += ' ';
-  report_number(0.123456f, 7);
-  output += ' ';
-  report_fixed(-0.00004f, 4);
-  output += ' ';
-  report_number(4000000.0f, 3);
-  EXPECT_EQ(output, "1.5000 0.1235 0.0000 4000000");
+  expect_numbers({{FIXED, 1.5f, 9, "1.5000"},
+                  {TRIMMED, 0.123456f, 7, "0.1235"},
+                  {FIXED, -0.00004f, 4, "0.0000"},
+                  {TRIMMED, 4000000.0f, 3, "4000000"}});
 }
 
 TEST_F(Report, NonFiniteIsNull) {
-  report_fixed(NAN, 1);
-  output += ' ';
-  report_number(INFINITY, 2);
-  output += ' ';
-  report_fixed(-3e10f, 1);
-  EXPECT_EQ(output, "null null null");
+  expect_numbers({{FIXED, NAN, 1, "null"}, {TRIMMED, INFINITY, 2, "null"}, {FIXED, -3e10f, 1, "null"}});
 }
 
 TEST_F(Report, Integers) {
-  report_integer(0);
-  output += ' ';
-  report_integer(2147483647);
-  output += ' ';
-  report_integer(-2147483647 - 1);
-  EXPECT_EQ(output, "0 2147483647 -2147483648");
+  for (int32_t value : {0, 2147483647, -2147483647 - 1}) {
+    output.clear();
+    report_integer(value);
+    EXPECT_EQ(output, std::to_string(value));
+  }
 }
 
 TEST_F(Report, ReplyWithIdAndArrays) {
