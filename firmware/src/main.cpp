@@ -40,6 +40,7 @@ void setup() {
   Wire.begin();
   Wire.setClock(I2C_CLOCK_HZ);
   Wire.setWireTimeout(I2C_TIMEOUT_US, true);
+  // Field by field: an initializer list would keep its 10-byte image in the AVR's RAM.
   controller_io io;
   io.output = serial_put;
   io.storage.read = eeprom_read;

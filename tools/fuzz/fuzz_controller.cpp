@@ -68,12 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   current_line.clear();
   replies = 0;
 
-  controller_io io;
-  io.output = serial_put;
-  io.storage.read = eeprom_read;
-  io.storage.write = eeprom_write;
-  io.bus.write = i2c_write;
-  io.bus.wait_us = wait_us;
+  const controller_io io = {serial_put, {eeprom_read, eeprom_write}, {i2c_write, wait_us}};
   controller_init(&io);
   if (replies != 0) fail("a reply at boot");
 

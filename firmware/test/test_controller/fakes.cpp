@@ -32,13 +32,7 @@ void fake_world::reset() {
 }
 
 controller_io fake_world::io() const {
-  controller_io io;
-  io.output = serial_put;
-  io.storage.read = eeprom_read;
-  io.storage.write = eeprom_write;
-  io.bus.write = i2c_write;
-  io.bus.wait_us = wait_us;
-  return io;
+  return controller_io{serial_put, {eeprom_read, eeprom_write}, {i2c_write, wait_us}};
 }
 
 std::vector<std::string> fake_world::take_lines() {

@@ -522,12 +522,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
       memcpy(result->pose.joint, joint, sizeof(joint));
       kin_set_pose(result, 1.0f);
       kin_world_fk(g, &result->pose, &result->x, &result->y, &result->z);
-      float squared = 0;
-      for (uint8_t k = 0; k < 3; ++k) {
-        const float error = (&result->x)[k] - (&target->x)[k];
-        squared += error * error;
-      }
-      result->residual = sqrtf(squared);
+      result->residual = kin_hypot(kin_hypot(result->x - target->x, result->y - target->y), result->z - target->z);
       result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
       return result->status;
     }
