@@ -16,17 +16,12 @@
 static inline char flash_char(const char *flash) { return (char)pgm_read_byte(flash); }
 static inline uint8_t flash_byte(const uint8_t *flash) { return pgm_read_byte(flash); }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy_P(ram, flash, size); }
-// A pointer stored in a FLASH_ATTR table.
-static inline const char *flash_pointer(const char *const *flash) {
-  return (const char *)pgm_read_word(flash);
-}
 #else
 #define FLASH_ATTR
 #define FLASH_STR(text) (text)
 static inline char flash_char(const char *flash) { return *flash; }
 static inline uint8_t flash_byte(const uint8_t *flash) { return *flash; }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy(ram, flash, size); }
-static inline const char *flash_pointer(const char *const *flash) { return *flash; }
 #endif
 
 // True when the RAM bytes text[0..length) spell exactly the flash string `flash`.
