@@ -7,7 +7,13 @@ geometry or the servo calibration.
     settings = link.request({"cmd": "get"})
     angles = pulses_to_angles(pulses_by_channel, settings)
     points = chain_points(settings, angles)      # base, shoulder, elbow, wrist, tip
+
+A recording of the PCA9685 writes (tools/uno-sim --trace) replays as a PulseTrace:
+
+    trace = PulseTrace(rows, settings)           # rows: (t_us, channel, pulse_us)
+    pose = trace.angles_at(t_us)
 """
+import bisect
 import math
 
 SERVOS = ("base", "shoulder", "elbow", "wrist", "roll", "grip")
@@ -61,3 +67,81 @@ def tip_position(settings, angles):
 def tip_pitch(angles):
     """The gripper's angle below horizontal (deg): 90 points straight down."""
     return angles["shoulder"] + angles["elbow"] + angles["wrist"] - 90.0
+
+
+class PulseTrace:
+    """Recorded PCA9685 writes, replayed as one step function per servo.
+
+    rows are (t_us, channel, pulse_us) in time order, as tools/uno-sim writes its trace;
+    settings (the {"cmd":"get"} reply) say which channel drives which servo, and writes on
+    any other channel are ignored. A servo's pulse at time t is the last one written at or
+    before t, and there is none before its first write.
+
+    Times are microseconds of simulated time, in and out. That is the unit of the trace,
+    of the simulator's UART log and of the PWM frame the tests reason in, so trace times
+    stay the exact integers the simulator wrote and compare with event times without a
+    conversion in between. Code that thinks in seconds (the demo's plot and report)
+    converts at its own edge.
+    """
+
+    def __init__(self, rows, settings):
+        self.settings = settings
+        servo_of_channel = {servo_channel(settings, servo): servo for servo in SERVOS}
+        self._times = {servo: [] for servo in SERVOS}
+        self._pulses = {servo: [] for servo in SERVOS}
+        self._writes = []  # (t_us, servo, pulse_us) across servos, for the samples over time
+        for t_us, channel, pulse_us in rows:
+            servo = servo_of_channel.get(channel)
+            if servo is None:
+                continue
+            if self._writes and t_us < self._writes[-1][0]:
+                # bisecting a trace out of order would answer wrongly without a word
+                raise ValueError(f"trace rows out of time order: {t_us} us after {self._writes[-1][0]} us")
+            self._times[servo].append(t_us)
+            self._pulses[servo].append(pulse_us)
+            self._writes.append((t_us, servo, pulse_us))
+
+    def at(self, servo, t_us):
+        """The pulse (us) in force on `servo` at t_us, or None before its first write."""
+        index = bisect.bisect_right(self._times[servo], t_us)
+        return self._pulses[servo][index - 1] if index else None
+
+    def pulses_at(self, t_us, servos=SERVOS):
+        """{servo: pulse_us} in force at t_us; servos not yet written are left out."""
+        pulses = {servo: self.at(servo, t_us) for servo in servos}
+        return {servo: pulse for servo, pulse in pulses.items() if pulse is not None}
+
+    def angles_at(self, t_us, servos=ARM_JOINTS):
+        """{servo: deg} of the pose at t_us; servos not yet written are left out."""
+        return {servo: pulse_to_angle(pulse, self.settings, servo)
+                for servo, pulse in self.pulses_at(t_us, servos).items()}
+
+    def changes_between(self, servo, t0_us, t1_us):
+        """[(t_us, pulse_us)] of the writes to `servo` after t0_us, up to and including t1_us."""
+        times = self._times[servo]
+        first, last = bisect.bisect_right(times, t0_us), bisect.bisect_right(times, t1_us)
+        return list(zip(times[first:last], self._pulses[servo][first:last]))
+
+    def last_change(self):
+        """t_us of the last write to any servo, or None for a trace without one."""
+        return self._writes[-1][0] if self._writes else None
+
+    def angles_over_time(self):
+        """(times_us, {servo: [deg]}): every servo's angle at each write, for a time plot.
+
+        Sampling starts once every servo has been written, so each sample is a whole pose;
+        writes at the same instant make one sample, the pose after the last of them.
+        """
+        times, history, state = [], {servo: [] for servo in SERVOS}, {}
+        for t_us, servo, pulse_us in self._writes:
+            state[servo] = pulse_to_angle(pulse_us, self.settings, servo)
+            if len(state) < len(SERVOS):
+                continue
+            if times and times[-1] == t_us:
+                for name in SERVOS:
+                    history[name][-1] = state[name]
+                continue
+            times.append(t_us)
+            for name in SERVOS:
+                history[name].append(state[name])
+        return times, history

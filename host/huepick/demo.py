@@ -185,58 +185,33 @@ class SimulatedUno:
                 self.process.kill()
                 self.process.wait()
 
-    def pulses(self) -> List[Tuple[float, int, float]]:
-        """[(t_s, channel, pulse_us)] of every PCA9685 output change, in time order."""
+    def pulses(self) -> List[Tuple[int, int, float]]:
+        """[(t_us, channel, pulse_us)] of every PCA9685 output change, in time order."""
         rows = []
         with open(self.trace) as handle:
             next(handle)
             for line in handle:
                 t_us, channel, pulse = line.strip().split(",")
-                rows.append((int(t_us) / 1e6, int(channel), float(pulse)))
+                rows.append((int(t_us), int(channel), float(pulse)))
         return rows
 
     def events(self) -> List[Tuple[float, dict]]:
-        """[(t_s, message)] of every line the firmware sent, at its simulated time."""
+        """[(t_us, message)] of every line the firmware sent, at its simulated time."""
         found = []
         with open(self.uart_log) as handle:
             for line in handle:
                 entry = json.loads(line)
                 if entry.get("dir") == "tx":
                     try:
-                        found.append((entry["t_us"] / 1e6, json.loads(entry["line"])))
+                        found.append((entry["t_us"], json.loads(entry["line"])))
                     except ValueError:
                         pass
         return found
 
 
-def pulses_at(rows, time_s: float) -> Dict[int, float]:
-    """Every channel's pulse in force at `time_s`."""
-    state: Dict[int, float] = {}
-    for t, channel, pulse in rows:
-        if t > time_s:
-            break
-        state[channel] = pulse
-    return state
-
-
-def angle_history(rows, settings) -> Tuple[List[float], Dict[str, List[float]]]:
-    """Joint angles of every servo at each pulse change (for the time plot)."""
-    by_channel = {arm.servo_channel(settings, servo): servo for servo in arm.SERVOS}
-    times, history, state = [], {servo: [] for servo in arm.SERVOS}, {}
-    for t, channel, pulse in rows:
-        if channel not in by_channel:
-            continue
-        state[by_channel[channel]] = arm.pulse_to_angle(pulse, settings, by_channel[channel])
-        if len(state) < len(arm.SERVOS):
-            continue
-        if times and t == times[-1]:
-            for servo in arm.SERVOS:
-                history[servo][-1] = state[servo]
-            continue
-        times.append(t)
-        for servo in arm.SERVOS:
-            history[servo].append(state[servo])
-    return times, history
+def seconds(t_us: float) -> float:
+    """Simulated time as the report and the plot show it; the traces count microseconds."""
+    return t_us / 1e6
 
 
 def run_pick(world, truth, out: pathlib.Path, report: Report, realtime: bool) -> int:
@@ -290,21 +265,21 @@ def judge(uno: SimulatedUno, settings, truth, out: pathlib.Path, report: Report)
 
     since = report.step("what the arm did, from the recorded PCA9685 pulses")
     rows = uno.pulses()
+    trace = arm.PulseTrace(rows, settings)
     events = uno.events()
-    steps = [(t, message["step"]) for t, message in events if message.get("event") == "pick"]
-    step_time = dict((name, t) for t, name in steps)
-    grip = arm.servo_channel(settings, "grip")
+    steps = [(t_us, message["step"]) for t_us, message in events if message.get("event") == "pick"]
+    step_time = dict((name, t_us) for t_us, name in steps)
     # The grasp is the pose held while the gripper closes; the release, while it opens again.
-    grasp_pose = arm.pulses_to_angles(pulses_at(rows, step_time["close"]), settings)
-    release_pose = arm.pulses_to_angles(pulses_at(rows, step_time["release"]), settings)
+    grasp_pose = trace.angles_at(step_time["close"])
+    release_pose = trace.angles_at(step_time["release"])
     grasp_tip = arm.tip_position(settings, grasp_pose)
     release_tip = arm.tip_position(settings, release_pose)
     true_x, true_y, _ = truth.objects[0]["world"]
     grasp_error = math.hypot(grasp_tip[0] - true_x, grasp_tip[1] - true_y)
     place_error = math.hypot(release_tip[0] - settings["plate_x"], release_tip[1] - settings["plate_y"])
-    closed = pulses_at(rows, step_time["lift"]).get(grip)
-    opened = pulses_at(rows, step_time["raise"]).get(grip)
-    report.say(f"{len(rows)} pulse changes over {rows[-1][0]:.2f} s of simulated time", since)
+    closed = trace.at("grip", step_time["lift"])
+    opened = trace.at("grip", step_time["raise"])
+    report.say(f"{len(rows)} pulse changes over {seconds(rows[-1][0]):.2f} s of simulated time", since)
     report.say(f"grasp: gripper tip at ({grasp_tip[0]:.1f}, {grasp_tip[1]:.1f}, {grasp_tip[2]:.1f}) mm, "
                f"pitch {arm.tip_pitch(grasp_pose):.1f} deg; object at ({true_x:.1f}, {true_y:.1f}) mm: "
                f"grasp error {grasp_error:.2f} mm")
@@ -316,8 +291,9 @@ def judge(uno: SimulatedUno, settings, truth, out: pathlib.Path, report: Report)
     plots.pose_views(settings, grasp_pose, out / "grasp.png", object_xy=(true_x, true_y),
                      plate_xy=(settings["plate_x"], settings["plate_y"]), plate_radius=PLATE_RADIUS_MM,
                      title=f"the arm at the grasp: tip {grasp_error:.2f} mm from the object")
-    times, history = angle_history(rows, settings)
-    plots.joint_angles_over_time(times, history, out / "joints.png", steps=steps)
+    times_us, history = trace.angles_over_time()
+    plots.joint_angles_over_time([seconds(t) for t in times_us], history, out / "joints.png",
+                                 steps=[(seconds(t), name) for t, name in steps])
     report.say(f"pictures: {out / 'camera.png'}, {out / 'grasp.png'}, {out / 'joints.png'}")
 
     placed = grasp_error <= GRASP_TOLERANCE_MM and place_error <= PLACE_TOLERANCE_MM

@@ -1,6 +1,7 @@
 """The arm for the end-to-end tests: the firmware's calibration (from {"cmd":"get"}) turns
 recorded pulses back into joint angles, and huepick.arm's forward kinematics (README
-conventions) gives the tip. Only what the tests add lives here: pulse steps and traces."""
+conventions) gives the tip; huepick.arm.PulseTrace replays the recorded pulses. Only what
+the tests add lives here: pulse steps and the PWM frame."""
 from huepick import arm as host_arm
 from huepick.arm import SERVOS
 
@@ -41,33 +42,3 @@ class Arm:
     def tip_from_pulses(self, pulses):
         a = self.angles_from_pulses(pulses)
         return self.tip(a["base"], a["shoulder"], a["elbow"], a["wrist"])
-
-
-class PulseHistory:
-    """The trace as per-servo step functions of simulated time."""
-
-    def __init__(self, arm, trace):
-        self.arm = arm
-        self.events = {servo: [] for servo in SERVOS}
-        for t_us, channel, pulse in trace:
-            servo = arm.servo_of_channel.get(channel)
-            if servo:
-                self.events[servo].append((t_us, pulse))
-
-    def at(self, servo, t_us):
-        """The pulse in force at t_us (None before the first)."""
-        value = None
-        for t, pulse in self.events[servo]:
-            if t > t_us:
-                break
-            value = pulse
-        return value
-
-    def pulses_at(self, t_us, servos=SERVOS):
-        return {servo: self.at(servo, t_us) for servo in servos}
-
-    def changes_between(self, servo, t0_us, t1_us):
-        return [(t, p) for t, p in self.events[servo] if t0_us < t <= t1_us]
-
-    def last_change(self):
-        return max((ev[-1][0] for ev in self.events.values() if ev), default=0)

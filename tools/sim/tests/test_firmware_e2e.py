@@ -11,7 +11,8 @@ import time
 import serial
 
 import simharness
-from arm_model import JOINTS, PCA_FRAME_US, PCA_STEP_US, SERVOS, Arm, PulseHistory
+from arm_model import JOINTS, PCA_FRAME_US, PCA_STEP_US, SERVOS, Arm
+from huepick.arm import PulseTrace
 
 PICK_STEPS = ["open", "hover", "descend", "close", "lift", "carry", "lower", "release", "raise",
               "home", "done"]
@@ -98,7 +99,7 @@ def test_moves_put_the_tip_within_2mm_of_the_target(start_sim, firmware_elf):
     trace = sim.trace()
     # every pulse is a whole number of counts at 50 Hz: the frame and step used below are right
     assert all(abs(p / PCA_STEP_US - round(p / PCA_STEP_US)) < 1e-3 for _, _, p in trace)
-    history = PulseHistory(arm, trace)
+    history = PulseTrace(trace, arm.settings)
     for request, reply, arrived, t_arrived in results:
         pulses = history.pulses_at(t_arrived, JOINTS)
         angles = arm.angles_from_pulses(pulses)
@@ -132,7 +133,7 @@ def test_motion_respects_speed_limit_and_joints_arrive_together(start_sim, firmw
         _, _, t_reply, t_arrived = move_and_wait(sim, request)
         spans.append((t_reply, t_arrived, limit))
     assert sim.close() == 0
-    history = PulseHistory(arm, sim.trace())
+    history = PulseTrace(sim.trace(), arm.settings)
     synchronized_moves = 0
     next_replies = [span[0] for span in spans[1:]] + [history.last_change() + 1]
     for (t_reply, t_arrived, limit), t_next in zip(spans, next_replies):
@@ -256,7 +257,7 @@ def test_pick_and_place_closes_on_the_object_and_opens_over_the_plate(start_sim,
     step_time = {m["step"]: sim.time_of(m) for m in steps}
     wait_idle(sim)
     assert sim.close() == 0
-    history = PulseHistory(arm, sim.trace())
+    history = PulseTrace(sim.trace(), arm.settings)
 
     # Whatever the events mark (a step's start or its end), the gripper may only close at the
     # object and, once it holds it, only open again over the plate.
@@ -293,7 +294,7 @@ def test_stop_halts_a_pick_midway(start_sim, firmware_elf):
     t_status = sim.time_of(status)
     assert sim.close() == 0
     assert not any(m.get("step") in ("close", "done") for m in sim.lines if m.get("event") == "pick")
-    history = PulseHistory(arm, sim.trace())
+    history = PulseTrace(sim.trace(), arm.settings)
     assert t_status - t_stop > 300_000
     for servo in SERVOS:
         assert history.changes_between(servo, t_stop + frame, t_status) == [], servo
@@ -320,7 +321,7 @@ def test_stop_halts_a_move_midway(start_sim, firmware_elf):
     t_status = sim.time_of(status)
     sim.close()
     assert not any(m.get("event") == "arrived" for m in sim.lines)
-    history = PulseHistory(arm, sim.trace())
+    history = PulseTrace(sim.trace(), arm.settings)
     for servo in SERVOS:
         assert history.changes_between(servo, t_stop + frame, t_status) == [], servo
 
