@@ -200,6 +200,22 @@ TEST_P(KinSolve, AboveTheBaseAxisTheBaseKeepsItsAngle)
   EXPECT_LE(tip_error(g, target, warm_result.pose), c.error_mm);
 }
 
+// Within the closed forms' axis radius (0.05 mm; the fixed point's about 0.04) a target
+// counts as on the axis: the base does not turn toward its tiny offset.
+TEST_P(KinSolve, NearTheBaseAxisTheBaseKeepsItsAngle)
+{
+  const SolverCase &c = GetParam();
+  kin_geometry g = default_geometry();
+  kin_target target = target_at(0.02f, 0.015f, 250);
+  kin_result cold, warm_result;
+  ASSERT_EQ(c.solve(&g, &target, nullptr, &cold), KIN_OK);
+  EXPECT_EQ(cold.pose.base, 0);
+  kin_pose warm = {35, {10, 20, 30}};
+  ASSERT_EQ(c.solve(&g, &target, &warm, &warm_result), KIN_OK);
+  EXPECT_EQ(warm_result.pose.base, 35);
+  EXPECT_LE(tip_error(g, target, warm_result.pose), c.error_mm);
+}
+
 TEST_P(KinSolve, ColdStartsNeedFewIterations)
 {
   const SolverCase &c = GetParam();
@@ -260,6 +276,57 @@ TEST(KinSolveDls, DampedLeastSquaresAloneLeavesTheSingularStraightArm)
   EXPECT_LE(tip_error(g, target, result.pose), 0.1);
   EXPECT_GT(result.iterations, 0);
   for (int j = 0; j < KIN_JOINTS; ++j) EXPECT_FALSE(std::isnan(result.pose.joint[j]));
+}
+
+TEST(KinSolveFloat, NearTheBaseAxisTheTipAimedAtIsTheAxisPoint)
+{
+  kin_geometry g = default_geometry();
+  kin_target target = target_at(0.02f, 0.015f, 250);
+  kin_result result;
+  ASSERT_EQ(kin_solve(&g, &target, nullptr, &result), KIN_OK);
+  EXPECT_EQ(result.x, g.arm_x);
+  EXPECT_EQ(result.y, g.arm_y);
+  EXPECT_NEAR(result.residual, 0.025, 1e-4);  // the offset it left out
+}
+
+// Damped least squares aims at the target itself however near the axis: aimed at the axis
+// point, the straight arm it starts from would see a purely vertical error and, singular
+// there, never step. The base faces the offset, turned half a turn when the range wants.
+TEST(KinSolveDls, NearTheBaseAxisItFacesTheTrueTarget)
+{
+  kin_geometry g = default_geometry();
+  const kin_pose warm = {35, {10, 20, 30}};
+  const struct {
+    float x, y, z, base;
+  } cases[] = {{0.02f, 0.02f, 400, 45}, {0.024f, -0.010f, 417.3f, -22.62f}, {-0.03f, 0.01f, 380, -18.43f}};
+  for (const auto &k : cases) {
+    kin_target target = target_at(k.x, k.y, k.z);
+    for (const kin_pose *start : {(const kin_pose *)nullptr, &warm}) {
+      kin_result result;
+      ASSERT_EQ(kin_solve_dls(&g, &target, start, 100, &result), KIN_OK)
+          << k.x << " " << k.y << " " << k.z << (start ? " warm" : " cold");
+      EXPECT_NEAR(result.pose.base, k.base, 0.01);
+      EXPECT_LE(result.residual, 0.03);  // the iteration's tolerance, to the true target
+      EXPECT_LE(tip_error(g, target, result.pose), 0.03);
+    }
+  }
+}
+
+// Exactly on the axis the base keeps its angle (atan2 of two zeros would hang on their
+// signs), and the straight arm, singular, stays where it is: the paper's weakness.
+TEST(KinSolveDls, ExactlyOnTheBaseAxisTheBaseKeepsItsAngle)
+{
+  kin_geometry g = default_geometry();
+  const kin_pose warm = {35, {10, 20, 30}};
+  for (float zero : {0.0f, -0.0f}) {
+    kin_target target = target_at(zero, zero, 400);
+    kin_result result;
+    ASSERT_EQ(kin_solve_dls(&g, &target, &warm, 100, &result), KIN_OK) << zero;
+    EXPECT_EQ(result.pose.base, 35);
+    EXPECT_LE(tip_error(g, target, result.pose), 0.03);
+    EXPECT_EQ(kin_solve_dls(&g, &target, nullptr, 100, &result), KIN_NOT_CONVERGED);
+    EXPECT_EQ(result.iterations, 100);
+  }
 }
 
 TEST(KinSolveDls, IterationCapIsRespected)

@@ -12,7 +12,7 @@
 #endif
 
 #ifndef KIN_AXIS_RADIUS_MM
-#define KIN_AXIS_RADIUS_MM 0.05f  // closer than this to the base axis, the base angle is kept
+#define KIN_AXIS_RADIUS_MM 0.05f  // the closed forms: closer to the base axis, the base angle is kept
 #endif
 #ifndef KIN_ACCEPT_MM
 #define KIN_ACCEPT_MM 0.5f       // a solution farther than this from the target is never ok

@@ -13,8 +13,10 @@
 // The result is the closed form's own: its tip is the target itself (over the axis, the
 // axis point, the miss in the residual), up to rounding and to clamping a joint a rounding
 // past its limit onto it (KIN_LIMIT_SLACK_RAD, at most 0.02 mm), so no forward kinematics
-// checks it. The base orientations (facing, then leaning back) are one routine, kin_orient,
-// and a failure is told by kin_classify from the plan's own numbers.
+// checks it. The base orientations (facing, then leaning back) are one routine,
+// kin_orient_within: the closed form takes a target within KIN_AXIS_RADIUS_MM of the base
+// axis as on it (kin_orient), kin_solve_dls only one exactly on it. A failure is told by
+// kin_classify from the plan's own numbers.
 // On the AVR every float operation is a call with its operands loaded and stored around
 // it: helpers are kept out of line and the code written in loops, as measured smaller.
 // On the AVR, hoisting loop invariants (float constants, limits) into registers, or
@@ -46,6 +48,11 @@
 #ifndef KIN_MAX_STEP_RAD
 #define KIN_MAX_STEP_RAD 0.35f       // largest joint change per DLS iteration (20 deg)
 #endif
+
+// kin_solve_dls's axis radius, the least normal float: only a distance of exactly 0 is
+// below it (the square root of a sum of squares is never a denormal, and flushing
+// denormals to zero cannot change that).
+#define KIN_ON_AXIS_MM 1.17549435e-38f
 
 #define KIN_DEG 0.0174532925f   // radians per degree
 #define KIN_PI 3.14159265f
@@ -186,15 +193,17 @@ float kin_axis_base(const kin_geometry *g, const kin_pose *warm)
 }
 
 // Base orientation `turned` for the world `point` (x, y; 0 facing it, 1 half a turn from it
-// with the arm leaning back): the base angle, and the signed reach in that plane (over the
-// axis, closer than KIN_AXIS_RADIUS_MM, the warm base and a reach of 0). False if the base
-// range has no turn of that angle; *base is then the first turn at or above base_min.
-KIN_NOINLINE static bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm,
-                                    uint8_t turned, float *base, float *reach)
+// with the arm leaning back): the base angle, and the signed reach in that plane. Closer to
+// the axis than `axis_radius`, the warm base and a reach of 0: every base angle is right
+// there, and on the axis itself atan2 of two zeros would hang on their signs. False if the
+// base range has no turn of that angle; *base is then the first turn at or above base_min.
+static inline __attribute__((always_inline)) bool kin_orient_within(const kin_geometry *g, const float point[2],
+                                                                    const kin_pose *warm, uint8_t turned,
+                                                                    float axis_radius, float *base, float *reach)
 {
   const float dx = point[0] - g->arm_x, dy = point[1] - g->arm_y;
   float heading, along = kin_hypot(dx, dy);
-  if (along < KIN_AXIS_RADIUS_MM) {  // every base angle is right: do not turn
+  if (along < axis_radius) {
     heading = kin_axis_base(g, warm);
     along = 0;
   } else {
@@ -212,6 +221,15 @@ KIN_NOINLINE static bool kin_orient(const kin_geometry *g, const float point[2],
   while (heading < low) heading += 360.0f;
   *base = heading;
   return heading <= high;
+}
+
+// The closed form's orientation: closer than KIN_AXIS_RADIUS_MM the target counts as on the
+// axis. (The radius folded in: as an argument the firmware measured 12 bytes larger, as a
+// flag 20.)
+KIN_NOINLINE static bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm,
+                                    uint8_t turned, float *base, float *reach)
+{
+  return kin_orient_within(g, point, warm, turned, KIN_AXIS_RADIUS_MM, base, reach);
 }
 
 kin_status kin_base_angle(const kin_geometry *geometry, float x, float y, float *base_deg, float *reach)
@@ -501,8 +519,11 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
   float base = 0;
   if (status == KIN_OK) {
     kin_plan_init(&plan, g, target, start);
-    const bool fits = kin_orient(g, &target->x, start, 0, &base, &plan.reach) ||
-                      kin_orient(g, &target->x, start, 1, &base, &plan.reach);
+    // The true target, however near the axis: aimed at the axis point instead, from the
+    // straight arm the error is purely vertical and that singular pose steps nowhere.
+    bool fits = false;
+    for (uint8_t turned = 0; turned < 2 && !fits; ++turned)
+      fits = kin_orient_within(g, &target->x, start, turned, KIN_ON_AXIS_MM, &base, &plan.reach);
     if (!fits) status = kin_classify(&plan, KIN_OK) == KIN_TOO_FAR ? KIN_TOO_FAR : KIN_BASE_RANGE;
   }
   if (status != KIN_OK) {

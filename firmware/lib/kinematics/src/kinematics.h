@@ -94,7 +94,9 @@ kin_status kin_solve_fixed(const kin_geometry *geometry, const kin_target *targe
 
 // Damped least squares alone, as in the paper but damped, step-clamped and limited: from
 // `start` (NULL: the straight arm), pitch left free, no seeding, at most max_iterations.
-// For comparison and diagnostics; kin_solve is the one to move by.
+// It aims at the target itself however near the base axis; only exactly on the axis is the
+// base kept (there the straight arm, singular, does not move). For comparison and
+// diagnostics; kin_solve is the one to move by.
 kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
                          const kin_pose *start, uint8_t max_iterations, kin_result *result);
 
