@@ -141,6 +141,14 @@ kin_pose nearby_pose(const kin_geometry &g, const kin_pose &truth, Random &rando
   return warm;
 }
 
+// The two solvers the firmware can link, each with its position error goal (mm).
+struct NamedSolver {
+  const char *name;
+  Solver solver;
+  double error_goal;
+};
+const NamedSolver solvers[] = {{"float", kin_solve, 0.1}, {"fixed", kin_solve_fixed, 0.5}};
+
 struct Run {
   int solved = 0;
   std::vector<int> iterations;
@@ -200,12 +208,7 @@ int count_false_success(const std::vector<Unreachable> &targets, Solver solver)
 // per solver and pitch mode.
 void grid_round_trips(const kin_geometry &g, int steps, float base, bool pitch_given)
 {
-  struct Named {
-    const char *name;
-    Solver solver;
-    double error_goal;
-  } solvers[] = {{"float", kin_solve, 0.1}, {"fixed", kin_solve_fixed, 0.5}};
-  for (const Named &n : solvers) {
+  for (const NamedSolver &n : solvers) {
     long targets = 0, solved = 0;
     std::vector<int> iterations;
     double worst = 0;
@@ -264,12 +267,7 @@ int main(int argc, char **argv)
   for (const Sample &s : samples) warm.push_back(nearby_pose(g, s.truth, random));
   std::vector<Unreachable> unreachable = unreachable_targets(g, unreachable_count, random);
 
-  struct Named {
-    const char *name;
-    Solver solver;
-    double error_goal;
-  } solvers[] = {{"float", kin_solve, 0.1}, {"fixed", kin_solve_fixed, 0.5}};
-  for (const Named &n : solvers) {
+  for (const NamedSolver &n : solvers) {
     auto solve = [&](const kin_target *t, const kin_pose *w, kin_result *r) { return n.solver(&g, t, w, r); };
     Run cold = run(g, samples, nullptr, n.error_goal, solve);
     Run hot = run(g, samples, &warm, n.error_goal, solve);
