@@ -26,10 +26,16 @@ def build_probe():
     return PROBE_ELF
 
 
+def complete_lines(path):
+    """The lines of a file the simulator may still be writing, without a last line it has
+    not finished (an entry can reach the file in more than one write)."""
+    text = pathlib.Path(path).read_text()
+    return text[:text.rfind("\n") + 1].splitlines()
+
+
 def read_trace(path):
     """[(t_us, channel, pulse_us)] in file order."""
-    with open(path, newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    rows = csv.DictReader(complete_lines(path))
     return [(int(r["t_us"]), int(r["channel"]), float(r["pulse_us"])) for r in rows]
 
 
@@ -155,7 +161,7 @@ class UnoSim:
         return result
 
     def uart_log(self):
-        return [json.loads(line) for line in self.uart_log_path.read_text().splitlines()]
+        return [json.loads(line) for line in complete_lines(self.uart_log_path)]
 
     def tx_time_us(self, index, timeout=WALL_TIMEOUT_S):
         """Simulated time at which stdout line number `index` (0 = first) left the UART."""

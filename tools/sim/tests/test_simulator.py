@@ -227,3 +227,15 @@ def test_uart_log_has_every_line_with_its_simulated_time(start_sim, probe_elf):
     times = [entry["t_us"] for entry in log]
     assert times == sorted(times) and times[0] > 0
     assert sim.trace()[0][0] > log[1]["t_us"]  # the pulse changed after the line arrived
+
+
+@pytest.mark.parametrize("text, lines", [
+    ("", []),
+    ('{"a":1}\n', ['{"a":1}']),
+    ('{"a":1}\n{"b":', ['{"a":1}']),  # the simulator is still writing the second entry
+    ("t_us,channel\n1,2\n3,", ["t_us,channel", "1,2"]),
+])
+def test_logs_are_read_up_to_their_last_complete_line(tmp_path, text, lines):
+    path = tmp_path / "log"
+    path.write_text(text)
+    assert simharness.complete_lines(path) == lines
