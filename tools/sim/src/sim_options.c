@@ -17,7 +17,8 @@ void sim_usage(FILE *out) {
           "  --pca-absent-after MS  the PCA9685 stops answering after MS simulated ms\n"
           "  --time-limit S       stop after S simulated seconds (exit 5)\n"
           "  --idle-ms MS         after input EOF, stop once MS simulated ms pass without UART\n"
-          "                       output or pulse change (default 300; exit 0)\n"
+          "                       output or pulse change (default 1000: longer than the\n"
+          "                       firmware's quiet spells, e.g. a pick's grip pause; exit 0)\n"
           "  --no-wait-reply      stdin mode: do not hold each line until the firmware's reply\n"
           "  --reply-timeout-ms MS  longest hold for a reply (default 1000)\n"
           "  --boot-wait-ms MS    hold input until the first output line, at most MS (default 1500)\n"
@@ -42,7 +43,7 @@ int sim_parse_options(int argc, char **argv, sim_options *opt) {
       {"realtime", no_argument, 0, 'R'},     {"fast", no_argument, 0, 'F'},
       {"flash-kb", required_argument, 0, 'K'}, {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
       {0, 0, 0, 0}};
-  *opt = (sim_options){.pca_address = 0x40, .pca_absent_after_ms = -1, .idle_ms = 300,
+  *opt = (sim_options){.pca_address = 0x40, .pca_absent_after_ms = -1, .idle_ms = SIM_DEFAULT_IDLE_MS,
                        .reply_timeout_ms = 1000, .boot_wait_ms = 1500, .wait_reply = 1,
                        .realtime = -1};
   int c;

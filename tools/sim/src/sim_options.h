@@ -4,6 +4,11 @@
 
 #include <stdio.h>
 
+// Silence after input EOF that counts as idle. The firmware is quiet for up to ~0.5 s in
+// normal work (a pick's grip pause of 300 ms and the frames around it; a move's eased start
+// before its first whole PWM count): the default leaves twice that.
+#define SIM_DEFAULT_IDLE_MS 1000
+
 typedef struct {
   const char *firmware_path;
   const char *trace_path;

@@ -239,3 +239,14 @@ def test_logs_are_read_up_to_their_last_complete_line(tmp_path, text, lines):
     path = tmp_path / "log"
     path.write_text(text)
     assert simharness.complete_lines(path) == lines
+
+
+def test_piped_input_runs_a_whole_pick_before_the_simulator_exits(start_sim, firmware_elf):
+    # A pick is quiet for its 300 ms grip pauses: the idle rule must not end the run there.
+    sim = start_sim(firmware_elf)
+    assert sim.next_line().get("event") == "boot"
+    reply, _ = sim.reply_to({"cmd": "pick", "x": 120, "y": 80, "id": 2})
+    assert reply == {"ok": True, "id": 2}
+    assert sim.close() == 0
+    steps = [m["step"] for m in sim.lines if m.get("event") == "pick"]
+    assert steps[-1] == "done", steps
