@@ -273,7 +273,7 @@ TEST_F(Controller, CalibrationChangesTheWrittenPulseButNeverLeavesTheRange) {
   reply("{\"cmd\":\"set\",\"elbow_max\":2000}");
   frames(2);
   EXPECT_EQ(pulses()[2], 2000);  // home elbow 60 deg is 2167 µs, clamped
-  EXPECT_EQ(world.channel_counts[2], 410);
+  EXPECT_EQ(world.channel_counts[2], 409);  // 1995.92 µs: 410 counts would be 2000.80
 }
 
 TEST_F(Controller, MissingBoardGivesAFaultEventAndRecovers) {

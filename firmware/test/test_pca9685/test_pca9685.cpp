@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "pca9685.h"
@@ -70,4 +73,107 @@ TEST_F(Pca, ChannelWriteIsOneAutoIncrementTransaction) {
   EXPECT_EQ(transactions.size(), 2u);
   fail_at = 2;
   EXPECT_EQ(pca_write_counts(&bus, 0x40, 0, 300), 5);
+}
+
+namespace {
+// A count's pulse in 1/25 µs (exact): counts * (prescale + 1).
+long pulse_25(long counts, int prescale) { return counts * (prescale + 1); }
+
+// Every count near [min, max], a few beyond each end: all that could be the answer.
+long first_near(int min, int prescale) { return std::min(4095L, std::max(0L, 25L * min / (prescale + 1) - 3)); }
+long last_near(int max, int prescale) { return std::min(4095L, 25L * max / (prescale + 1) + 3); }
+
+// By brute force: the count nearest `us` (a tie goes up, as rounding does) among those
+// whose pulse is inside [min, max]; when none is inside, the highest below min.
+uint16_t nearest_count_inside(int us, int min, int max, int prescale) {
+  long best = -1, below = -1;
+  for (long c = first_near(min, prescale); c <= last_near(max, prescale); c++) {
+    long distance = labs(pulse_25(c, prescale) - 25L * us);
+    if (pulse_25(c, prescale) < 25L * min) below = c;
+    bool inside = pulse_25(c, prescale) >= 25L * min && pulse_25(c, prescale) <= 25L * max;
+    if (inside && (best < 0 || distance <= labs(pulse_25(best, prescale) - 25L * us))) best = c;
+  }
+  return (uint16_t)(best >= 0 ? best : below);
+}
+
+bool a_count_fits(int min, int max, int prescale) {
+  for (long c = first_near(min, prescale); c <= last_near(max, prescale); c++) {
+    if (pulse_25(c, prescale) >= 25L * min && pulse_25(c, prescale) <= 25L * max) return true;
+  }
+  return false;
+}
+}  // namespace
+
+TEST_F(Pca, RoundingAloneLeavesTheRangeByUpToHalfACount) {
+  // 1604 µs rounds to 329 counts, 1605.52 µs: the within-range count is one below.
+  EXPECT_EQ(pca_counts_from_us(1604, PCA_PRESCALE_50HZ), 329);
+  EXPECT_EQ(pca_counts_within(1604, 1000, 1604, PCA_PRESCALE_50HZ), 328);  // 1600.64 µs
+  // and at the bottom: 1000 µs rounds to 205 counts, 1000.40 µs, above a min of 1001
+  EXPECT_EQ(pca_counts_from_us(1001, PCA_PRESCALE_50HZ), 205);  // 205.12
+  EXPECT_EQ(pca_counts_within(1001, 1001, 2000, PCA_PRESCALE_50HZ), 206);  // 1005.28 µs
+  EXPECT_EQ(pca_counts_within(1604, 1604, 1700, PCA_PRESCALE_50HZ), 329);  // already inside
+}
+
+namespace {
+struct sweep {
+  int checked = 0, between_counts = 0;
+};
+
+// Ranges with min from 300 to 2700 in steps of `min_step`, of widths from under a count
+// to the whole span, and pulses from below each range to above it, edges included.
+sweep check_every_range(int prescale, int min_step) {
+  sweep result;
+  for (int min = 300; min <= 2700; min += min_step) {
+    for (int width : {1, 2, 3, 4, 5, 6, 9, 10, 14, 15, 20, 50, 200, 2400}) {
+      int max = min + width;
+      if (max > 2700) continue;
+      bool fits = a_count_fits(min, max, prescale);
+      if (!fits) result.between_counts++;
+      for (int us = min - 6; us <= max + 6; us += (width > 50 ? 7 : 1)) {
+        for (int asked : {us, min, max}) {
+          uint16_t counts = pca_counts_within((uint16_t)asked, (uint16_t)min, (uint16_t)max, (uint8_t)prescale);
+          std::string where = std::to_string(min) + ".." + std::to_string(max) + " asked " + std::to_string(asked) +
+                              " prescale " + std::to_string(prescale);
+          EXPECT_EQ(counts, nearest_count_inside(asked, min, max, prescale)) << where;
+          EXPECT_LE(pulse_25(counts, prescale), 25L * max) << where;
+          if (fits) {
+            EXPECT_GE(pulse_25(counts, prescale), 25L * min) << where;
+          }
+          if (::testing::Test::HasFailure()) return result;
+          result.checked++;
+        }
+      }
+    }
+  }
+  return result;
+}
+}  // namespace
+
+TEST_F(Pca, CountsWithinAreTheNearestInsideTheRangeForEveryPulse) {
+  sweep at_50hz = check_every_range(PCA_PRESCALE_50HZ, 1);
+  EXPECT_GT(at_50hz.checked, 1000000);
+  EXPECT_GT(at_50hz.between_counts, 0);  // ranges that fall between two counts were seen
+}
+
+TEST_F(Pca, CountsWithinHoldForOtherPrescales) {
+  // 3: a frame of 655 µs, shorter than most ranges (4095 is all it can do); 255: 10 µs a count.
+  for (int prescale : {3, 30, 60, 100, 122, 200, 255}) check_every_range(prescale, 13);
+}
+
+TEST_F(Pca, ARangeBetweenTwoCountsGetsTheCountJustBelowIt) {
+  // 1501..1502 µs lies between 307 (1498.16 µs) and 308 (1503.04 µs) counts: never above
+  // max, even where 308 is the nearer one.
+  ASSERT_FALSE(a_count_fits(1501, 1502, PCA_PRESCALE_50HZ));
+  for (int us : {0, 1501, 1502, 1503, 3000}) {
+    EXPECT_EQ(pca_counts_within((uint16_t)us, 1501, 1502, PCA_PRESCALE_50HZ), 307) << us;
+  }
+  // a count exactly on an edge is inside: 25 counts are 122.00 µs
+  EXPECT_EQ(pca_counts_within(120, 122, 124, PCA_PRESCALE_50HZ), 25);
+  EXPECT_EQ(pca_counts_within(130, 120, 122, PCA_PRESCALE_50HZ), 25);
+}
+
+TEST_F(Pca, CountsWithinStayAt4095AndBelowForAShortFrame) {
+  // Prescale 3: one frame is 655 µs, a 1000..2000 µs pulse cannot be made at all.
+  EXPECT_EQ(pca_counts_within(1500, 1000, 2000, 3), 4095);
+  EXPECT_EQ(pca_counts_within(0, 0, 1, 121), 0);
 }

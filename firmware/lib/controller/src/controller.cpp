@@ -16,7 +16,7 @@ static proto_framer framer;
 // Everything else, cleared at once by controller_init().
 static struct {
   uint16_t written[SETTINGS_SERVOS];  // last written to the board, counts (0: never)
-  uint8_t pwm_address;
+  uint8_t pwm_address;  // pca_addr as loaded at boot: a set of it waits for save and reset
   uint8_t pwm_fault;
   uint8_t fault_frames;
   uint8_t move_pending;  // a move or home awaits its arrived event
@@ -52,28 +52,40 @@ __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
 }
 
 
-// Whether an axis heads for the angle of a setting.
-__attribute__((noinline)) static bool heads_for(uint8_t axis, setting_key key) {
-  return motion_targets()[axis] == settings_get(key);
+// How far an axis's target is from the angle of a setting (deg).
+__attribute__((noinline)) static float target_distance(uint8_t axis, setting_key key) {
+  return fabsf(motion_targets()[axis] - settings_get(key));
 }
 
-// The gripper only ever heads for the two angles of the settings; closed is the one.
-static bool grip_is_open(void) { return !heads_for(5, SETTING_GRIP_CLOSED); }
+// Whether an axis heads for the angle of a setting.
+static bool heads_for(uint8_t axis, setting_key key) { return target_distance(axis, key) == 0.0f; }
+
+// Open when the gripper's target is nearer the open angle than the closed one (closed on
+// a tie). Right both while it heads for either angle and after a stop halted it midway,
+// where the target is simply where it stopped.
+static bool grip_is_open(void) {
+  return target_distance(5, SETTING_GRIP_OPEN) < target_distance(5, SETTING_GRIP_CLOSED);
+}
 
 // ---- PWM output ----
 
 static_assert(sizeof(motion_servo) == 4 * sizeof(int16_t) && SERVO_MAX == SERVO_ZERO + 3,
               "motion_servo is zero, us_deg, min, max: the servo's keys from SERVO_ZERO on");
 
-// A servo's pulse for the current pose (µs), always inside its calibrated range.
-__attribute__((noinline)) static uint16_t pulse_of(uint8_t servo) {
+// A servo's pulse for the current pose (µs), always inside its calibrated range; with
+// `counts`, also the board's counts for it, whose pulse is inside the range too.
+__attribute__((noinline)) static uint16_t pulse_of(uint8_t servo, uint16_t *counts) {
   motion_servo calibration;  // zero, us_deg, min, max: consecutive keys, as stored
   memcpy(&calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(calibration));
-  return motion_pulse_us(&calibration, motion_positions()[servo]);
+  uint16_t pulse = motion_pulse_us(&calibration, motion_positions()[servo]);
+  if (counts) {
+    *counts = pca_counts_within(pulse, (uint16_t)calibration.min, (uint16_t)calibration.max, PCA_PRESCALE_50HZ);
+  }
+  return pulse;
 }
 
 static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
-  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) pulses[servo] = pulse_of(servo);
+  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) pulses[servo] = pulse_of(servo, NULL);
 }
 
 // The arm halts where it is: no pick, no plan, no arrival due (stop, a PWM fault).
@@ -94,8 +106,8 @@ static void enter_fault(void) {
 // The next frame writes every channel, changed or not.
 static void rewrite_all_channels(void) { memset(state.written, 0, sizeof(state.written)); }
 
+// At the boot's address also when retried: an unsaved pca_addr must not redirect them.
 static bool start_pwm(void) {
-  state.pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
   rewrite_all_channels();
   return pca_init(&io.bus, state.pwm_address, PCA_PRESCALE_50HZ) == 0;
 }
@@ -111,7 +123,8 @@ static void output_frame(void) {
     return;  // written from the next frame on
   }
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    uint16_t counts = pca_counts_from_us(pulse_of(servo), PCA_PRESCALE_50HZ);
+    uint16_t counts;
+    pulse_of(servo, &counts);
     if (counts == state.written[servo]) continue;
     uint8_t channel = (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH));
     if (pca_write_counts(&io.bus, state.pwm_address, channel, counts) != 0) {
@@ -450,6 +463,7 @@ __attribute__((noinline)) void controller_init(const controller_io *new_io) {
   axes[4] = settings_get(SETTING_ROLL);
   axes[5] = settings_get(SETTING_GRIP_OPEN);
   motion_init(axes);
+  state.pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
   if (start_pwm()) {
     output_frame();
   } else {

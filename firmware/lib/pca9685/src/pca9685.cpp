@@ -23,10 +23,25 @@ uint8_t pca_init(const pca_bus *bus, uint8_t address, uint8_t prescale) {
   return 0;
 }
 
-uint16_t pca_counts_from_us(uint16_t microseconds, uint8_t prescale) {
-  uint32_t period = (uint32_t)prescale + 1u;
-  uint32_t counts = ((uint32_t)microseconds * 25u + period / 2u) / period;
+// microseconds * 25 / (prescale + 1) counts, `bias` (1/25 µs) added before the division
+// rounds it: half a count to the nearest, a count less 1 up, 0 down. At most 4095.
+__attribute__((noinline)) static uint16_t counts_of(uint16_t microseconds, uint8_t prescale, uint8_t bias) {
+  uint32_t counts = ((uint32_t)microseconds * 25u + bias) / ((uint32_t)prescale + 1u);
   return counts > 4095u ? 4095u : (uint16_t)counts;
+}
+
+uint16_t pca_counts_from_us(uint16_t microseconds, uint8_t prescale) {
+  return counts_of(microseconds, prescale, (uint8_t)((prescale + 1u) / 2u));
+}
+
+uint16_t pca_counts_within(uint16_t microseconds, uint16_t min_us, uint16_t max_us, uint8_t prescale) {
+  uint16_t counts = pca_counts_from_us(microseconds, prescale);
+  // The counts whose pulse lies in the range: from min rounded up to max rounded down.
+  uint16_t lowest = counts_of(min_us, prescale, prescale), highest = counts_of(max_us, prescale, 0);
+  if (counts < lowest) counts = lowest;
+  // Last, so that never above max wins when no count lies in the range (lowest > highest).
+  if (counts > highest) counts = highest;
+  return counts;
 }
 
 uint8_t pca_write_counts(const pca_bus *bus, uint8_t address, uint8_t channel, uint16_t counts) {

@@ -33,6 +33,13 @@ uint8_t pca_init(const pca_bus *bus, uint8_t address, uint8_t prescale);
 // counts = us * 25 / (prescale + 1), rounded, at most 4095.
 uint16_t pca_counts_from_us(uint16_t microseconds, uint8_t prescale);
 
+// The counts for a servo's pulse whose own pulse (counts * (prescale + 1) / 25 µs) is
+// inside [min_us, max_us]: the nearest to the asked pulse among those (rounding alone
+// can leave the range by up to half a count, 2.44 µs at 50 Hz). Never above max_us: a
+// range narrower than one count can fall between two counts, and then it gets the one
+// just below it. At most 4095.
+uint16_t pca_counts_within(uint16_t microseconds, uint16_t min_us, uint16_t max_us, uint8_t prescale);
+
 // LEDn_ON = 0, LEDn_OFF = counts, in one auto-increment transaction.
 uint8_t pca_write_counts(const pca_bus *bus, uint8_t address, uint8_t channel, uint16_t counts);
 
