@@ -51,7 +51,14 @@ void setup() {
   next_frame_us = micros() + MOTION_FRAME_MS * 1000UL;
 }
 
+// Serial.available() counts up to SERIAL_RX_BUFFER_SIZE - 1, the most the ring holds.
+static_assert(SERIAL_RX_BUFFER_SIZE <= 256, "the receive ring's count must fit a uint8_t");
+
 void loop() {
+  // The RX interrupt drops the bytes that find the receive ring full, and only reading
+  // frees it: full here means bytes may be missing after those waiting. Every read
+  // follows this check, or a read that answered no line (too quick for a byte to come).
+  controller_receive_waiting((uint8_t)Serial.available(), SERIAL_RX_BUFFER_SIZE - 1);
   // Never wait for input: take what has arrived, at most one line per pass, so a
   // burst of lines cannot starve the frame timer.
   while (Serial.available() > 0) {

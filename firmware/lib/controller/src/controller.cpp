@@ -384,13 +384,20 @@ __attribute__((noinline)) static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_END(CYCLE_MARK_LINE);
 }
 
+void controller_receive_waiting(uint8_t waiting, uint8_t capacity) { proto_framer_waiting(&framer, waiting, capacity); }
+
 bool controller_receive(uint8_t byte) {
   proto_line_event event = proto_framer_push(&framer, byte);
   if (event == PROTO_LINE_PENDING) return false;
   if (event == PROTO_LINE_READY) {
     handle_line(framer.line, framer.length);
   } else {
-    report_error(event == PROTO_LINE_OVERFLOW ? PROTO_LINE_TOO_LONG : PROTO_BAD_JSON, false, 0, NULL);
+    // A line that lost bytes is never parsed: its fragments could make any other reply,
+    // or even a valid request. Nothing of it, the id included, can be trusted.
+    proto_status status = event == PROTO_LINE_OVERFLOW ? PROTO_LINE_TOO_LONG
+                          : event == PROTO_LINE_OVERRUN ? PROTO_INPUT_OVERRUN
+                                                        : PROTO_BAD_JSON;
+    report_error(status, false, 0, NULL);
   }
   return true;
 }

@@ -25,6 +25,10 @@ void controller_init(const controller_io *io);
 // One received byte; a completed line is handled and answered at once. True when a
 // line was answered (the sketch then gives the frame timer a chance before reading on).
 bool controller_receive(uint8_t byte);
+// Before reading the receive ring: `waiting` bytes are in it, `capacity` is the most it
+// holds. A full ring may have dropped bytes after those waiting: the line they were lost
+// from is answered with input_overrun instead of being parsed (see proto_framer_waiting()).
+void controller_receive_waiting(uint8_t waiting, uint8_t capacity);
 // One PWM frame (every MOTION_FRAME_MS): pick step, motion step, pulse writes, events.
 void controller_tick(void);
 

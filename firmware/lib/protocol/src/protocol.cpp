@@ -21,7 +21,7 @@
 // Indexed by proto_status.
 static const char status_words[] FLASH_ATTR =
     "ok\0bad_json\0line_too_long\0unknown_command\0unknown_key\0missing_value\0bad_value\0"
-    "unreachable\0busy\0eeprom\0pwm_fault\0";
+    "unreachable\0busy\0eeprom\0pwm_fault\0input_overrun\0";
 
 // Indexed by proto_command - 1 (a move has no word).
 static const char command_words[] FLASH_ATTR = "pick\0grip\0home\0stop\0status\0get\0set\0save\0defaults\0";
@@ -79,13 +79,36 @@ const char *proto_status_name(proto_status status) { return flash_word(status_wo
 
 // ---- line framing ----
 
-// The first byte begins a new line (see proto_framer_push()).
-void proto_framer_init(proto_framer *framer) { framer->event = PROTO_LINE_PENDING; }
+// The first byte begins a new line (see proto_framer_push()); no gap is known.
+void proto_framer_init(proto_framer *framer) {
+  framer->event = PROTO_LINE_PENDING;
+  framer->gap_ahead = 0;
+}
+
+void proto_framer_waiting(proto_framer *framer, uint8_t waiting, uint8_t capacity) {
+  if (waiting < capacity) return;
+  if (!framer->gap_ahead) framer->before_first_gap = waiting;
+  framer->before_last_gap = waiting;
+  framer->gap_ahead = 1;
+}
 
 proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
   if (framer->event == PROTO_LINE_PENDING) {
     framer->length = 0;
     framer->event = PROTO_LINE_READY;
+  }
+  // Every byte counts towards a gap, '\r' and '\n' included: they were in the ring too.
+  if (framer->gap_ahead) {
+    if (framer->before_first_gap == 0) {
+      framer->event = PROTO_LINE_OVERRUN;
+    } else {
+      framer->before_first_gap--;
+    }
+    if (framer->before_last_gap == 0) {
+      framer->gap_ahead = 0;
+    } else {
+      framer->before_last_gap--;
+    }
   }
   if (byte == '\r') return PROTO_LINE_PENDING;
   if (byte == '\n') {
@@ -94,11 +117,13 @@ proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
     framer->event = PROTO_LINE_PENDING;
     return event;
   }
+  // A line that lost bytes is reported as that alone: its length and content are not its own.
+  bool overrun = framer->event == PROTO_LINE_OVERRUN;
   if (framer->length >= PROTO_LINE_MAX) {  // from then on every byte up to the '\n' lands here
-    framer->event = PROTO_LINE_OVERFLOW;
+    if (!overrun) framer->event = PROTO_LINE_OVERFLOW;
     return PROTO_LINE_PENDING;
   }
-  if (byte == 0) framer->event = PROTO_LINE_BINARY;
+  if (byte == 0 && !overrun) framer->event = PROTO_LINE_BINARY;
   framer->line[framer->length++] = (char)byte;
   return PROTO_LINE_PENDING;
 }
@@ -341,16 +366,22 @@ __attribute__((noinline)) static proto_status read_request(const char *line, uin
       if (key->parent != 0) continue;  // a value, or inside one
       const jsmntok_t *value = key + 1;
       if (pass == 0) {
+        uint8_t which = token_word(line, key, JSMN_STRING, field_words);
+        key->size = which;  // a key's size, always 1, now holds its field
+        // A top-level key given twice is bad_json. The pass goes on, so that an id after
+        // it is still read for the reply, unless the key is the id: then no id is readable.
         // Keys are compared with their closing quotes: equal keys have equal lengths.
         for (const jsmntok_t *other = tokens + 1; other < key; other++) {
           if (other->parent == 0 &&
               memcmp(line + other->start, line + key->start, (size_t)(key->end - key->start + 1)) == 0) {
-            request->has_id = 0;
-            return PROTO_BAD_JSON;  // a top-level key given twice
+            if (which == FIELD_ID) {
+              request->has_id = 0;
+              return PROTO_BAD_JSON;
+            }
+            status = PROTO_BAD_JSON;  // no other key sets it: it stays, and goes first
           }
         }
-        uint8_t which = token_word(line, key, JSMN_STRING, field_words);
-        key->size = which;  // a key's size, always 1, now holds its field
+        if (status == PROTO_BAD_JSON && which != FIELD_ID) continue;  // only the id matters now
         if (which == FIELD_ID) {
           float number;
           request->has_id = token_number(line, value, &number, &request->id) && request->id >= 0;

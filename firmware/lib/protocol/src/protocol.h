@@ -38,6 +38,7 @@ typedef enum : uint8_t {
   PROTO_BUSY,
   PROTO_EEPROM,
   PROTO_PWM_FAULT,
+  PROTO_INPUT_OVERRUN,
   PROTO_STATUS_COUNT
 } proto_status;
 
@@ -118,18 +119,31 @@ typedef enum : uint8_t {
   PROTO_LINE_PENDING = 0,  // no complete line yet
   PROTO_LINE_READY,        // line/length hold a complete line
   PROTO_LINE_OVERFLOW,     // a too long line just ended
-  PROTO_LINE_BINARY        // a line holding a NUL byte just ended (never valid JSON)
+  PROTO_LINE_BINARY,       // a line holding a NUL byte just ended (never valid JSON)
+  PROTO_LINE_OVERRUN       // a line that may have lost bytes in a receive overrun just ended
 } proto_line_event;
 
 typedef struct {
   char line[PROTO_LINE_MAX + 1];  // NUL-terminated when READY
   uint8_t length;
-  // What the line's '\n' will return (READY, OVERFLOW or BINARY); PENDING once it has
-  // returned it: the next byte begins a new line.
+  // What the line's '\n' will return (READY, OVERFLOW, BINARY or OVERRUN); PENDING once
+  // it has returned it: the next byte begins a new line.
   uint8_t event;
+  // Receive overruns still ahead (see proto_framer_waiting()), while gap_ahead: the bytes
+  // to come before the first and before the last possible gap. Every line from the one
+  // the first gap falls in to the one the last falls in ends as OVERRUN: the bytes
+  // between two gaps cannot be told apart from those of one longer gap.
+  uint8_t gap_ahead;
+  uint8_t before_first_gap, before_last_gap;
 } proto_framer;
 
 void proto_framer_init(proto_framer *framer);
 proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte);
+// Before reading from a receive ring that drops bytes arriving while it is full: `waiting`
+// bytes wait in it, `capacity` is the most it holds. Only reading frees space, so a ring
+// found full may have dropped bytes since it filled, right after those waiting (which
+// are intact). The line the byte after them falls in then ends as PROTO_LINE_OVERRUN;
+// below capacity nothing is marked.
+void proto_framer_waiting(proto_framer *framer, uint8_t waiting, uint8_t capacity);
 
 #endif
