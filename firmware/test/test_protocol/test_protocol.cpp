@@ -245,8 +245,8 @@ TEST(Parse, DeepNestingWithinTheTokenLimit) {
 }
 
 // Empty strings are values and keys like any other; keys that are prefixes of one
-// another are different keys; a key given twice is broken JSON, and its line's id is
-// not echoed.
+// another are different keys; a key given twice is broken JSON (its id: see
+// DuplicateKeyKeepsAReadableId).
 TEST(Parse, EmptyStringsAndKeysThatArePrefixes) {
   proto_request r;
   std::string line;
@@ -260,7 +260,30 @@ TEST(Parse, EmptyStringsAndKeysThatArePrefixes) {
   EXPECT_EQ(slice(line, r.settings[1].name), "arm_xx");
   EXPECT_EQ(parse("{\"cmd\":\"set\",\"L1\":1,\"L1\":2}"), PROTO_BAD_JSON);
   EXPECT_EQ(parse("{\"id\":5,\"x\":1,\"y\":2,\"x\":3}", &r), PROTO_BAD_JSON);
+}
+
+// The id is echoed whenever it is readable: a key given twice spoils the line, not the
+// id, unless that key is the id itself.
+TEST(Parse, DuplicateKeyKeepsAReadableId) {
+  proto_request r;
+  for (const char *line : {"{\"id\":5,\"x\":1,\"x\":2}", "{\"x\":1,\"x\":2,\"id\":5}", "{\"x\":1,\"id\":5,\"x\":2}",
+                           "{\"cmd\":\"status\",\"cmd\":\"stop\",\"id\":5}", "{\"cmd\":\"nope\",\"x\":1,\"x\":2,\"id\":5}",
+                           "{\"cmd\":\"set\",\"L1\":1,\"L1\":2,\"id\":5}", "{\"y\":\"bad\",\"y\":2,\"w\":0,\"id\":5}"}) {
+    EXPECT_EQ(parse(line, &r), PROTO_BAD_JSON) << line;
+    EXPECT_TRUE(r.has_id) << line;
+    EXPECT_EQ(r.id, 5) << line;
+  }
+  EXPECT_EQ(parse("{\"x\":1,\"x\":2,\"id\":-1}", &r), PROTO_BAD_JSON);  // broken JSON goes first
   EXPECT_FALSE(r.has_id);
+}
+
+TEST(Parse, DuplicatedIdIsNotReadable) {
+  proto_request r;
+  for (const char *line : {"{\"id\":5,\"id\":5}", "{\"id\":5,\"x\":1,\"y\":2,\"id\":6}", "{\"x\":1,\"id\":5,\"id\":5}",
+                           "{\"x\":1,\"x\":2,\"id\":5,\"id\":5}", "{\"id\":\"a\",\"id\":5}"}) {
+    EXPECT_EQ(parse(line, &r), PROTO_BAD_JSON) << line;
+    EXPECT_FALSE(r.has_id) << line;
+  }
 }
 
 // Exponents far out of range give zero or infinity, never a wrapped-around value.
@@ -350,6 +373,8 @@ TEST(Parse, StatusNamesAreTheWireWords) {
   EXPECT_STREQ(proto_status_name(PROTO_BUSY), "busy");
   EXPECT_STREQ(proto_status_name(PROTO_EEPROM), "eeprom");
   EXPECT_STREQ(proto_status_name(PROTO_PWM_FAULT), "pwm_fault");
+  EXPECT_STREQ(proto_status_name(PROTO_INPUT_OVERRUN), "input_overrun");
+  EXPECT_EQ(PROTO_INPUT_OVERRUN + 1, PROTO_STATUS_COUNT);
 }
 
 // Random bytes and mangled valid lines: the parser must stay inside the line and only
