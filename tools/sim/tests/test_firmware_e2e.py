@@ -230,6 +230,87 @@ def test_lines_sent_while_a_pick_is_being_planned_are_all_answered(start_sim, fi
     assert sim.close() == 0
 
 
+# README, "Serial protocol": a client may have lines totalling at most this many bytes
+# (newlines included) unanswered; the firmware's receive ring holds 127.
+UNANSWERED_BYTES_MAX = 120
+
+
+def pipelined_lines(count, seed):
+    """Moves and status requests, each with its own id, as the bytes a client sends."""
+    rng = random.Random(seed)
+    lines = []
+    for line_id, target in enumerate(workspace_targets(count, seed), start=1):
+        request = dict(target, id=line_id) if rng.random() < 0.6 else {"cmd": "status", "id": line_id}
+        lines.append((request, json.dumps(request, separators=(",", ":")).encode() + b"\n"))
+    return lines
+
+
+def assert_reply_answers(reply, request):
+    """A reply made for this very request: its id, and the fields of its command (a move
+    may be out of reach; nothing else may fail)."""
+    assert reply.get("id") == request["id"], (request, reply)
+    if request.get("cmd") == "status":
+        assert reply["ok"] is True and "state" in reply, (request, reply)
+    elif reply["ok"] is True:
+        assert "angles" in reply and "pitch" in reply, (request, reply)
+    else:
+        assert reply["error"] == "unreachable", (request, reply)
+
+
+def test_a_client_counting_unanswered_bytes_gets_every_reply_in_order(start_sim, firmware_elf):
+    # Status replies are four times as long as their requests: the firmware sends for
+    # longer than the client takes to send, which is what filled its receive ring
+    # before. Counting bytes keeps the ring from ever being full.
+    sim = start_sim(firmware_elf, "--no-wait-reply")
+    boot(sim)
+    received_before = len([e for e in sim.uart_log() if e["dir"] == "rx"])
+    lines = pipelined_lines(80, seed=21)
+    unanswered = []  # (request, bytes) sent, in order
+    replies = []
+    most_in_flight = 0
+    pending = list(lines)
+    while pending or unanswered:
+        if pending and sum(len(b) for _, b in unanswered) + len(pending[0][1]) <= UNANSWERED_BYTES_MAX:
+            unanswered.append(pending.pop(0))
+            sim.send_raw(unanswered[-1][1])
+            most_in_flight = max(most_in_flight, len(unanswered))
+            continue
+        message = sim.next_line()
+        if "ok" in message:
+            request, _ = unanswered.pop(0)
+            assert_reply_answers(message, request)
+            replies.append(message)
+    assert len(replies) == len(lines)
+    assert most_in_flight >= 4
+    sim.send({"cmd": "stop"})
+    assert sim.close() == 0
+    assert len([e for e in sim.uart_log() if e["dir"] == "rx"]) == received_before + len(lines) + 1  # and the stop
+
+
+def test_a_flooding_client_is_told_of_the_overrun_and_never_answered_from_fragments(start_sim, firmware_elf):
+    # The client of the defect report: every line at once, no waiting. The receive ring
+    # overflows and drops bytes; the firmware must say so, never parse what is left.
+    sim = start_sim(firmware_elf, "--no-wait-reply")
+    boot(sim)
+    received_before = len([e for e in sim.uart_log() if e["dir"] == "rx"])
+    replied_before = len(sim.lines)
+    lines = pipelined_lines(60, seed=22)
+    sim.send_raw(b"".join(b for _, b in lines))
+    assert sim.close() == 0
+    received = [e for e in sim.uart_log() if e["dir"] == "rx"]
+    assert len(received) == received_before + len(lines)  # every byte reached the UART
+    replies = [m for m in sim.lines[replied_before:] if "ok" in m]
+    overruns = [m for m in replies if m == {"ok": False, "error": "input_overrun"}]
+    assert overruns, "no reply told of the lost bytes"
+    assert len(replies) <= len(lines)
+    by_id = {request["id"]: request for request, _ in lines}
+    # every other reply is one of a whole line: no parse error of a fragment, no lost id
+    answered = [m for m in replies if m not in overruns]
+    assert [m.get("id") for m in answered] == sorted({m.get("id") for m in answered})  # in order, each once
+    for reply in answered:
+        assert_reply_answers(reply, by_id[reply["id"]])
+
+
 def tip_during_grip_changes(arm, history, t_from, t_to, closing):
     closed = arm.pulse("grip", arm.settings["grip_closed"])
     tips = []
