@@ -82,6 +82,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (i % bytes_per_frame == 0) {
       controller_tick();
       check_pulses();
+      // The sketch's check of its 127-byte receive ring, with the rest of the input as
+      // what waits in it: long inputs run through the overrun marking too.
+      size_t waiting = size - 1 - i;
+      controller_receive_waiting((uint8_t)(waiting < 255 ? waiting : 255), 127);
     }
   }
   // Let whatever started run on for a while (a pick takes ~40 s = 2000 frames).

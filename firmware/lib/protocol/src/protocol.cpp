@@ -104,11 +104,7 @@ proto_line_event proto_framer_push(proto_framer *framer, uint8_t byte) {
     } else {
       framer->before_first_gap--;
     }
-    if (framer->before_last_gap == 0) {
-      framer->gap_ahead = 0;
-    } else {
-      framer->before_last_gap--;
-    }
+    if (framer->before_last_gap-- == 0) framer->gap_ahead = 0;
   }
   if (byte == '\r') return PROTO_LINE_PENDING;
   if (byte == '\n') {
