@@ -465,11 +465,10 @@ def test_pulses_stay_in_the_calibrated_range_under_random_commands(start_sim, fi
     sim.reply_to({"cmd": "stop"})
     assert sim.close() == 0
     assert len([m for m in sim.lines if m.get("event") == "boot"]) == 1
-    step = PCA_STEP_US
     checked = [(t, arm.servo_of_channel[ch], p) for t, ch, p in sim.trace()
                if t > narrowed_at and ch in arm.servo_of_channel and p != 0]
-    for t_us, servo, pulse in checked:
-        assert narrow[f"{servo}_min"] - step <= pulse <= narrow[f"{servo}_max"] + step, (t_us, servo, pulse)
+    for t_us, servo, pulse in checked:  # the pulse the chip makes, not the one asked for
+        assert narrow[f"{servo}_min"] <= pulse <= narrow[f"{servo}_max"], (t_us, servo, pulse)
     # the check above had something to bite on: the arm moved a lot and went to its limits
     assert len(checked) > 1000, len(checked)
     at_limit = {servo for _, servo, p in checked
