@@ -31,7 +31,7 @@ from typing import Callable, Iterable, List, Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
-from .camera import Board, CameraModel
+from .camera import MIN_BOARD_CORNERS, Board, CameraModel
 
 MIN_VIEWS = 6                 # fewer views leave the distortion poorly constrained
 MAX_RMS = 1.0                 # px; a good calibration is well below 0.5
@@ -232,6 +232,21 @@ def collect_views(frames: Iterable[Tuple[str, np.ndarray]], board: Board, max_vi
     return views, image_size
 
 
+def check_frame_size(image: np.ndarray, model: CameraModel, what: str = "the frame") -> None:
+    """Refuses an image whose size is not the one ``model`` was calibrated at.
+
+    The camera matrix is in pixels of the calibrated resolution; applied to a
+    frame of another size it gives a confidently wrong world position.
+    """
+    size = (image.shape[1], image.shape[0])
+    if size != tuple(model.image_size):
+        calibrated = f"{model.image_size[0]}x{model.image_size[1]}"
+        raise CalibrationError(
+            f"{what} is {size[0]}x{size[1]} but the camera was calibrated at {calibrated}: use the "
+            f"same camera resolution (capture at {calibrated}), or calibrate again at "
+            f"{size[0]}x{size[1]} with `huepick calibrate` and `huepick locate-table`")
+
+
 @dataclass
 class TableResult:
     model: CameraModel
@@ -247,11 +262,7 @@ def locate_table(image: np.ndarray, model: CameraModel, board: Optional[Board] =
         raise CalibrationError(f"a square {board.describe()} board looks the same turned by 90 deg, so "
                                "it cannot fix the world axes: use one with an odd and an even "
                                "corner count, e.g. 9x6")
-    size = (image.shape[1], image.shape[0])
-    if size != tuple(model.image_size):
-        raise CalibrationError(
-            f"the table image is {size[0]}x{size[1]} but the camera was calibrated at "
-            f"{model.image_size[0]}x{model.image_size[1]}: use the same camera resolution")
+    check_frame_size(image, model, "the table image")
     corners = find_board(image, board)
     if corners is None:
         raise CalibrationError(f"no {board.describe()} board found in the table image: lay the whole "
@@ -325,16 +336,37 @@ def _read_matrix(storage, key: str, shape: Tuple[int, ...], path: str, hint: str
     return matrix.reshape(shape) if shape else matrix
 
 
-def _read_number(storage, key: str, default=None):
+def _read_number(storage, key: str, path: str, hint: str, default=None, whole: bool = False,
+                 at_least: Optional[float] = None, allow_nan: bool = False):
+    """A finite number (positive, or ``>= at_least``), or ``default`` when the key is absent.
+
+    ``FileNode.real()`` gives DBL_MAX for a string, so the node's type is checked first.
+    ``allow_nan`` lets NaN through: an rms that was never measured is saved as .nan.
+    """
     node = storage.getNode(key)
     if node.empty():
         return default
-    return node.real()
+    kind = "a whole number" if whole else "a number"
+    bound = f"at least {at_least:g}" if at_least is not None else "above 0"
+    if node.isInt() or node.isReal():
+        value = int(node.real()) if node.isInt() else node.real()
+        shown = f"{value:g}"
+    else:
+        value = None
+        shown = repr(node.string()) if node.isString() else "not a single value"
+    if value is not None and allow_nan and np.isnan(value):
+        return value
+    valid = (value is not None and (node.isInt() or not whole) and np.isfinite(value)
+             and (value >= at_least if at_least is not None else value > 0))
+    if not valid:
+        raise CalibrationFileError(f"{path}: {key} is {shown}, should be {kind} {bound}: {hint}")
+    return value
 
 
 def load_model(path: str, need_pose: bool = False) -> CameraModel:
     """Read a file written by ``save_model``; the errors say which command fixes the problem."""
     redo = f"run `huepick calibrate --source SRC --out {path}` to make a new one"
+    fix = f"correct it in the file, or {redo}"
     if not os.path.exists(path):
         raise CalibrationFileError(f"calibration file {path} does not exist: {redo}")
     try:
@@ -349,16 +381,23 @@ def load_model(path: str, need_pose: bool = False) -> CameraModel:
         if distortion.size not in (4, 5, 8, 12, 14):
             raise CalibrationFileError(f"{path}: distortion_coefficients has {distortion.size} values "
                                        f"(OpenCV takes 4, 5, 8, 12 or 14): {redo}")
-        width, height = _read_number(storage, "image_width"), _read_number(storage, "image_height")
-        if not width or not height or width <= 0 or height <= 0:
+        width = _read_number(storage, "image_width", path, fix, whole=True)
+        height = _read_number(storage, "image_height", path, fix, whole=True)
+        if width is None or height is None:
             raise CalibrationFileError(f"{path} has no valid image_width/image_height: {redo}")
         if matrix[0, 0] <= 0 or matrix[1, 1] <= 0 or abs(matrix[2, 2] - 1.0) > 1e-9:
             raise CalibrationFileError(f"{path}: camera_matrix is not a camera matrix: {redo}")
-        board = Board(int(_read_number(storage, "board_columns", 9)),
-                      int(_read_number(storage, "board_rows", 6)),
-                      float(_read_number(storage, "square_size", 25.0)))
-        model = CameraModel(matrix, distortion, (int(width), int(height)),
-                            rms=float(_read_number(storage, "rms", float("nan"))), board=board)
+        board_hint = (f"write in the board the camera was calibrated with (board_columns and "
+                      f"board_rows count inner corners, at least {MIN_BOARD_CORNERS}, e.g. 9 and 6; "
+                      f"square_size in mm, e.g. 25), or {redo}")
+        columns = _read_number(storage, "board_columns", path, board_hint, 9, whole=True,
+                               at_least=MIN_BOARD_CORNERS)
+        rows = _read_number(storage, "board_rows", path, board_hint, 6, whole=True,
+                            at_least=MIN_BOARD_CORNERS)
+        square = _read_number(storage, "square_size", path, board_hint, 25.0)
+        board = Board(int(columns), int(rows), float(square))
+        rms = _read_number(storage, "rms", path, fix, float("nan"), at_least=0, allow_nan=True)
+        model = CameraModel(matrix, distortion, (int(width), int(height)), rms=float(rms), board=board)
         if not storage.getNode("rotation_matrix").empty():
             table_hint = f"run `huepick locate-table --source IMAGE --calib {path}` again"
             rotation = _read_matrix(storage, "rotation_matrix", (3, 3), path, table_hint)

@@ -20,8 +20,14 @@ class Board:
     """A chessboard counted in inner corners, e.g. 9x6 (10x7 squares)."""
 
     columns: int = 9          # inner corners along a row (the board's long side)
-    rows: int = 6             # inner corners along a column
+    rows: int = 6             # inner corners along a column (the short side)
     square: float = 25.0      # mm
+
+    def __post_init__(self):
+        # 6x9 is the same physical board as 9x6; the world frame (x along the short side,
+        # y along the long one) is defined only when columns counts the long side
+        if self.columns < self.rows:
+            self.columns, self.rows = self.rows, self.columns
 
     @property
     def pattern_size(self) -> Tuple[int, int]:
@@ -45,15 +51,19 @@ class Board:
         return f"{self.columns}x{self.rows}"
 
 
+MIN_BOARD_CORNERS = 3        # inner corners per side; fewer leave no grid to find
+
+
 def parse_board(text: str) -> Tuple[int, int]:
-    """``9x6`` -> (9, 6)."""
+    """``9x6`` -> (9, 6); ``6x9``, the same board counted the other way round, -> (9, 6) too."""
     try:
         columns, rows = (int(p) for p in text.lower().split("x"))
     except ValueError:
         raise ValueError(f"board size {text!r} should be COLUMNSxROWS of inner corners, e.g. 9x6") from None
-    if columns < 3 or rows < 3:
-        raise ValueError(f"board {text!r} needs at least 3x3 inner corners")
-    return columns, rows
+    if columns < MIN_BOARD_CORNERS or rows < MIN_BOARD_CORNERS:
+        raise ValueError(f"board {text!r} needs at least {MIN_BOARD_CORNERS}x{MIN_BOARD_CORNERS} "
+                         "inner corners")
+    return max(columns, rows), min(columns, rows)
 
 
 @dataclass

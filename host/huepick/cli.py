@@ -5,7 +5,7 @@ Usage:
     huepick locate-table --source IMAGE --calib FILE [--annotate OUT]
     huepick tune --source IMAGE (--roi X,Y,W,H | --at U,V [--radius R]) [--annotate OUT]
     huepick detect --source SRC --color C [--calib FILE] [--json] [--annotate OUT]
-    huepick send --port P '{"x":120,"y":80}' [--wait]
+    huepick send --port P '{"x":120,"y":80}' [MESSAGE ...] [--wait]
     huepick run --source SRC --port P --calib FILE --color C [--pick]
     huepick demo [...]            (needs matplotlib: pip install -e 'host[demo]')
 
@@ -28,8 +28,8 @@ import cv2
 import numpy as np
 
 from . import __version__
-from .calib import (CalibrationError, calibrate_intrinsics, collect_views, load_model,
-                    locate_table, save_model)
+from .calib import (CalibrationError, calibrate_intrinsics, check_frame_size, collect_views,
+                    load_model, locate_table, save_model)
 from .camera import Board, parse_board
 from .colors import ColorError, ColorRange, parse_colors
 from .detect import CENTER_BBOX, CENTER_CENTROID, DEFAULT_MIN_AREA, DEFAULT_SCALE, Detector, annotate
@@ -57,8 +57,39 @@ def emit(record: dict) -> None:
 
 def _board(args, default: Optional[Board] = None) -> Board:
     columns, rows = parse_board(args.board) if args.board else (default or Board()).pattern_size
-    square = args.square if args.square else (default.square if default else 25.0)
+    # `is None`, not falsiness: --square 0 must not stand for "not given" (argparse refuses it)
+    if args.square is not None:
+        square = args.square
+    else:
+        square = default.square if default else 25.0
     return Board(columns, rows, float(square))
+
+
+def positive_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
+    return value
+
+
+def positive_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not 1 or more")
+    return value
+
+
+def check_image_name(path: str) -> None:
+    """Refuses, before any work is done or any file saved, a name cv2.imwrite cannot write."""
+    if not cv2.haveImageWriter(path):
+        raise ValueError(f"cannot write an image named {path}: its extension is not an image "
+                         "format; use a .png or .jpg name")
 
 
 def _numbers(text: str, count: int, what: str) -> List[float]:
@@ -89,6 +120,9 @@ def _write_image(path: str, image: np.ndarray) -> None:
 # -- calibrate ---------------------------------------------------------------
 
 def cmd_calibrate(args) -> int:
+    if args.max_views and args.max_views < args.min_views:
+        raise ValueError(f"--max-views {args.max_views} is below --min-views {args.min_views}, so "
+                         "no calibration could pass: raise --max-views or lower --min-views")
     board = _board(args)
     live = is_stream(args.source)
     frames = ((f.name, f.image) for f in open_source(args.source, "views", board,
@@ -131,6 +165,8 @@ def draw_axes(image: np.ndarray, model, length: float) -> np.ndarray:
 
 
 def cmd_locate_table(args) -> int:
+    if args.annotate:
+        check_image_name(args.annotate)
     model = load_model(args.calib)
     board = _board(args, model.board)
     # a camera's first frames are often dark or blurred, so keep looking for a while
@@ -169,6 +205,8 @@ def cmd_locate_table(args) -> int:
 # -- tune --------------------------------------------------------------------
 
 def cmd_tune(args) -> int:
+    if args.annotate:
+        check_image_name(args.annotate)
     frame = next(iter(open_source(args.source, "scene", limit=1, seed=args.seed)), None)
     if frame is None:
         raise SourceError(f"{args.source} gave no image")
@@ -261,13 +299,17 @@ def _describe(record: dict) -> str:
 
 def cmd_detect(args) -> int:
     colors = _colors(args)
+    many = not (os.path.isfile(args.source) and not is_stream(args.source))
+    if args.annotate:
+        check_image_name(_indexed_path(args.annotate, 0, many))
     projector = TableProjector(load_model(args.calib, need_pose=True)) if args.calib else None
     detector = _detector(args, colors)
     frames = open_source(args.source, "scene", colors=[c.name for c in colors], limit=args.frames,
                          seed=args.seed)
-    many = not (os.path.isfile(args.source) and not is_stream(args.source))
     any_found = False
     for frame in frames:
+        if projector is not None:
+            check_frame_size(frame.image, projector.model, frame.name)
         detections = detector.detect(frame.image, max_objects=args.count)
         records = locate(detections, projector, args.height, args.top_only)
         any_found |= any(r["found"] for r in records)
@@ -319,21 +361,29 @@ def _open_link(args) -> ArmLink:
 
 
 def cmd_send(args) -> int:
-    message = parse_message(args.message)
+    # all in one opening of the port: opening it resets an Uno (DTR), which would drop a `set`
+    # before the `save` that follows it
+    messages = [parse_message(text) for text in args.message]
     with _open_link(args) as link:
-        reply = link.request(message, check=False)
-        emit(reply)
-        if reply.get("ok") is not True:
-            return EXIT_REFUSED
-        finish = completion_event(message)
-        if args.wait and finish:
-            event, step = finish
-            timeout = PICK_TIMEOUT if event == "pick" else MOVE_TIMEOUT
-            done = link.wait_event(event, timeout, request_id=reply.get("id"), step=step,
-                                   fail_on=("stopped", "fault"))
-            for other in link.drain_events():
-                emit(other)
-            emit(done)
+        for number, message in enumerate(messages, 1):
+            reply = link.request(message, check=False)
+            emit(reply)
+            if reply.get("ok") is not True:
+                if len(messages) > 1:
+                    unsent = len(messages) - number
+                    progress(f"huepick send: message {number} of {len(messages)} was refused "
+                             f"({reply.get('error', 'no error given')}); "
+                             + (f"the {unsent} after it were not sent" if unsent else "it was the last"))
+                return EXIT_REFUSED
+            finish = completion_event(message)
+            if args.wait and finish:
+                event, step = finish
+                timeout = PICK_TIMEOUT if event == "pick" else MOVE_TIMEOUT
+                done = link.wait_event(event, timeout, request_id=reply.get("id"), step=step,
+                                       fail_on=("stopped", "fault"))
+                for other in link.drain_events():
+                    emit(other)
+                emit(done)
     return EXIT_OK
 
 
@@ -374,6 +424,7 @@ def cmd_run(args) -> int:
     try:
         for frame in open_source(args.source, "scene", colors=[c.name for c in colors],
                                  limit=args.frames, seed=args.seed):
+            check_frame_size(frame.image, projector.model, frame.name)
             records = locate(detector.detect(frame.image), projector, args.height, args.top_only)
             # an object cut by the image edge has a wrong centre: wait until it is all in view
             located = [r for r in records if r["found"] and r.get("world") and not r["at_border"]]
@@ -427,8 +478,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--seed", type=int, default=0, help="random seed of the synthetic camera")
 
     def board_options(p):
-        p.add_argument("--board", help="inner corners COLUMNSxROWS (default 9x6)")
-        p.add_argument("--square", type=float, help="square side in mm (default 25)")
+        p.add_argument("--board", help="inner corners COLUMNSxROWS (default 9x6; 6x9 is the same board)")
+        p.add_argument("--square", type=positive_number, help="square side in mm (default 25)")
 
     def detect_options(p):
         p.add_argument("--color", action="append", metavar="C",
@@ -488,14 +539,20 @@ def build_parser() -> argparse.ArgumentParser:
     detect_options(p)
     p.add_argument("--calib", metavar="FILE", help="calibration YAML with the table pose (for world)")
     p.add_argument("--json", action="store_true", help="one JSON line per frame")
-    p.add_argument("--count", type=int, default=1, help="objects per colour")
+    p.add_argument("--count", type=positive_count, default=1, help="objects per colour (1 or more)")
     p.add_argument("--annotate", metavar="OUT", help="write annotated images (numbered for videos)")
     p.set_defaults(func=cmd_detect)
 
-    p = commands.add_parser("send", help="send one JSON line to the arm and print its reply")
+    p = commands.add_parser("send", help="send JSON lines to the arm, in order over one opening "
+                                         "of the port, and print the replies")
     link_options(p)
-    p.add_argument("message", help="e.g. '{\"x\":120,\"y\":80}' or '{\"cmd\":\"status\"}'")
-    p.add_argument("--wait", action="store_true", help="wait until the move or pick has finished")
+    p.add_argument("message", nargs="+",
+                   help="e.g. '{\"x\":120,\"y\":80}' or '{\"cmd\":\"status\"}'; several are sent "
+                        "one after the other, each after the previous reply, stopping at the "
+                        "first refusal (opening the port resets the Uno, so a set and its save "
+                        "must go in one send)")
+    p.add_argument("--wait", action="store_true",
+                   help="wait until each move or pick has finished before going on")
     p.set_defaults(func=cmd_send)
 
     p = commands.add_parser("run", help="detect, wait until still, send the arm, repeat")

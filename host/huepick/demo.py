@@ -26,6 +26,7 @@ import argparse
 import json
 import math
 import pathlib
+import re
 import subprocess
 import sys
 import time
@@ -38,7 +39,7 @@ import numpy as np
 from . import arm
 from .calib import CalibrationError, calibrate_intrinsics, collect_views, locate_table, save_model
 from .camera import Board
-from .colors import parse_color
+from .colors import ColorError, parse_color
 from .detect import Detector, annotate
 from .link import ArmError, ArmLink, LinkError
 from .project import ProjectionError, TableProjector
@@ -314,9 +315,34 @@ def parse_point(text: str) -> Tuple[float, float]:
     return x, y
 
 
+def color_name(text: str) -> str:
+    """--color, checked before anything runs: a wrong colour must not cost a calibration first."""
+    try:
+        parse_color(text)
+    except ColorError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
+
+
+def joined_negative_points(argv: List[str]) -> List[str]:
+    """``--object -60,100`` as ``--object=-60,100``: argparse takes -60,100 for an option."""
+    joined: List[str] = []
+    index = 0
+    while index < len(argv):
+        if (argv[index] == "--object" and index + 1 < len(argv)
+                and re.fullmatch(r"-[\d.][^,]*,.*", argv[index + 1])):
+            joined.append(f"--object={argv[index + 1]}")
+            index += 2
+            continue
+        joined.append(argv[index])
+        index += 1
+    return joined
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="out/demo", help="folder for pictures and logs (default out/demo)")
-    parser.add_argument("--color", default="blue", help="colour of the object (default blue)")
+    parser.add_argument("--color", default="blue", type=color_name,
+                        help="colour of the object: a named colour or H1-H2,S1-S2,V1-V2 (default blue)")
     parser.add_argument("--object", type=parse_point, default=DEFAULT_OBJECT, metavar="X,Y",
                         help=f"world position of the object, mm (default {DEFAULT_OBJECT[0]:g},"
                              f"{DEFAULT_OBJECT[1]:g})")
@@ -327,7 +353,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args, report: Optional[Report] = None) -> int:
     out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        print(f"FAILED: cannot make the output folder {out} ({error.strerror or error}): "
+              "choose a writable one with --out DIR", file=sys.stderr)
+        return 2
     report = report or Report()
     board = Board()
     camera = SyntheticCamera(default_camera(), seed=7)
@@ -349,7 +380,8 @@ def run(args, report: Optional[Report] = None) -> int:
 def main(argv=None, report: Optional[Report] = None) -> int:
     parser = argparse.ArgumentParser(prog="huepick demo", description=__doc__.split("\n\n")[0])
     add_arguments(parser)
-    return run(parser.parse_args(argv), report)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return run(parser.parse_args(joined_negative_points(argv)), report)
 
 
 if __name__ == "__main__":
