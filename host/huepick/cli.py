@@ -85,9 +85,12 @@ def positive_count(text: str) -> int:
     return value
 
 
-def check_image_name(path: str) -> None:
-    """Refuses, before any work is done or any file saved, a name cv2.imwrite cannot write."""
-    if not cv2.haveImageWriter(path):
+def check_image_name(path: str, written: Optional[str] = None) -> None:
+    """Refuses, before any work is done or any file saved, a name cv2.imwrite cannot write.
+
+    ``written`` is the name really written when it differs (numbered frames of a video).
+    """
+    if not cv2.haveImageWriter(written or path):
         raise ValueError(f"cannot write an image named {path}: its extension is not an image "
                          "format; use a .png or .jpg name")
 
@@ -301,7 +304,7 @@ def cmd_detect(args) -> int:
     colors = _colors(args)
     many = not (os.path.isfile(args.source) and not is_stream(args.source))
     if args.annotate:
-        check_image_name(_indexed_path(args.annotate, 0, many))
+        check_image_name(args.annotate, _indexed_path(args.annotate, 0, many))
     projector = TableProjector(load_model(args.calib, need_pose=True)) if args.calib else None
     detector = _detector(args, colors)
     frames = open_source(args.source, "scene", colors=[c.name for c in colors], limit=args.frames,

@@ -377,11 +377,15 @@ def run(args, report: Optional[Report] = None) -> int:
         return 2
 
 
-def main(argv=None, report: Optional[Report] = None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="huepick demo", description=__doc__.split("\n\n")[0])
     add_arguments(parser)
     argv = list(sys.argv[1:] if argv is None else argv)
-    return run(parser.parse_args(joined_negative_points(argv)), report)
+    return parser.parse_args(joined_negative_points(argv))
+
+
+def main(argv=None, report: Optional[Report] = None) -> int:
+    return run(parse_args(argv), report)
 
 
 if __name__ == "__main__":

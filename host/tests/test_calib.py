@@ -1,11 +1,13 @@
+import re
+
 import cv2
 import numpy as np
 import pytest
 
 from huepick.calib import (BoardView, CalibrationError, CalibrationFileError, calibrate_intrinsics,
-                           canonical_corners, collect_views, find_board, load_model, locate_table,
+                           canonical_corners, check_frame_size, collect_views, find_board, load_model, locate_table,
                            save_model, view_coverage)
-from huepick.camera import Board, look_at
+from huepick.camera import Board, look_at, parse_board
 from huepick.synthetic import DEFAULT_TARGET
 
 
@@ -158,3 +160,50 @@ def test_a_square_board_cannot_define_the_world_axes(synthetic, intrinsics):
     frame, _ = synthetic.render([])
     with pytest.raises(CalibrationError, match="square 7x7 board"):
         locate_table(frame, intrinsics.model, Board(7, 7, 25.0))
+
+
+def _set_field(path, key, value):
+    with open(path) as handle:
+        text = handle.read()
+    text, count = re.subn(rf"^{key}: .*$", f"{key}: {value}", text, flags=re.MULTILINE)
+    assert count == 1, key
+    with open(path, "w") as handle:
+        handle.write(text)
+
+
+@pytest.mark.parametrize("key, value", [
+    ("board_columns", "0"), ("board_columns", "nine"), ("board_columns", "9.5"), ("board_columns", "2"),
+    ("board_rows", "-6"), ("board_rows", "1e400"),
+    ("square_size", ".nan"), ("square_size", "-25."), ("square_size", "0."), ("square_size", "abc"),
+    ("image_width", "abc"), ("image_width", "-640"), ("image_height", "480.5"),
+    ("rms", "abc"), ("rms", "-1."), ("rms", ".inf"),
+])
+def test_a_wrong_value_in_a_field_is_refused_naming_it(intrinsics, tmp_path, key, value):
+    path = str(tmp_path / "camera.yaml")
+    save_model(path, intrinsics.model)
+    _set_field(path, key, value)
+    with pytest.raises(CalibrationFileError, match=rf"{key} is .*should be a .*number") as error:
+        load_model(path)
+    assert "correct it in the file" in str(error.value) or "write in the board" in str(error.value)
+    assert "huepick calibrate" in str(error.value)
+
+
+def test_an_rms_never_measured_still_loads(intrinsics, tmp_path):
+    path = str(tmp_path / "camera.yaml")
+    save_model(path, intrinsics.model)
+    _set_field(path, "rms", ".nan")
+    assert np.isnan(load_model(path).rms)
+
+
+def test_a_frame_of_another_size_names_both_sizes_and_what_to_do(intrinsics):
+    with pytest.raises(CalibrationError) as error:
+        check_frame_size(np.zeros((240, 320, 3), np.uint8), intrinsics.model, "small.png")
+    message = str(error.value)
+    assert "small.png is 320x240" in message and "calibrated at 640x480" in message
+    assert "capture at 640x480" in message and "calibrate again at 320x240" in message
+    check_frame_size(np.zeros((480, 640, 3), np.uint8), intrinsics.model)
+
+
+def test_a_board_is_counted_long_side_first_whichever_way_it_is_written():
+    assert parse_board("6x9") == parse_board("9x6") == (9, 6)
+    assert Board(6, 9, 20.0) == Board(9, 6, 20.0)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fake_firmware import FakeArm, PtyFirmware, TcpFirmware
-from huepick.calib import save_model
+from huepick.calib import load_model, save_model
 from huepick.cli import StillnessTracker, main
 from huepick.synthetic import SceneObject
 
@@ -183,3 +183,114 @@ def test_run_reconnects_when_the_firmware_goes_away(calib_file, capsys):
     # the request that met the dropped link is lost; the ones after the reconnection go through
     assert len(sent) >= 2 and all(r["reply"]["ok"] for r in sent)
     assert firmware.connections == 2
+
+
+def test_send_sends_several_messages_in_order_over_one_opening(firmware, capsys):
+    code, out, _ = run_cli(capsys, "send", "--port", firmware.url, '{"x":120,"y":80}', '{"cmd":"status"}',
+                           "--wait")
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert code == 0
+    assert [line.get("event", "reply") for line in lines] == ["reply", "arrived", "reply"]
+    assert lines[0]["ok"] and lines[2]["state"] == "idle"
+    assert [m.get("cmd") for m in firmware.arm.received] == [None, "status"]
+
+
+def test_send_stops_at_the_first_refusal(firmware, capsys):
+    code, out, err = run_cli(capsys, "send", "--port", firmware.url, '{"x":900,"y":0}', '{"cmd":"status"}',
+                             '{"cmd":"home"}')
+    assert code == 1
+    assert [json.loads(line)["error"] for line in out.splitlines()] == ["unreachable"]
+    assert "message 1 of 3 was refused (unreachable)" in err and "the 2 after it were not sent" in err
+    assert len(firmware.arm.received) == 1
+
+
+def test_send_checks_every_message_before_sending_any(firmware, capsys):
+    code, _, err = run_cli(capsys, "send", "--port", firmware.url, '{"cmd":"status"}', "x:1")
+    assert code == 2 and "not JSON" in err
+    assert firmware.arm.received == []
+
+
+def _small_frame(synthetic, tmp_path):
+    frame, _ = synthetic.render([SceneObject("red", 30, 20, 15)])
+    path = tmp_path / "small.png"
+    cv2.imwrite(str(path), cv2.resize(frame, (320, 240)))
+    return path
+
+
+def test_detect_refuses_a_frame_of_another_size_than_the_calibration(synthetic, calib_file, tmp_path,
+                                                                     capsys):
+    small = _small_frame(synthetic, tmp_path)
+    code, out, err = run_cli(capsys, "detect", "--source", small, "--color", "red", "--calib", calib_file)
+    assert code == 2 and "world" not in out
+    assert "320x240" in err and "calibrated at 640x480" in err
+    assert "capture at 640x480" in err and "huepick calibrate" in err
+    # without a calibration there is no world position to get wrong: pixels only
+    code, out, _ = run_cli(capsys, "detect", "--source", small, "--color", "red")
+    assert code == 0 and "red at pixel" in out
+
+
+def test_run_refuses_a_frame_of_another_size_than_the_calibration(synthetic, calib_file, firmware,
+                                                                  tmp_path, capsys):
+    small = _small_frame(synthetic, tmp_path)
+    code, out, err = run_cli(capsys, "run", "--source", small, "--port", firmware.url, "--calib", calib_file,
+                             "--color", "red", "--still-frames", "1", "--pick")
+    assert code == 2 and out == ""
+    assert "320x240" in err and "calibrated at 640x480" in err
+    assert firmware.arm.received == []
+
+
+@pytest.mark.parametrize("value", ["-5", "0", "nan", "inf", "abc"])
+def test_the_square_size_must_be_positive(value, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["calibrate", "--source", "synthetic", "--square", value, "--out", str(tmp_path / "c.yaml")])
+    assert exit_info.value.code == 2
+    assert "--square" in capsys.readouterr().err
+    assert not (tmp_path / "c.yaml").exists()
+
+
+@pytest.mark.parametrize("command", ["locate-table", "detect", "tune"])
+def test_an_annotation_name_that_is_not_an_image_is_refused_before_any_work(command, calib_file,
+                                                                            tmp_path, capsys):
+    calib = tmp_path / "camera.yaml"
+    calib.write_bytes(calib_file.read_bytes())
+    before = calib.read_bytes()
+    argv = {"locate-table": ["locate-table", "--source", "synthetic", "--calib", calib],
+            "detect": ["detect", "--source", "synthetic", "--frames", "1", "--color", "red",
+                       "--calib", calib],
+            "tune": ["tune", "--source", "synthetic", "--at", "320,240"]}[command]
+    annotation = tmp_path / "axes.txt"
+    code, out, err = run_cli(capsys, *argv, "--annotate", annotation)
+    assert code == 2 and out == ""
+    assert "axes.txt" in err and ".png" in err and "Traceback" not in err
+    assert calib.read_bytes() == before and not annotation.exists()
+
+
+def test_a_board_counted_the_other_way_round_gives_the_same_world_frame(calib_file, tmp_path, capsys):
+    frames = {}
+    for board in ("9x6", "6x9"):
+        path = tmp_path / f"{board}.yaml"
+        path.write_bytes(calib_file.read_bytes())
+        code, _, err = run_cli(capsys, "locate-table", "--source", "synthetic", "--calib", path,
+                               "--board", board)
+        assert code == 0, err
+        frames[board] = load_model(str(path), need_pose=True)
+    assert np.allclose(frames["6x9"].rotation, frames["9x6"].rotation, atol=1e-9)
+    assert np.allclose(frames["6x9"].translation, frames["9x6"].translation, atol=1e-6)
+    assert (frames["6x9"].board.columns, frames["6x9"].board.rows) == (9, 6)
+
+
+@pytest.mark.parametrize("count", ["0", "-1", "two"])
+def test_detect_needs_at_least_one_object_per_colour(count, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["detect", "--source", "synthetic", "--frames", "1", "--color", "red", "--count", count])
+    assert exit_info.value.code == 2
+    assert "--count" in capsys.readouterr().err
+
+
+def test_max_views_below_min_views_is_refused_as_a_contradiction(tmp_path, capsys):
+    code, out, err = run_cli(capsys, "calibrate", "--source", "synthetic", "--max-views", "5",
+                             "--out", tmp_path / "c.yaml")
+    assert code == 2 and out == ""
+    assert "--max-views 5 is below --min-views 6" in err and "add views" not in err
+    assert "looking for" not in err  # refused before any view was looked at
+    assert not (tmp_path / "c.yaml").exists()

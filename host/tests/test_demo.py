@@ -62,3 +62,26 @@ def test_no_object_in_view_sends_nothing(tmp_path):
     assert results["world"] is None
     assert not (tmp_path / "trace.csv").exists()
     assert is_png(tmp_path / "camera.png")
+
+
+def test_an_unknown_colour_is_refused_before_the_calibration(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        demo.main(["--out", str(tmp_path), "--color", "pink"])
+    assert exit_info.value.code == 2
+    assert "unknown colour 'pink'" in capsys.readouterr().err
+    assert not (tmp_path / "camera.yaml").exists()
+
+
+def test_an_output_folder_that_cannot_be_made_is_a_clean_error(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    code = demo.main(["--out", str(blocker / "demo")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "cannot make the output folder" in err and "--out" in err
+
+
+@pytest.mark.parametrize("argv", [["--object", "-60,100"], ["--object=-60,100"], ["--object", "-.5,-1"]])
+def test_an_object_at_negative_x_needs_no_equals_sign(argv):
+    x, y = (float(v) for v in argv[-1].split("=")[-1].split(","))
+    assert demo.parse_args(argv).object == (x, y)
