@@ -70,7 +70,7 @@ def positive_number(text: str) -> float:
         value = float(text)
     except ValueError:
         value = float("nan")
-    if not (value > 0 and value != float("inf")):
+    if not 0 < value < float("inf"):  # NaN fails both comparisons
         raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
     return value
 
