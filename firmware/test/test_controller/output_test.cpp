@@ -5,45 +5,16 @@
 #include <string>
 #include <vector>
 
-#include "controller.h"
-#include "fakes.h"
+#include "controller_test.h"
 
 namespace {
-
-bool has(const std::string &line, const std::string &part) { return line.find(part) != std::string::npos; }
 
 // The fake board answers at 0x40 and 0x41 only.
 const int ANSWERING_ADDRESS = 0x40;
 const int SILENT_ADDRESS = 0x42;
 
-class Output : public ::testing::Test {
+class Output : public ControllerTest {
  protected:
-  void SetUp() override { boot(true); }
-
-  void boot(bool fresh) {
-    if (fresh) world.reset();
-    controller_io io = world.io();
-    controller_init(&io);
-    world.take_lines();
-  }
-
-  std::vector<std::string> send(const std::string &line) {
-    for (char c : line) controller_receive((uint8_t)c);
-    controller_receive('\n');
-    return world.take_lines();
-  }
-
-  std::string reply(const std::string &line) {
-    std::vector<std::string> lines = send(line);
-    EXPECT_EQ(lines.size(), 1u) << line;
-    return lines.empty() ? "" : lines[0];
-  }
-
-  std::vector<std::string> frames(int count) {
-    for (int i = 0; i < count; i++) controller_tick();
-    return world.take_lines();
-  }
-
   // Frames until an event line containing `part` (at most `limit` frames).
   bool frames_until(const std::string &part, int limit) {
     for (int i = 0; i < limit; i++) {
@@ -55,11 +26,7 @@ class Output : public ::testing::Test {
     return false;
   }
 
-  uint16_t grip_pulse() {
-    std::vector<uint16_t> p(SETTINGS_SERVOS);
-    controller_pulses(p.data());
-    return p[5];
-  }
+  uint16_t grip_pulse() { return pulses()[5]; }
 
   std::string grip_status() {
     std::string r = reply("{\"cmd\":\"status\"}");

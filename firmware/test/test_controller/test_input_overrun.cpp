@@ -5,22 +5,14 @@
 #include <string>
 #include <vector>
 
-#include "controller.h"
-#include "fakes.h"
+#include "controller_test.h"
 
 namespace {
 
 const uint8_t RING = 127;  // an Arduino ring of 128 bytes holds 127
 
-class InputOverrun : public ::testing::Test {
+class InputOverrun : public ControllerTest {
  protected:
-  void SetUp() override {
-    world.reset();
-    controller_io io = world.io();
-    controller_init(&io);
-    world.take_lines();  // the boot banner
-  }
-
   // What the firmware read from its ring: `ring` (the bytes waiting, which may fill it),
   // then `after` (bytes that came once reading had freed space). Returns the replies.
   std::vector<std::string> read(const std::string &ring, const std::string &after, uint8_t capacity) {
