@@ -186,34 +186,22 @@ TEST_P(KinSolve, StraightArmStartIsNoProblem)
   }
 }
 
-TEST_P(KinSolve, AboveTheBaseAxisTheBaseKeepsItsAngle)
+// On the base axis, and within the closed forms' axis radius of it (0.05 mm; the fixed
+// point's about 0.04), every base angle is right: the base does not turn toward a tiny offset.
+TEST_P(KinSolve, OnAndNearTheBaseAxisTheBaseKeepsItsAngle)
 {
   const SolverCase &c = GetParam();
   kin_geometry g = default_geometry();
-  kin_target target = target_at(0, 0, 250);
-  kin_result cold, warm_result;
-  ASSERT_EQ(c.solve(&g, &target, nullptr, &cold), KIN_OK);
-  EXPECT_EQ(cold.pose.base, 0);
-  kin_pose warm = {35, {10, 20, 30}};
-  ASSERT_EQ(c.solve(&g, &target, &warm, &warm_result), KIN_OK);
-  EXPECT_EQ(warm_result.pose.base, 35);
-  EXPECT_LE(tip_error(g, target, warm_result.pose), c.error_mm);
-}
-
-// Within the closed forms' axis radius (0.05 mm; the fixed point's about 0.04) a target
-// counts as on the axis: the base does not turn toward its tiny offset.
-TEST_P(KinSolve, NearTheBaseAxisTheBaseKeepsItsAngle)
-{
-  const SolverCase &c = GetParam();
-  kin_geometry g = default_geometry();
-  kin_target target = target_at(0.02f, 0.015f, 250);
-  kin_result cold, warm_result;
-  ASSERT_EQ(c.solve(&g, &target, nullptr, &cold), KIN_OK);
-  EXPECT_EQ(cold.pose.base, 0);
-  kin_pose warm = {35, {10, 20, 30}};
-  ASSERT_EQ(c.solve(&g, &target, &warm, &warm_result), KIN_OK);
-  EXPECT_EQ(warm_result.pose.base, 35);
-  EXPECT_LE(tip_error(g, target, warm_result.pose), c.error_mm);
+  for (kin_target target : {target_at(0, 0, 250), target_at(0.02f, 0.015f, 250)}) {
+    SCOPED_TRACE(target.x);
+    kin_result cold, warm_result;
+    ASSERT_EQ(c.solve(&g, &target, nullptr, &cold), KIN_OK);
+    EXPECT_EQ(cold.pose.base, 0);
+    kin_pose warm = {35, {10, 20, 30}};
+    ASSERT_EQ(c.solve(&g, &target, &warm, &warm_result), KIN_OK);
+    EXPECT_EQ(warm_result.pose.base, 35);
+    EXPECT_LE(tip_error(g, target, warm_result.pose), c.error_mm);
+  }
 }
 
 TEST_P(KinSolve, ColdStartsNeedFewIterations)
