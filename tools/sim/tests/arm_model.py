@@ -26,19 +26,3 @@ class Arm:
     def step_deg(self, servo):
         """One PCA9685 count, in degrees of this joint."""
         return PCA_STEP_US / abs(self.settings[f"{servo}_us_deg"])
-
-    def angles_from_pulses(self, pulses):
-        """pulses: {servo: us} -> {servo: deg}"""
-        return {servo: self.angle(servo, pulses[servo]) for servo in pulses}
-
-    def tip(self, base, shoulder, elbow, wrist):
-        """World (x, y, z) of the gripper tip, mm."""
-        angles = {"base": base, "shoulder": shoulder, "elbow": elbow, "wrist": wrist}
-        return host_arm.tip_position(self.settings, angles)
-
-    def pitch(self, shoulder, elbow, wrist):
-        return host_arm.tip_pitch({"shoulder": shoulder, "elbow": elbow, "wrist": wrist})
-
-    def tip_from_pulses(self, pulses):
-        a = self.angles_from_pulses(pulses)
-        return self.tip(a["base"], a["shoulder"], a["elbow"], a["wrist"])

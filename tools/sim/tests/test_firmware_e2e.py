@@ -12,6 +12,7 @@ import serial
 
 import simharness
 from arm_model import JOINTS, PCA_FRAME_US, PCA_STEP_US, SERVOS, Arm
+from huepick import arm as host_arm
 from huepick.arm import PulseTrace
 
 PICK_STEPS = ["open", "hover", "descend", "close", "lift", "carry", "lower", "release", "raise",
@@ -76,9 +77,9 @@ def posed_targets(arm, count, seed):
     rng = random.Random(seed)
     targets = []
     while len(targets) < count:
-        base, shoulder, elbow, wrist = (rng.uniform(-70, 70) for _ in range(4))
-        x, y, z = arm.tip(base, shoulder, elbow, wrist)
-        pitch = arm.pitch(shoulder, elbow, wrist)
+        angles = {joint: rng.uniform(-70, 70) for joint in JOINTS}
+        x, y, z = host_arm.tip_position(arm.settings, angles)
+        pitch = host_arm.tip_pitch(angles)
         if z >= 20 and math.hypot(x, y) >= 60:
             targets.append({"x": round(x, 1), "y": round(y, 1), "z": round(z, 1), "pitch": round(pitch, 1)})
     return targets
@@ -101,13 +102,12 @@ def test_moves_put_the_tip_within_2mm_of_the_target(start_sim, firmware_elf):
     assert all(abs(p / PCA_STEP_US - round(p / PCA_STEP_US)) < 1e-3 for _, _, p in trace)
     history = PulseTrace(trace, arm.settings)
     for request, reply, arrived, t_arrived in results:
-        pulses = history.pulses_at(t_arrived, JOINTS)
-        angles = arm.angles_from_pulses(pulses)
-        tip = arm.tip(*(angles[j] for j in JOINTS))
+        angles = history.angles_at(t_arrived)
+        tip = host_arm.tip_position(s, angles)
         target = (request["x"], request["y"], request.get("z", s["grasp_z"]))
         error = math.dist(tip, target)
         assert error <= TIP_TOLERANCE_MM, (request, tip, error)
-        pitch = arm.pitch(angles["shoulder"], angles["elbow"], angles["wrist"])
+        pitch = host_arm.tip_pitch(angles)
         # without a requested pitch the firmware picks the feasible one closest to the default
         wanted = request.get("pitch", reply["pitch"])
         assert abs(pitch - wanted) <= 1.5, (request, pitch, reply)
@@ -317,7 +317,7 @@ def tip_during_grip_changes(arm, history, t_from, t_to, closing):
     previous = history.at("grip", t_from)
     for t, pulse in history.changes_between("grip", t_from, t_to):
         if (abs(pulse - closed) < abs(previous - closed)) == closing:
-            tips.append((t, arm.tip_from_pulses(history.pulses_at(t, JOINTS))))
+            tips.append((t, host_arm.tip_position(arm.settings, history.angles_at(t))))
         previous = pulse
     return tips
 
