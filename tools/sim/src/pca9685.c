@@ -114,8 +114,10 @@ uint8_t pca_bus_read(pca9685 *pca) {
   return value;
 }
 
-void pca_bus_stop(pca9685 *pca) {
-  if (pca->selected && pca->dirty) latch_outputs(pca);
+int pca_bus_stop(pca9685 *pca) {
+  int latched = pca->selected && pca->dirty;
+  if (latched) latch_outputs(pca);
   pca->selected = 0;
   pca->general_call = 0;
+  return latched;
 }

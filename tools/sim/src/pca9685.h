@@ -50,7 +50,8 @@ void pca_power_on_reset(pca9685 *pca);
 int pca_bus_start(pca9685 *pca, uint8_t address_byte);
 int pca_bus_write(pca9685 *pca, uint8_t data);
 uint8_t pca_bus_read(pca9685 *pca);
-void pca_bus_stop(pca9685 *pca);
+// STOP: 1 when it latched new outputs (a write to the chip ended, MODE2.OCH clear).
+int pca_bus_stop(pca9685 *pca);
 
 // PWM frame period from the prescaler: (prescale + 1) * 4096 / 25 MHz.
 double pca_period_us(const pca9685 *pca);

@@ -139,11 +139,10 @@ static void on_twi_output(avr_irq_t *irq, uint32_t value, void *param) {
   if (!sim->pca_present) return;  // nobody pulls SDA low: every byte is NACKed
 
   if (condition & TWI_COND_STOP) {
-    if (sim->write_latency_pending && sim->pca.selected && sim->pca.dirty) {
+    if (pca_bus_stop(&sim->pca) && sim->write_latency_pending) {
       samples_add(&sim->line_to_write, sim->avr->cycle - sim->line_sent_cycle);
       sim->write_latency_pending = 0;
     }
-    pca_bus_stop(&sim->pca);
   }
   if (condition & TWI_COND_START) {
     if (pca_bus_start(&sim->pca, address)) twi_reply(sim, TWI_COND_ACK, address, 1);
