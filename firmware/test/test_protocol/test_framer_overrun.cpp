@@ -5,31 +5,10 @@
 #include <string>
 #include <vector>
 
+#include "framer_push.h"
 #include "protocol.h"
 
 namespace {
-
-struct pushed {
-  proto_line_event event;
-  std::string line;  // the line's bytes when READY
-};
-
-std::vector<pushed> push_bytes(proto_framer *framer, const std::string &bytes) {
-  std::vector<pushed> out;
-  for (char c : bytes) {
-    proto_line_event event = proto_framer_push(framer, (uint8_t)c);
-    if (event != PROTO_LINE_PENDING) {
-      out.push_back({event, event == PROTO_LINE_READY ? std::string(framer->line, framer->length) : ""});
-    }
-  }
-  return out;
-}
-
-std::vector<proto_line_event> events_of(const std::vector<pushed> &lines) {
-  std::vector<proto_line_event> events;
-  for (const pushed &p : lines) events.push_back(p.event);
-  return events;
-}
 
 class FramerOverrun : public ::testing::Test {
  protected:
@@ -55,7 +34,7 @@ TEST_F(FramerOverrun, LinesBeforeTheGapAreIntactAndTheOneAfterIsMarked) {
 
 TEST_F(FramerOverrun, GapMidLineMarksThatLineOnly) {
   proto_framer_waiting(&framer, 3, 3);
-  EXPECT_EQ(events_of(push_bytes(&framer, "{\"x\":1,\"y\":2}\n{}\n")),
+  EXPECT_EQ(push_all(&framer, "{\"x\":1,\"y\":2}\n{}\n"),
             (std::vector<proto_line_event>{PROTO_LINE_OVERRUN, PROTO_LINE_READY}));
   EXPECT_STREQ(framer.line, "{}");
 }
@@ -73,10 +52,10 @@ TEST_F(FramerOverrun, GapRightAfterANewlineMarksTheNextLine) {
 // '\r' and '\n' were in the ring like any byte: they count towards the gap.
 TEST_F(FramerOverrun, CarriageReturnsCountTowardsTheGap) {
   proto_framer_waiting(&framer, 5, 5);
-  EXPECT_EQ(events_of(push_bytes(&framer, "{a}\r\n{b}\r\n")),
+  EXPECT_EQ(push_all(&framer, "{a}\r\n{b}\r\n"),
             (std::vector<proto_line_event>{PROTO_LINE_READY, PROTO_LINE_OVERRUN}));
   proto_framer_waiting(&framer, 4, 5);  // below capacity
-  EXPECT_EQ(events_of(push_bytes(&framer, "{a}\r\n{b}\r\n")),
+  EXPECT_EQ(push_all(&framer, "{a}\r\n{b}\r\n"),
             (std::vector<proto_line_event>{PROTO_LINE_READY, PROTO_LINE_READY}));
 }
 
@@ -97,9 +76,9 @@ TEST_F(FramerOverrun, NoFalseAlarmBelowCapacity) {
 // the line of the last is marked; the lines after it are whole again.
 TEST_F(FramerOverrun, LinesBetweenTwoGapsAreAllMarked) {
   proto_framer_waiting(&framer, 3, 3);  // "ab\n", then the first gap
-  EXPECT_EQ(events_of(push_bytes(&framer, "a")), std::vector<proto_line_event>{});
+  EXPECT_EQ(push_all(&framer, "a"), std::vector<proto_line_event>{});
   proto_framer_waiting(&framer, 8, 8);  // "b\ncd\nef\n", then the last gap
-  EXPECT_EQ(events_of(push_bytes(&framer, "b\ncd\nef\ngh\nij\n")),
+  EXPECT_EQ(push_all(&framer, "b\ncd\nef\ngh\nij\n"),
             (std::vector<proto_line_event>{PROTO_LINE_READY, PROTO_LINE_OVERRUN, PROTO_LINE_OVERRUN,
                                            PROTO_LINE_OVERRUN, PROTO_LINE_READY}));
   EXPECT_STREQ(framer.line, "ij");
@@ -108,10 +87,10 @@ TEST_F(FramerOverrun, LinesBetweenTwoGapsAreAllMarked) {
 // A full ring seen again after the gap was passed is a new gap, not a continuation.
 TEST_F(FramerOverrun, AGapOnceReachedIsForgotten) {
   proto_framer_waiting(&framer, 3, 3);
-  EXPECT_EQ(events_of(push_bytes(&framer, "ab\ncd\nef\n")),
+  EXPECT_EQ(push_all(&framer, "ab\ncd\nef\n"),
             (std::vector<proto_line_event>{PROTO_LINE_READY, PROTO_LINE_OVERRUN, PROTO_LINE_READY}));
   proto_framer_waiting(&framer, 3, 3);
-  EXPECT_EQ(events_of(push_bytes(&framer, "gh\nij\nkl\n")),
+  EXPECT_EQ(push_all(&framer, "gh\nij\nkl\n"),
             (std::vector<proto_line_event>{PROTO_LINE_READY, PROTO_LINE_OVERRUN, PROTO_LINE_READY}));
 }
 
@@ -120,15 +99,15 @@ TEST_F(FramerOverrun, OverrunGoesBeforeTooLongAndBinary) {
   std::string damaged = "{";
   damaged += '\0';
   damaged += std::string(PROTO_LINE_MAX + 20, 'a') + "\n";
-  EXPECT_EQ(events_of(push_bytes(&framer, damaged)), std::vector<proto_line_event>{PROTO_LINE_OVERRUN});
+  EXPECT_EQ(push_all(&framer, damaged), std::vector<proto_line_event>{PROTO_LINE_OVERRUN});
   proto_framer_waiting(&framer, 1, 1);
-  EXPECT_EQ(events_of(push_bytes(&framer, "\n" + std::string(PROTO_LINE_MAX + 5, 'b') + "\n")),
+  EXPECT_EQ(push_all(&framer, "\n" + std::string(PROTO_LINE_MAX + 5, 'b') + "\n"),
             (std::vector<proto_line_event>{PROTO_LINE_READY, PROTO_LINE_OVERRUN}));
 }
 
 TEST_F(FramerOverrun, InitForgetsAPendingGap) {
   proto_framer_waiting(&framer, 2, 2);
   proto_framer_init(&framer);
-  EXPECT_EQ(events_of(push_bytes(&framer, "ab\ncd\n")),
+  EXPECT_EQ(push_all(&framer, "ab\ncd\n"),
             (std::vector<proto_line_event>{PROTO_LINE_READY, PROTO_LINE_READY}));
 }

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "framer_push.h"
 #include "protocol.h"
 
 namespace {
@@ -26,15 +27,6 @@ proto_status parse(const std::string &text) {
 }
 
 std::string slice(const std::string &line, proto_slice s) { return line.substr(s.start, s.length); }
-
-std::vector<proto_line_event> push_all(proto_framer *framer, const std::string &bytes) {
-  std::vector<proto_line_event> events;
-  for (char c : bytes) {
-    proto_line_event event = proto_framer_push(framer, (uint8_t)c);
-    if (event != PROTO_LINE_PENDING) events.push_back(event);
-  }
-  return events;
-}
 
 }  // namespace
 
