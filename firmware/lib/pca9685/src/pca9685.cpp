@@ -36,11 +36,14 @@ uint16_t pca_counts_from_us(uint16_t microseconds, uint8_t prescale) {
 
 uint16_t pca_counts_within(uint16_t microseconds, uint16_t min_us, uint16_t max_us, uint8_t prescale) {
   uint16_t counts = pca_counts_from_us(microseconds, prescale);
-  // The counts whose pulse lies in the range: from min rounded up to max rounded down.
-  uint16_t lowest = counts_of(min_us, prescale, prescale), highest = counts_of(max_us, prescale, 0);
-  if (counts < lowest) counts = lowest;
-  // Last, so that never above max wins when no count lies in the range (lowest > highest).
-  if (counts > highest) counts = highest;
+  // The counts whose pulse lies in the range run from min rounded up to max rounded down.
+  // A count's pulse is counts * period / 25 µs: compared by multiplying, the two bounds
+  // are divided out only for the rare count that crosses one (this runs for every servo
+  // in every frame).
+  const uint32_t period = (uint32_t)prescale + 1u;
+  if ((uint32_t)counts * period < (uint32_t)min_us * 25u) counts = counts_of(min_us, prescale, prescale);
+  // Last, so that never above max wins when no count lies in the range.
+  if ((uint32_t)counts * period > (uint32_t)max_us * 25u) counts = counts_of(max_us, prescale, 0);
   return counts;
 }
 
