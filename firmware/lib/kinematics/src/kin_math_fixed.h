@@ -36,7 +36,6 @@ struct kin_math_fixed {
   static int32_t near_limit() { return 1456; }  // 0.5 deg: beyond a limit by rounding, not by geometry
   static int32_t pitch_slack() { return 291; }  // 0.1 deg: a requested pitch met within the closed form's rounding
 
-  static float length_to_mm(int32_t length) { return (float)length * (1.0f / (1L << KIN_FIXED_LENGTH_BITS)); }
   static float angle_to_degrees(int32_t angle) { return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE); }
 
   static int32_t square_sum(int32_t reach, int32_t height) { return reach * reach + height * height; }

@@ -16,7 +16,6 @@
 #define KIN_TRIG_TURN (1UL << 20)
 #define KIN_TRIG_HALF (1UL << 19)
 #define KIN_TRIG_QUARTER (1UL << 18)
-#define KIN_TRIG_UNITS_PER_RADIAN 166886.053f  // 2^20 / (2 pi)
 #define KIN_TRIG_UNITS_PER_DEGREE 2912.7111f   // 2^20 / 360
 
 // value / 2^15 rounded down, for |value| < 2^30: as (value << 1) >> 16, whole-byte moves

@@ -65,12 +65,10 @@ typedef enum : uint8_t {
   PROTO_CMD_DEFAULTS
 } proto_command;
 
-// Accepted ranges of request values (settings have their own, see settings.h).
-#define PROTO_COORD_LIMIT 5000.0f  // |x|, |y|, |z| in mm
-#define PROTO_PITCH_LIMIT 180.0f   // |pitch| in deg
-#define PROTO_SPEED_MIN 1.0f       // deg/s
-#define PROTO_SPEED_MAX 360.0f
-#define PROTO_ID_MAX 2147483647L   // ids are 0 .. 2^31-1
+// Accepted ranges of request values (settings have their own, see settings.h): |x|, |y|,
+// |z| up to 5000 mm, |pitch| up to 180 deg, speed 1 .. 360 deg/s (protocol.cpp's
+// number_limits), ids 0 .. 2^31-1.
+#define PROTO_ID_MAX 2147483647L
 
 // Bits of proto_request.has: which keys the line gave (x and y, when taken, always).
 #define PROTO_HAS_Z 0x01
