@@ -46,7 +46,7 @@ static_assert(offsetof(kin_geometry, joint_max) == 12 * sizeof(float) &&
 __attribute__((noinline)) static void build_geometry(kin_geometry *geometry) {
   char *field = (char *)geometry;
   for (uint8_t i = 0; i < sizeof(geometry_keys); i++, field += sizeof(float)) {
-    float value = settings_get((setting_key)flash_char((const char *)&geometry_keys[i]));
+    float value = settings_get((setting_key)flash_byte(&geometry_keys[i]));
     memcpy(field, &value, sizeof(value));
   }
 }
@@ -373,7 +373,7 @@ static proto_status run_command(const proto_request *request, const char *line) 
 }
 
 static proto_status dispatch(const proto_request *request, const char *line) {
-  uint8_t needs = (uint8_t)flash_char((const char *)&command_needs[request->command]);
+  uint8_t needs = flash_byte(&command_needs[request->command]);
   if ((needs & (NEEDS_NO_PICK | NEEDS_IDLE)) && pick_active()) return PROTO_BUSY;
   if ((needs & NEEDS_PWM) && state.pwm_fault) return PROTO_PWM_FAULT;
   if ((needs & NEEDS_IDLE) && motion_busy()) return PROTO_BUSY;

@@ -63,7 +63,7 @@ static_assert(offsetof(kin_target, z) == offsetof(kin_target, x) + 2 * sizeof(fl
 
 // Coordinate i (x, y, z) of a pose's point.
 __attribute__((noinline)) static float coordinate(uint8_t which, uint8_t i) {
-  uint8_t key = (uint8_t)flash_char((const char *)&pose_points[which][i]);
+  uint8_t key = flash_byte(&pose_points[which][i]);
   return key == OBJECT ? object[i] : settings_get((setting_key)key);
 }
 
@@ -99,7 +99,7 @@ kin_status pick_start(const kin_geometry *geometry, float x, float y, float gras
   memcpy(&poses[POSE_HOVER], motion_positions(), sizeof(kin_pose));
   const kin_pose *last = &poses[POSE_HOVER];
   for (uint8_t i = 0; i < POSE_COUNT; i++) {
-    uint8_t which = (uint8_t)flash_char((const char *)&solve_order[i]);
+    uint8_t which = flash_byte(&solve_order[i]);
     kin_target target;
     point_of(which, &target);
     kin_status status = solve(geometry, &target, last, &poses[which]);
@@ -136,7 +136,7 @@ static const uint8_t step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {
     PLAN(ACTION_HOME, 0, 0, 0),                          // home
 };
 
-static uint8_t current_plan(void) { return (uint8_t)flash_char((const char *)&step_plans[step - PICK_OPEN]); }
+static uint8_t current_plan(void) { return flash_byte(&step_plans[step - PICK_OPEN]); }
 #define PLAN_ACTION(plan) ((plan) & 3)
 #define PLAN_TO(plan) (((plan) >> 2) & 3)
 #define PLAN_FROM(plan) (((plan) >> 4) & 3)

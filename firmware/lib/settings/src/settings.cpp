@@ -35,7 +35,7 @@ static const uint8_t setting_kinds[SETTINGS_COUNT] FLASH_ATTR = {SETTINGS_TABLE(
 // hundredths for rates (0.01 µs/deg), whole units for integers. As stored.
 static int16_t setting_values[SETTINGS_COUNT];
 
-__attribute__((noinline)) static uint8_t kind_range(uint8_t key) { return (uint8_t)flash_char((const char *)&setting_kinds[key]); }
+__attribute__((noinline)) static uint8_t kind_range(uint8_t key) { return flash_byte(&setting_kinds[key]); }
 
 __attribute__((noinline)) uint8_t settings_decimals(setting_key key) { return kind_range(key) >> 4; }
 
