@@ -95,17 +95,25 @@ TEST_F(Output, TheBoardsPulseStaysInsideARangeEndingBetweenTwoCounts) {
 }
 
 TEST_F(Output, EveryWrittenCountStaysInsideItsServosRangeThroughoutMoves) {
-  // Narrow ranges whose ends fall between counts, around each servo's home pulse.
-  const char *ranges[] = {
-      "{\"cmd\":\"set\",\"base_min\":1301,\"base_max\":1699}",
-      "{\"cmd\":\"set\",\"shoulder_min\":1301,\"shoulder_max\":1699}",
-      "{\"cmd\":\"set\",\"elbow_min\":1903,\"elbow_max\":2201}",
-      "{\"cmd\":\"set\",\"wrist_min\":701,\"wrist_max\":1099}",
-      "{\"cmd\":\"set\",\"grip_min\":1503,\"grip_max\":2161}",
-  };
-  long min_25[SETTINGS_SERVOS] = {1301 * 25, 1301 * 25, 1903 * 25, 701 * 25, 300 * 25, 1503 * 25};
-  long max_25[SETTINGS_SERVOS] = {1699 * 25, 1699 * 25, 2201 * 25, 1099 * 25, 2700 * 25, 2161 * 25};
-  for (const char *line : ranges) ASSERT_EQ(reply(line), "{\"ok\":true}") << line;
+  // Narrow ranges whose ends fall between counts, around each servo's home pulse (the roll
+  // keeps the widest range the settings allow).
+  struct range {
+    const char *servo;
+    long min, max;
+  } ranges[SETTINGS_SERVOS] = {{"base", 1301, 1699}, {"shoulder", 1301, 1699}, {"elbow", 1903, 2201},
+                               {"wrist", 701, 1099},  {"roll", 300, 2700},      {"grip", 1503, 2161}};
+  long min_25[SETTINGS_SERVOS], max_25[SETTINGS_SERVOS];
+  for (int servo = 0; servo < SETTINGS_SERVOS; servo++) {
+    const range &r = ranges[servo];
+    min_25[servo] = r.min * 25;
+    max_25[servo] = r.max * 25;
+    const std::string name = r.servo;
+    if (name == "roll") continue;  // its range is left as it is
+    const std::string line = "{\"cmd\":\"set\",\"" + name + "_min\":" + std::to_string(r.min) + ",\"" + name +
+                             "_max\":" + std::to_string(r.max) + "}";
+    ASSERT_EQ(reply(line), "{\"ok\":true}") << line;
+  }
+  const long one_count = board_pulse_25(1);
   int seen = 0, at_an_end = 0;
   const char *moves[] = {"{\"x\":120,\"y\":80}", "{\"x\":150,\"y\":-120}", "{\"cmd\":\"grip\",\"open\":false}",
                          "{\"x\":250,\"y\":0,\"z\":0}", "{\"cmd\":\"home\"}", "{\"cmd\":\"grip\",\"open\":true}"};
@@ -119,7 +127,7 @@ TEST_F(Output, EveryWrittenCountStaysInsideItsServosRangeThroughoutMoves) {
         long pulse = board_pulse_25(world.channel_counts[servo]);
         ASSERT_GE(pulse, min_25[servo]) << servo << " after " << move;
         ASSERT_LE(pulse, max_25[servo]) << servo << " after " << move;
-        at_an_end += (max_25[servo] - pulse < 122 || pulse - min_25[servo] < 122) ? 1 : 0;
+        at_an_end += (max_25[servo] - pulse < one_count || pulse - min_25[servo] < one_count) ? 1 : 0;
         seen++;
       }
     }
