@@ -5,13 +5,13 @@ Everything here is computed from the settings the firmware reports with
 geometry or the servo calibration.
 
     settings = link.request({"cmd": "get"})
-    angles = pulses_to_angles(pulses_by_channel, settings)
-    points = chain_points(settings, angles)      # base, shoulder, elbow, wrist, tip
+    shoulder = pulse_to_angle(pulse_us, settings, "shoulder")   # deg, by the servo's calibration
 
 A recording of the PCA9685 writes (tools/uno-sim --trace) replays as a PulseTrace:
 
     trace = PulseTrace(rows, settings)           # rows: (t_us, channel, pulse_us)
     pose = trace.angles_at(t_us)
+    points = chain_points(settings, pose)        # base, shoulder, elbow, wrist, tip
 """
 import bisect
 import math
@@ -28,16 +28,6 @@ def servo_channel(settings, servo):
 def pulse_to_angle(pulse_us, settings, servo):
     """Joint angle (deg) of one servo's pulse, by its calibration: (pulse - zero) / us_deg."""
     return (pulse_us - settings[f"{servo}_zero"]) / settings[f"{servo}_us_deg"]
-
-
-def pulses_to_angles(pulses_by_channel, settings, servos=ARM_JOINTS):
-    """{servo: angle} from {channel: pulse_us}; servos whose channel has no pulse are left out."""
-    angles = {}
-    for servo in servos:
-        channel = servo_channel(settings, servo)
-        if channel in pulses_by_channel:
-            angles[servo] = pulse_to_angle(pulses_by_channel[channel], settings, servo)
-    return angles
 
 
 def chain_points(settings, angles):
