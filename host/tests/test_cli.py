@@ -117,6 +117,14 @@ def firmware():
     fw.close()
 
 
+@pytest.fixture
+def tcp_firmware():
+    """The fake over TCP, which counts the times the port was opened."""
+    fw = TcpFirmware(FakeArm()).start()
+    yield fw
+    fw.close()
+
+
 def test_send_prints_the_reply_and_waits_for_arrival(firmware, capsys):
     code, out, err = run_cli(capsys, "send", "--port", firmware.url, '{"x":120,"y":80}', "--wait")
     lines = [json.loads(line) for line in out.splitlines()]
@@ -185,14 +193,15 @@ def test_run_reconnects_when_the_firmware_goes_away(calib_file, capsys):
     assert firmware.connections == 2
 
 
-def test_send_sends_several_messages_in_order_over_one_opening(firmware, capsys):
-    code, out, _ = run_cli(capsys, "send", "--port", firmware.url, '{"x":120,"y":80}', '{"cmd":"status"}',
-                           "--wait")
+def test_send_sends_several_messages_in_order_over_one_opening(tcp_firmware, capsys):
+    code, out, _ = run_cli(capsys, "send", "--port", tcp_firmware.url, '{"x":120,"y":80}',
+                           '{"cmd":"status"}', "--wait")
     lines = [json.loads(line) for line in out.splitlines()]
     assert code == 0
     assert [line.get("event", "reply") for line in lines] == ["reply", "arrived", "reply"]
     assert lines[0]["ok"] and lines[2]["state"] == "idle"
-    assert [m.get("cmd") for m in firmware.arm.received] == [None, "status"]
+    assert [m.get("cmd") for m in tcp_firmware.arm.received] == [None, "status"]
+    assert tcp_firmware.connections == 1
 
 
 def test_send_stops_at_the_first_refusal(firmware, capsys):
