@@ -9,11 +9,13 @@ geometry or the servo calibration.
 
 A recording of the PCA9685 writes (tools/uno-sim --trace) replays as a PulseTrace:
 
-    trace = PulseTrace(rows, settings)           # rows: (t_us, channel, pulse_us)
+    with open("trace.csv") as handle:
+        trace = PulseTrace(read_trace(handle), settings)
     pose = trace.angles_at(t_us)
     points = chain_points(settings, pose)        # base, shoulder, elbow, wrist, tip
 """
 import bisect
+import csv
 import math
 
 SERVOS = ("base", "shoulder", "elbow", "wrist", "roll", "grip")
@@ -57,6 +59,16 @@ def tip_position(settings, angles):
 def tip_pitch(angles):
     """The gripper's angle below horizontal (deg): 90 points straight down."""
     return angles["shoulder"] + angles["elbow"] + angles["wrist"] - 90.0
+
+
+def read_trace(lines):
+    """[(t_us, channel, pulse_us)] of the trace CSV tools/uno-sim writes, in file order.
+
+    lines are the CSV's lines, its header first (an open file or a list of strings); the
+    columns are found by the header's names. An empty input is an empty trace.
+    """
+    return [(int(row["t_us"]), int(row["channel"]), float(row["pulse_us"]))
+            for row in csv.DictReader(lines)]
 
 
 class PulseTrace:

@@ -188,13 +188,8 @@ class SimulatedUno:
 
     def pulses(self) -> List[Tuple[int, int, float]]:
         """[(t_us, channel, pulse_us)] of every PCA9685 output change, in time order."""
-        rows = []
         with open(self.trace) as handle:
-            next(handle)
-            for line in handle:
-                t_us, channel, pulse = line.strip().split(",")
-                rows.append((int(t_us), int(channel), float(pulse)))
-        return rows
+            return arm.read_trace(handle)
 
     def events(self) -> List[Tuple[float, dict]]:
         """[(t_us, message)] of every line the firmware sent, at its simulated time."""

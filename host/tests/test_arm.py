@@ -1,7 +1,10 @@
-"""huepick.arm.PulseTrace: a recording of PCA9685 writes replayed as per-servo step functions."""
+"""huepick.arm.PulseTrace: a recording of PCA9685 writes replayed as per-servo step functions;
+read_trace: the simulator's trace CSV as its rows."""
+import io
+
 import pytest
 
-from huepick.arm import SERVOS, PulseTrace
+from huepick.arm import SERVOS, PulseTrace, read_trace
 
 # Channels deliberately not in servo order, so that a trace read by position would fail.
 CHANNELS = {"base": 5, "shoulder": 0, "elbow": 1, "wrist": 2, "roll": 3, "grip": 4}
@@ -96,3 +99,24 @@ def test_angles_over_time_make_one_sample_of_writes_at_the_same_time():
     assert times == [100, 200]
     assert history["roll"] == [0.0, 10.0]
     assert history["grip"] == [0.0, -10.0]
+
+
+def test_read_trace_gives_typed_rows_in_file_order():
+    text = "t_us,channel,pulse_us\n5139,0,1498.16\n5325,1,0\n5325,15,2400.5\n"
+    rows = read_trace(io.StringIO(text))
+    assert rows == [(5139, 0, 1498.16), (5325, 1, 0.0), (5325, 15, 2400.5)]
+    assert [tuple(type(value) for value in row) for row in rows] == [(int, int, float)] * 3
+
+
+def test_read_trace_takes_lines_without_their_newlines():
+    # the simulator harness passes the finished lines of a file still being written
+    assert read_trace(["t_us,channel,pulse_us", "7,3,1500"]) == [(7, 3, 1500.0)]
+
+
+def test_read_trace_finds_the_columns_by_the_header():
+    assert read_trace(["pulse_us,t_us,channel", "1500,7,3"]) == [(7, 3, 1500.0)]
+
+
+def test_read_trace_of_a_header_alone_or_nothing_is_empty():
+    assert read_trace(["t_us,channel,pulse_us"]) == []
+    assert read_trace([]) == []

@@ -1,6 +1,5 @@
 """Drive tools/sim's uno-sim-bin from Python: send lines, collect replies and events,
 read back the pulse trace and the exit statistics."""
-import csv
 import json
 import os
 import pathlib
@@ -8,6 +7,8 @@ import queue
 import subprocess
 import threading
 import time
+
+from huepick import arm as host_arm
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 SIM_BINARY = ROOT / "build" / "sim" / "uno-sim-bin"
@@ -34,9 +35,8 @@ def complete_lines(path):
 
 
 def read_trace(path):
-    """[(t_us, channel, pulse_us)] in file order."""
-    rows = csv.DictReader(complete_lines(path))
-    return [(int(r["t_us"]), int(r["channel"]), float(r["pulse_us"])) for r in rows]
+    """[(t_us, channel, pulse_us)] in file order, of the lines the simulator has finished."""
+    return host_arm.read_trace(complete_lines(path))
 
 
 class UnoSim:
