@@ -63,7 +63,7 @@ def parse_board(text: str) -> Tuple[int, int]:
     if columns < MIN_BOARD_CORNERS or rows < MIN_BOARD_CORNERS:
         raise ValueError(f"board {text!r} needs at least {MIN_BOARD_CORNERS}x{MIN_BOARD_CORNERS} "
                          "inner corners")
-    return max(columns, rows), min(columns, rows)
+    return Board(columns, rows).pattern_size
 
 
 @dataclass

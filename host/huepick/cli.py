@@ -56,12 +56,9 @@ def emit(record: dict) -> None:
 
 
 def _board(args, default: Optional[Board] = None) -> Board:
-    columns, rows = parse_board(args.board) if args.board else (default or Board()).pattern_size
-    # `is None`, not falsiness: --square 0 must not stand for "not given" (argparse refuses it)
-    if args.square is not None:
-        square = args.square
-    else:
-        square = default.square if default else 25.0
+    fallback = default or Board()
+    columns, rows = parse_board(args.board) if args.board else fallback.pattern_size
+    square = args.square if args.square is not None else fallback.square
     return Board(columns, rows, float(square))
 
 
