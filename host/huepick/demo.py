@@ -132,12 +132,13 @@ def detect_object(camera: SyntheticCamera, model, color: str, objects: List[Scen
     colour = parse_color(color)
     detector = Detector([colour])
     detection = detector.detect(frame)[0]
+    projector = TableProjector(model)
     world = None
     if detection.found:
         height = objects[0].height if objects else 0.0
-        world = TableProjector(model).pixel_to_world(*detection.pixel, height=height)
+        world = projector.pixel_to_world(*detection.pixel, height=height)
     picture = annotate(frame, [detection], detector.mask(frame, colour), [world])
-    mark_arm_and_plate(picture, TableProjector(model))
+    mark_arm_and_plate(picture, projector)
     cv2.imwrite(str(out / "camera.png"), picture)
     if not detection.found:
         report.say(f"no {color} object in view ({detection.reason}): nothing is sent to the arm", since)

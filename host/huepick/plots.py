@@ -23,7 +23,7 @@ def _draw_chain(axis, coordinates, label):
     axis.plot(xs[-1], ys[-1], "v", color="#d62728", markersize=10, zorder=4, label="gripper tip")
 
 
-def pose_views(settings, angles, path, *, object_xy=None, plate_xy=None, plate_radius=30.0, title=""):
+def pose_views(settings, angles, path, *, plate_radius, object_xy=None, plate_xy=None, title=""):
     """Top view (world x-y) and side view (reach-height in the arm's plane) of one pose."""
     points = arm.chain_points(settings, angles)
     figure, (top, side) = plt.subplots(1, 2, figsize=(12, 5.5))
