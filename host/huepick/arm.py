@@ -5,15 +5,17 @@ Everything here is computed from the settings the firmware reports with
 geometry or the servo calibration.
 
     settings = link.request({"cmd": "get"})
-    angles = pulses_to_angles(pulses_by_channel, settings)
-    points = chain_points(settings, angles)      # base, shoulder, elbow, wrist, tip
+    shoulder = pulse_to_angle(pulse_us, settings, "shoulder")   # deg, by the servo's calibration
 
 A recording of the PCA9685 writes (tools/uno-sim --trace) replays as a PulseTrace:
 
-    trace = PulseTrace(rows, settings)           # rows: (t_us, channel, pulse_us)
+    with open("trace.csv") as handle:
+        trace = PulseTrace(read_trace(handle), settings)
     pose = trace.angles_at(t_us)
+    points = chain_points(settings, pose)        # base, shoulder, elbow, wrist, tip
 """
 import bisect
+import csv
 import math
 
 SERVOS = ("base", "shoulder", "elbow", "wrist", "roll", "grip")
@@ -28,16 +30,6 @@ def servo_channel(settings, servo):
 def pulse_to_angle(pulse_us, settings, servo):
     """Joint angle (deg) of one servo's pulse, by its calibration: (pulse - zero) / us_deg."""
     return (pulse_us - settings[f"{servo}_zero"]) / settings[f"{servo}_us_deg"]
-
-
-def pulses_to_angles(pulses_by_channel, settings, servos=ARM_JOINTS):
-    """{servo: angle} from {channel: pulse_us}; servos whose channel has no pulse are left out."""
-    angles = {}
-    for servo in servos:
-        channel = servo_channel(settings, servo)
-        if channel in pulses_by_channel:
-            angles[servo] = pulse_to_angle(pulses_by_channel[channel], settings, servo)
-    return angles
 
 
 def chain_points(settings, angles):
@@ -67,6 +59,16 @@ def tip_position(settings, angles):
 def tip_pitch(angles):
     """The gripper's angle below horizontal (deg): 90 points straight down."""
     return angles["shoulder"] + angles["elbow"] + angles["wrist"] - 90.0
+
+
+def read_trace(lines):
+    """[(t_us, channel, pulse_us)] of the trace CSV tools/uno-sim writes, in file order.
+
+    lines are the CSV's lines, its header first (an open file or a list of strings); the
+    columns are found by the header's names. An empty input is an empty trace.
+    """
+    return [(int(row["t_us"]), int(row["channel"]), float(row["pulse_us"]))
+            for row in csv.DictReader(lines)]
 
 
 class PulseTrace:

@@ -132,12 +132,13 @@ def detect_object(camera: SyntheticCamera, model, color: str, objects: List[Scen
     colour = parse_color(color)
     detector = Detector([colour])
     detection = detector.detect(frame)[0]
+    projector = TableProjector(model)
     world = None
     if detection.found:
         height = objects[0].height if objects else 0.0
-        world = TableProjector(model).pixel_to_world(*detection.pixel, height=height)
+        world = projector.pixel_to_world(*detection.pixel, height=height)
     picture = annotate(frame, [detection], detector.mask(frame, colour), [world])
-    mark_arm_and_plate(picture, TableProjector(model))
+    mark_arm_and_plate(picture, projector)
     cv2.imwrite(str(out / "camera.png"), picture)
     if not detection.found:
         report.say(f"no {color} object in view ({detection.reason}): nothing is sent to the arm", since)
@@ -188,13 +189,8 @@ class SimulatedUno:
 
     def pulses(self) -> List[Tuple[int, int, float]]:
         """[(t_us, channel, pulse_us)] of every PCA9685 output change, in time order."""
-        rows = []
         with open(self.trace) as handle:
-            next(handle)
-            for line in handle:
-                t_us, channel, pulse = line.strip().split(",")
-                rows.append((int(t_us), int(channel), float(pulse)))
-        return rows
+            return arm.read_trace(handle)
 
     def events(self) -> List[Tuple[float, dict]]:
         """[(t_us, message)] of every line the firmware sent, at its simulated time."""
