@@ -32,8 +32,8 @@ TEST_F(Terminal, EveryEndingGetsOneReplyEndingInCrlf) {
 
 TEST_F(Terminal, HelpListsEveryCommandWithItsKeysOnOneLine) {
   std::string expected =
-      "{\"ok\":true,\"commands\":[\"move x y z pitch speed\",\"pick x y z plate to\",\"grip open\",\"home\","
-      "\"joint joint deg\",\"pulse ch us\",\"stop\",\"status\",\"help\",\"get key\",\"set\",\"save\",\"defaults\"]}";
+      "{\"ok\":true,\"commands\":[\"move x y z pitch speed line\",\"pick x y z plate to\",\"grip open\",\"home\","
+      "\"joint joint deg\",\"pulse ch us\",\"jog dx dy dz dpitch speed\",\"stop\",\"status\",\"help\",\"get key\",\"set\",\"save\",\"defaults\"]}";
   EXPECT_EQ(reply("help"), expected);
   EXPECT_EQ(reply("?"), expected);
   EXPECT_EQ(reply("{\"cmd\":\"help\"}"), expected);

@@ -274,11 +274,29 @@ TEST_F(Settings, OtherVersionLoadsDefaults) {
   EXPECT_EQ(settings_load(&storage), SETTINGS_OLD_VERSION);
   EXPECT_FLOAT_EQ(settings_get(SETTING_L2), 98.0f);
   storage_bytes[2] = SETTINGS_VERSION;
-  storage_bytes[3] = SETTINGS_COUNT - 1;  // a slot of another table
+  storage_bytes[3] = SETTINGS_COUNT + 1;  // a slot of a longer table: a later firmware's
   seal_slot(SLOT0);
   EXPECT_EQ(settings_load(&storage), SETTINGS_OLD_VERSION);
   storage_bytes[2] = 0x7E;  // without the CRC rewritten: bad_crc, whatever the version says
   EXPECT_EQ(settings_load(&storage), SETTINGS_BAD_CRC);
+}
+
+TEST_F(Settings, SlotSavedBeforeTheLastKeyLoadsWithThatKeyAtItsDefault) {
+  settings_change changes[] = {{SETTING_L2, 90.0f}, {SETTING_IK, 1.0f}};
+  ASSERT_TRUE(settings_apply(changes, 2));
+  ASSERT_TRUE(settings_save(&storage));
+  // The slot as the table before `ik` wrote it: one value fewer, 0xFF where ik is now.
+  storage_bytes[SLOT0 + 3] = SETTINGS_COUNT - 1;
+  storage_bytes[SLOT0 + SETTINGS_SLOT_HEADER + 2 * SETTING_IK] = 0xFF;
+  storage_bytes[SLOT0 + SETTINGS_SLOT_HEADER + 2 * SETTING_IK + 1] = 0xFF;
+  seal_slot(SLOT0);
+  settings_load_defaults();
+  EXPECT_EQ(settings_load(&storage), SETTINGS_FROM_STORAGE);
+  EXPECT_FLOAT_EQ(settings_get(SETTING_L2), 90.0f);
+  EXPECT_FLOAT_EQ(settings_get(SETTING_IK), 0.0f);
+  // The next save writes the whole table.
+  ASSERT_TRUE(settings_save(&storage));
+  EXPECT_EQ(storage_bytes[SLOT1 + 3], SETTINGS_COUNT);
 }
 
 TEST_F(Settings, ValidCrcWithValueOutOfRangeIsBadValues) {

@@ -7,6 +7,7 @@
 #include "cyclemark.h"
 #include "flashstr.h"
 #include "kinematics.h"
+#include "line.h"
 #include "motion.h"
 #include "pick.h"
 #include "protocol.h"
@@ -23,7 +24,7 @@ static struct {
   uint8_t pwm_address;  // pca_addr as loaded at boot: a set of it waits for save and reset
   uint8_t pwm_fault;
   uint8_t fault_frames;
-  uint8_t move_pending;  // a move, home, joint or pulse awaits its arrived event
+  uint8_t move_pending;  // a move, home, jog, joint or pulse awaits its arrived event
   uint8_t raw;           // a pulse command placed a servo: status says "raw"
   // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
   int32_t move_id, pick_id;
@@ -199,9 +200,14 @@ OUT_OF_LINE static float angle_of_counts(uint8_t servo, uint16_t counts) {
   return (pulse - calibration.zero) / (calibration.us_deg * 0.01f);
 }
 
-// The arm halts where it is: no pick, no plan, no arrival due (stop, a fault, an IK failure).
+// A move or line under way (a line from its start, before its first frame).
+static bool arm_moving(void) { return motion_busy() || line_active(); }
+
+// The arm halts where it is: no pick, no line, no plan, no arrival due (stop, a fault, an
+// IK failure).
 OUT_OF_LINE static void halt(void) {
   pick_abort();
+  line_stop();
   motion_stop();
   state.move_pending = 0;
 }
@@ -308,12 +314,27 @@ static command_result awaiting_arrival(const proto_request *request) {
   return OK_RESULT;
 }
 
+// The tip of a pose: world x, y, z and the gripper's pitch.
+static void tip_of(const float axes[MOTION_AXES], kin_tip *tip) {
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  kin_pose pose;
+  line_pose_of(axes, &pose);
+  kin_tip_of(&geometry, &pose, tip);
+}
+
+// The request's speed, at most the setting.
+static float request_speed(const proto_request *request) {
+  float speed = settings_get(SETTING_SPEED);
+  if (proto_has(request, PROTO_KEY_SPEED) && request->speed < speed) speed = request->speed;
+  return speed;
+}
+
 // Heads for `axes` at the request's speed (at most the setting) after a plain ok: the
 // reply is not kept waiting for the plan, and it is short (its bytes at 115200 baud are
 // most of a move line's answer time); the angles come with the arrived event.
 OUT_OF_LINE static command_result move_to(const proto_request *request, const float axes[MOTION_AXES], bool raw) {
-  float speed = settings_get(SETTING_SPEED);
-  if (proto_has(request, PROTO_KEY_SPEED) && request->speed < speed) speed = request->speed;
+  float speed = request_speed(request);
   state.raw = raw;
   reply_begin(request);
   report_end();
@@ -323,6 +344,26 @@ OUT_OF_LINE static command_result move_to(const proto_request *request, const fl
 
 static float grasp_z(const proto_request *request) {
   return proto_has(request, PROTO_KEY_Z) ? request->z : settings_get(SETTING_GRASP_Z);
+}
+
+// A straight line of the tip from where it is (at rest) to `goal`, checked whole before
+// it starts, then a plain ok; the arrived event ends it.
+static command_result line_to(const proto_request *request, const kin_tip *goal) {
+  if (arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  kin_pose from, end;
+  line_pose_of(motion_positions(), &from);
+  bool path;
+  kin_status status = line_plan(&geometry, &from, goal, &end, &path);
+  if (path) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
+  if (status != KIN_OK) return unreachable(status);
+  state.raw = 0;
+  reply_begin(request);
+  report_end();
+  line_start(&geometry, &from, goal, &end, request_speed(request), settings_get(SETTING_ACCEL));
+  rewrite_all_channels();
+  return awaiting_arrival(request);
 }
 
 COMMAND command_move(const proto_request *request, const char *) {
@@ -336,14 +377,33 @@ COMMAND command_move(const proto_request *request, const char *) {
   target.has_pitch = proto_has(request, PROTO_KEY_PITCH);
   float axes[MOTION_AXES];
   kin_pose warm;
-  pick_pose_of(motion_positions(), &warm);
+  line_pose_of(motion_positions(), &warm);
   kin_result result;
   kin_status status = pick_solve(&geometry, &target, &warm, &result);
   if (status != KIN_OK) return unreachable(status);
-
+  if (request->line) {
+    // The end pitch is the point move's: the requested one, or the solver's choice.
+    kin_tip goal = {target.x, target.y, target.z, result.pitch};
+    return line_to(request, &goal);
+  }
   motion_target(axes);  // the gripper and roll keep their targets
-  pick_axes_of(&result.pose, axes);
+  line_axes_of(&result.pose, axes);
   return move_to(request, axes, false);
+}
+
+// A relative move of the tip along a straight line: any of dx, dy, dz (world mm) and
+// dpitch (deg), at least one.
+COMMAND command_jog(const proto_request *request, const char *) {
+  if (!(request->has & (PROTO_BIT(DX) | PROTO_BIT(DY) | PROTO_BIT(DZ) | PROTO_BIT(DPITCH)))) {
+    return RESULT(PROTO_MISSING_VALUE, 0, PROTO_KEY_DX + 1);
+  }
+  kin_tip goal;
+  tip_of(motion_positions(), &goal);
+  goal.x += request->x;
+  goal.y += request->y;
+  goal.z += request->z;
+  goal.pitch += request->pitch;
+  return line_to(request, &goal);
 }
 
 COMMAND command_pick(const proto_request *request, const char *) {
@@ -419,18 +479,9 @@ COMMAND command_pulse(const proto_request *request, const char *) {
   return move_servo(request, servo, (request->us - calibration.zero) / (calibration.us_deg * 0.01f), true);
 }
 
-// The tip of a pose: world x, y, z and the gripper's pitch.
-static void tip_of(const float axes[MOTION_AXES], kin_tip *tip) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
-  kin_pose pose;
-  pick_pose_of(axes, &pose);
-  kin_tip_of(&geometry, &pose, tip);
-}
-
 static command_result command_stop(const proto_request *request, const char *) {
   // Halted: the pick (its id), else a move under way (a move's or home's id), else nothing.
-  bool halted = pick_active() || motion_busy();
+  bool halted = pick_active() || arm_moving();
   int32_t halted_id = pick_active() ? state.pick_id : state.move_pending ? state.move_id : NO_ID;
   halt();
   reply_angles(request, motion_positions());
@@ -446,7 +497,7 @@ static command_result command_stop(const proto_request *request, const char *) {
 // Moving also while the output still ramps a servo towards its pose (after a calibration
 // change): a board channel whose counts are not yet those of the pose.
 static bool arm_busy(void) {
-  if (motion_busy()) return true;
+  if (arm_moving()) return true;
   for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
     uint16_t counts;
     pulse_of(servo, &counts);
@@ -580,7 +631,7 @@ static command_result dispatch(const proto_request *request, const char *line) {
   flash_copy(&row, &command_rows[request->command], sizeof(row));
   if ((row.needs & (PROTO_NEEDS_NO_PICK | PROTO_NEEDS_IDLE)) && pick_active()) return RESULT(PROTO_BUSY, 0, 0);
   if ((row.needs & PROTO_NEEDS_PWM) && state.pwm_fault) return RESULT(PROTO_PWM_FAULT, 0, 0);
-  if ((row.needs & PROTO_NEEDS_IDLE) && motion_busy()) return RESULT(PROTO_BUSY, 0, 0);
+  if ((row.needs & PROTO_NEEDS_IDLE) && arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
   command_result result = row.handler(request, line);
   if (result == OK_RESULT && (row.needs & PROTO_REPLIES_PLAIN)) {
     reply_begin(request);
@@ -664,10 +715,34 @@ OUT_OF_LINE static void run_pick_frame(void) {
   if (step == PICK_ABORTED) halt();
 }
 
+// One frame of a jog or line move; true on its last. A frame that cannot keep the tip on
+// the line ends the request there.
+OUT_OF_LINE static bool run_line_frame(void) {
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  float axes[MOTION_AXES];
+  motion_target(axes);  // the roll and gripper hold
+  line_outcome outcome = line_tick(&geometry, axes);
+  if (outcome == LINE_FAILED) {
+    end_request(FLASH_STR("ik"));
+    halt();
+    return false;
+  }
+  motion_follow(axes);
+  if (outcome != LINE_DONE) return false;
+  motion_stop();  // at rest on the goal: the next line may start at once
+  return true;
+}
+
 void controller_tick(void) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_MOTION);
-  if (pick_active()) run_pick_frame();
-  bool arrived = motion_tick();
+  bool arrived = false;
+  if (pick_active()) {
+    run_pick_frame();
+  } else if (line_active()) {
+    arrived = run_line_frame();
+  }
+  arrived |= motion_tick();
   output_frame();
   // No move is pending during a pick: the pick takes it over, moves are refused meanwhile.
   if (arrived && state.move_pending) {

@@ -9,24 +9,13 @@
 #include "motion.h"
 #include "settings.h"
 
-void pick_pose_of(const float axes[MOTION_AXES], kin_pose *pose) {
-  pose->base = axes[0];
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) pose->joint[j] = axes[1 + j];
-}
-
-void pick_axes_of(const kin_pose *pose, float axes[MOTION_AXES]) {
-  axes[0] = pose->base;
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = pose->joint[j];
-}
-
 typedef enum : uint8_t { POSE_OBJECT = 0, POSE_HOVER, POSE_PLATE, POSE_PLATE_HOVER, POSE_COUNT } pick_pose;
 typedef enum : uint8_t { ACTION_GRIP = 0, ACTION_MOVE, ACTION_LINE, ACTION_HOME } pick_action;
 
 static kin_pose poses[POSE_COUNT];
 static uint8_t step;
 static uint8_t step_started;  // the step's action has been issued
-static uint16_t frames;       // in the current step (dwell, line progress)
-static uint16_t line_frames;  // length of the current line
+static uint16_t frames;       // in the current step (the gripper's dwell)
 
 // The step words one after the other, in pick_step order from PICK_OPEN.
 #define STEP_WORD(id, word, action, closed, from, to) word "\0"
@@ -46,7 +35,8 @@ static bool finite(float value) {
 OUT_OF_LINE kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
                                                 const kin_pose *warm, kin_result *result) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_status status = PICK_KIN_SOLVE(geometry, target, warm, result);
+  kin_solver solver = *settings_raw(SETTING_IK) ? KIN_SOLVER_JACOBIAN : KIN_SOLVER_CLOSED;
+  kin_status status = kin_solve_with(solver, geometry, target, warm, result);
   CYCLE_MARK_END(CYCLE_MARK_IK);
   if (status != KIN_OK) return status;
   // pose (base, 3 joints) and pitch are consecutive floats of kin_result
@@ -99,20 +89,13 @@ OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, kin_target *ta
 static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOVER, POSE_PLATE_HOVER,
                                                            POSE_PLATE};
 
-// Whether every point of the vertical line from pose `from` down or up to pose `to`,
-// PICK_PATH_STEP_MM apart, is reachable, each solve warm from the point before (as the
-// line's frames are).
-static bool line_reachable(const kin_geometry *geometry, uint8_t from, uint8_t to) {
-  kin_pose pose = poses[from];
-  kin_target target;
-  point_of(from, &target);
-  float z = target.z, rise = coordinate(to, 2) - z;
-  uint8_t points = (uint8_t)(fabsf(rise) * (1.0f / PICK_PATH_STEP_MM));
-  for (uint8_t k = 1; k <= points; k++) {
-    target.z = z + rise * k / (points + 1);
-    if (solve(geometry, &target, &pose, &pose) != KIN_OK) return false;
-  }
-  return true;
+// Whether the vertical line from pose `from` down or up to pose `to` can be followed
+// (line_plan()); `path` says whether a point on the way is the one out of reach.
+static kin_status plan_line(const kin_geometry *geometry, uint8_t from, uint8_t to, bool *path) {
+  kin_tip goal;
+  kin_tip_of(geometry, &poses[to], &goal);
+  kin_pose end;
+  return line_plan(geometry, &poses[from], &goal, &end, path);
 }
 
 kin_status pick_start(const kin_geometry *geometry, const float object[3], const float place[3], bool *path) {
@@ -122,7 +105,7 @@ kin_status pick_start(const kin_geometry *geometry, const float object[3], const
   memcpy(points[FROM_OBJECT], object, sizeof(points[0]));
   memcpy(points[FROM_PLACE], place, sizeof(points[0]));
   // The arm's pose warm-starts the first solve from the hover slot, solved only later.
-  pick_pose_of(motion_positions(), &poses[POSE_HOVER]);
+  line_pose_of(motion_positions(), &poses[POSE_HOVER]);
   const kin_pose *last = &poses[POSE_HOVER];
   for (uint8_t i = 0; i < POSE_COUNT; i++) {
     uint8_t which = flash_byte(&solve_order[i]);
@@ -134,16 +117,18 @@ kin_status pick_start(const kin_geometry *geometry, const float object[3], const
   }
   // The lines between: the descent (the lift goes back along it) and the lowering onto the
   // place (the raise, back).
-  if (!line_reachable(geometry, POSE_HOVER, POSE_OBJECT) || !line_reachable(geometry, POSE_PLATE_HOVER, POSE_PLATE)) {
-    *path = true;
-    return KIN_TOO_CLOSE;
-  }
+  kin_status status = plan_line(geometry, POSE_HOVER, POSE_OBJECT, path);
+  if (status == KIN_OK) status = plan_line(geometry, POSE_PLATE_HOVER, POSE_PLATE, path);
+  if (status != KIN_OK) return status;
   step = PICK_OPEN;
   step_started = 0;
   return KIN_OK;
 }
 
-void pick_abort(void) { step = PICK_NONE; }
+void pick_abort(void) {
+  step = PICK_NONE;
+  line_stop();
+}
 bool pick_active(void) { return step != PICK_NONE; }
 pick_step pick_current(void) { return (pick_step)step; }
 
@@ -161,18 +146,6 @@ static uint8_t current_plan(void) { return flash_byte(&step_plans[step - PICK_OP
 #define PLAN_FROM(plan) (((plan) >> 4) & 3)
 #define PLAN_CLOSED(plan) (((plan) & 0x40) != 0)
 
-// Frames for a Cartesian line between two solved poses: a joint move's over the largest
-// joint distance, with room for the path's curvature.
-static void start_line(const kin_pose *from, const kin_pose *to) {
-  const float *a = &from->base, *b = &to->base;
-  float distance = 0.0f;
-  for (uint8_t j = 0; j < 4; j++) distance = motion_larger(fabsf(b[j] - a[j]), distance);
-  // 1.3846 times the distance: the acceleration's room of 8 D/T^2 against 5.77 (and 2.6 D/T
-  // against 1.875 for the speed), for the path's curvature.
-  float duration = motion_rest_duration(1.3846f * distance, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
-  line_frames = (uint16_t)ceilf(motion_larger(duration, PICK_LINE_MIN_S) / MOTION_FRAME_S);
-}
-
 // The roll and gripper axes of a step: the roll held, the gripper open or closed.
 OUT_OF_LINE static void wrist_axes(float axes[MOTION_AXES], uint8_t plan) {
   axes[MOTION_ROLL] = settings_get(SETTING_ROLL);
@@ -182,31 +155,18 @@ OUT_OF_LINE static void wrist_axes(float axes[MOTION_AXES], uint8_t plan) {
 // How a step's frame went.
 typedef enum : uint8_t { STEP_GOING = 0, STEP_FINISHED, STEP_FAILED } step_outcome;
 
-// One frame along the vertical line: the IK of this frame's point on a minimum-jerk
-// profile, warm from the arm's pose. A frame whose IK fails halts the arm where it is:
-// it never skips to a later pose.
+// One frame along the vertical line. A frame that cannot keep the tip on the line halts
+// the arm where it is: it never skips to a later pose.
 static step_outcome follow_line(const kin_geometry *geometry, uint8_t plan) {
   float axes[MOTION_AXES];
-  kin_pose pose;
-  bool last = ++frames >= line_frames;
-  if (last) {
-    pose = poses[PLAN_TO(plan)];
-  } else {
-    pick_pose_of(motion_positions(), &pose);
-    float u = (float)frames / (float)line_frames;
-    float s = motion_ease(u);
-    kin_target target;
-    point_of(PLAN_FROM(plan), &target);  // the line is vertical: same x, y at both ends
-    target.z += (coordinate(PLAN_TO(plan), 2) - target.z) * s;
-    if (solve(geometry, &target, &pose, &pose) != KIN_OK) {
-      motion_stop();
-      return STEP_FAILED;
-    }
-  }
-  pick_axes_of(&pose, axes);
   wrist_axes(axes, plan);
+  line_outcome outcome = line_tick(geometry, axes);
+  if (outcome == LINE_FAILED) {
+    motion_stop();
+    return STEP_FAILED;
+  }
   motion_follow(axes);
-  return last ? STEP_FINISHED : STEP_GOING;
+  return outcome == LINE_DONE ? STEP_FINISHED : STEP_GOING;
 }
 
 // A step's first frame: a line takes its first point; a joint move is planned, and this
@@ -214,14 +174,18 @@ static step_outcome follow_line(const kin_geometry *geometry, uint8_t plan) {
 static step_outcome begin_step(const kin_geometry *geometry, uint8_t plan) {
   uint8_t action = PLAN_ACTION(plan);
   if (action == ACTION_LINE) {
-    start_line(&poses[PLAN_FROM(plan)], &poses[PLAN_TO(plan)]);
+    kin_pose now;
+    line_pose_of(motion_positions(), &now);
+    kin_tip goal;
+    kin_tip_of(geometry, &poses[PLAN_TO(plan)], &goal);
+    line_start(geometry, &now, &goal, &poses[PLAN_TO(plan)], settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
     return follow_line(geometry, plan) == STEP_FAILED ? STEP_FAILED : STEP_GOING;
   }
   // The arm axes: where it was heading (grip), a solved pose, or the home pose.
   float axes[MOTION_AXES];
   motion_target(axes);
   if (action == ACTION_MOVE) {
-    pick_axes_of(&poses[PLAN_TO(plan)], axes);
+    line_axes_of(&poses[PLAN_TO(plan)], axes);
   } else if (action == ACTION_HOME) {
     settings_get_run(SETTING_HOME_BASE, 4, axes);
   }

@@ -1,7 +1,7 @@
 // Pick-and-place as a non-blocking sequence, advanced once per PWM frame:
 //   open, hover, descend, close, lift, carry, lower, release, raise, home, done.
-// The vertical steps (descend, lift, lower, raise) follow a straight line in
-// Cartesian space, a warm-started IK solve every frame; the others are joint moves.
+// The vertical steps (descend, lift, lower, raise) are straight Cartesian lines (line.h:
+// a Jacobian step every frame); the others are joint moves.
 // Every pose the pick needs is solved in pick_start(), before anything moves. Heights,
 // plate, gripper angles, roll, home pose, speed and accel come from the settings, read
 // as needed (they cannot change during a pick: `set` is refused while the arm moves).
@@ -11,17 +11,8 @@
 #include <stdint.h>
 
 #include "kinematics.h"
+#include "line.h"
 #include "motion.h"
-
-// The IK solver of the firmware: kin_solve (float, closed form, avr-libc's libm) by default,
-// the smaller in flash (sizes and times: docs/benchmarks.md); the fixed-point closed form
-// with -D HUEPICK_IK_FIXED (tools/build-firmware --ik fixed). Tests and fuzzing use the
-// same choice.
-#ifdef HUEPICK_IK_FIXED
-#define PICK_KIN_SOLVE kin_solve_fixed
-#else
-#define PICK_KIN_SOLVE kin_solve
-#endif
 
 // The steps in order: X(ID, "word", action, gripper closed, line or move from, to)
 // (pick.cpp reads the plan columns; poses are pick.cpp's pick_pose).
@@ -50,21 +41,13 @@ typedef enum : uint8_t {
 #ifndef PICK_GRIP_DWELL_MS
 #define PICK_GRIP_DWELL_MS 300
 #endif
-// How far apart pick_start() checks the points of a vertical line (mm): a point between
-// two checked ones that is still out of reach aborts the pick there (pick.h, PICK_ABORTED).
-#ifndef PICK_PATH_STEP_MM
-#define PICK_PATH_STEP_MM 10.0f
-#endif
-// Shortest Cartesian line (s); longer ones are paced by the joint limits.
-#define PICK_LINE_MIN_S 0.4f
-
-// The firmware's one IK call (the move command uses it too): the solver chosen above,
-// between the IK cycle marks, and never an OK with a non-finite angle.
+// The firmware's one point-to-point IK call (the move command uses it too): the solver of
+// the `ik` setting, between the IK cycle marks, and never an OK with a non-finite angle.
 kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
                       const kin_pose *warm, kin_result *result);
 
 // Validates every pose (object, hover, place, place hover) and the vertical lines between
-// them, and starts the sequence: `object` and `place` are world points (x, y, z); the
+// them (line_plan()), and starts the sequence: `object` and `place` are world points (x, y, z); the
 // hover height is the setting's. Anything but KIN_OK means nothing was started; `path`
 // then says whether the ends were reachable and a point between them was not. Not to be
 // called while a pick runs (the controller answers `busy` first).
@@ -72,10 +55,6 @@ kin_status pick_start(const kin_geometry *geometry, const float object[3], const
 // One frame: drives the motion module. Returns the step entered this frame, or PICK_NONE.
 pick_step pick_tick(const kin_geometry *geometry);
 void pick_abort(void);
-// The arm's pose as motion axes (base, shoulder, elbow, wrist first) and back; the
-// other axes are left as they are.
-void pick_pose_of(const float axes[MOTION_AXES], kin_pose *pose);
-void pick_axes_of(const kin_pose *pose, float axes[MOTION_AXES]);
 bool pick_active(void);
 pick_step pick_current(void);
 const char *pick_step_name(pick_step step);  // flash string; of a step from PICK_OPEN to PICK_ABORTED

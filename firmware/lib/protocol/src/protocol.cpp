@@ -443,7 +443,7 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
         setting->value = number;
         continue;
       }
-      proto_keys bit = (proto_keys)(1u << which);
+      proto_keys bit = (proto_keys)1 << which;
       if (which >= PROTO_KEY_COUNT || !(takes.keys & bit)) return PROTO_UNKNOWN_KEY;
       request->has |= bit;
       if (!read_value(line, value, (proto_key)which, request)) return PROTO_BAD_VALUE;

@@ -78,13 +78,19 @@ typedef enum : uint8_t {
 // The joints by name, in axis order (base, shoulder, elbow, wrist, roll, grip).
 #define PROTO_JOINT_WORDS "base\0shoulder\0elbow\0wrist\0roll\0grip\0"
 
-// The keys of a request line: X(ID, "word", kind, field of proto_request).
+// The keys of a request line: X(ID, "word", kind, field of proto_request). A jog's
+// steps share the fields of a move's target: no command takes both.
 #define PROTO_KEYS(ROW)                    \
   ROW(X, "x", MM, x)                       \
   ROW(Y, "y", MM, y)                       \
   ROW(Z, "z", MM, z)                       \
   ROW(PITCH, "pitch", DEG, pitch)          \
+  ROW(DX, "dx", MM, x)                     \
+  ROW(DY, "dy", MM, y)                     \
+  ROW(DZ, "dz", MM, z)                     \
+  ROW(DPITCH, "dpitch", DEG, pitch)        \
   ROW(SPEED, "speed", SPEED, speed)        \
+  ROW(LINE, "line", BOOL, line)            \
   ROW(PLATE, "plate", PLATE, plate)        \
   ROW(TO, "to", POINT, to)                 \
   ROW(OPEN, "open", BOOL, open)            \
@@ -100,8 +106,8 @@ typedef enum : uint8_t {
 typedef enum : uint8_t { PROTO_KEYS(PROTO_KEY_ENUM) PROTO_KEY_COUNT, PROTO_KEY_NONE = PROTO_KEY_COUNT } proto_key;
 #undef PROTO_KEY_ENUM
 // A set of keys, one bit each (the request's, a command's).
-typedef uint16_t proto_keys;
-#define PROTO_BIT(id) ((proto_keys)(1u << PROTO_KEY_##id))
+typedef uint32_t proto_keys;
+#define PROTO_BIT(id) ((proto_keys)1 << PROTO_KEY_##id)
 
 // The word of a key, as a flash string.
 const char *proto_key_name(proto_key key);
@@ -117,7 +123,7 @@ const char *proto_key_name(proto_key key);
 // also takes "id"; a line without "cmd" is a move. The protocol reads the words and
 // keys, the controller the needs and the handler (command_<handler>).
 #define PROTO_COMMANDS(ROW)                                                                                      \
-  ROW(MOVE, "move", PROTO_BIT(X) | PROTO_BIT(Y) | PROTO_BIT(Z) | PROTO_BIT(PITCH) | PROTO_BIT(SPEED),           \
+  ROW(MOVE, "move", PROTO_BIT(X) | PROTO_BIT(Y) | PROTO_BIT(Z) | PROTO_BIT(PITCH) | PROTO_BIT(SPEED) | PROTO_BIT(LINE), \
     PROTO_BIT(X) | PROTO_BIT(Y), PROTO_MOTION, move)                                                           \
   ROW(PICK, "pick", PROTO_BIT(X) | PROTO_BIT(Y) | PROTO_BIT(Z) | PROTO_BIT(PLATE) | PROTO_BIT(TO),              \
     PROTO_BIT(X) | PROTO_BIT(Y), PROTO_MOTION | PROTO_REPLIES_PLAIN, pick)                                     \
@@ -125,6 +131,8 @@ const char *proto_key_name(proto_key key);
   ROW(HOME, "home", 0, 0, PROTO_MOTION, home)                                                                    \
   ROW(JOINT, "joint", PROTO_BIT(JOINT) | PROTO_BIT(DEG), PROTO_BIT(JOINT) | PROTO_BIT(DEG), PROTO_MOTION, joint) \
   ROW(PULSE, "pulse", PROTO_BIT(CH) | PROTO_BIT(US), PROTO_BIT(CH) | PROTO_BIT(US), PROTO_MOTION, pulse)         \
+  ROW(JOG, "jog", PROTO_BIT(DX) | PROTO_BIT(DY) | PROTO_BIT(DZ) | PROTO_BIT(DPITCH) | PROTO_BIT(SPEED), 0,          \
+    PROTO_MOTION | PROTO_NEEDS_IDLE, jog)                                                                        \
   ROW(STOP, "stop", 0, 0, 0, stop)                                                                               \
   ROW(STATUS, "status", 0, 0, 0, status)                                                                         \
   ROW(HELP, "help", 0, 0, 0, help)                                                                               \
@@ -166,7 +174,7 @@ typedef struct {
       float x, y, z, pitch, speed;  // move, pick
       float deg, us;                // joint, pulse
       float to[2];                  // pick
-      uint8_t plate, open, joint, ch;
+      uint8_t plate, open, joint, ch, line;
       proto_slice key;  // get
     };
     struct {

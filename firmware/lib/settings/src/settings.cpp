@@ -5,16 +5,17 @@
 
 #include "flashstr.h"
 
-// The names, put together from parts: the keys before the home pose are whole words;
-// home_<joint>; <servo>_<field> for the servo keys; <joint>_lo / _hi for the limits.
+// The names, put together from parts: the keys before the home pose, and the last one,
+// are whole words; home_<joint>; <servo>_<field> for the servo keys; <joint>_lo / _hi for
+// the limits.
 static const char plain_names[] FLASH_ATTR =
     "L1\0L2\0L3\0base_h\0arm_x\0arm_y\0arm_yaw\0pitch\0grasp_z\0hover_z\0plate_x\0plate_y\0plate_z\0"
     "plate2_x\0plate2_y\0plate2_z\0plate3_x\0plate3_y\0plate3_z\0plate4_x\0plate4_y\0plate4_z\0"
-    "speed\0accel\0grip_open\0grip_closed\0roll\0pca_addr";
+    "speed\0accel\0grip_open\0grip_closed\0roll\0pca_addr\0ik";
 static const char servo_names[] FLASH_ATTR = "base\0shoulder\0elbow\0wrist\0roll\0grip";
 static const char field_names[] FLASH_ATTR = "_ch\0_zero\0_us_deg\0_min\0_max\0_lo\0_hi";
 static_assert(SETTING_HOME_BASE == SETTING_PCA_ADDR + 1 && SETTING_BASE_CH == SETTING_HOME_WRIST + 1 &&
-                  SETTING_BASE_LO == SETTING_GRIP_MAX + 1 && SETTINGS_COUNT == SETTING_WRIST_HI + 1,
+                  SETTING_BASE_LO == SETTING_GRIP_MAX + 1 && SETTING_IK == SETTING_WRIST_HI + 1 && SETTINGS_COUNT == SETTING_IK + 1,
               "the name parts follow the table's groups");
 
 #define SETTINGS_RANGE_ENUM(name, low, high) RANGE_##name,
@@ -69,6 +70,7 @@ static uint8_t append(char *name, uint8_t length, const char *word) {
 uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
   uint8_t k = key;
   if (k < SETTING_HOME_BASE) return append(name, 0, flash_word(plain_names, k));
+  if (k == SETTING_IK) return append(name, 0, flash_word(plain_names, SETTING_HOME_BASE));
   if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), flash_word(servo_names, k - SETTING_HOME_BASE));
   uint8_t servo, field;
   if (k < SETTING_BASE_LO) {
@@ -163,6 +165,7 @@ static uint16_t settings_sequence;
 static const settings_storage *settings_io;
 
 static const uint8_t settings_header[4] FLASH_ATTR = {'H', 'S', SETTINGS_VERSION, SETTINGS_COUNT};
+#define SETTINGS_HEADER_COUNT 3  // the header byte that holds the count
 
 static uint16_t slot_address(uint8_t slot) { return (uint16_t)(SETTINGS_ADDRESS + slot * SETTINGS_SLOT_BYTES); }
 
@@ -180,17 +183,20 @@ static settings_origin slot_layout(uint8_t slot) {
     crc = crc_step(crc, byte);
   }
   if (crc != 0) return all == 0xFFu ? SETTINGS_BLANK : SETTINGS_BAD_CRC;
-  for (uint8_t i = 0; i < sizeof(settings_header); i++)
+  for (uint8_t i = 0; i < SETTINGS_HEADER_COUNT; i++)
     if (storage_byte((uint16_t)(base + i)) != flash_byte(&settings_header[i])) return SETTINGS_OLD_VERSION;
-  return SETTINGS_FROM_STORAGE;
+  const uint8_t count = storage_byte((uint16_t)(base + SETTINGS_HEADER_COUNT));
+  return count == 0 || count > SETTINGS_COUNT ? SETTINGS_OLD_VERSION : SETTINGS_FROM_STORAGE;
 }
 
 // Reads a slot's values into RAM (little-endian, as the AVR and the test hosts keep
-// them) and checks them as a set would; the defaults stay when they fail.
+// them) and checks them as a set would; the defaults stay when they fail. The keys after
+// a shorter slot's count keep their defaults.
 static bool take_values(uint8_t slot) {
   uint16_t address = (uint16_t)(slot_address(slot) + SETTINGS_SLOT_HEADER);
+  const uint8_t count = storage_byte((uint16_t)(slot_address(slot) + SETTINGS_HEADER_COUNT));
   bool valid = true;
-  for (uint8_t k = 0; k < SETTINGS_COUNT; k++, address += 2) {
+  for (uint8_t k = 0; k < count; k++, address += 2) {
     int16_t raw = (int16_t)(storage_byte(address) | storage_byte((uint16_t)(address + 1)) << 8);
     setting_values[k] = raw;
     valid &= encode(k, decode(k, raw), &raw);

@@ -3,7 +3,8 @@
 //
 // A save writes the slot it did not load from, so a power cut at any byte of it leaves
 // the other slot and the settings before the save. Slot layout (SETTINGS_SLOT_BYTES):
-//   0   'H' 'S' version count
+//   0   'H' 'S' version count (a slot of this version with fewer values than the table
+//       loads them, and the keys after them keep their defaults)
 //   4   sequence, uint16 little-endian: the newer of two slots has the higher one, in
 //       wrapping order (one save after the other differs by 1)
 //   6   count little-endian int16 values, in the key's unit (0.1 for real values, 0.01
@@ -48,13 +49,15 @@
   X(CHANNEL, 0, 15)          \
   X(ZERO, 0, 3000)           \
   X(US_DEG, -50, 50)         \
-  X(PULSE, 300, 2700)
+  X(PULSE, 300, 2700)         \
+  X(SOLVER, 0, 1)
 
 // Every servo's default pulse range (µs).
 #define SETTINGS_DEFAULT_MIN_US 500
 #define SETTINGS_DEFAULT_MAX_US 2500
 
-// X(enum, "name", default, range, kind)  -- the order is the storage order.
+// X(enum, "name", default, range, kind)  -- the order is the storage order; a key is
+// added at the end, so that a slot saved before it still loads (the key takes its default).
 #define SETTINGS_SERVO(X, ID, name, rate)                                  \
   X(ID##_CH, name "_ch", SETTINGS_SERVO_CHANNEL_##ID, CHANNEL, SETTING_INTEGER) \
   X(ID##_ZERO, name "_zero", 1500, ZERO, SETTING_INTEGER)                  \
@@ -114,7 +117,8 @@
   SETTINGS_JOINT(X, BASE, "base")                            \
   SETTINGS_JOINT(X, SHOULDER, "shoulder")                    \
   SETTINGS_JOINT(X, ELBOW, "elbow")                          \
-  SETTINGS_JOINT(X, WRIST, "wrist")
+  SETTINGS_JOINT(X, WRIST, "wrist")                          \
+  X(IK, "ik", 0, SOLVER, SETTING_INTEGER)
 
 #define SETTINGS_ENUM_ENTRY(id, name, value, range, kind) SETTING_##id,
 typedef enum : uint8_t { SETTINGS_TABLE(SETTINGS_ENUM_ENTRY) SETTINGS_COUNT, SETTING_NONE = SETTINGS_COUNT } setting_key;

@@ -1,0 +1,109 @@
+#include "line.h"
+
+#include <math.h>
+
+#include "flashstr.h"
+
+// kin_line_step goes all the way to the point it is given: the profile paces the line.
+#define LINE_ANY_STEP 1.0e6f
+
+static struct {
+  float start[4];   // the tip where the line begins: x, y, z (mm), pitch (deg)
+  float along[4];   // goal - start, the pitch the short way round
+  uint16_t frames;  // of the line so far
+  uint16_t total;   // frames of the whole line
+  uint8_t active;
+} line;
+
+void line_pose_of(const float axes[MOTION_AXES], kin_pose *pose) {
+  pose->base = axes[0];
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) pose->joint[j] = axes[1 + j];
+}
+
+void line_axes_of(const kin_pose *pose, float axes[MOTION_AXES]) {
+  axes[0] = pose->base;
+  for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = pose->joint[j];
+}
+
+// The line from the tip of `from` to `goal` into line.start and line.along.
+OUT_OF_LINE static void aim(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {
+  kin_tip start;
+  kin_tip_of(geometry, from, &start);
+  line.start[0] = start.x;
+  line.start[1] = start.y;
+  line.start[2] = start.z;
+  line.start[3] = start.pitch;
+  line.along[0] = goal->x - start.x;
+  line.along[1] = goal->y - start.y;
+  line.along[2] = goal->z - start.z;
+  float turn = goal->pitch - start.pitch;
+  line.along[3] = turn > 180.0f ? turn - 360.0f : turn < -180.0f ? turn + 360.0f : turn;
+}
+
+// One step from `now` onto the line's point at `share` of it (0: the start, 1: the goal).
+OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_pose *now, float share,
+                                      kin_pose *next) {
+  float point[4];
+  for (uint8_t k = 0; k < 4; k++) point[k] = line.start[k] + line.along[k] * share;
+  kin_tip tip = {point[0], point[1], point[2], point[3]};
+  return kin_line_step(geometry, now, &tip, LINE_ANY_STEP, LINE_ANY_STEP, next);
+}
+
+kin_status line_plan(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal, kin_pose *end,
+                     bool *path) {
+  *path = false;
+  kin_target target;
+  target.x = goal->x;
+  target.y = goal->y;
+  target.z = goal->z;
+  target.pitch = goal->pitch;
+  target.has_pitch = 1;
+  kin_result result;
+  kin_status status = kin_solve_with(KIN_SOLVER_CLOSED, geometry, &target, from, &result);
+  if (status != KIN_OK) return status;
+  *end = result.pose;
+  // The line itself, as its frames will follow it: on the arm's elbow side, each step from
+  // where the one before ended, the last onto the goal.
+  aim(geometry, from, goal);
+  float length = sqrtf(line.along[0] * line.along[0] + line.along[1] * line.along[1] + line.along[2] * line.along[2]);
+  float steps = ceilf(motion_larger(length * (1.0f / LINE_CHECK_STEP_MM), fabsf(line.along[3]) * (1.0f / LINE_CHECK_STEP_DEG)));
+  if (!(steps <= LINE_CHECK_STEPS_MAX)) return KIN_BAD_INPUT;
+  kin_pose pose = *from;
+  for (uint8_t step = 1; step <= (uint8_t)steps && status == KIN_OK; step++) {
+    status = step_to(geometry, &pose, step / steps, &pose);
+  }
+  *path = status != KIN_OK;
+  return status;
+}
+
+void line_start(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal, const kin_pose *end,
+                float speed, float accel) {
+  aim(geometry, from, goal);
+  const float *a = &from->base, *b = &end->base;
+  float distance = 0.0f;
+  for (uint8_t j = 0; j < 4; j++) distance = motion_larger(fabsf(b[j] - a[j]), distance);
+  // 1.3846 times the joint distance: the acceleration's room of 8 D/T^2 against 5.77 (and
+  // 2.6 D/T against 1.875 for the speed), for the joints' path along a Cartesian line.
+  float duration = motion_rest_duration(1.3846f * distance, speed, accel);
+  line.total = (uint16_t)ceilf(motion_larger(duration, LINE_MIN_S) / MOTION_FRAME_S);
+  line.frames = 0;
+  line.active = 1;
+}
+
+line_outcome line_tick(const kin_geometry *geometry, float axes[MOTION_AXES]) {
+  kin_pose now, next;
+  line_pose_of(motion_positions(), &now);
+  bool last = ++line.frames >= line.total;
+  // This frame's point: the minimum-jerk profile's share of the line, the goal at the end.
+  float share = last ? 1.0f : motion_ease((float)line.frames / (float)line.total);
+  if (step_to(geometry, &now, share, &next) != KIN_OK) {
+    line.active = 0;
+    return LINE_FAILED;
+  }
+  line_axes_of(&next, axes);
+  if (last) line.active = 0;
+  return last ? LINE_DONE : LINE_GOING;
+}
+
+void line_stop(void) { line.active = 0; }
+bool line_active(void) { return line.active != 0; }
