@@ -1,6 +1,7 @@
-// HuePick firmware entry: only the board glue. Arduino's Serial, Wire's TWI layer, EEPROM
-// and micros() are wired to the portable controller (firmware/lib/controller), which does
-// everything else.
+// HuePick firmware entry: only the board glue. The UART, the TWI, the EEPROM and micros()
+// are wired to the portable controller (firmware/lib/controller), which does everything
+// else. The UART and the TWI have their own drivers here instead of Arduino's Serial and
+// Wire: the firmware needs a small part of what those classes carry (docs/firmware.md).
 //
 // The frame timer runs on micros(), not millis(): millis() advances in uneven steps (it
 // skips a count every 42 ms), so 20 of its counts can be shorter than the PCA9685's
@@ -18,9 +19,73 @@
 // is then reset and the transaction returns 5, which the controller turns into a fault event.
 #define I2C_TIMEOUT_US 5000UL
 
+// The serial rings' sizes in bytes, SERIAL_RX_BUFFER_SIZE and SERIAL_TX_BUFFER_SIZE, keep
+// Arduino's names and defaults (64 each, from the HardwareSerial.h that Arduino.h brings
+// in); platformio.ini sets the receive ring's. Each ring holds one byte less than its
+// size: a full ring and an empty one would look alike otherwise.
+static_assert(SERIAL_RX_BUFFER_SIZE <= 256 && SERIAL_TX_BUFFER_SIZE <= 256, "ring indices are uint8_t");
+
 static uint32_t next_frame_us;
 
-static void serial_put(char c) { Serial.write((uint8_t)c); }
+// The UART at SERIAL_BAUD 8N1 with double speed (U2X), as Arduino's Serial.begin() sets it
+// up: the RX interrupt fills one ring, the UDRE interrupt drains the other, so a reply
+// waits for the line only when more than a ring's worth of it is still to go.
+static volatile uint8_t serial_rx_head, serial_rx_tail, serial_tx_head, serial_tx_tail;
+static uint8_t serial_rx_ring[SERIAL_RX_BUFFER_SIZE];
+static uint8_t serial_tx_ring[SERIAL_TX_BUFFER_SIZE];
+
+static uint8_t serial_rx_next(uint8_t index) { return (uint8_t)((index + 1u) % SERIAL_RX_BUFFER_SIZE); }
+static uint8_t serial_tx_next(uint8_t index) { return (uint8_t)((index + 1u) % SERIAL_TX_BUFFER_SIZE); }
+
+// A byte that finds the ring full is dropped: the main loop learns of it from the count
+// (serial_waiting() at the ring's capacity).
+ISR(USART_RX_vect) {
+  const uint8_t byte = UDR0;
+  const uint8_t head = serial_rx_head, next = serial_rx_next(head);
+  if (next != serial_rx_tail) {
+    serial_rx_ring[head] = byte;
+    serial_rx_head = next;
+  }
+}
+
+ISR(USART_UDRE_vect) {
+  uint8_t tail = serial_tx_tail;
+  if (tail != serial_tx_head) {
+    UDR0 = serial_tx_ring[tail];
+    serial_tx_tail = tail = serial_tx_next(tail);
+  }
+  if (tail == serial_tx_head) UCSR0B = (uint8_t)(UCSR0B & ~_BV(UDRIE0));
+}
+
+static void serial_begin(void) {
+  UCSR0A = _BV(U2X0);
+  UBRR0 = (uint16_t)((F_CPU / 4 / SERIAL_BAUD - 1) / 2);
+  UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
+  UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
+}
+
+static uint8_t serial_waiting(void) {
+  return (uint8_t)((SERIAL_RX_BUFFER_SIZE + serial_rx_head - serial_rx_tail) % SERIAL_RX_BUFFER_SIZE);
+}
+
+static uint8_t serial_read(void) {
+  const uint8_t tail = serial_rx_tail;
+  const uint8_t byte = serial_rx_ring[tail];
+  serial_rx_tail = serial_rx_next(tail);
+  return byte;
+}
+
+// Waits only while the ring is full; the interrupt sends. Should the interrupt clear
+// UDRIE between the read and the write of UCSR0B here, this sets it again, and the
+// interrupt then finds the ring empty and clears it.
+static void serial_put(char c) {
+  const uint8_t head = serial_tx_head, next = serial_tx_next(head);
+  while (next == serial_tx_tail) {
+  }
+  serial_tx_ring[head] = (uint8_t)c;
+  serial_tx_head = next;
+  UCSR0B = (uint8_t)(UCSR0B | _BV(UDRIE0));
+}
 
 static uint8_t eeprom_read(uint16_t address) { return EEPROM.read(address); }
 // update skips bytes that already match: a save rewrites only what changed.
@@ -113,7 +178,7 @@ static uint8_t i2c_read(uint8_t address, uint8_t reg, uint8_t *bytes, uint8_t le
 static void wait_us(uint16_t microseconds) { delayMicroseconds(microseconds); }
 
 void setup() {
-  Serial.begin(SERIAL_BAUD);
+  serial_begin();
   // The bus lines' internal pull-ups, as Wire sets them (SDA and SCL are PC4 and PC5 on
   // the ATmega328P); no prescaler.
   PORTC |= _BV(PORTC4) | _BV(PORTC5);
@@ -131,18 +196,15 @@ void setup() {
   next_frame_us = micros() + MOTION_FRAME_MS * 1000UL;
 }
 
-// Serial.available() counts up to SERIAL_RX_BUFFER_SIZE - 1, the most the ring holds.
-static_assert(SERIAL_RX_BUFFER_SIZE <= 256, "the receive ring's count must fit a uint8_t");
-
 void loop() {
   // The RX interrupt drops the bytes that find the receive ring full, and only reading
   // frees it: full here means bytes may be missing after those waiting. Every read
   // follows this check, or a read that answered no line (too quick for a byte to come).
-  controller_receive_waiting((uint8_t)Serial.available(), SERIAL_RX_BUFFER_SIZE - 1);
+  controller_receive_waiting(serial_waiting(), SERIAL_RX_BUFFER_SIZE - 1);
   // Never wait for input: take what has arrived, at most one line per pass, so a
   // burst of lines cannot starve the frame timer.
-  while (Serial.available() > 0) {
-    if (controller_receive((uint8_t)Serial.read())) break;
+  while (serial_waiting() != 0) {
+    if (controller_receive(serial_read())) break;
   }
   uint32_t now = micros();
   if ((int32_t)(now - next_frame_us) >= 0) {
