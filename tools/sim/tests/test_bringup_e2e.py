@@ -42,7 +42,8 @@ def test_help_in_three_spellings_lists_the_commands_with_their_keys(start_sim, f
     commands = answers[0]["commands"]
     assert answers[0]["ok"] is True
     words = {c.split()[0]: c.split()[1:] for c in commands}
-    assert words["move"] == ["x", "y", "z", "pitch", "speed"]
+    assert words["move"] == ["x", "y", "z", "pitch", "speed", "line"]
+    assert words["jog"] == ["dx", "dy", "dz", "dpitch", "speed"]
     assert words["joint"] == ["joint", "deg"] and words["pulse"] == ["ch", "us"]
     assert words["pick"] == ["x", "y", "z", "plate", "to"] and words["get"] == ["key"]
     assert {"home", "stop", "status", "grip", "set", "save", "defaults", "help"} <= set(words)

@@ -1,0 +1,92 @@
+"""End-to-end: straight-line Cartesian motion on the real ELF in the simulated Uno: jog and
+move "line":true follow the straight line (the Jacobian step every frame) and end on it,
+a stop ends them, the ik setting takes the Jacobian for point moves and picks, and nothing
+ever jumps."""
+import math
+
+from huepick import arm as host_arm
+from huepick.arm import PulseTrace
+from test_firmware_e2e import boot, wait_idle
+from test_motion_safety_e2e import assert_no_jump
+
+# The recorded pulses are whole PCA9685 counts (0.44 deg of a joint): the tip they give
+# is this close to where the firmware put it.
+COUNT_TOLERANCE_MM = 3.0
+
+
+def tip_of(status):
+    return status["tip"] + [status["pitch"]]
+
+
+def off_line(point, a, b):
+    """Distance (mm) of `point` from the segment a -> b (x, y, z)."""
+    d = [b[i] - a[i] for i in range(3)]
+    p = [point[i] - a[i] for i in range(3)]
+    length2 = sum(v * v for v in d)
+    u = max(0.0, min(1.0, sum(p[i] * d[i] for i in range(3)) / length2)) if length2 else 0.0
+    return math.dist(point, [a[i] + u * d[i] for i in range(3)])
+
+
+def tips_between(sim, arm, t_from, t_to):
+    history = PulseTrace(sim.trace(), arm.settings)
+    tips = []
+    for t in range(int(t_from), int(t_to), 20000):
+        tips.append(host_arm.tip_position(arm.settings, history.angles_at(t)))
+    return tips
+
+
+def test_a_jog_moves_the_tip_by_the_asked_millimetres_along_a_straight_line(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    before = tip_of(wait_idle(sim))
+    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": 40, "dz": -25, "id": 1})
+    assert reply == {"ok": True, "id": 1}
+    t_start = sim.time_of(reply)
+    arrived = sim.wait_event("arrived", id=1)[-1]
+    after = tip_of(wait_idle(sim))
+    goal = [before[0] - 30, before[1] + 40, before[2] - 25, before[3]]
+    assert all(abs(after[i] - goal[i]) <= 0.11 for i in range(4)), (after, goal)
+    assert sim.close() == 0
+    # A joint move between the same poses bows away from the line by centimetres; this stays on it.
+    tips = tips_between(sim, arm, t_start + 20000, sim.time_of(arrived))
+    assert len(tips) >= 20
+    worst = max(off_line(t, before[:3], goal[:3]) for t in tips)
+    assert worst <= COUNT_TOLERANCE_MM, worst
+    assert_no_jump(sim)
+
+
+def test_a_line_move_ends_on_its_target_and_a_stop_ends_a_jog(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    boot(sim)
+    assert sim.reply_to({"x": 120, "y": -60, "z": 30, "pitch": 80, "line": True, "id": 2})[0] == {"ok": True, "id": 2}
+    sim.wait_event("arrived", id=2)
+    status = wait_idle(sim)
+    assert [round(v, 1) for v in tip_of(status)] == [120.0, -60.0, 30.0, 80.0]
+    # Refused from rest only, and before anything moves when the way is blocked.
+    assert sim.reply_to({"cmd": "jog"})[0] == {"ok": False, "error": "missing_value", "key": "dx"}
+    assert sim.reply_to({"x": 40, "y": 120, "z": 30, "pitch": 80, "line": True})[0] == {
+        "ok": False, "error": "unreachable", "why": "path"}
+    assert sim.reply_to({"cmd": "jog", "dy": 80, "id": 3})[0] == {"ok": True, "id": 3}
+    assert sim.reply_to({"cmd": "jog", "dz": 5})[0] == {"ok": False, "error": "busy"}
+    reply, events = sim.reply_to({"cmd": "stop", "id": 4})
+    stopped = events + sim.wait_event("stopped", id=3)
+    assert reply["ok"] is True and any(e.get("event") == "stopped" and e.get("id") == 3 for e in stopped)
+    held = wait_idle(sim)["tip"]
+    assert held[1] < -60 + 80 - 1, held  # halted on the way
+    assert sim.close() == 0
+    assert_no_jump(sim)
+
+
+def test_the_jacobian_point_solver_moves_and_picks(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    boot(sim)
+    assert sim.reply_to({"cmd": "set", "ik": 1})[0] == {"ok": True}
+    assert sim.reply_to({"cmd": "get", "key": "ik"})[0] == {"ok": True, "ik": 1}
+    assert sim.reply_to({"x": 150, "y": -40, "z": 30, "pitch": 80, "id": 5})[0] == {"ok": True, "id": 5}
+    sim.wait_event("arrived", id=5)
+    assert [round(v, 1) for v in tip_of(wait_idle(sim))] == [150.0, -40.0, 30.0, 80.0]
+    assert sim.reply_to({"x": 600, "y": 0})[0] == {"ok": False, "error": "unreachable", "why": "too_far"}
+    assert sim.reply_to({"cmd": "pick", "x": 150, "y": 60, "id": 6})[0] == {"ok": True, "id": 6}
+    sim.wait_event("pick", step="done", id=6, timeout=120)
+    assert sim.close() == 0
+    assert_no_jump(sim)
