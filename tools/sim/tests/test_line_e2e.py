@@ -6,7 +6,7 @@ import math
 
 from huepick import arm as host_arm
 from huepick.arm import PulseTrace
-from test_firmware_e2e import boot, wait_idle
+from test_firmware_e2e import boot, wait_idle, wait_until_sim_time
 from test_motion_safety_e2e import assert_no_jump
 
 # The recorded pulses are whole PCA9685 counts (0.44 deg of a joint): the tip they give
@@ -38,13 +38,14 @@ def tips_between(sim, arm, t_from, t_to):
 def test_a_jog_moves_the_tip_by_the_asked_millimetres_along_a_straight_line(start_sim, firmware_elf):
     sim = start_sim(firmware_elf)
     arm = boot(sim)
+    assert sim.reply_to({"x": 120, "y": -60, "z": 30, "pitch": 80})[0] == {"ok": True}
     before = tip_of(wait_idle(sim))
-    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": 40, "dz": -25, "id": 1})
+    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": -60, "dz": -20, "id": 1})
     assert reply == {"ok": True, "id": 1}
     t_start = sim.time_of(reply)
     arrived = sim.wait_event("arrived", id=1)[-1]
     after = tip_of(wait_idle(sim))
-    goal = [before[0] - 30, before[1] + 40, before[2] - 25, before[3]]
+    goal = [before[0] - 30, before[1] - 60, before[2] - 20, before[3]]
     assert all(abs(after[i] - goal[i]) <= 0.11 for i in range(4)), (after, goal)
     assert sim.close() == 0
     # A joint move between the same poses bows away from the line by centimetres; this stays on it.
@@ -66,13 +67,15 @@ def test_a_line_move_ends_on_its_target_and_a_stop_ends_a_jog(start_sim, firmwar
     assert sim.reply_to({"cmd": "jog"})[0] == {"ok": False, "error": "missing_value", "key": "dx"}
     assert sim.reply_to({"x": 40, "y": 120, "z": 30, "pitch": 80, "line": True})[0] == {
         "ok": False, "error": "unreachable", "why": "path"}
-    assert sim.reply_to({"cmd": "jog", "dy": 80, "id": 3})[0] == {"ok": True, "id": 3}
+    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": -60, "dz": -20, "id": 3})
+    assert reply == {"ok": True, "id": 3}
     assert sim.reply_to({"cmd": "jog", "dz": 5})[0] == {"ok": False, "error": "busy"}
+    wait_until_sim_time(sim, sim.time_of(reply) + 300000)
     reply, events = sim.reply_to({"cmd": "stop", "id": 4})
     stopped = events + sim.wait_event("stopped", id=3)
     assert reply["ok"] is True and any(e.get("event") == "stopped" and e.get("id") == 3 for e in stopped)
     held = wait_idle(sim)["tip"]
-    assert held[1] < -60 + 80 - 1, held  # halted on the way
+    assert -120 + 1 < held[1] < -60, held  # halted on the way
     assert sim.close() == 0
     assert_no_jump(sim)
 
