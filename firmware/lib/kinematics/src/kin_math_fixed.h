@@ -66,6 +66,14 @@ struct kin_math_fixed {
 
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
 
+  // Into (-half, half] by whole turns.
+  KIN_NOINLINE static int32_t wrap(int32_t a)
+  {
+    while (a > half_turn()) a -= turn();
+    while (a <= -half_turn()) a += turn();
+    return a;
+  }
+
   KIN_NOINLINE static bool within_tolerance(const Model *, const int32_t error[2], uint8_t tolerances)
   {
     if (magnitude(error[0]) > 4096 || magnitude(error[1]) > 4096) return false;

@@ -34,6 +34,7 @@ struct kin_math_float {
   static float pitch_slack() { return 0; }
 
   static float distance(float reach, float height) { return kin_hypot(reach, height); }
+  static float wrap(float a) { return kin_wrap(a, KIN_PI); }
   static float magnitude(float v) { return fabsf(v); }
   // Straight along the first link (a straight pin, often): exact, no call.
   static float aim(float reach, float height) { return reach == 0 && height > 0 ? 0 : atan2f(reach, height); }

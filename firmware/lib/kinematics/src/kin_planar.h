@@ -2,10 +2,9 @@
 //   1. the 2-link solution for the wrist point at the goal sum (pitch + 90 deg), both
 //      elbow branches, checked by the chain's forward kinematics where the number format
 //      rounds (fixed point);
-//   2. without a requested pitch, when the goal sum fails: a target within the chain's
-//      reach, a search over the sum, outward
-//      from the goal sum on both sides in half-degree steps, then a ternary search to the
-//      feasible sum nearest it;
+//   2. without a requested pitch, when the goal sum fails: the feasible sum nearest it,
+//      from the poses that end the feasible arcs of sums (one joint held on a limit, or
+//      the elbow straight or folded), each a 2-link closed form;
 //   3. near full stretch in a number format that rounds: a pose just past a limit redone
 //      with that joint pinned on it, which leaves a 2-link problem in closed form.
 // Angles wrapped to one turn, poses clamped onto the joint limits.
@@ -38,18 +37,9 @@ struct kin_planar {
     Length tip[2];             // reach and height of the solution's tip, as the solver computed it
     Length goal_offset[2];     // the last link's (reach, height) at the goal sum: the wrist point's offset
     uint8_t near_pin;          // a goal-sum pose just past one limit: that limit's pin (else NO_PIN)
-    Angle overshoot;           // how far the last branch_joints pose lay past the limits in total
-    Angle least_overshoot;     // the least overshoot of the last solve_at_goal's branches
-    Angle preferred_sum;       // solve_free: the goal sum it started from,
-    Angle best_cost, best_at;  // and the best sum_cost so far, at that offset from it
   };
 
-  KIN_NOINLINE static Angle wrap(Angle a)
-  {
-    while (a > M::half_turn()) a -= M::turn();
-    while (a <= -M::half_turn()) a += M::turn();
-    return a;
-  }
+  static Angle wrap(Angle a) { return M::wrap(a); }
 
   static bool within_limits(const Model *m, uint8_t j, Angle a)
   {
@@ -83,32 +73,34 @@ struct kin_planar {
     return M::two_link(p->model, p->reach - p->goal_offset[0], p->height - p->goal_offset[1], solution);
   }
 
-  // The joints of one branch, clamped onto their ranges; returns how far they overshot
-  // the limits in total (0: feasible).
-  KIN_NOINLINE static Angle branch_joints(problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
+  // The joints of one branch, clamped onto their ranges; false when one lay past its
+  // limit by more than the rounding slack.
+  KIN_NOINLINE static bool branch_joints(problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
                              Angle joint[3])
   {
     const Model *m = p->model;
     joint[0] = wrap(M::shoulder(solution, positive_elbow));
     joint[1] = wrap(positive_elbow ? solution->elbow : -solution->elbow);
     joint[2] = wrap(sum - joint[0] - joint[1]);
-    Angle excess = 0, overshoot = 0;
+    Angle overshoot = 0;
+    bool feasible = true;
     uint8_t pin = NO_PIN;
     for (uint8_t j = 0; j < 3; ++j) {
       const Angle clamped = clamp(m, j, joint[j]);
       if (clamped != joint[j]) {
-        const Angle past = joint[j] > clamped ? joint[j] - clamped : clamped - joint[j];
-        overshoot += past;
-        pin = (uint8_t)(2 * j + (joint[j] > clamped ? 1 : 0));
-        if (past > M::limit_slack()) excess += past;
+        const Angle past = M::magnitude(joint[j] - clamped);
+        if (past > M::limit_slack()) feasible = false;
+        if (M::rounds_near_stretch) {
+          overshoot += past;
+          pin = (uint8_t)(2 * j + (joint[j] > clamped ? 1 : 0));
+        }
       }
       joint[j] = clamped;
     }
     // Clamping moves the tip (0.05 deg is 0.13 mm on a 150 mm link): a pose just past a
     // limit is worth redoing with that joint on it.
-    if (overshoot > 0 && overshoot <= M::near_limit()) p->near_pin = pin;
-    p->overshoot = overshoot;
-    return excess;
+    if (pin != NO_PIN && overshoot <= M::near_limit()) p->near_pin = pin;
+    return feasible;
   }
 
   static bool preferred_elbow(const problem *p)
@@ -122,13 +114,10 @@ struct kin_planar {
   {
     two_link_solution solution;
     const Angle sum = p->goal_sum;
-    p->least_overshoot = 3 * M::turn();  // out of reach: worse than any pose
     if (!solve_two_link(p, &solution)) return false;
     bool elbow = preferred_elbow(p);
     for (uint8_t branch = 0; branch < 2; ++branch, elbow = !elbow) {
-      Angle excess = branch_joints(p, sum, &solution, elbow, joint);
-      if (p->overshoot < p->least_overshoot) p->least_overshoot = p->overshoot;
-      if (excess != 0) continue;
+      if (!branch_joints(p, sum, &solution, elbow, joint)) continue;
       if (settle(p, joint)) return true;
     }
     return false;
@@ -136,43 +125,53 @@ struct kin_planar {
 
   // A pin names a joint limit: joint * 2 + (0 lower, 1 upper limit). With one joint
   // pinned the other two form a 2-link problem with a closed-form answer.
-  static Angle pin_value(const Model *m, uint8_t pin) { return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1]; }
+  // Beyond the limits, solve_free's two more: the elbow straight (6) and folded (7).
+  enum { LIMIT_PINS = 6, FREE_PINS = 8 };
+  static uint8_t pin_joint(uint8_t pin) { return pin < LIMIT_PINS ? pin >> 1 : 1; }
+  static Angle pin_value(const Model *m, uint8_t pin)
+  {
+    if (pin >= LIMIT_PINS) return pin == LIMIT_PINS ? 0 : M::half_turn();
+    return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1];
+  }
 
   // The two poses (the branches of the 2-link problem left) with the pin's joint at its
-  // value and the tip on the target; false when the other two joints cannot reach.
+  // value and the tip on the target; false when the other two joints cannot reach, or the
+  // value is beyond the joint's limits.
   KIN_NOINLINE static bool pinned_poses(const problem *p, uint8_t pin, Angle pose[2][3])
   {
     const Model *m = p->model;
-    const uint8_t pinned = pin >> 1;
+    const uint8_t pinned = pin_joint(pin);
     const Angle value = pin_value(m, pin);
-    Length reach = p->reach, height = p->height, first, second;
+    if (!within_limits(m, pinned, value)) return false;
+    Length reach = p->reach, height = p->height, across, along, rest[2] = {m->link[1], m->link[2]};
     Angle turn = 0;
+    M::polar(m->link[pinned], value, &across, &along);
     if (pinned == 0) {
-      Length elbow_reach, elbow_height;
-      M::polar(m->link[0], value, &elbow_reach, &elbow_height);
-      reach -= elbow_reach;
-      height -= elbow_height;
-      first = m->link[1];
-      second = m->link[2];
+      // The elbow stands still: the other two links reach from it.
+      reach -= across;
+      height -= along;
     } else {
       // Two links at a fixed angle are one rigid link, turned from the first one's direction.
-      Length across, along;
-      M::polar(m->link[pinned], value, &across, &along);
       along += m->link[pinned - 1];
       turn = M::aim(across, along);
-      const Length rigid = M::distance(across, along);
-      first = pinned == 1 ? rigid : m->link[0];
-      second = pinned == 1 ? m->link[2] : rigid;
+      rest[0] = m->link[0];
+      rest[pinned - 1] = M::distance(across, along);
     }
     two_link_solution solution;
-    if (!M::two_link_lengths(first, second, reach, height, &solution)) return false;
+    if (!M::two_link_lengths(rest[0], rest[1], reach, height, &solution)) return false;
     for (uint8_t branch = 0; branch < 2; ++branch) {
-      const Angle start = M::shoulder(&solution, branch == 1);  // the 2-link's first link, from vertical
-      const Angle knee = branch ? solution.elbow : -solution.elbow;
       Angle *joint = pose[branch];
-      joint[0] = pinned == 0 ? value : (pinned == 1 ? start - turn : start);
-      joint[1] = pinned == 0 ? start - value : (pinned == 1 ? value : knee - turn);
-      joint[2] = pinned == 0 ? knee : (pinned == 1 ? knee + turn - value : value);
+      joint[0] = M::shoulder(&solution, branch == 1);  // the 2-link's first link, from vertical
+      joint[1] = branch ? solution.elbow : -solution.elbow;
+      if (pinned == 0) {
+        joint[2] = joint[1];
+        joint[1] = joint[0] - value;
+        joint[0] = value;
+      } else {
+        joint[pinned - 1] -= turn;
+        if (pinned == 1) joint[2] = joint[1] + turn - value;
+        joint[pinned] = value;
+      }
       for (uint8_t j = 0; j < 3; ++j) joint[j] = wrap(joint[j]);
     }
     return true;
@@ -190,7 +189,7 @@ struct kin_planar {
   static bool settle(problem *p, Angle joint[3]) { return M::confirm(p->model, joint, p->reach, p->height, p->tip); }
 
   // The pin of the first limit a pose breaks (up to rounding), NO_PIN when it breaks none.
-  static uint8_t limit_broken(const Model *m, const Angle pose[3])
+  KIN_NOINLINE static uint8_t limit_broken(const Model *m, const Angle pose[3])
   {
     for (uint8_t j = 0; j < 3; ++j)
       if (!within_limits(m, j, pose[j])) return (uint8_t)(2 * j + (pose[j] > m->upper[j] ? 1 : 0));
@@ -199,7 +198,7 @@ struct kin_planar {
 
   // A closed-form pose within the limits (up to rounding, then clamped) that settles;
   // `broken` gets the pin of the first limit it breaks.
-  static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3], uint8_t *broken)
+  KIN_NOINLINE static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3], uint8_t *broken)
   {
     const Model *m = p->model;
     *broken = limit_broken(m, pose);
@@ -233,48 +232,30 @@ struct kin_planar {
     return solve_at_goal(p, joint);
   }
 
-  // How good a sum is, the preferred sum plus `offset`: a pose within the limits by its
-  // distance from the preferred sum; past them, by how far (the least of both branches),
-  // a pose clamped back within the rounding slack ahead of one beyond it. The search so
-  // ends on a pose that is not clamped, whose tip is the target.
-  KIN_NOINLINE static Angle sum_cost(problem *p, Angle offset, Angle joint[3])
-  {
-    const bool solved = solve_at_sum(p, p->preferred_sum + offset, joint);
-    const Angle cost = solved && p->least_overshoot == 0 ? M::magnitude(offset)
-                                                         : (solved ? 2 : 4) * M::turn() + p->least_overshoot;
-    if (cost < p->best_cost) p->best_cost = cost, p->best_at = offset;
-    return cost;
-  }
-
-  // Without a required pitch: the feasible sum nearest the preferred one. Sums are tried
-  // outward on both sides in half-degree steps until one is feasible, else all around,
-  // then a ternary search of the cost (sum_cost) within a step each side of the best
-  // one: it ends on the feasible edge nearest the preferred sum, and finds a feasible
-  // window narrower than a step (a target at a corner of the workspace, two joints on
-  // their limits) where the limits are overshot least.
+  // Without a requested pitch, when the goal sum fails: the feasible sum nearest it. The
+  // feasible sums form arcs, and at an arc's end one constraint is active: a joint on a
+  // limit, or the elbow straight or folded (the wrist point on its annulus's rim). Each
+  // end is so a pose with one joint held at a value (pinned_poses), a 2-link problem in
+  // closed form, and the nearest feasible sum is the sum of the nearest of those poses
+  // within every limit: a handful of closed-form solves and no search, exact even where
+  // the feasible window is a single point (a corner of the workspace).
   KIN_NOINLINE static bool solve_free(problem *p, Angle joint[3])
   {
-    enum { STEPS_PER_TURN = 720, TERNARY_ROUNDS = 20 };
-    const Angle step = M::turn() / STEPS_PER_TURN;
-    // Beyond the farthest the chain reaches, or nearer than the nearest, no sum can do:
-    // refused without a search.
-    if (classify(p, false) != KIN_JOINT_LIMITS) return false;
-    p->preferred_sum = p->goal_sum;
-    p->best_cost = 4 * M::turn() + p->least_overshoot;
-    p->best_at = 0;
-    for (Angle offset = step; offset <= M::half_turn() && p->best_cost > M::half_turn(); offset += step) {
-      sum_cost(p, offset, joint);
-      sum_cost(p, -offset, joint);
+    const Model *m = p->model;
+    Angle nearest = M::turn();
+    for (uint8_t pin = 0; pin < FREE_PINS; ++pin) {
+      Angle pose[2][3];
+      if (!pinned_poses(p, pin, pose)) continue;
+      for (uint8_t branch = 0; branch < 2; ++branch) {
+        const Angle *held = pose[branch], off = apart(held[0] + held[1] + held[2], p->goal_sum);
+        if (off >= nearest || limit_broken(m, held) != NO_PIN) continue;
+        nearest = off;
+        for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, held[j]);
+      }
     }
-    Angle low = p->best_at - step, high = p->best_at + step;
-    for (uint8_t round = 0; round < TERNARY_ROUNDS; ++round) {
-      const Angle third = (high - low) / 3, lower = low + third, upper = high - third;
-      if (sum_cost(p, lower, joint) < sum_cost(p, upper, joint)) high = upper;
-      else low = lower;
-    }
-    if (p->best_cost < 4 * M::turn()) return solve_at_sum(p, p->preferred_sum + p->best_at, joint);
-    p->goal_sum = p->preferred_sum;
-    return false;
+    // The held pose itself: near full stretch the sum's own closed form moves the elbow by
+    // the square root of its rounding, enough to break the limit the pose is held on.
+    return nearest < M::turn() && settle(p, joint);
   }
 
   // The goal sum kept and the near pin's joint on its limit: the wrist point fixes the
@@ -326,17 +307,21 @@ struct kin_planar {
       if (wrist + slack < M::magnitude(m->link[0] - m->link[1])) return KIN_TOO_CLOSE;
     }
     const Length distance = M::distance(p->reach, p->height);
-    Angle joint[3] = {0, clamp(m, 1, 0), clamp(m, 2, 0)};
-    M::tip(m, joint, position);
-    if (distance > M::distance(position[0], position[1]) + slack) return KIN_TOO_FAR;
-    Length nearest = m->link[0] + m->link[1] + m->link[2];
-    for (uint8_t corner = 0; corner < 4; ++corner) {
-      joint[1] = corner & 1 ? m->upper[1] : m->lower[1];
-      joint[2] = corner & 2 ? m->upper[2] : m->lower[2];
+    // The straight pose (elbow and wrist as straight as allowed) reaches farthest, a corner
+    // of the elbow's and the wrist's ranges nearest.
+    Length farthest = 0, nearest = m->link[0] + m->link[1] + m->link[2];
+    for (uint8_t corner = 0; corner < 5; ++corner) {
+      Angle joint[3] = {0, clamp(m, 1, 0), clamp(m, 2, 0)};
+      if (corner) {
+        joint[1] = corner & 1 ? m->upper[1] : m->lower[1];
+        joint[2] = corner & 2 ? m->upper[2] : m->lower[2];
+      }
       M::tip(m, joint, position);
       const Length reach = M::distance(position[0], position[1]);
-      if (reach < nearest) nearest = reach;
+      if (!corner) farthest = reach;
+      else if (reach < nearest) nearest = reach;
     }
+    if (distance > farthest + slack) return KIN_TOO_FAR;
     if (distance + slack < nearest) return KIN_TOO_CLOSE;
     return KIN_JOINT_LIMITS;
   }
