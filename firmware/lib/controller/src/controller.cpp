@@ -346,46 +346,45 @@ static float grasp_z(const proto_request *request) {
   return proto_has(request, PROTO_KEY_Z) ? request->z : settings_get(SETTING_GRASP_Z);
 }
 
-// A straight line of the tip from where it is (at rest) to `goal`, checked whole before
-// it starts, then a plain ok; the arrived event ends it.
-static command_result line_to(const proto_request *request, const kin_tip *goal) {
+// A straight line of the tip from where it is (at rest) to `target`, its end solved as a
+// point move's and the line checked whole before it starts, then a plain ok; the arrived
+// event ends it.
+OUT_OF_LINE static command_result line_to(const proto_request *request, const kin_target *target) {
   if (arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
   kin_geometry geometry;
   build_geometry(&geometry);
-  kin_pose from, end;
+  kin_pose from;
   line_pose_of(motion_positions(), &from);
-  bool path;
-  kin_status status = line_plan(&geometry, &from, goal, &end, &path);
-  if (path) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
+  kin_result end;
+  kin_status status = pick_solve(&geometry, target, &from, &end);
   if (status != KIN_OK) return unreachable(status);
+  // The end pitch is the point move's: the requested one, or the solver's choice.
+  kin_tip goal = {target->x, target->y, target->z, end.pitch};
+  if (!line_clear(&geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   state.raw = 0;
   reply_begin(request);
   report_end();
-  line_start(&geometry, &from, goal, &end, request_speed(request), settings_get(SETTING_ACCEL));
+  line_start(&geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
   rewrite_all_channels();
   return awaiting_arrival(request);
 }
 
 COMMAND command_move(const proto_request *request, const char *) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
   kin_target target;
   target.x = request->x;
   target.y = request->y;
   target.z = grasp_z(request);
   target.pitch = request->pitch;
   target.has_pitch = proto_has(request, PROTO_KEY_PITCH);
+  if (request->line) return line_to(request, &target);
+  kin_geometry geometry;
+  build_geometry(&geometry);
   float axes[MOTION_AXES];
   kin_pose warm;
   line_pose_of(motion_positions(), &warm);
   kin_result result;
   kin_status status = pick_solve(&geometry, &target, &warm, &result);
   if (status != KIN_OK) return unreachable(status);
-  if (request->line) {
-    // The end pitch is the point move's: the requested one, or the solver's choice.
-    kin_tip goal = {target.x, target.y, target.z, result.pitch};
-    return line_to(request, &goal);
-  }
   motion_target(axes);  // the gripper and roll keep their targets
   line_axes_of(&result.pose, axes);
   return move_to(request, axes, false);
@@ -397,13 +396,16 @@ COMMAND command_jog(const proto_request *request, const char *) {
   if (!(request->has & (PROTO_BIT(DX) | PROTO_BIT(DY) | PROTO_BIT(DZ) | PROTO_BIT(DPITCH)))) {
     return RESULT(PROTO_MISSING_VALUE, 0, PROTO_KEY_DX + 1);
   }
-  kin_tip goal;
-  tip_of(motion_positions(), &goal);
-  goal.x += request->x;
-  goal.y += request->y;
-  goal.z += request->z;
-  goal.pitch += request->pitch;
-  return line_to(request, &goal);
+  kin_tip tip;
+  tip_of(motion_positions(), &tip);
+  kin_target target;
+  target.x = tip.x + request->x;
+  target.y = tip.y + request->y;
+  target.z = tip.z + request->z;
+  float pitch = tip.pitch + request->pitch;  // within [-180, 180) again
+  target.pitch = pitch >= 180.0f ? pitch - 360.0f : pitch < -180.0f ? pitch + 360.0f : pitch;
+  target.has_pitch = 1;
+  return line_to(request, &target);
 }
 
 COMMAND command_pick(const proto_request *request, const char *) {

@@ -49,31 +49,16 @@ OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_po
   return kin_line_step(geometry, now, &tip, LINE_ANY_STEP, LINE_ANY_STEP, next);
 }
 
-kin_status line_plan(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal, kin_pose *end,
-                     bool *path) {
-  *path = false;
-  kin_target target;
-  target.x = goal->x;
-  target.y = goal->y;
-  target.z = goal->z;
-  target.pitch = goal->pitch;
-  target.has_pitch = 1;
-  kin_result result;
-  kin_status status = kin_solve_with(KIN_SOLVER_CLOSED, geometry, &target, from, &result);
-  if (status != KIN_OK) return status;
-  *end = result.pose;
-  // The line itself, as its frames will follow it: on the arm's elbow side, each step from
-  // where the one before ended, the last onto the goal.
+bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {
   aim(geometry, from, goal);
   float length = sqrtf(line.along[0] * line.along[0] + line.along[1] * line.along[1] + line.along[2] * line.along[2]);
   float steps = ceilf(motion_larger(length * (1.0f / LINE_CHECK_STEP_MM), fabsf(line.along[3]) * (1.0f / LINE_CHECK_STEP_DEG)));
-  if (!(steps <= LINE_CHECK_STEPS_MAX)) return KIN_BAD_INPUT;
+  if (!(steps <= LINE_CHECK_STEPS_MAX)) return false;
   kin_pose pose = *from;
-  for (uint8_t step = 1; step <= (uint8_t)steps && status == KIN_OK; step++) {
-    status = step_to(geometry, &pose, step / steps, &pose);
+  for (uint8_t step = 1; step <= (uint8_t)steps; step++) {
+    if (step_to(geometry, &pose, step / steps, &pose) != KIN_OK) return false;
   }
-  *path = status != KIN_OK;
-  return status;
+  return true;
 }
 
 void line_start(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal, const kin_pose *end,

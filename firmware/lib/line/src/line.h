@@ -12,7 +12,7 @@
 #include "kinematics.h"
 #include "motion.h"
 
-// line_plan() follows a line before it starts in steps of at most this many mm and
+// line_clear() follows a line before it starts in steps of at most this many mm and
 // degrees of pitch; a point between two checked ones still out of reach ends the line
 // there (LINE_FAILED).
 #ifndef LINE_CHECK_STEP_MM
@@ -21,12 +21,12 @@
 #ifndef LINE_CHECK_STEP_DEG
 #define LINE_CHECK_STEP_DEG 2.5f
 #endif
-// The most steps line_plan() takes (a line across the whole reach is well within them).
+// The most steps line_clear() takes (a line across the whole reach is well within them).
 #ifndef LINE_CHECK_STEPS_MAX
 #define LINE_CHECK_STEPS_MAX 120
 #endif
 #if LINE_CHECK_STEPS_MAX > 255
-#error "line_plan() counts its steps in a uint8_t"
+#error "line_clear() counts its steps in a uint8_t"
 #endif
 // Shortest line (s); longer ones are paced by the speed and acceleration limits.
 #ifndef LINE_MIN_S
@@ -38,15 +38,13 @@
 void line_pose_of(const float axes[MOTION_AXES], kin_pose *pose);
 void line_axes_of(const kin_pose *pose, float axes[MOTION_AXES]);
 
-// Whether the straight line from the tip of `from` to `goal` can be followed: its end,
-// solved by the closed form warm from `from`, into *end, and the line followed through
-// in Jacobian steps (kin_line_step) from `from`. KIN_OK, or why not; `path` then says
-// whether the end was reachable and a point on the way was not.
-kin_status line_plan(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal, kin_pose *end,
-                     bool *path);
+// Whether the straight line from the tip of `from` to `goal` (a point within reach) can be
+// followed: it is followed through in Jacobian steps (kin_line_step) from `from`, on the
+// arm's elbow side, each step from where the one before ended, the last onto the goal.
+bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal);
 
 // Starts the line from the tip of `from` (the arm's pose, at rest) to `goal`, whose pose
-// line_plan() gave as `end`; its duration is the one a joint move from `from` to `end`
+// is `end`; its duration is the one a joint move from `from` to `end`
 // takes at these limits (deg/s, deg/s^2), with room for the path's curvature.
 void line_start(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal, const kin_pose *end,
                 float speed, float accel);

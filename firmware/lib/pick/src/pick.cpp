@@ -89,13 +89,11 @@ OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, kin_target *ta
 static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOVER, POSE_PLATE_HOVER,
                                                            POSE_PLATE};
 
-// Whether the vertical line from pose `from` down or up to pose `to` can be followed
-// (line_plan()); `path` says whether a point on the way is the one out of reach.
-static kin_status plan_line(const kin_geometry *geometry, uint8_t from, uint8_t to, bool *path) {
+// Whether the vertical line from pose `from` down or up to pose `to` can be followed.
+static bool line_is_clear(const kin_geometry *geometry, uint8_t from, uint8_t to) {
   kin_tip goal;
   kin_tip_of(geometry, &poses[to], &goal);
-  kin_pose end;
-  return line_plan(geometry, &poses[from], &goal, &end, path);
+  return line_clear(geometry, &poses[from], &goal);
 }
 
 kin_status pick_start(const kin_geometry *geometry, const float object[3], const float place[3], bool *path) {
@@ -117,9 +115,10 @@ kin_status pick_start(const kin_geometry *geometry, const float object[3], const
   }
   // The lines between: the descent (the lift goes back along it) and the lowering onto the
   // place (the raise, back).
-  kin_status status = plan_line(geometry, POSE_HOVER, POSE_OBJECT, path);
-  if (status == KIN_OK) status = plan_line(geometry, POSE_PLATE_HOVER, POSE_PLATE, path);
-  if (status != KIN_OK) return status;
+  if (!line_is_clear(geometry, POSE_HOVER, POSE_OBJECT) || !line_is_clear(geometry, POSE_PLATE_HOVER, POSE_PLATE)) {
+    *path = true;
+    return KIN_NOT_CONVERGED;
+  }
   step = PICK_OPEN;
   step_started = 0;
   return KIN_OK;

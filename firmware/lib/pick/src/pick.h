@@ -47,7 +47,7 @@ kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
                       const kin_pose *warm, kin_result *result);
 
 // Validates every pose (object, hover, place, place hover) and the vertical lines between
-// them (line_plan()), and starts the sequence: `object` and `place` are world points (x, y, z); the
+// them (line_clear()), and starts the sequence: `object` and `place` are world points (x, y, z); the
 // hover height is the setting's. Anything but KIN_OK means nothing was started; `path`
 // then says whether the ends were reachable and a point between them was not. Not to be
 // called while a pick runs (the controller answers `busy` first).
