@@ -41,8 +41,10 @@ float kin_hypot(float a, float b);
 float kin_clamp(float value, float low, float high);
 // sin and cos of one angle (rad) for one trigonometric call.
 void kin_sincos(float angle, float *sine, float *cosine);
-// Each link's vector (length x sine and cosine of its absolute angle, from vertical).
-void kin_link_terms(const kin_geometry *g, const float joint[KIN_JOINTS], float along_sin[3], float along_cos[3]);
+// Each link's vector (length x sine and cosine of its absolute angle, from vertical), the
+// joints in degrees (`per_unit` KIN_DEG) or radians (1).
+void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
+                    float along_cos[3]);
 // Base orientation `turned` (0 facing the target point, 1 leaning back): base angle and signed reach.
 bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm, uint8_t turned, float *base,
                 float *reach);

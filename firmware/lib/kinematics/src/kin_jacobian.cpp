@@ -51,11 +51,12 @@
 #define KIN_AT_LIMIT_DEG 1e-4f           // a joint this close to a limit counts as on it
 
 // A pose's tip (world x, y, z mm, pitch deg: a kin_tip's fields as an array), the base's
-// direction, and the 3x3 planar Jacobian of (reach, height, weighted pitch) per radian.
+// direction, and the chain from each joint to the tip (reach and height from vertical):
+// the planar Jacobian's columns, (height, -reach, KIN_PITCH_WEIGHT_MM) per radian.
 typedef struct {
   float tip[4];
-  float reach, cosine, sine;
-  float row[3][KIN_JOINTS];
+  float cosine, sine;
+  float tail[2][KIN_JOINTS];  // [0] reach, [1] height of the links from joint k on
 } kin_state;
 
 // The pitch of a joint sum (deg), within [-180, 180).
@@ -63,20 +64,16 @@ static float kin_pitch_of(float sum_deg) { return -kin_wrap(90.0f - sum_deg, 180
 
 KIN_NOINLINE static void kin_state_at(const kin_geometry *g, const kin_pose *pose, kin_state *s)
 {
-  float along_sin[3], along_cos[3], tail_sin = 0, tail_cos = 0;
-  kin_link_terms(g, pose->joint, along_sin, along_cos);
+  float along_sin[KIN_JOINTS], along_cos[KIN_JOINTS], reach = 0, height = 0;
+  kin_link_terms(&g->L1, pose->joint, KIN_DEG, along_sin, along_cos);
   for (int8_t k = 2; k >= 0; --k) {
-    tail_sin += along_sin[k];
-    tail_cos += along_cos[k];
-    s->row[0][k] = tail_cos;
-    s->row[1][k] = -tail_sin;
-    s->row[2][k] = KIN_PITCH_WEIGHT_MM;
+    s->tail[0][k] = reach += along_sin[k];
+    s->tail[1][k] = height += along_cos[k];
   }
-  s->reach = tail_sin;
   kin_sincos((g->arm_yaw + pose->base) * KIN_DEG, &s->sine, &s->cosine);
-  s->tip[0] = g->arm_x + tail_sin * s->cosine;
-  s->tip[1] = g->arm_y + tail_sin * s->sine;
-  s->tip[2] = g->base_h + tail_cos;
+  s->tip[0] = g->arm_x + reach * s->cosine;
+  s->tip[1] = g->arm_y + reach * s->sine;
+  s->tip[2] = g->base_h + height;
   s->tip[3] = kin_pitch_of(pose->joint[0] + pose->joint[1] + pose->joint[2]);
 }
 
@@ -89,68 +86,88 @@ void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip
 
 // delta = to - from over a tip's four fields, the pitch's the short way round; returns
 // the distance in mm.
-static float kin_tip_delta(const float from[4], const float to[4], float delta[4])
+KIN_NOINLINE static float kin_tip_delta(const float from[4], const float to[4], float delta[4])
 {
   for (uint8_t k = 0; k < 4; ++k) delta[k] = to[k] - from[k];
   delta[3] = kin_wrap(delta[3], 180.0f);
   return kin_hypot(kin_hypot(delta[0], delta[1]), delta[2]);
 }
 
-// y = (J J^T + lambda^2 I)^-1 e, then step = J^T y: the damped pseudo-inverse. The
-// matrix is symmetric positive definite, so plain Gaussian elimination solves it.
-KIN_NOINLINE static void kin_damped_step(const float row[3][KIN_JOINTS], const float error[3], float step[KIN_JOINTS])
+// Whether a step moves `value`, on a limit of [low, high] already, further out.
+KIN_NOINLINE static bool kin_pushes_out(float value, float step, float low, float high)
 {
-  float a[3][4], y[3];  // the matrix with e beside it
-  for (uint8_t r = 0; r < 3; ++r) {
-    for (uint8_t c = r; c < 3; ++c) {
-      float dot = r == c ? KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM : 0.0f;
-      for (uint8_t k = 0; k < KIN_JOINTS; ++k) dot += row[r][k] * row[c][k];
-      a[r][c] = a[c][r] = dot;
-    }
-    a[r][3] = error[r];
-  }
-  for (uint8_t p = 0; p < 2; ++p)
-    for (uint8_t r = (uint8_t)(p + 1); r < 3; ++r) {
-      const float factor = a[r][p] / a[p][p];
-      for (uint8_t c = p; c < 4; ++c) a[r][c] -= factor * a[p][c];
-    }
-  for (int8_t r = 2; r >= 0; --r) {
-    float value = a[r][3];
-    for (uint8_t c = (uint8_t)(r + 1); c < 3; ++c) value -= a[r][c] * y[c];
-    y[r] = value / a[r][r];
-  }
-  for (uint8_t k = 0; k < KIN_JOINTS; ++k) step[k] = row[0][k] * y[0] + row[1][k] * y[1] + row[2][k] * y[2];
+  return (value <= low + KIN_AT_LIMIT_DEG && step < 0) || (value >= high - KIN_AT_LIMIT_DEG && step > 0);
 }
 
-// The joint step (deg) for the planar error (reach, height, weighted pitch; a free pitch
-// has its row and error zeroed by the caller). A joint on a limit that the step pushes
-// further out leaves the Jacobian (its column zeroed) and the others take its share;
-// returns whether one did.
-KIN_NOINLINE static bool kin_joint_step(const kin_geometry *g, kin_state *s, const float joint[KIN_JOINTS],
-                                        const float error[3], float step[KIN_JOINTS])
+KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
 {
-  float (*row)[KIN_JOINTS] = s->row;
-  bool locked = false;
-  for (uint8_t pass = 0; pass <= KIN_JOINTS; ++pass) {
-    kin_damped_step(row, error, step);
-    bool newly = false;
-    for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-      const bool out = (joint[k] <= g->joint_min[k] + KIN_AT_LIMIT_DEG && step[k] < 0) ||
-                       (joint[k] >= g->joint_max[k] - KIN_AT_LIMIT_DEG && step[k] > 0);
-      if (out && (row[0][k] != 0 || row[1][k] != 0)) {
-        row[0][k] = row[1][k] = row[2][k] = 0;
-        newly = true;
-      }
-    }
-    if (!newly) break;
-    locked = true;
+  float sum = 0;
+  for (uint8_t k = 0; k < 3; ++k) sum += u[k] * v[k];
+  return sum;
+}
+
+// The cyclic successors of an index of a 3x3 matrix: kin_next[i + 1], kin_next[i + 2].
+static const uint8_t kin_next[5] = {0, 1, 2, 0, 1};
+
+// The planar joint step (rad) for the error (reach, height, weighted pitch): the damped
+// pseudo-inverse J^T (J J^T + lambda^2 I)^-1 e, the symmetric 3x3, damped and so well
+// conditioned, solved by its cofactors. The columns of `held` joints are left out (their
+// steps are 0); a free pitch (`pitch_rows` 2) leaves its row out.
+KIN_NOINLINE static void kin_damped_step(const kin_state *s, uint8_t held, uint8_t pitch_rows, const float error[3],
+                                         float step[KIN_JOINTS])
+{
+  float row[3][KIN_JOINTS], a[3][3], cofactor[3][3], y[3];
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+    const bool free = !(held >> k & 1);
+    row[0][k] = free ? s->tail[1][k] : 0.0f;
+    row[1][k] = free ? -s->tail[0][k] : 0.0f;
+    row[2][k] = free && pitch_rows > 2 ? KIN_PITCH_WEIGHT_MM : 0.0f;
   }
-  float largest = 0;
-  for (uint8_t k = 0; k < KIN_JOINTS; ++k) largest = fmaxf(largest, fabsf(step[k]));
-  const float limit = KIN_JACOBIAN_MAX_STEP_DEG * KIN_DEG;
-  const float scale = (largest > limit ? limit / largest : 1.0f) * (1.0f / KIN_DEG);
-  for (uint8_t k = 0; k < KIN_JOINTS; ++k) step[k] *= scale;
-  return locked;
+  for (uint8_t r = 0; r < 3; ++r) {
+    for (uint8_t c = 0; c < 3; ++c) a[r][c] = kin_dot3(row[r], row[c]);
+    a[r][r] += KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM;
+  }
+  for (uint8_t i = 0; i < 3; ++i)
+    for (uint8_t j = 0; j < 3; ++j) {
+      const uint8_t i1 = kin_next[i + 1], i2 = kin_next[i + 2], j1 = kin_next[j + 1], j2 = kin_next[j + 2];
+      cofactor[i][j] = a[i1][j1] * a[i2][j2] - a[i1][j2] * a[i2][j1];
+    }
+  const float inverse_det = 1.0f / kin_dot3(a[0], cofactor[0]);
+  for (uint8_t i = 0; i < 3; ++i) y[i] = kin_dot3(cofactor[i], error) * inverse_det;
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+    float sum = 0;
+    for (uint8_t r = 0; r < 3; ++r) sum += row[r][k] * y[r];
+    step[k] = sum;
+  }
+}
+
+// One damped Newton step of `pose` by the error (radial, height, weighted pitch, tangential
+// mm): the base by the tangential error alone (its column is orthogonal to the planar
+// block: a damped 1x1 pseudo-inverse), the joints by kin_damped_step. A joint on a limit
+// that the step pushes further out is held (its column left out) and the others take its
+// share; the largest joint change is clamped. Returns whether a limit held a joint.
+KIN_NOINLINE static bool kin_newton_step(const kin_geometry *g, kin_pose *pose, const kin_state *s, const float error[4],
+                                         uint8_t pitch_rows)
+{
+  const float reach = s->tail[0][0];
+  float base_step = reach * error[3] / (reach * reach + KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM) / KIN_DEG;
+  uint8_t held = 0, was;
+  if (kin_pushes_out(pose->base, base_step, g->base_min, g->base_max)) base_step = 0, held = 8;
+  float step[KIN_JOINTS];
+  do {
+    was = held;
+    kin_damped_step(s, held, pitch_rows, error, step);
+    for (uint8_t k = 0; k < KIN_JOINTS; ++k)
+      if (kin_pushes_out(pose->joint[k], step[k], g->joint_min[k], g->joint_max[k])) held |= (uint8_t)(1 << k);
+  } while (held != was);
+  float largest = KIN_JACOBIAN_MAX_STEP_DEG * KIN_DEG;
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k)
+    if (fabsf(step[k]) > largest) largest = fabsf(step[k]);
+  const float scale = KIN_JACOBIAN_MAX_STEP_DEG / largest;  // to degrees, clamped
+  pose->base = kin_clamp(pose->base + base_step, g->base_min, g->base_max);
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k)
+    pose->joint[k] = kin_clamp(pose->joint[k] + step[k] * scale, g->joint_min[k], g->joint_max[k]);
+  return held != 0;
 }
 
 // Newton from `pose` (`s` its state) toward the world tip `aim` (mm, pitch deg), the pitch
@@ -158,38 +175,26 @@ KIN_NOINLINE static bool kin_joint_step(const kin_geometry *g, kin_state *s, con
 // moves as little as the position lets it). KIN_OK once within `tolerance` mm (and the
 // pitch within its tolerance); after `cap` steps within `last_tolerance`, else
 // KIN_JOINT_LIMITS when a limit held a joint, or KIN_NOT_CONVERGED. `pose` and `s` end at
-// the last pose tried.
+// the last pose tried; *iterations counts the steps.
 KIN_NOINLINE static kin_status kin_newton(const kin_geometry *g, kin_pose *pose, kin_state *s, const float aim[4],
                                           bool pitch_free, uint8_t cap, float tolerance, float last_tolerance,
                                           uint8_t *iterations)
 {
-  bool locked = false;
+  bool held = false;
   for (uint8_t n = 0;; ++n) {
     float delta[4];
     kin_tip_delta(s->tip, aim, delta);
-    float error[3] = {delta[0] * s->cosine + delta[1] * s->sine, delta[2], delta[3] * (KIN_DEG * KIN_PITCH_WEIGHT_MM)};
-    const float tangential = delta[1] * s->cosine - delta[0] * s->sine;
-    const float miss = kin_hypot(kin_hypot(error[0], tangential), error[1]);
-    const bool pitch_done = pitch_free || fabsf(delta[3]) <= KIN_JACOBIAN_PITCH_TOLERANCE_DEG;
+    // Rotated into the arm's plane: radial, height, weighted pitch, tangential.
+    float error[4] = {delta[0] * s->cosine + delta[1] * s->sine, delta[2],
+                      pitch_free ? 0.0f : delta[3] * (KIN_DEG * KIN_PITCH_WEIGHT_MM),
+                      delta[1] * s->cosine - delta[0] * s->sine};
+    const float miss = kin_hypot(kin_hypot(error[0], error[3]), error[1]);
     *iterations = n;
-    if (pitch_done && miss <= (n == cap ? last_tolerance : tolerance)) return KIN_OK;
-    if (n == cap) return locked ? KIN_JOINT_LIMITS : KIN_NOT_CONVERGED;
-    // The base column alone: a damped 1x1 pseudo-inverse, still near the axis.
-    float base_step = s->reach * tangential / (s->reach * s->reach + KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM);
-    if ((pose->base <= g->base_min + KIN_AT_LIMIT_DEG && base_step < 0) ||
-        (pose->base >= g->base_max - KIN_AT_LIMIT_DEG && base_step > 0)) {
-      base_step = 0;
-      locked = true;
-    }
-    if (pitch_free) {
-      error[2] = 0;
-      for (uint8_t k = 0; k < KIN_JOINTS; ++k) s->row[2][k] = 0;
-    }
-    float step[KIN_JOINTS];
-    if (kin_joint_step(g, s, pose->joint, error, step)) locked = true;
-    pose->base = kin_clamp(pose->base + base_step * (1.0f / KIN_DEG), g->base_min, g->base_max);
-    for (uint8_t k = 0; k < KIN_JOINTS; ++k)
-      pose->joint[k] = kin_clamp(pose->joint[k] + step[k], g->joint_min[k], g->joint_max[k]);
+    if (fabsf(error[2]) <= KIN_JACOBIAN_PITCH_TOLERANCE_DEG * KIN_DEG * KIN_PITCH_WEIGHT_MM &&
+        miss <= (n == cap ? last_tolerance : tolerance))
+      return KIN_OK;
+    if (n == cap) return held ? KIN_JOINT_LIMITS : KIN_NOT_CONVERGED;
+    if (kin_newton_step(g, pose, s, error, pitch_free ? 2 : 3)) held = true;
     kin_state_at(g, pose, s);
   }
 }
@@ -281,7 +286,8 @@ KIN_NOINLINE static kin_status kin_line_frame(const kin_geometry *g, const kin_p
   const float distance = kin_tip_delta(s.tip, &goal->x, delta);
   float fraction = 1.0f;
   if (distance > max_mm) fraction = max_mm / distance;
-  if (fabsf(delta[3]) > max_pitch_deg) fraction = fminf(fraction, max_pitch_deg / fabsf(delta[3]));
+  const float turn = fabsf(delta[3]) * fraction;
+  if (turn > max_pitch_deg) fraction *= max_pitch_deg / turn;
   const bool last = fraction >= 1.0f;
   for (uint8_t k = 0; k < 4; ++k) point[k] = last ? (&goal->x)[k] : s.tip[k] + delta[k] * fraction;
   // The last frame is refined onto the goal itself, as far as the refinements go.

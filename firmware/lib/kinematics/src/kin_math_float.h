@@ -54,16 +54,12 @@ struct kin_math_float {
   }
 
   // Forward kinematics of the chain: the tip's reach and height.
-  static void tip(const Model *m, const float joint[3], float position[2])
+  KIN_NOINLINE static void tip(const Model *m, const float joint[3], float position[2])
   {
-    float absolute = 0;
-    position[0] = position[1] = 0;
-    for (uint8_t k = 0; k < 3; ++k) {
-      float sine, cosine;
-      kin_sincos(absolute += joint[k], &sine, &cosine);
-      position[0] += m->link[k] * sine;
-      position[1] += m->link[k] * cosine;
-    }
+    float along_sin[3], along_cos[3];
+    kin_link_terms(m->link, joint, 1.0f, along_sin, along_cos);
+    position[0] = along_sin[0] + along_sin[1] + along_sin[2];
+    position[1] = along_cos[0] + along_cos[1] + along_cos[2];
   }
 
   // A closed-form pose's tip is the target, up to float rounding: nothing to confirm.

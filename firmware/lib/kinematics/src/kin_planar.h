@@ -16,6 +16,7 @@
 #define HUEPICK_KIN_PLANAR_H
 
 #include <stdint.h>
+#include <string.h>
 
 #include "kinematics.h"
 #include "kin_trig.h"
@@ -73,15 +74,11 @@ struct kin_planar {
     return M::two_link(p->model, p->reach - p->goal_offset[0], p->height - p->goal_offset[1], solution);
   }
 
-  // The joints of one branch, clamped onto their ranges; false when one lay past its
-  // limit by more than the rounding slack.
-  KIN_NOINLINE static bool branch_joints(problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
-                             Angle joint[3])
+  // Joints clamped onto their ranges; false when one lay past its limit by more than the
+  // rounding slack.
+  KIN_NOINLINE static bool clamp_joints(problem *p, Angle joint[3])
   {
     const Model *m = p->model;
-    joint[0] = wrap(M::shoulder(solution, positive_elbow));
-    joint[1] = wrap(positive_elbow ? solution->elbow : -solution->elbow);
-    joint[2] = wrap(sum - joint[0] - joint[1]);
     Angle overshoot = 0;
     bool feasible = true;
     uint8_t pin = NO_PIN;
@@ -101,6 +98,16 @@ struct kin_planar {
     // limit is worth redoing with that joint on it.
     if (pin != NO_PIN && overshoot <= M::near_limit()) p->near_pin = pin;
     return feasible;
+  }
+
+  // The joints of one branch, clamped onto their ranges (clamp_joints).
+  KIN_NOINLINE static bool branch_joints(problem *p, Angle sum, const two_link_solution *solution, bool positive_elbow,
+                                         Angle joint[3])
+  {
+    joint[0] = wrap(M::shoulder(solution, positive_elbow));
+    joint[1] = wrap(positive_elbow ? solution->elbow : -solution->elbow);
+    joint[2] = wrap(sum - joint[0] - joint[1]);
+    return clamp_joints(p, joint);
   }
 
   static bool preferred_elbow(const problem *p)
@@ -135,14 +142,12 @@ struct kin_planar {
   }
 
   // The two poses (the branches of the 2-link problem left) with the pin's joint at its
-  // value and the tip on the target; false when the other two joints cannot reach, or the
-  // value is beyond the joint's limits.
+  // value and the tip on the target; false when the other two joints cannot reach.
   KIN_NOINLINE static bool pinned_poses(const problem *p, uint8_t pin, Angle pose[2][3])
   {
     const Model *m = p->model;
     const uint8_t pinned = pin_joint(pin);
     const Angle value = pin_value(m, pin);
-    if (!within_limits(m, pinned, value)) return false;
     Length reach = p->reach, height = p->height, across, along, rest[2] = {m->link[1], m->link[2]};
     Angle turn = 0;
     M::polar(m->link[pinned], value, &across, &along);
@@ -241,21 +246,27 @@ struct kin_planar {
   // the feasible window is a single point (a corner of the workspace).
   KIN_NOINLINE static bool solve_free(problem *p, Angle joint[3])
   {
-    const Model *m = p->model;
-    Angle nearest = M::turn();
-    for (uint8_t pin = 0; pin < FREE_PINS; ++pin) {
-      Angle pose[2][3];
-      if (!pinned_poses(p, pin, pose)) continue;
-      for (uint8_t branch = 0; branch < 2; ++branch) {
-        const Angle *held = pose[branch], off = apart(held[0] + held[1] + held[2], p->goal_sum);
-        if (off >= nearest || limit_broken(m, held) != NO_PIN) continue;
-        nearest = off;
-        for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, held[j]);
+    // The nearest first; a pose the number format cannot confirm (fixed point, at a
+    // corner) gives way to the next.
+    for (Angle passed = -1;;) {
+      Angle nearest = M::turn();
+      for (uint8_t pin = 0; pin < FREE_PINS; ++pin) {
+        Angle pose[2][3];
+        if (!pinned_poses(p, pin, pose)) continue;
+        for (uint8_t branch = 0; branch < 2; ++branch) {
+          Angle *held = pose[branch];
+          const Angle off = apart(held[0] + held[1] + held[2], p->goal_sum);
+          if ((M::rounds_near_stretch && off <= passed) || off >= nearest || !clamp_joints(p, held)) continue;
+          nearest = off;
+          memcpy(joint, held, 3 * sizeof(Angle));
+        }
       }
+      // The held pose itself: near full stretch the sum's own closed form moves the elbow
+      // by the square root of its rounding, enough to break the limit the pose is held on.
+      if (nearest == M::turn()) return false;
+      if (settle(p, joint)) return true;
+      passed = nearest;
     }
-    // The held pose itself: near full stretch the sum's own closed form moves the elbow by
-    // the square root of its rounding, enough to break the limit the pose is held on.
-    return nearest < M::turn() && settle(p, joint);
   }
 
   // The goal sum kept and the near pin's joint on its limit: the wrist point fixes the
@@ -307,21 +318,17 @@ struct kin_planar {
       if (wrist + slack < M::magnitude(m->link[0] - m->link[1])) return KIN_TOO_CLOSE;
     }
     const Length distance = M::distance(p->reach, p->height);
-    // The straight pose (elbow and wrist as straight as allowed) reaches farthest, a corner
-    // of the elbow's and the wrist's ranges nearest.
-    Length farthest = 0, nearest = m->link[0] + m->link[1] + m->link[2];
-    for (uint8_t corner = 0; corner < 5; ++corner) {
-      Angle joint[3] = {0, clamp(m, 1, 0), clamp(m, 2, 0)};
-      if (corner) {
-        joint[1] = corner & 1 ? m->upper[1] : m->lower[1];
-        joint[2] = corner & 2 ? m->upper[2] : m->lower[2];
-      }
+    Angle joint[3] = {0, clamp(m, 1, 0), clamp(m, 2, 0)};
+    M::tip(m, joint, position);
+    if (distance > M::distance(position[0], position[1]) + slack) return KIN_TOO_FAR;
+    Length nearest = m->link[0] + m->link[1] + m->link[2];
+    for (uint8_t corner = 0; corner < 4; ++corner) {
+      joint[1] = corner & 1 ? m->upper[1] : m->lower[1];
+      joint[2] = corner & 2 ? m->upper[2] : m->lower[2];
       M::tip(m, joint, position);
       const Length reach = M::distance(position[0], position[1]);
-      if (!corner) farthest = reach;
-      else if (reach < nearest) nearest = reach;
+      if (reach < nearest) nearest = reach;
     }
-    if (distance > farthest + slack) return KIN_TOO_FAR;
     if (distance + slack < nearest) return KIN_TOO_CLOSE;
     return KIN_JOINT_LIMITS;
   }

@@ -98,35 +98,31 @@ KIN_NOINLINE void kin_sincos(float angle, float *sine, float *cosine)
     return;
   }
   const float a = kin_wrap(angle, KIN_PI), size = fabsf(a);
-  if (size > 0.25f * KIN_PI && size < 0.75f * KIN_PI) {
-    const float c = cosf(a), s = sqrtf(1.0f - c * c);
-    *cosine = c;
-    *sine = a < 0 ? -s : s;
-  } else {
-    const float s = sinf(a), c = sqrtf(1.0f - s * s);
-    *sine = s;
-    *cosine = size > 0.5f * KIN_PI ? -c : c;
-  }
+  const bool by_cosine = size > 0.25f * KIN_PI && size < 0.75f * KIN_PI;
+  const float first = by_cosine ? cosf(a) : sinf(a), other = sqrtf(1.0f - first * first);
+  *(by_cosine ? cosine : sine) = first;
+  *(by_cosine ? sine : cosine) = (by_cosine ? a < 0 : size > 0.5f * KIN_PI) ? -other : other;
 }
 
-// The link vectors (length x sine and cosine of the absolute angle), shared by FK and Jacobian.
-KIN_NOINLINE void kin_link_terms(const kin_geometry *g, const float joint[KIN_JOINTS], float along_sin[3],
-                                        float along_cos[3])
+// The link vectors (length x sine and cosine of the absolute angle), shared by every
+// forward kinematics and the Jacobians: joints in degrees (`per_unit` KIN_DEG) or radians (1).
+KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
+                                 float along_cos[3])
 {
   float absolute = 0;
   for (uint8_t k = 0; k < 3; ++k) {
-    absolute += joint[k] * KIN_DEG;
+    absolute += joint[k] * per_unit;
     float sine, cosine;
     kin_sincos(absolute, &sine, &cosine);
-    along_sin[k] = (&g->L1)[k] * sine;
-    along_cos[k] = (&g->L1)[k] * cosine;
+    along_sin[k] = link[k] * sine;
+    along_cos[k] = link[k] * cosine;
   }
 }
 
 void kin_planar_fk(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
 {
   float along_sin[3], along_cos[3];
-  kin_link_terms(geometry, joint, along_sin, along_cos);
+  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
   *reach = along_sin[0] + along_sin[1] + along_sin[2];
   *height = along_cos[0] + along_cos[1] + along_cos[2];
 }
@@ -147,7 +143,7 @@ void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOI
                          float jacobian[2][KIN_JOINTS])
 {
   float along_sin[3], along_cos[3];
-  kin_link_terms(geometry, joint, along_sin, along_cos);
+  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
   float tail_sin = 0, tail_cos = 0;
   for (int8_t k = 2; k >= 0; --k) {
     tail_sin += along_sin[k];
