@@ -45,6 +45,9 @@ void kin_sincos(float angle, float *sine, float *cosine);
 // joints in degrees (`per_unit` KIN_DEG) or radians (1).
 void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
                     float along_cos[3]);
+// step = J^T (J J^T + damping I)^-1 e for the 2x3 planar Jacobian J (rows: reach, height;
+// zeroed columns step 0): the damped pseudo-inverse, which stays bounded near singularities.
+void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping, float step[KIN_JOINTS]);
 // Base orientation `turned` (0 facing the target point, 1 leaning back): base angle and signed reach.
 bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm, uint8_t turned, float *base,
                 float *reach);

@@ -32,9 +32,6 @@
 #ifndef KIN_JACOBIAN_DAMPING_MM
 #define KIN_JACOBIAN_DAMPING_MM 1.0f     // lambda: below this singular value a direction is damped
 #endif
-#ifndef KIN_PITCH_WEIGHT_MM
-#define KIN_PITCH_WEIGHT_MM 100.0f       // a radian of pitch weighs like this many mm of travel
-#endif
 #ifndef KIN_JACOBIAN_MAX_STEP_DEG
 #define KIN_JACOBIAN_MAX_STEP_DEG 20.0f  // largest joint change per iteration: the model is linear only nearby
 #endif
@@ -99,55 +96,17 @@ KIN_NOINLINE static bool kin_pushes_out(float value, float step, float low, floa
   return (value <= low + KIN_AT_LIMIT_DEG && step < 0) || (value >= high - KIN_AT_LIMIT_DEG && step > 0);
 }
 
-KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
-{
-  float sum = 0;
-  for (uint8_t k = 0; k < 3; ++k) sum += u[k] * v[k];
-  return sum;
-}
-
-// The cyclic successors of an index of a 3x3 matrix: kin_next[i + 1], kin_next[i + 2].
-static const uint8_t kin_next[5] = {0, 1, 2, 0, 1};
-
-// The planar joint step (rad) for the error (reach, height, weighted pitch): the damped
-// pseudo-inverse J^T (J J^T + lambda^2 I)^-1 e, the symmetric 3x3, damped and so well
-// conditioned, solved by its cofactors. The columns of `held` joints are left out (their
-// steps are 0); a free pitch (`pitch_rows` 2) leaves its row out.
-KIN_NOINLINE static void kin_damped_step(const kin_state *s, uint8_t held, uint8_t pitch_rows, const float error[3],
-                                         float step[KIN_JOINTS])
-{
-  float row[3][KIN_JOINTS], a[3][3], cofactor[3][3], y[3];
-  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-    const bool free = !(held >> k & 1);
-    row[0][k] = free ? s->tail[1][k] : 0.0f;
-    row[1][k] = free ? -s->tail[0][k] : 0.0f;
-    row[2][k] = free && pitch_rows > 2 ? KIN_PITCH_WEIGHT_MM : 0.0f;
-  }
-  for (uint8_t r = 0; r < 3; ++r) {
-    for (uint8_t c = 0; c < 3; ++c) a[r][c] = kin_dot3(row[r], row[c]);
-    a[r][r] += KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM;
-  }
-  for (uint8_t i = 0; i < 3; ++i)
-    for (uint8_t j = 0; j < 3; ++j) {
-      const uint8_t i1 = kin_next[i + 1], i2 = kin_next[i + 2], j1 = kin_next[j + 1], j2 = kin_next[j + 2];
-      cofactor[i][j] = a[i1][j1] * a[i2][j2] - a[i1][j2] * a[i2][j1];
-    }
-  const float inverse_det = 1.0f / kin_dot3(a[0], cofactor[0]);
-  for (uint8_t i = 0; i < 3; ++i) y[i] = kin_dot3(cofactor[i], error) * inverse_det;
-  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-    float sum = 0;
-    for (uint8_t r = 0; r < 3; ++r) sum += row[r][k] * y[r];
-    step[k] = sum;
-  }
-}
-
-// One damped Newton step of `pose` by the error (radial, height, weighted pitch, tangential
-// mm): the base by the tangential error alone (its column is orthogonal to the planar
-// block: a damped 1x1 pseudo-inverse), the joints by kin_damped_step. A joint on a limit
-// that the step pushes further out is held (its column left out) and the others take its
-// share; the largest joint change is clamped. Returns whether a limit held a joint.
+// One damped Newton step of `pose` by the error (radial mm, height mm, pitch rad,
+// tangential mm). The base moves by the tangential error alone (its column is orthogonal
+// to the plane's: a damped 1x1 pseudo-inverse). A required pitch needs the joint sum to
+// turn by its error: the wrist makes up what the other two turn, and they move the wrist
+// point, so their columns are the chain's less the wrist's and the error is less the
+// wrist's share; with the pitch free (or the wrist held) the three columns take the
+// position alone. Either way a damped 2-row pseudo-inverse (kin_damped_solve). A joint on
+// a limit that the step pushes further out is held (its column left out) and the others
+// take its share; the largest joint change is clamped. Returns whether a limit held one.
 KIN_NOINLINE static bool kin_newton_step(const kin_geometry *g, kin_pose *pose, const kin_state *s, const float error[4],
-                                         uint8_t pitch_rows)
+                                         bool pitch_free)
 {
   const float reach = s->tail[0][0];
   float base_step = reach * error[3] / (reach * reach + KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM) / KIN_DEG;
@@ -156,7 +115,20 @@ KIN_NOINLINE static bool kin_newton_step(const kin_geometry *g, kin_pose *pose, 
   float step[KIN_JOINTS];
   do {
     was = held;
-    kin_damped_step(s, held, pitch_rows, error, step);
+    const bool by_sum = !pitch_free && !(held & 4);
+    const float turn = by_sum ? error[2] : 0.0f;
+    float jacobian[2][KIN_JOINTS], planar[2];
+    for (uint8_t r = 0; r < 2; ++r) {
+      // d(radial, height)/d joint k = (height, -reach) of the chain from joint k on.
+      float *row = jacobian[r];
+      const float *tail = s->tail[1 - r];
+      for (uint8_t k = 0; k < KIN_JOINTS; ++k) row[k] = r ? -tail[k] : tail[k];
+      const float wrist = by_sum ? row[2] : 0.0f;  // the wrist's column then comes out 0
+      planar[r] = error[r] - wrist * turn;
+      for (uint8_t k = 0; k < KIN_JOINTS; ++k) row[k] = held >> k & 1 ? 0.0f : row[k] - wrist;
+    }
+    kin_damped_solve(jacobian, planar, KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM, step);
+    if (by_sum) step[2] = turn - step[0] - step[1];
     for (uint8_t k = 0; k < KIN_JOINTS; ++k)
       if (kin_pushes_out(pose->joint[k], step[k], g->joint_min[k], g->joint_max[k])) held |= (uint8_t)(1 << k);
   } while (held != was);
@@ -184,17 +156,16 @@ KIN_NOINLINE static kin_status kin_newton(const kin_geometry *g, kin_pose *pose,
   for (uint8_t n = 0;; ++n) {
     float delta[4];
     kin_tip_delta(s->tip, aim, delta);
-    // Rotated into the arm's plane: radial, height, weighted pitch, tangential.
-    float error[4] = {delta[0] * s->cosine + delta[1] * s->sine, delta[2],
-                      pitch_free ? 0.0f : delta[3] * (KIN_DEG * KIN_PITCH_WEIGHT_MM),
-                      delta[1] * s->cosine - delta[0] * s->sine};
+    // Rotated into the arm's plane: radial, height, pitch (rad), tangential.
+    const float error[4] = {delta[0] * s->cosine + delta[1] * s->sine, delta[2], pitch_free ? 0.0f : delta[3] * KIN_DEG,
+                            delta[1] * s->cosine - delta[0] * s->sine};
     const float miss = kin_hypot(kin_hypot(error[0], error[3]), error[1]);
     *iterations = n;
-    if (fabsf(error[2]) <= KIN_JACOBIAN_PITCH_TOLERANCE_DEG * KIN_DEG * KIN_PITCH_WEIGHT_MM &&
+    if (fabsf(error[2]) <= KIN_JACOBIAN_PITCH_TOLERANCE_DEG * KIN_DEG &&
         miss <= (n == cap ? last_tolerance : tolerance))
       return KIN_OK;
     if (n == cap) return held ? KIN_JOINT_LIMITS : KIN_NOT_CONVERGED;
-    if (kin_newton_step(g, pose, s, error, pitch_free ? 2 : 3)) held = true;
+    if (kin_newton_step(g, pose, s, error, pitch_free)) held = true;
     kin_state_at(g, pose, s);
   }
 }

@@ -339,8 +339,24 @@ static kin_status kin_classify_free(const kin_math_float::Model *m, float reach,
   return kin_float_planar::classify(&problem, false);
 }
 
-// One damped-least-squares step (deg): J^T (J J^T + lambda^2 I)^-1 e over the columns
-// not zeroed, the error and the step clamped.
+KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
+{
+  float sum = 0;
+  for (uint8_t k = 0; k < 3; ++k) sum += u[k] * v[k];
+  return sum;
+}
+
+KIN_NOINLINE void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
+                                   float step[KIN_JOINTS])
+{
+  const float a00 = kin_dot3(jacobian[0], jacobian[0]) + damping, a01 = kin_dot3(jacobian[0], jacobian[1]);
+  const float a11 = kin_dot3(jacobian[1], jacobian[1]) + damping, inverse_det = 1.0f / (a00 * a11 - a01 * a01);
+  const float y0 = (a11 * error[0] - a01 * error[1]) * inverse_det, y1 = (a00 * error[1] - a01 * error[0]) * inverse_det;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
+}
+
+// One damped-least-squares step (deg) over the columns not zeroed, the error and the step
+// clamped.
 static void kin_dls_step(const kin_geometry *g, float jacobian[2][KIN_JOINTS], float e0, float e1,
                          float step[KIN_JOINTS])
 {
@@ -350,20 +366,11 @@ static void kin_dls_step(const kin_geometry *g, float jacobian[2][KIN_JOINTS], f
     e0 *= limit / size;
     e1 *= limit / size;
   }
-  const float damping = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total);
-  float a00 = damping, a01 = 0, a11 = damping;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    a00 += jacobian[0][j] * jacobian[0][j];
-    a01 += jacobian[0][j] * jacobian[1][j];
-    a11 += jacobian[1][j] * jacobian[1][j];
-  }
-  const float inverse_det = 1.0f / (a00 * a11 - a01 * a01);
-  const float y0 = (a11 * e0 - a01 * e1) * inverse_det, y1 = (a00 * e1 - a01 * e0) * inverse_det;
+  const float damping = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total), error[2] = {e0, e1};
+  kin_damped_solve(jacobian, error, damping, step);
   float largest = 0;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
-    largest = fmaxf(largest, fabsf(step[j]));
-  }
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+    if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
   const float scale = (largest > KIN_MAX_STEP_RAD ? KIN_MAX_STEP_RAD / largest : 1.0f) / KIN_DEG;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] *= scale;
 }
