@@ -310,6 +310,35 @@ TEST(KinLineStep, StopsAtTheEdgeOfTheWorkspaceWithoutAJump)
   EXPECT_LE(worst, 0.1);
 }
 
+// From the straight arm (singular: the tip cannot move along the arm) the damped step stays
+// bounded: each first frame either keeps to its line and the limits or refuses without
+// moving, and a line across the arm is followed.
+TEST(KinLineStep, FromTheStraightArmTheDampedStepStaysBounded)
+{
+  kin_geometry g = default_geometry();
+  const kin_pose straight = {0, {0, 0, 0}};
+  kin_tip from;
+  kin_tip_of(&g, &straight, &from);
+  int followed = 0;
+  for (const kin_tip &goal : {tip_at(from.x + 20, from.y, from.z - 20, from.pitch),
+                              tip_at(from.x, from.y + 15, from.z - 5, from.pitch),
+                              tip_at(from.x, from.y, from.z - 10, from.pitch)}) {
+    kin_pose pose = straight, next;
+    const kin_status status = kin_line_step(&g, &pose, &goal, 2.0f, 2.0f, &next);
+    if (status != KIN_OK) {
+      EXPECT_EQ(memcmp(&next, &pose, sizeof(pose)), 0);
+      continue;
+    }
+    for (int j = 0; j < KIN_JOINTS; ++j) EXPECT_LE(fabsf(next.joint[j] - pose.joint[j]), 20.0f) << "joint " << j;
+    kin_tip at;
+    kin_tip_of(&g, &next, &at);
+    EXPECT_LE(off_line(from, goal, at), KIN_LINE_TOLERANCE_MM + 1e-3);
+    expect_within_limits(g, next);
+    ++followed;
+  }
+  EXPECT_GE(followed, 1);
+}
+
 TEST(KinLineStep, RefusesBadInput)
 {
   kin_geometry g = default_geometry();

@@ -4,9 +4,8 @@
 //
 // Rotated into the arm's plane, the 3x4 Jacobian of (x, y, z, pitch) by (base, shoulder,
 // elbow, wrist) splits into the base alone (the tangential direction, d/dbase = reach) and
-// the 3x3 planar block of (reach, height, pitch) by the three joints, so its damped
-// pseudo-inverse is a scalar and a 3x3 solve. The pitch row is weighted into millimetres
-// (KIN_PITCH_WEIGHT_MM) so that the damping treats it like a length.
+// the planar block, so its damped pseudo-inverse is a scalar and, the pitch taken by the
+// joint sum, a damped 2-row solve (kin_newton_step).
 //
 // On the AVR every float operation is a call with its operands loaded and stored around
 // it, so the code is written as kinematics.cpp is: loops, one routine for each thing.
@@ -49,7 +48,7 @@
 
 // A pose's tip (world x, y, z mm, pitch deg: a kin_tip's fields as an array), the base's
 // direction, and the chain from each joint to the tip (reach and height from vertical):
-// the planar Jacobian's columns, (height, -reach, KIN_PITCH_WEIGHT_MM) per radian.
+// the planar Jacobian's columns, d(radial, height)/d joint = (height, -reach) per radian.
 typedef struct {
   float tip[4];
   float cosine, sine;
