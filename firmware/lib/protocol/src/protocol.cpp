@@ -222,14 +222,15 @@ static bool primitive_is_json(const char *text, uint8_t length) {
 
 // ---- syntax ----
 //
-// Each check is made in one place. jsmn checks what it sees anyway, with or without
-// JSMN_STRICT: that brackets match and every container is closed, the escapes, at most
-// PROTO_MAX_TOKENS tokens. It leaves to its caller much of what JSON says between and
-// inside the tokens: separators (`{"x" 1}`, `[1,]`, `{"z"::3}`), a primitive's spelling
-// (`tru`, `1.2.3`), a key having exactly one value, blanks other than space and tab.
-// That is checked here first, character by character, on every level (a nested value
-// that is not JSON is refused as well, though only the top-level keys are used);
-// read_request() checks that the object is the whole line.
+// Each check is made in one place. jsmn checks what it sees anyway: that brackets match
+// and every container is closed, the escapes, at most PROTO_MAX_TOKENS tokens. It leaves
+// to its caller much of what JSON says between and inside the tokens: separators
+// (`{"x" 1}`, `[1,]`, `{"z"::3}`), a primitive's spelling (`tru`, `1.2.3`), a key having
+// exactly one value, blanks other than space and tab, a primitive or a container as a
+// key. That is checked here first, character by character, on every level (a nested
+// value that is not JSON is refused as well, though only the top-level keys are used);
+// read_request() checks that the object is the whole line. So jsmn runs without
+// JSMN_STRICT: all its strict mode would refuse is refused here already.
 
 // What may come next, as bits.
 #define ALLOW_VALUE 0x01
