@@ -1,13 +1,15 @@
-// HuePick firmware entry: only the board glue. The UART, the TWI, the EEPROM and micros()
-// are wired to the portable controller (firmware/lib/controller), which does everything
-// else. The UART and the TWI have their own drivers here instead of Arduino's Serial and
-// Wire: the firmware needs a small part of what those classes carry (docs/firmware.md).
+// HuePick firmware entry: only the board glue. The UART, the TWI, the EEPROM and a
+// microsecond clock are wired to the portable controller (firmware/lib/controller), which
+// does everything else. Each has its own few lines here instead of Arduino's Serial, Wire
+// and wiring timer: the firmware needs a small part of what those carry
+// (docs/firmware.md), so the sketch has its own main() and links nothing of the core.
 //
-// The frame timer runs on micros(), not millis(): millis() advances in uneven steps (it
-// skips a count every 42 ms), so 20 of its counts can be shorter than the PCA9685's
-// 19.988 ms frame, and two motion steps would land in one servo frame.
-#include <Arduino.h>
-#include <EEPROM.h>
+// The frame timer runs on microseconds, not milliseconds: Arduino's millis() advances in
+// uneven steps (it skips a count every 42 ms), so 20 of its counts can be shorter than
+// the PCA9685's 19.988 ms frame, and two motion steps would land in one servo frame.
+#include <avr/eeprom.h>
+#include <avr/interrupt.h>
+#include <avr/io.h>
 #include <util/twi.h>
 
 #include "controller.h"
@@ -19,13 +21,42 @@
 // is then reset and the transaction returns 5, which the controller turns into a fault event.
 #define I2C_TIMEOUT_US 5000UL
 
-// The serial rings' sizes in bytes, SERIAL_RX_BUFFER_SIZE and SERIAL_TX_BUFFER_SIZE, keep
-// Arduino's names and defaults (64 each, from the HardwareSerial.h that Arduino.h brings
-// in); platformio.ini sets the receive ring's. Each ring holds one byte less than its
-// size: a full ring and an empty one would look alike otherwise.
+// The serial rings' sizes in bytes (Arduino's names for them); each holds one byte
+// less: a full ring and an empty one would look alike otherwise.
+#ifndef SERIAL_RX_BUFFER_SIZE
+#define SERIAL_RX_BUFFER_SIZE 128
+#endif
+#ifndef SERIAL_TX_BUFFER_SIZE
+#define SERIAL_TX_BUFFER_SIZE 64
+#endif
+static_assert(F_CPU == 16000000UL, "the clock counts 4 µs ticks of a 16 MHz Uno");
 static_assert(SERIAL_RX_BUFFER_SIZE <= 256 && SERIAL_TX_BUFFER_SIZE <= 256, "ring indices are uint8_t");
 
 static uint32_t next_frame_us;
+
+// The clock: Timer1 counts 4 µs ticks (F_CPU / 64) up to 0xFFFF, its overflow interrupt
+// the high half of a 32-bit tick count.
+static volatile uint16_t clock_overflows;
+
+ISR(TIMER1_OVF_vect) { clock_overflows++; }
+
+static void clock_begin(void) {
+  TCCR1A = 0;  // normal mode, whatever the bootloader left
+  TCCR1B = _BV(CS11) | _BV(CS10);
+  TIMSK1 = _BV(TOIE1);
+}
+
+// Microseconds since the clock began, wrapping at 2^32. An overflow not yet counted
+// (its flag set, the interrupt masked here) is counted when the count has already wrapped.
+static uint32_t micros(void) {
+  const uint8_t sreg = SREG;
+  cli();
+  uint16_t low = TCNT1;
+  uint16_t high = clock_overflows;
+  if ((TIFR1 & _BV(TOV1)) && low < 0x8000u) high++;
+  SREG = sreg;
+  return ((uint32_t)high << 16 | low) * 4u;
+}
 
 // The UART at SERIAL_BAUD 8N1 with double speed (U2X), as Arduino's Serial.begin() sets it
 // up: the RX interrupt fills one ring, the UDRE interrupt drains the other, so a reply
@@ -87,9 +118,9 @@ static void serial_put(char c) {
   UCSR0B = (uint8_t)(UCSR0B | _BV(UDRIE0));
 }
 
-static uint8_t eeprom_read(uint16_t address) { return EEPROM.read(address); }
+static uint8_t eeprom_read(uint16_t address) { return eeprom_read_byte((const uint8_t *)address); }
 // update skips bytes that already match: a save rewrites only what changed.
-static void eeprom_write(uint16_t address, uint8_t value) { EEPROM.update(address, value); }
+static void eeprom_write(uint16_t address, uint8_t value) { eeprom_update_byte((uint8_t *)address, value); }
 
 // The TWI as a bus master that waits for each step: the firmware is the bus's only
 // master and never a slave, and it waits for every transaction anyway, so it needs no
@@ -175,9 +206,15 @@ static uint8_t i2c_read(uint8_t address, uint8_t reg, uint8_t *bytes, uint8_t le
   return i2c_end(error) ? 4 : 0;
 }
 
-static void wait_us(uint16_t microseconds) { delayMicroseconds(microseconds); }
+static void wait_us(uint16_t microseconds) {
+  const uint32_t start = micros();
+  while (micros() - start < microseconds) {
+  }
+}
 
-void setup() {
+static void setup() {
+  clock_begin();
+  sei();
   serial_begin();
   // The bus lines' internal pull-ups, as Wire sets them (SDA and SCL are PC4 and PC5 on
   // the ATmega328P); no prescaler.
@@ -196,7 +233,7 @@ void setup() {
   next_frame_us = micros() + MOTION_FRAME_MS * 1000UL;
 }
 
-void loop() {
+static void loop() {
   // The RX interrupt drops the bytes that find the receive ring full, and only reading
   // frees it: full here means bytes may be missing after those waiting. Every read
   // follows this check, or a read that answered no line (too quick for a byte to come).
@@ -214,4 +251,9 @@ void loop() {
     next_frame_us = now + MOTION_FRAME_MS * 1000UL;
     controller_tick();
   }
+}
+
+int main(void) {
+  setup();
+  for (;;) loop();
 }
