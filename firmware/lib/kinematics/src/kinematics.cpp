@@ -98,35 +98,31 @@ KIN_NOINLINE void kin_sincos(float angle, float *sine, float *cosine)
     return;
   }
   const float a = kin_wrap(angle, KIN_PI), size = fabsf(a);
-  if (size > 0.25f * KIN_PI && size < 0.75f * KIN_PI) {
-    const float c = cosf(a), s = sqrtf(1.0f - c * c);
-    *cosine = c;
-    *sine = a < 0 ? -s : s;
-  } else {
-    const float s = sinf(a), c = sqrtf(1.0f - s * s);
-    *sine = s;
-    *cosine = size > 0.5f * KIN_PI ? -c : c;
-  }
+  const bool by_cosine = size > 0.25f * KIN_PI && size < 0.75f * KIN_PI;
+  const float first = by_cosine ? cosf(a) : sinf(a), other = sqrtf(1.0f - first * first);
+  *(by_cosine ? cosine : sine) = first;
+  *(by_cosine ? sine : cosine) = (by_cosine ? a < 0 : size > 0.5f * KIN_PI) ? -other : other;
 }
 
-// The link vectors (length x sine and cosine of the absolute angle), shared by FK and Jacobian.
-KIN_NOINLINE void kin_link_terms(const kin_geometry *g, const float joint[KIN_JOINTS], float along_sin[3],
-                                        float along_cos[3])
+// The link vectors (length x sine and cosine of the absolute angle), shared by every
+// forward kinematics and the Jacobians: joints in degrees (`per_unit` KIN_DEG) or radians (1).
+KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
+                                 float along_cos[3])
 {
   float absolute = 0;
   for (uint8_t k = 0; k < 3; ++k) {
-    absolute += joint[k] * KIN_DEG;
+    absolute += joint[k] * per_unit;
     float sine, cosine;
     kin_sincos(absolute, &sine, &cosine);
-    along_sin[k] = (&g->L1)[k] * sine;
-    along_cos[k] = (&g->L1)[k] * cosine;
+    along_sin[k] = link[k] * sine;
+    along_cos[k] = link[k] * cosine;
   }
 }
 
 void kin_planar_fk(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
 {
   float along_sin[3], along_cos[3];
-  kin_link_terms(geometry, joint, along_sin, along_cos);
+  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
   *reach = along_sin[0] + along_sin[1] + along_sin[2];
   *height = along_cos[0] + along_cos[1] + along_cos[2];
 }
@@ -147,7 +143,7 @@ void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOI
                          float jacobian[2][KIN_JOINTS])
 {
   float along_sin[3], along_cos[3];
-  kin_link_terms(geometry, joint, along_sin, along_cos);
+  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
   float tail_sin = 0, tail_cos = 0;
   for (int8_t k = 2; k >= 0; --k) {
     tail_sin += along_sin[k];
@@ -343,8 +339,24 @@ static kin_status kin_classify_free(const kin_math_float::Model *m, float reach,
   return kin_float_planar::classify(&problem, false);
 }
 
-// One damped-least-squares step (deg): J^T (J J^T + lambda^2 I)^-1 e over the columns
-// not zeroed, the error and the step clamped.
+KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
+{
+  float sum = 0;
+  for (uint8_t k = 0; k < 3; ++k) sum += u[k] * v[k];
+  return sum;
+}
+
+KIN_NOINLINE void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
+                                   float step[KIN_JOINTS])
+{
+  const float a00 = kin_dot3(jacobian[0], jacobian[0]) + damping, a01 = kin_dot3(jacobian[0], jacobian[1]);
+  const float a11 = kin_dot3(jacobian[1], jacobian[1]) + damping, inverse_det = 1.0f / (a00 * a11 - a01 * a01);
+  const float y0 = (a11 * error[0] - a01 * error[1]) * inverse_det, y1 = (a00 * error[1] - a01 * error[0]) * inverse_det;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
+}
+
+// One damped-least-squares step (deg) over the columns not zeroed, the error and the step
+// clamped.
 static void kin_dls_step(const kin_geometry *g, float jacobian[2][KIN_JOINTS], float e0, float e1,
                          float step[KIN_JOINTS])
 {
@@ -354,20 +366,11 @@ static void kin_dls_step(const kin_geometry *g, float jacobian[2][KIN_JOINTS], f
     e0 *= limit / size;
     e1 *= limit / size;
   }
-  const float damping = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total);
-  float a00 = damping, a01 = 0, a11 = damping;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    a00 += jacobian[0][j] * jacobian[0][j];
-    a01 += jacobian[0][j] * jacobian[1][j];
-    a11 += jacobian[1][j] * jacobian[1][j];
-  }
-  const float inverse_det = 1.0f / (a00 * a11 - a01 * a01);
-  const float y0 = (a11 * e0 - a01 * e1) * inverse_det, y1 = (a00 * e1 - a01 * e0) * inverse_det;
+  const float damping = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total), error[2] = {e0, e1};
+  kin_damped_solve(jacobian, error, damping, step);
   float largest = 0;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
-    largest = fmaxf(largest, fabsf(step[j]));
-  }
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+    if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
   const float scale = (largest > KIN_MAX_STEP_RAD ? KIN_MAX_STEP_RAD / largest : 1.0f) / KIN_DEG;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] *= scale;
 }
