@@ -1,6 +1,7 @@
 #include "line.h"
 
 #include <math.h>
+#include <stddef.h>
 
 #include "flashstr.h"
 
@@ -25,34 +26,39 @@ void line_axes_of(const kin_pose *pose, float axes[MOTION_AXES]) {
   for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = pose->joint[j];
 }
 
+// A tip's x, y, z and pitch, in that order, as an array.
+static_assert(offsetof(kin_tip, y) == sizeof(float) && offsetof(kin_tip, z) == 2 * sizeof(float) &&
+                  offsetof(kin_tip, pitch) == 3 * sizeof(float) && sizeof(kin_tip) == 4 * sizeof(float),
+              "kin_tip: four consecutive floats");
+static const float *tip_values(const kin_tip *tip) { return &tip->x; }
+
 // The line from the tip of `from` to `goal` into line.start and line.along.
 OUT_OF_LINE static void aim(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {
   kin_tip start;
   kin_tip_of(geometry, from, &start);
-  line.start[0] = start.x;
-  line.start[1] = start.y;
-  line.start[2] = start.z;
-  line.start[3] = start.pitch;
-  line.along[0] = goal->x - start.x;
-  line.along[1] = goal->y - start.y;
-  line.along[2] = goal->z - start.z;
-  float turn = goal->pitch - start.pitch;
-  line.along[3] = turn > 180.0f ? turn - 360.0f : turn < -180.0f ? turn + 360.0f : turn;
+  for (uint8_t k = 0; k < 4; k++) {
+    line.start[k] = tip_values(&start)[k];
+    line.along[k] = tip_values(goal)[k] - line.start[k];
+  }
+  float *turn = &line.along[3];
+  if (*turn > 180.0f) *turn -= 360.0f;
+  if (*turn < -180.0f) *turn += 360.0f;
 }
 
 // One step from `now` onto the line's point at `share` of it (0: the start, 1: the goal).
 OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_pose *now, float share,
                                       kin_pose *next) {
-  float point[4];
-  for (uint8_t k = 0; k < 4; k++) point[k] = line.start[k] + line.along[k] * share;
-  kin_tip tip = {point[0], point[1], point[2], point[3]};
-  return kin_line_step(geometry, now, &tip, LINE_ANY_STEP, LINE_ANY_STEP, next);
+  kin_tip point;
+  float *values = &point.x;  // tip_values(), writable
+  for (uint8_t k = 0; k < 4; k++) values[k] = line.start[k] + line.along[k] * share;
+  return kin_line_step(geometry, now, &point, LINE_ANY_STEP, LINE_ANY_STEP, next);
 }
 
 bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {
   aim(geometry, from, goal);
-  float length = sqrtf(line.along[0] * line.along[0] + line.along[1] * line.along[1] + line.along[2] * line.along[2]);
-  float steps = ceilf(motion_larger(length * (1.0f / LINE_CHECK_STEP_MM), fabsf(line.along[3]) * (1.0f / LINE_CHECK_STEP_DEG)));
+  float squares = 0.0f;
+  for (uint8_t k = 0; k < 3; k++) squares += line.along[k] * line.along[k];
+  float steps = ceilf(motion_larger(sqrtf(squares) * (1.0f / LINE_CHECK_STEP_MM), fabsf(line.along[3]) * (1.0f / LINE_CHECK_STEP_DEG)));
   if (!(steps <= LINE_CHECK_STEPS_MAX)) return false;
   kin_pose pose = *from;
   for (uint8_t step = 1; step <= (uint8_t)steps; step++) {
