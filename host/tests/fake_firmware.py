@@ -2,7 +2,9 @@
 
 It is deliberately small: it answers every line with one reply, echoes "id",
 emits "arrived" after a move, jog, joint or home, the pick steps after a pick
-and "stopped" when a stop halts either; with ``step_time`` each event comes that
+and "stopped" when a stop halts either; a jog moves the tip by exactly the asked
+amounts, and a jog or a ``"line":true`` move is refused with ``busy`` unless the arm
+is at rest, as the firmware's straight-line motion starts only from rest; with ``step_time`` each event comes that
 many seconds after the one before, so that a test can interrupt a pick. Lines
 end at LF, CR or CRLF; every line it sends ends in CRLF, as the firmware's do.
 Switches make it misbehave the ways a real link does: no banner, silence,
@@ -33,13 +35,18 @@ DEFAULT_SETTINGS = {"arm_x": 0.0, "arm_y": 0.0, "arm_yaw": 0.0, "grasp_z": 15.0,
                     "plate_x": 60.0, "plate_y": -150.0, "plate_z": 20.0,
                     "plate2_x": 150.0, "plate2_y": -150.0, "plate2_z": 20.0,
                     "plate3_x": -60.0, "plate3_y": -150.0, "plate3_z": 20.0,
-                    "plate4_x": -150.0, "plate4_y": -150.0, "plate4_z": 20.0}
+                    "plate4_x": -150.0, "plate4_y": -150.0, "plate4_z": 20.0, "pitch": 90.0, "ik": 0}
+IK_SOLVERS = (0, 1)        # the "ik" setting: 0 closed form, 1 the Jacobian iteration
+MAX_MM = 5000.0            # |dx|, |dy|, |dz| of a jog
+MAX_DPITCH = 180.0         # |dpitch| of a jog
 # the keys each request takes besides "cmd" and "id"
-REQUEST_KEYS = {None: {"x", "y", "z", "pitch", "speed", "line"}, "pick": {"x", "y", "z", "plate", "to"},
-                "jog": {"dx", "dy", "dz", "dpitch"}, "joint": {"joint", "deg"}, "pulse": {"ch", "us"},
+MOVE_KEYS = {"x", "y", "z", "pitch", "speed", "line"}
+JOG_KEYS = ("dx", "dy", "dz", "dpitch")
+REQUEST_KEYS = {None: MOVE_KEYS, "move": MOVE_KEYS, "pick": {"x", "y", "z", "plate", "to"},
+                "jog": {*JOG_KEYS, "speed"}, "joint": {"joint", "deg"}, "pulse": {"ch", "us"},
                 "grip": {"open"}, "home": set(), "stop": set(), "status": set(), "get": {"key"},
                 "save": set(), "defaults": set(), "help": set()}
-BUSY_WHILE_PICKING = {None, "pick", "jog", "joint", "pulse", "grip", "home", "set", "defaults"}
+BUSY_WHILE_PICKING = {None, "move", "pick", "jog", "joint", "pulse", "grip", "home", "set", "defaults"}
 BUSY_WHILE_MOVING = {"set", "save", "defaults"}
 
 
@@ -66,6 +73,7 @@ class FakeArm:
         self.sent: List[dict] = []          # every reply and event, in order
         self.settings = dict(DEFAULT_SETTINGS)
         self.tip = list(HOME_TIP)
+        self.pitch = self.settings["pitch"]
         self.state = "idle"
         self._motion_id: Optional[int] = None
         self._scheduled: Deque[Tuple[float, str, Optional[Callable[[], None]]]] = collections.deque()
@@ -80,7 +88,7 @@ class FakeArm:
         return lines
 
     # -- motion -----------------------------------------------------------
-    def _schedule(self, state: str, ident: dict, events: List[dict], tip=None) -> None:
+    def _schedule(self, state: str, ident: dict, events: List[dict], tip=None, pitch=None) -> None:
         self._scheduled.clear()  # a new motion replaces the one under way
         self.state = state
         self._motion_id = ident.get("id")
@@ -88,11 +96,13 @@ class FakeArm:
         for number, event in enumerate(events, 1):
             last = number == len(events)
             self._scheduled.append((start + number * self.step_time, _line(event),
-                                    (lambda: self._finish(tip)) if last else None))
+                                    (lambda: self._finish(tip, pitch)) if last else None))
 
-    def _finish(self, tip) -> None:
+    def _finish(self, tip, pitch=None) -> None:
         if tip is not None:
             self.tip = list(tip)
+        if pitch is not None:
+            self.pitch = pitch
         self.state = "idle"
         self._motion_id = None
 
@@ -157,7 +167,7 @@ class FakeArm:
             events = [{"event": "stopped", **({"id": halted_id} if halted_id is not None else {})}] \
                 if halted else []
             return {"ok": True, **ident, "angles": self._angles(*self.tip[:2])}, events
-        if command is None or command == "pick":
+        if command in (None, "move", "pick"):
             for key in ("x", "y"):
                 if key not in request:
                     return refuse("missing_value", key=key)
@@ -166,11 +176,11 @@ class FakeArm:
             x, y = request["x"], request["y"]
             if not self._reachable(x, y):
                 return refuse("unreachable", why="too_far")
-            if command is None:
+            if command != "pick":
+                if request.get("line") is True and self.state != "idle":
+                    return refuse("busy")
                 tip = (x, y, request.get("z", self.settings["grasp_z"]))
-                self._schedule("moving", ident, [{"event": "arrived", **ident,
-                                                  "angles": self._angles(x, y)}], tip)
-                return {"ok": True, **ident, "angles": self._angles(x, y), "pitch": 90}, []
+                return self._move(ident, tip, request.get("pitch", self.settings["pitch"]))
             destination = self._destination(request)
             if isinstance(destination, tuple) and isinstance(destination[0], str):
                 return refuse(destination[0], key=destination[1])
@@ -180,17 +190,18 @@ class FakeArm:
                                               for step in PICK_STEPS], HOME_TIP)
             return {"ok": True, **ident}, []
         if command == "jog":
-            if not any(key in request for key in REQUEST_KEYS["jog"]):
+            steps = {key: request[key] for key in JOG_KEYS if key in request}
+            if not steps:
                 return refuse("missing_value", key="dx")
-            for key in REQUEST_KEYS["jog"] & request.keys():
-                if not _number(request[key]):
+            for key, value in steps.items():
+                if not _number(value) or abs(value) > (MAX_DPITCH if key == "dpitch" else MAX_MM):
                     return refuse("bad_value", key=key)
-            tip = [c + request.get(key, 0.0) for c, key in zip(self.tip, ("dx", "dy", "dz"))]
+            if self.state != "idle":
+                return refuse("busy")
+            tip = [c + steps.get(key, 0.0) for c, key in zip(self.tip, JOG_KEYS)]
             if not self._reachable(tip[0], tip[1]):
                 return refuse("unreachable", why="too_far")
-            self._schedule("moving", ident, [{"event": "arrived", **ident,
-                                              "angles": self._angles(tip[0], tip[1])}], tip)
-            return {"ok": True, **ident, "angles": self._angles(tip[0], tip[1])}, []
+            return self._move(ident, tip, self.pitch + steps.get("dpitch", 0.0))
         if command == "joint":
             joint = request.get("joint")
             if joint not in JOINTS and joint not in range(len(JOINTS)):
@@ -216,7 +227,7 @@ class FakeArm:
         if command == "status":
             return {"ok": True, **ident, "state": self.state, "angles": self._angles(*self.tip[:2]),
                     "pulses": [1500] * 6, "grip": "open", "tip": [round(c, 1) for c in self.tip],
-                    "pitch": 90}, []
+                    "pitch": round(self.pitch, 1)}, []
         if command == "get":
             if "key" in request:
                 if request["key"] not in self.settings:
@@ -228,7 +239,7 @@ class FakeArm:
             for key, value in changes.items():
                 if key not in self.settings:
                     return refuse("unknown_key", key=key)
-                if not _number(value):
+                if not _number(value) or (key == "ik" and value not in IK_SOLVERS):
                     return refuse("bad_value", key=key)
             self.settings.update(changes)
             return {"ok": True, **ident}, []
@@ -237,8 +248,15 @@ class FakeArm:
             return {"ok": True, **ident}, []
         if command == "help":
             return {"ok": True, **ident, "commands": [" ".join([word or "move", *sorted(keys)])
-                                                      for word, keys in REQUEST_KEYS.items()]}, []
+                                                      for word, keys in REQUEST_KEYS.items()
+                                                      if word != "move"]}, []
         return {"ok": True, **ident}, []  # save
+
+    def _move(self, ident: dict, tip, pitch: float) -> Tuple[dict, List[dict]]:
+        """A point, line or jog move to ``tip``: ok now, arrived when it is there."""
+        angles = self._angles(tip[0], tip[1])
+        self._schedule("moving", ident, [{"event": "arrived", **ident, "angles": angles}], tip, pitch)
+        return {"ok": True, **ident}, []
 
     def _destination(self, request: dict):
         """Where a pick puts the object: (x, y), or (error, key) when the request is wrong."""

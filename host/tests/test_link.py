@@ -11,9 +11,9 @@ def test_waits_for_the_banner_then_gets_one_reply_per_request(firmware):
     with ArmLink.open(firmware.url, boot_timeout=2) as arm:
         assert arm.boot["fw"] == "huepick"
         reply = arm.request({"x": 120, "y": 80})
-        assert reply["ok"] is True and reply["id"] == 1 and len(reply["angles"]) == 4
+        assert reply == {"ok": True, "id": 1}
         arrived = arm.wait_event("arrived", timeout=1, request_id=reply["id"])
-        assert arrived["angles"] == reply["angles"]
+        assert len(arrived["angles"]) == 4
         assert firmware.arm.received[0] == {"x": 120, "y": 80, "id": 1}
 
 
