@@ -32,14 +32,13 @@ SETTINGS = {"L1": 105.0, "L2": 98.0, "L3": 150.0, "base_h": 70.0, "arm_x": 40.0,
 
 class PanelArm(FakeArm):
     """The scripted firmware with what the panel uses besides moves and picks: get, set,
-    joint, a status with the tip, a save that fails, moves that cannot keep their pitch beyond
-    ``pitch_reach``; ``hold_status`` keeps a status reply back until the next line."""
+    joint, a status with the tip, a save that fails; ``hold_status`` keeps a status reply
+    back until the next line."""
 
     def __init__(self):
         super().__init__()
         self.tip = [100.0, 0.0, 50.0]
         self.hold_status = False
-        self.pitch_reach = 150.0   # beyond this x, a move with its pitch given is out of reach
         self._held = []
 
     def handle(self, raw):
@@ -52,16 +51,13 @@ class PanelArm(FakeArm):
 
         if command == "status":
             self.received.append(request)
-            line = reply(state="idle", angles=[0, 0, 60, 60], pulses=[1500] * 6, grip="open", tip=self.tip)
+            line = reply(state=self.state, angles=[0, 0, 60, 60], pulses=[1500] * 6, grip="open", tip=self.tip)
             if self.hold_status:
                 self.hold_status = False
                 self._held.append(line)
                 return []
             return [line]
         held, self._held = self._held, []
-        if command is None and "pitch" in request and request.get("x", 0) > self.pitch_reach:
-            self.received.append(request)
-            return [json.dumps({"ok": False, **ident, "error": "unreachable", "why": "joint_limits"})] + held
         if command == "get":
             self.received.append(request)
             return [reply(**SETTINGS)] + held
@@ -189,28 +185,51 @@ def test_a_bad_pick_is_refused_and_nothing_is_sent(served, body, why):
     assert len(fake.received) == before
 
 
-def test_a_jog_is_a_move_from_where_the_status_puts_the_tip(served):
-    fake, panel, client = served  # the scripted status: tip (100, 0, 50), angles giving pitch 30
+def test_a_jog_goes_to_the_firmware_as_it_is_and_moves_the_tip_by_the_asked_amounts(served):
+    fake, panel, client = served
+    before = len(fake.received)
     reply = client.post("/api/jog", json={"dz": 10, "dpitch": -5}, headers=authorized(panel))
     assert reply.status_code == 200 and reply.json()["ok"] is True
-    status, move = fake.received[-2:]
-    assert status["cmd"] == "status"
-    assert {k: move[k] for k in ("x", "y", "z", "pitch")} == {"x": 100.0, "y": 0.0, "z": 60.0, "pitch": 25.0}
-    assert "cmd" not in move
-    assert client.post("/api/jog", json={}, headers=authorized(panel)).status_code == 400
-    assert client.post("/api/jog", json={"dx": "1"}, headers=authorized(panel)).status_code == 400
+    [jog] = fake.received[before:]  # no status first: the firmware moves from where the tip is
+    assert jog == {"cmd": "jog", "dz": 10, "dpitch": -5, "id": reply.json()["id"]}
+    panel.controller.request({"cmd": "status"})
+    assert panel.controller.status["tip"] == [100.0, 0.0, 60.0] and fake.pitch == 85.0
+    assert client.post("/api/jog", json={"dx": -20.5, "dy": 3}, headers=authorized(panel)).status_code == 200
+    assert fake.tip == [79.5, 3.0, 60.0]
 
 
-def test_a_jog_lets_the_firmware_choose_the_pitch_where_the_held_one_is_out_of_reach(served):
+@pytest.mark.parametrize("body, why", [
+    ({}, "at least one of dx, dy, dz, dpitch"),
+    ({"dx": "1"}, "'dx' must be a finite number"),
+    ({"dx": True}, "'dx' must be a finite number"),
+    ({"x": 100}, "unknown key(s) x"),
+])
+def test_a_bad_jog_is_refused_and_nothing_is_sent(served, body, why):
     fake, panel, client = served
-    reply = client.post("/api/jog", json={"dx": 60}, headers=authorized(panel))
-    assert reply.status_code == 200
-    held, free = fake.received[-2:]
-    assert held["pitch"] == 30.0 and held["x"] == 160.0
-    assert "pitch" not in free and (free["x"], free["y"], free["z"]) == (160.0, 0.0, 50.0)
-    asked = client.post("/api/jog", json={"dx": 60, "dpitch": 10}, headers=authorized(panel))
-    assert asked.status_code == 422 and asked.json()["why"] == "joint_limits"
-    assert fake.received[-1]["pitch"] == 40.0
+    before = len(fake.received)
+    reply = client.post("/api/jog", json=body, headers=authorized(panel))
+    assert reply.status_code == 400 and why in reply.json()["why"]
+    assert len(fake.received) == before
+
+
+def test_a_jog_while_the_last_one_moves_is_refused_busy_and_stop_ends_it(served):
+    fake, panel, client = served
+    fake.step_time = 0.5  # the first jog's arrived comes half a second after its ok
+    first = client.post("/api/jog", json={"dx": 10}, headers=authorized(panel))
+    assert first.status_code == 200
+    second = client.post("/api/jog", json={"dx": 10}, headers=authorized(panel))
+    assert second.status_code == 422 and second.json()["error"] == "busy"
+    assert client.post("/api/stop", headers=authorized(panel)).json()["ok"] is True
+    stopped = [e for e in panel.controller.events if e.get("event") == "stopped"]
+    for _ in range(100):
+        if stopped:
+            break
+        threading.Event().wait(0.02)
+        stopped = [e for e in panel.controller.events if e.get("event") == "stopped"]
+    assert stopped[-1]["id"] == first.json()["id"]
+    assert fake.tip == [100.0, 0.0, 50.0]  # stopped before the end: neither jog got there
+    fake.step_time = 0.0
+    assert client.post("/api/jog", json={"dx": 10}, headers=authorized(panel)).status_code == 200
 
 
 def test_joint_is_sent_as_the_firmware_command(served):

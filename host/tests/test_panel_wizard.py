@@ -23,6 +23,8 @@ class StandInArm:
         self.requests = []
 
     def request(self, message):
+        if message == {"cmd": "status"}:
+            return {"ok": True, **self.status}
         self.requests.append(message)
         return {"ok": True}
 
@@ -87,5 +89,9 @@ def test_a_touch_replaces_an_earlier_one_of_the_same_mark_and_bad_marks_are_refu
     assert math.dist(state["touches"][0]["arm"], (0, 0)) > 50  # in the arm's frame, not the world's
     with pytest.raises(WizardError, match="mark 9"):
         wizard.touch(9)
+    controller.status = {**controller.status, "state": "moving"}  # a jog still under way
+    with pytest.raises(WizardError, match="the arm is moving"):
+        wizard.touch(1)
+    assert [t["mark"] for t in wizard.describe()["touches"]] == [0]
     with pytest.raises(WizardError, match="fit the arm's position first"):
         wizard.apply()

@@ -44,6 +44,7 @@ MAX_BODY = 65536              # bytes; every request body the API takes is far s
 SAME_SPOT_MM = 10.0           # an object found this near a spot already picked is the same object
 MISSES = 2                    # picks of one spot that left the object there before sort skips it
 MAX_SET_KEYS = 10             # settings one set line takes
+JOG_KEYS = ("dx", "dy", "dz", "dpitch")
 STATIC = resources.files(__package__) / "static"
 
 
@@ -224,26 +225,13 @@ def build_app(panel: Panel) -> Starlette:
 
     async def jog(request: Request):
         body = await _body(request)
-        keys = ("dx", "dy", "dz", "dpitch")
-        _only(body, keys)
-        steps = {k: _number(body, k, required=False) for k in keys}
-        if all(v is None for v in steps.values()):
-            raise BadRequest("a jog needs at least one of dx, dy, dz, dpitch")
-        # a move from where the firmware says the tip is now, with the pitch held where it can be
-        here = await run_in_threadpool(controller.request, {"cmd": "status"})
-        if here.get("ok") is not True:
-            return _arm_reply(here)
-        shown = controller.status_shown()
-        if "tip" not in shown:
-            return _error(503, "no_position", "the arm's tip position is not known yet")
-        (x, y, z), pitch = shown["tip"], shown["pitch"]
-        move = {"x": round(x + (steps["dx"] or 0), 1), "y": round(y + (steps["dy"] or 0), 1),
-                "z": round(z + (steps["dz"] or 0), 1), "pitch": round(pitch + (steps["dpitch"] or 0), 1)}
-        reply = await run_in_threadpool(controller.request, move)
-        if reply.get("error") == "unreachable" and steps["dpitch"] is None:
-            # the pitch held is not possible there: the firmware may choose one, from its pitch setting
-            reply = await run_in_threadpool(controller.request, {k: move[k] for k in ("x", "y", "z")})
-        return _arm_reply(reply)
+        _only(body, JOG_KEYS)
+        steps = {k: _number(body, k) for k in JOG_KEYS if k in body}
+        if not steps:
+            raise BadRequest(f"a jog needs at least one of {', '.join(JOG_KEYS)}")
+        # the firmware moves the tip along the straight line itself, and refuses with busy
+        # while the arm still moves: a jog never queues behind another
+        return await send({"cmd": "jog", **steps})
 
     async def joint(request: Request):
         body = await _body(request)

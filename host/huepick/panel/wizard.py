@@ -5,9 +5,9 @@
 2. calibrate the camera's intrinsics from them (``calib.calibrate_intrinsics``);
 3. locate the table from the board lying on it (``calib.locate_table``), saved to the
    calibration file and used by the camera view at once;
-4. register the arm: the tip jogged onto three or more marked board corners gives
-   ``arm_x``, ``arm_y``, ``arm_yaw`` by least squares (``registration.fit_arm_pose``),
-   with the residual in mm; ``apply`` sets and saves them.
+4. register the arm: the tip jogged with the panel's pad (``jog``) onto three or more marked
+   board corners gives ``arm_x``, ``arm_y``, ``arm_yaw`` by least squares
+   (``registration.fit_arm_pose``), with the residual in mm; ``apply`` sets and saves them.
 """
 
 from __future__ import annotations
@@ -130,9 +130,12 @@ class CalibrationWizard:
         marks = self.marks()
         if not 0 <= mark < len(marks):
             raise WizardError(f"mark {mark} does not exist; the marks are 0..{len(marks) - 1}")
-        status, settings = self.controller.status, self.controller.settings
-        if not status or not status.get("angles") or not settings:
+        # the pad's jogs put the tip there: the pose is read now, and only once the arm is at rest
+        status, settings = self.controller.request({"cmd": "status"}), self.controller.settings
+        if status.get("ok") is not True or not status.get("angles") or not settings:
             raise WizardError("the arm's position is not known yet")
+        if status.get("state") != "idle":
+            raise WizardError(f"the arm is {status.get('state')}: touch the mark once the jog has ended")
         self.touches = [t for t in self.touches if t["mark"] != mark]
         self.touches.append({"mark": mark, "world": marks[mark],
                              "arm": [round(c, 2) for c in arm_frame_tip(settings, joint_angles(status))]})

@@ -16,13 +16,14 @@ HOST_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__fil
 
 
 class DemoPanel:
-    """A running `huepick serve --demo` and where its simulated Uno logs what it does."""
+    """A running `huepick serve --demo` and where its simulated Uno logs what it does; with
+    ``serve_args``, `huepick serve` on those instead (``logs`` then holds nothing)."""
 
-    def __init__(self, logs):
+    def __init__(self, logs, serve_args=None):
         self.logs = logs
+        arguments = ["--demo", "--sim-log", str(logs)] if serve_args is None else serve_args
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "huepick", "serve", "--demo", "--listen", "127.0.0.1:0",
-             "--sim-log", str(logs)],
+            [sys.executable, "-m", "huepick", "serve", "--listen", "127.0.0.1:0", *arguments],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=HOST_DIR)
         printed = self.process.stdout.readline().strip()
         match = re.fullmatch(r"panel: (http://127\.0\.0\.1:\d+)/\?token=([\w-]+)", printed)

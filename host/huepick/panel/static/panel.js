@@ -48,8 +48,10 @@ function onMessage({ type, data }) {
     if (data.event === "pick") state.pickStep = data.step;
     if (data.event === "stopped" || data.event === "boot") state.pickStep = null;
     if (data.event === "fault") state.faults = [...(state.faults || []), data];
+    jogEvent(data);
     log(data);
   } else if (type === "error") {
+    if (jog.waiting) jogFree("jog ended: the arm's link is down");
     log({ event: "link", error: data.error });
     $("#link-state").textContent = `arm link down: ${data.error}`;
     $("#link-state").className = "badge bad";
@@ -131,11 +133,46 @@ function buildJoints() {
 }
 
 // -- jog and home -------------------------------------------------------------------
+// A jog moves from rest, so the pad waits for the end of the one under way (its arrived
+// or stopped event) before it takes the next click: clicks meanwhile do not pile up. A jog
+// the firmware still refuses (another tab or a script moves the arm) shows the refusal.
+const JOG_PATIENCE_MS = 30000;   // frees the pad when a jog's end was lost (the WebSocket dropped)
+const jog = { waiting: false, id: null, ended: [], timer: null };
+
+function jogFree(text) {
+  clearTimeout(jog.timer);
+  Object.assign(jog, { waiting: false, id: null });
+  $("#jog-state").textContent = text;
+  document.querySelectorAll("[data-jog]").forEach((button) => { button.disabled = false; });
+}
+
+function jogEvent(event) {
+  if (event.event === "arrived" || event.event === "stopped") {
+    jog.ended = [...jog.ended.slice(-19), event.id];  // an end may come before the jog's own reply
+  }
+  if (!jog.waiting) return;
+  if ((jog.id !== null && jog.ended.includes(jog.id)) || event.event === "fault" || event.event === "boot") {
+    jogFree(event.event === "arrived" ? "" : `jog ended: ${event.event}${event.why ? ` (${event.why})` : ""}`);
+  }
+}
+
+async function sendJog(steps) {
+  jog.waiting = true;
+  document.querySelectorAll("[data-jog]").forEach((button) => { button.disabled = true; });
+  $("#jog-state").textContent = "jogging…";
+  jog.timer = setTimeout(() => jogFree("no end of the jog came; the pad takes clicks again"), JOG_PATIENCE_MS);
+  try {
+    const reply = await post("/api/jog", steps);
+    jog.id = reply.id;
+    jogEvent({});
+  } catch (error) {
+    jogFree(error.message.startsWith("busy") ? "refused: busy, the arm is still moving" : `jog refused: ${error.message}`);
+  }
+}
+
 document.querySelectorAll("[data-jog]").forEach((button) => {
   button.addEventListener("click", () => {
-    const step = Number($("#jog-step").value) * Number(button.dataset.sign);
-    post("/api/jog", { [button.dataset.jog]: step })
-      .catch((error) => log({ event: "panel", error: `jog: ${error.message}` }));
+    if (!jog.waiting) sendJog({ [button.dataset.jog]: Number($("#jog-step").value) * Number(button.dataset.sign) });
   });
 });
 $("#home").addEventListener("click", () => post("/api/home").catch((error) => log({ event: "panel", error: error.message })));
