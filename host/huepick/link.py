@@ -202,7 +202,7 @@ class ArmLink:
             except (serial.SerialException, OSError) as error:
                 self._fail(error)
 
-    def _read_message(self, deadline: float) -> Optional[dict]:
+    def _next_line(self, deadline: float) -> Optional[dict]:
         """The next JSON object from the port, or None when the deadline passes."""
         while True:
             newline = self._buffer.find(b"\n")
@@ -231,17 +231,28 @@ class ArmLink:
                 self._fail(error)
             self._buffer += chunk
 
-    def read_message(self, timeout: float) -> Optional[dict]:
-        """The next reply or event as it comes, or None after ``timeout`` s (for a client that
-        reads on its own thread and matches replies itself)."""
-        return self._read_message(time.monotonic() + timeout)
+    def _next_message(self, deadline: float) -> Optional[dict]:
+        """The next reply or event, or None when the deadline passes; events are kept on the way."""
+        while True:
+            message = self._next_line(deadline)
+            if message is None or "ok" in message:
+                return message
+            if "event" not in message:
+                self.noise.append(json.dumps(message).encode())  # neither reply nor event
+                continue
+            if message["event"] == "boot":
+                self.boot = message
+            self.events.append(message)
+            if self.on_event:
+                self.on_event(message)
+            return message
 
-    def _keep_event(self, message: dict) -> None:
-        if message.get("event") == "boot":
-            self.boot = message
-        self.events.append(message)
-        if self.on_event:
-            self.on_event(message)
+    def read_message(self, timeout: float) -> Optional[dict]:
+        """The next reply or event as it comes, or None after ``timeout`` s: the one reader of
+        the port, under ``request`` and ``wait_event`` and for a client that matches replies
+        itself. Every event is also kept in ``events`` until someone waits for it, and passed
+        to ``on_event``; the latest ``boot`` event is kept as ``boot``."""
+        return self._next_message(time.monotonic() + timeout)
 
     # -- requests and events ----------------------------------------------
     def request(self, message: dict, timeout: Optional[float] = None, check: bool = True) -> dict:
@@ -254,16 +265,12 @@ class ArmLink:
         wait = self.reply_timeout if timeout is None else timeout
         deadline = time.monotonic() + wait
         while True:
-            reply = self._read_message(deadline)
+            reply = self._next_message(deadline)
             if reply is None:
                 raise LinkTimeout(f"no reply to {json.dumps(message, separators=(',', ':'))} from "
                                   f"{self.url} within {wait:.1f} s")
             if "ok" not in reply:
-                if "event" not in reply:
-                    self.noise.append(json.dumps(reply).encode())  # neither reply nor event
-                    continue
-                self._keep_event(reply)
-                if reply.get("event") == "boot":
+                if reply["event"] == "boot":
                     raise LinkError("the arm restarted while a request was pending; send it again")
                 continue
             if reply.get("id", message["id"]) != message["id"]:
@@ -290,23 +297,16 @@ class ArmLink:
                 return event
         deadline = time.monotonic() + timeout
         while True:
-            message = self._read_message(deadline)
+            message = self._next_message(deadline)
             if message is None:
                 what = name + (f" step {step}" if step else "")
                 raise LinkTimeout(f"no {what} event from {self.url} within {timeout:.1f} s")
             if "ok" in message:
                 continue  # a stray reply to a request that already timed out
             if matches(message):
-                if message.get("event") == "boot":
-                    self.boot = message
-                if self.on_event:
-                    self.on_event(message)
+                self.events.pop()  # it was kept as the newest: whoever waited for it has it
                 return message
-            if "event" not in message:
-                self.noise.append(json.dumps(message).encode())
-                continue
-            self._keep_event(message)
-            if message.get("event") in fail_on:
+            if message["event"] in fail_on:
                 raise LinkError(f"the arm reported {json.dumps(message, separators=(',', ':'))}")
 
     def drain_events(self) -> List[dict]:
@@ -314,21 +314,6 @@ class ArmLink:
         events = list(self.events)
         self.events.clear()
         return events
-
-    def poll(self, timeout: float) -> List[dict]:
-        """Reads for ``timeout`` s while no request is pending; returns the events that came
-        (they are also kept and passed to ``on_event``). A reply here answers nothing and is noise."""
-        deadline = time.monotonic() + timeout
-        came = []
-        while True:
-            message = self._read_message(deadline)
-            if message is None:
-                return came
-            if "event" in message and "ok" not in message:
-                self._keep_event(message)
-                came.append(message)
-            else:
-                self.noise.append(json.dumps(message).encode())
 
     def halt(self) -> dict:
         """Sends ``stop`` and returns its reply (``ok`` false when the firmware refused it)."""

@@ -108,15 +108,22 @@ def test_lines_the_firmware_cannot_take_are_refused_before_sending(firmware):
         assert [r["cmd"] for r in firmware.arm.received] == ["status"]  # nothing else went out
 
 
-def test_events_that_come_while_no_request_is_pending_are_polled(firmware):
+def test_a_client_that_matches_replies_itself_reads_every_line_in_order(firmware):
     seen = []
     with ArmLink.open(firmware.url, boot_timeout=2, on_event=seen.append) as arm:
+        assert seen == [arm.boot]
+        seen.clear()
         arm.send_line({"cmd": "pick", "x": 100, "y": 20, "id": 5})
+        read = []
         deadline = time.monotonic() + 5
-        while not any(e.get("step") == "done" for e in seen) and time.monotonic() < deadline:
-            arm.poll(0.05)
-        assert [e.get("step") for e in seen][-2:] == ["home", "done"]
-        assert b'"ok": true' in arm.noise[-1]  # the pick's reply answered no pending request
+        while not any(m.get("step") == "done" for m in read) and time.monotonic() < deadline:
+            message = arm.read_message(0.05)
+            if message is not None:
+                read.append(message)
+        assert read[0] == {"ok": True, "id": 5}
+        assert [m["step"] for m in read[1:]][:2] == ["open", "hover"] and read[-1]["step"] == "done"
+        assert seen == read[1:]  # every event also went to on_event
+        assert arm.wait_event("pick", timeout=0, step="hover")["id"] == 5  # and was kept
 
 
 def test_an_interrupted_block_sends_stop_before_it_goes_on_up(firmware):

@@ -24,7 +24,7 @@ except ImportError:  # no GNU readline (Windows): plain input() without editing 
 
 DEFAULT_HISTORY = "~/.huepick_history"
 HISTORY_LENGTH = 1000
-LISTEN_S = 0.05           # how long the listener holds the port per look for events
+LISTEN_S = 0.05           # how long the listener holds the port per look for a line
 PROMPT = "huepick> "
 QUIT = ("quit", "exit")
 GREEN, RED, CYAN, PLAIN = "\x1b[32m", "\x1b[31m", "\x1b[36m", "\x1b[0m"
@@ -133,10 +133,12 @@ class Session:
         while not self._done.is_set():
             try:
                 with self._port:
-                    self.link.poll(LISTEN_S)
+                    message = self.link.read_message(LISTEN_S)  # an event is printed by on_event
             except LinkError as error:
                 self.console.say(f"{error}; leave with Ctrl-D and start the shell again", RED)
                 return
+            if message is not None and "ok" in message:
+                self.console.say(f"late {describe(message)}", RED)  # its request had timed out
             self._done.wait(0.001)  # a gap in which the prompt's request can take the port
 
     def request(self, message: dict) -> dict:
