@@ -12,16 +12,15 @@ from __future__ import annotations
 
 import contextlib
 import glob
-import math
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Iterator, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
 
 from .camera import Board
-from .synthetic import SyntheticCamera, default_camera, random_objects
+from .synthetic import ArmScene, SceneFeed, SyntheticCamera, default_camera, random_objects
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm")
 SYNTHETIC = "synthetic"
@@ -29,7 +28,6 @@ SYNTHETIC_BOARD_VIEWS = 16    # enough for a stable calibration, rendered in ~2 
 SYNTHETIC_HOLD = 12           # frames a synthetic scene stays still before its tokens move
 SORT_TOKENS = 2               # tokens of each colour on the synthetic table to sort
 SORT_REACH = 120.0            # mm from the world origin: clear of the plates around it
-GRIP_MM = 15.0                # a pick takes the token whose centre is this near its target
 
 
 class SourceError(RuntimeError):
@@ -109,32 +107,24 @@ def synthetic_scenes(colors: Sequence[str], limit: int = 0, hold: int = SYNTHETI
         index += 1
 
 
-class SyntheticTable:
-    """Tokens of ``colors`` that stay where they lie until the arm carries one away.
-
-    The synthetic camera of a scene the arm changes: ``object_moved`` is what a real camera
-    would see happen, told by the command that made the arm do it.
-    """
+class SceneFrames:
+    """The synthetic camera's frames of an ``ArmScene`` whose tokens stay where they lie until
+    the arm carries one away; the command that moved it tells ``scene.carry``."""
 
     def __init__(self, colors: Sequence[str], limit: int = 0, seed: int = 0):
-        self.camera = SyntheticCamera(default_camera(), supersample=2, seed=seed)
-        rng = np.random.default_rng(seed)
-        self.objects = random_objects(self.camera.model, [c for c in colors for _ in range(SORT_TOKENS)],
-                                      rng, reach=SORT_REACH)
+        camera = SyntheticCamera(default_camera(), supersample=2, seed=seed)
+        tokens = random_objects(camera.model, [c for c in colors for _ in range(SORT_TOKENS)],
+                                np.random.default_rng(seed), reach=SORT_REACH)
+        self.scene = ArmScene(tokens)
+        self.feed = SceneFeed(camera, self.scene)
         self.limit = limit
 
     def __iter__(self) -> Iterator[Frame]:
         index = 0
         while not self.limit or index < self.limit:
-            image, truth = self.camera.render(self.objects)
-            yield Frame(index, f"synthetic-{index:04d}", image, truth)
+            image = self.feed.read()
+            yield Frame(index, f"synthetic-{index:04d}", image, self.feed.truth)
             index += 1
-
-    def object_moved(self, start: Tuple[float, float], end: Tuple[float, float]) -> None:
-        """The token under ``start`` now lies at ``end`` (nothing happens where there is none)."""
-        nearest = min(self.objects, key=lambda o: math.hypot(o.x - start[0], o.y - start[1]), default=None)
-        if nearest is not None and math.hypot(nearest.x - start[0], nearest.y - start[1]) <= GRIP_MM:
-            self.objects[self.objects.index(nearest)] = replace(nearest, x=float(end[0]), y=float(end[1]))
 
 
 def parse_resolution(text: str) -> Tuple[int, int]:
@@ -240,7 +230,7 @@ def open_source(spec: str, purpose: str = "scene", board: Optional[Board] = None
         if purpose == "table":
             return synthetic_table(board, seed)
         if purpose == "sort":
-            return SyntheticTable(named, limit, seed)
+            return SceneFrames(named, limit, seed)
         return synthetic_scenes(named, limit, seed=seed)
     if spec.isdigit():
         return _read_capture(open_camera(int(spec), resolution), f"camera{spec}", limit)

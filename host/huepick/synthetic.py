@@ -403,6 +403,7 @@ def random_board_pose(model: CameraModel, board: Board, rng: np.random.Generator
 
 
 GRASP_REACH_MM = 8.0      # a closing gripper takes a token whose rim is at most this far from the tip
+CARRY_REACH_MM = 15.0     # a carry told by a command takes the token whose centre is this near its start
 GRASP_HEIGHT_MM = 40.0    # and only with the tip at most this high above the table
 
 
@@ -413,6 +414,8 @@ class ArmScene:
     the tip's position come from them through the servo calibration and forward
     kinematics (``arm.py``). A token under the tip when the gripper closes goes with
     it (and is not on the table meanwhile); it lies where the gripper opens again.
+    Where no arm is followed (``run --sort`` on the synthetic camera), the command that
+    made the arm move a token says so with ``carry``: what a real camera would see happen.
     ``version`` counts the changes, so a camera renders again only when it grows.
     """
 
@@ -447,3 +450,54 @@ class ArmScene:
         if changed:
             self.version += 1
         return changed
+
+    def carry(self, start: Sequence[float], end: Sequence[float]) -> bool:
+        """The token under ``start`` now lies at ``end``; True when there was one to carry."""
+        near = [obj for obj in self.on_table() if np.hypot(obj.x - start[0], obj.y - start[1]) <= CARRY_REACH_MM]
+        if not near:
+            return False
+        token = min(near, key=lambda obj: np.hypot(obj.x - start[0], obj.y - start[1]))
+        token.x, token.y = float(end[0]), float(end[1])
+        self.version += 1
+        return True
+
+
+class SceneFeed:
+    """The synthetic camera looking at an ``ArmScene``: rendered again only when the scene changes.
+
+    ``show`` stands in for the user of the calibration wizard: "views" holds a chessboard
+    up in front of the camera (at a new random pose after every ``show("views")``),
+    "table" lays it flat on the cleared table, "scene" puts the tokens back instead.
+    """
+
+    def __init__(self, camera: SyntheticCamera, scene: ArmScene, board: Optional[Board] = None, seed: int = 0):
+        self.camera = camera
+        self.scene = scene
+        self.board = board or Board()
+        self.showing = "scene"
+        self._rng = np.random.default_rng(seed)
+        self._pose = None
+        self._rendered = None
+        self._frame: Optional[np.ndarray] = None
+        self.truth: Optional[GroundTruth] = None   # of the latest frame read
+
+    def show(self, what: str) -> None:
+        if what not in ("scene", "views", "table"):
+            raise ValueError(f"the demo camera shows 'scene', 'views' or 'table', not {what!r}")
+        if what == "views":
+            self._pose = self.camera.random_board_pose(self.board, self._rng)
+            self._rendered = None
+        self.showing = what  # last: the camera thread may read the pose as soon as this changes
+
+    def read(self) -> np.ndarray:
+        key = (self.showing, self.scene.version)
+        if self._rendered != key:
+            self._rendered = key
+            if self.showing == "views":
+                self._frame, self.truth = self.camera.render_board_view(self.board, *self._pose)
+            else:
+                # the user clears the table to lay the board down, and puts the tokens back after
+                table = self.showing == "table"
+                self._frame, self.truth = self.camera.render([] if table else self.scene.on_table(),
+                                                             board=self.board if table else None)
+        return self._frame

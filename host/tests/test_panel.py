@@ -20,8 +20,8 @@ from huepick.link import ArmLink
 from huepick.panel.controller import ArmController, plates_of
 from huepick.panel.registration import arm_frame_tip, fit_arm_pose
 from huepick.panel.server import COOKIE, Panel, build_app
-from huepick.panel.vision import SceneFeed, Vision
-from huepick.synthetic import ArmScene, SceneObject, SyntheticCamera, default_camera
+from huepick.panel.vision import Vision
+from huepick.synthetic import ArmScene, SceneFeed, SceneObject, SyntheticCamera, default_camera
 
 SETTINGS = {"L1": 105.0, "L2": 98.0, "L3": 150.0, "base_h": 70.0, "arm_x": 40.0, "arm_y": -110.0,
             "arm_yaw": 90.0, "plate_x": -80.0, "plate_y": -50.0, "plate2_x": 150.0, "plate2_y": -30.0,

@@ -9,9 +9,9 @@ from huepick import arm
 from huepick.calib import load_model
 from huepick.camera import Board
 from huepick.colors import parse_color
-from huepick.panel.vision import SceneFeed, Vision
+from huepick.panel.vision import Vision
 from huepick.panel.wizard import CalibrationWizard, WizardError
-from huepick.synthetic import ArmScene, SceneObject, SyntheticCamera, default_camera, DEFAULT_EYE
+from huepick.synthetic import DEFAULT_EYE, ArmScene, SceneFeed, SceneObject, SyntheticCamera, default_camera
 
 
 class StandInArm:

@@ -45,3 +45,18 @@ def test_tune_measures_a_wrapping_red_around_its_circular_mean(synthetic):
     suggestion = suggest_range(frame, (u - 6, v - 6, 13, 13))
     assert suggestion.color.wraps  # 17x-ish to single digits, not 2-178
     assert suggestion.inside > 0.95 and suggestion.outside < 0.01
+
+
+def test_the_sort_table_stays_still_until_a_token_is_carried_away():
+    frames = open_source("synthetic", "sort", colors=["red", "blue"], limit=3)
+    iterator = iter(frames)
+    first = next(iterator)
+    second = next(iterator)
+    assert second.truth.objects == first.truth.objects and len(first.truth.objects) == 4
+    token = first.truth.objects[0]["world"]
+    assert frames.scene.carry((token[0] + 5, token[1] - 5), (-80.0, -50.0))
+    assert not frames.scene.carry((500.0, 500.0), (0.0, 0.0))  # nothing lies there
+    third = next(iterator)
+    moved = [o["world"][:2] for o in third.truth.objects]
+    assert [-80.0, -50.0] in moved and token[:2] not in moved
+    assert not (third.image == second.image).all()

@@ -172,8 +172,8 @@ def sort(args) -> int:
     with arm_session(args) as link:
         plates = plate_positions(link, set(plate_of.values()))
         frames = frames_from(args, "sort", colors=list(plate_of), limit=args.frames)
-        # only the synthetic table needs telling what the arm moved: a camera sees it happen
-        object_moved = getattr(frames, "object_moved", None)
+        # only the synthetic camera's scene needs telling what the arm moved: a camera sees it happen
+        scene = getattr(frames, "scene", None)
         for frame in frames:
             check_frame_size(frame.image, projector.model, frame.name)
             records = locate(detector.detect(frame.image, max_objects=MAX_OBJECTS), projector,
@@ -214,8 +214,8 @@ def sort(args) -> int:
                                    fail_on=("stopped", "fault"))
             emit({"frame": frame.index, "event": done})
             placed += 1
-            if object_moved:
-                object_moved((x, y), plates[plate])
+            if scene is not None:
+                scene.carry((x, y), plates[plate])
     if not cleared:
         progress(f"sorted {placed} object(s) to their plates; the source ended before the table "
                  "was clear: run again, or give more --frames")

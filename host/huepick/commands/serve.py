@@ -31,10 +31,10 @@ from ..colors import parse_color
 from ..link import ArmLink, LinkError
 from ..panel.controller import ArmController, plate_keys
 from ..panel.server import Panel, build_app
-from ..panel.vision import CameraFeed, SceneFeed, Vision
+from ..panel.vision import CameraFeed, Vision
 from ..panel.wizard import CalibrationWizard
-from ..sources import open_source
-from ..synthetic import ArmScene, SceneObject, SyntheticCamera, default_camera
+from ..sources import SYNTHETIC, open_source
+from ..synthetic import ArmScene, SceneFeed, SceneObject, SyntheticCamera, default_camera
 
 EXIT_OK, EXIT_ERROR, EXIT_INTERRUPTED = 0, 2, 130
 DEFAULT_LISTEN = "127.0.0.1:8000"
@@ -83,7 +83,8 @@ def add_parser(subparsers):
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--demo", action="store_true",
                    help="run on the synthetic camera and the simulated Uno (tools/uno-sim)")
-    p.add_argument("--source", help="camera index, video, image, folder, 'glob', or 'synthetic'")
+    p.add_argument("--source", help="camera index, video, image, folder, 'glob', or 'synthetic' "
+                                    "(the demo's tokens, moved as the arm's servos say)")
     p.add_argument("--port", help="the arm's serial port: /dev/ttyACM0, COM3, socket://h:p, ...")
     p.add_argument("--calib", metavar="FILE", help="calibration YAML (with the table pose for world positions)")
     p.add_argument("--listen", default=DEFAULT_LISTEN, metavar="HOST:PORT",
@@ -141,6 +142,12 @@ def _start_demo(stack: contextlib.ExitStack, args):
     controller.start()
     for key, value in demo_settings(controller.settings).items():
         controller.request({"cmd": "set", key: value})
+    feed = _scene_feed(controller)
+    return Setup(controller, feed, feed.camera.model, str(logs / "camera.yaml"), stage=feed.show)
+
+
+def _scene_feed(controller: ArmController) -> SceneFeed:
+    """The synthetic camera on the demo's tokens, which the arm moves as its servos say."""
     camera = SyntheticCamera(default_camera(), seed=7)
     scene = ArmScene([SceneObject(color, x=x, y=y, radius=DEMO_TOKEN_RADIUS_MM)
                       for color, x, y in DEMO_OBJECTS])
@@ -150,8 +157,7 @@ def _start_demo(stack: contextlib.ExitStack, args):
             scene.follow(controller.settings, message["pulses"])
 
     controller.add_listener(follow)
-    feed = SceneFeed(camera, scene)
-    return Setup(controller, feed, camera.model, str(logs / "camera.yaml"), stage=feed.show)
+    return SceneFeed(camera, scene)
 
 
 def _start_hardware(stack: contextlib.ExitStack, args, colors: List[str]):
@@ -164,11 +170,15 @@ def _start_hardware(stack: contextlib.ExitStack, args, colors: List[str]):
         print(f"serve: {args.calib} does not exist yet: the panel's calibration wizard writes it",
               file=sys.stderr, flush=True)
         model = None
-    feed = CameraFeed(iter(open_source(args.source, "scene", colors=colors, seed=0)))
+    # a source that does not open is refused before the port opens (and resets the Uno)
+    frames = None if args.source == SYNTHETIC else iter(open_source(args.source, colors=colors))
     controller = ArmController(ArmLink.open(args.port, baudrate=args.baud, boot_timeout=args.boot_timeout))
     stack.callback(controller.close)
     controller.start()
-    return Setup(controller, feed, model, args.calib)
+    if frames is None:
+        feed = _scene_feed(controller)
+        return Setup(controller, feed, model, args.calib, stage=feed.show)
+    return Setup(controller, CameraFeed(frames), model, args.calib)
 
 
 def run(args) -> int:

@@ -23,7 +23,6 @@ from ..camera import Board, CameraModel
 from ..colors import ColorRange
 from ..detect import Detector, annotate, clean_mask, color_mask
 from ..project import ProjectionError, TableProjector
-from ..synthetic import ArmScene, SyntheticCamera
 from ..tune import suggest_range
 from .controller import joint_angles, plates_of
 
@@ -58,46 +57,6 @@ class CameraFeed:
             else:
                 self._last = frame.image
         return self._last
-
-
-class SceneFeed:
-    """The synthetic camera looking at an ``ArmScene``: rendered again only when the scene changes.
-
-    ``show`` stands in for the user of the calibration wizard: "views" holds a chessboard
-    up in front of the camera (at a new random pose after every ``show("views")``),
-    "table" lays it flat on the cleared table, "scene" puts the tokens back instead.
-    """
-
-    def __init__(self, camera: SyntheticCamera, scene: ArmScene, board: Optional[Board] = None, seed: int = 0):
-        self.camera = camera
-        self.scene = scene
-        self.board = board or Board()
-        self.showing = "scene"
-        self._rng = np.random.default_rng(seed)
-        self._pose = None
-        self._rendered = None
-        self._frame: Optional[np.ndarray] = None
-
-    def show(self, what: str) -> None:
-        if what not in ("scene", "views", "table"):
-            raise ValueError(f"the demo camera shows 'scene', 'views' or 'table', not {what!r}")
-        if what == "views":
-            self._pose = self.camera.random_board_pose(self.board, self._rng)
-            self._rendered = None
-        self.showing = what  # last: the camera thread may read the pose as soon as this changes
-
-    def read(self) -> np.ndarray:
-        key = (self.showing, self.scene.version)
-        if self._rendered != key:
-            self._rendered = key
-            if self.showing == "views":
-                self._frame, _ = self.camera.render_board_view(self.board, *self._pose)
-            else:
-                # the user clears the table to lay the board down, and puts the tokens back after
-                table = self.showing == "table"
-                self._frame, _ = self.camera.render([] if table else self.scene.on_table(),
-                                                    board=self.board if table else None)
-        return self._frame
 
 
 @dataclass
