@@ -19,6 +19,7 @@ import contextlib
 import json
 import os
 import signal
+import threading
 import time
 from dataclasses import dataclass
 from typing import Callable, Deque, Iterator, List, Optional
@@ -160,21 +161,25 @@ class ArmLink:
                 pass
             self._port = None
 
-    def reconnect(self, timeout: float = 30.0, interval: float = 0.5,
-                  boot_timeout: float = BOOT_TIMEOUT) -> dict:
-        """Close, then reopen until the port comes back (e.g. the cable is plugged in again)."""
+    def reconnect(self, timeout: Optional[float] = 30.0, interval: float = 0.5,
+                  boot_timeout: float = BOOT_TIMEOUT, cancel: Optional[threading.Event] = None) -> dict:
+        """Close, then reopen every ``interval`` s until the port comes back (the cable is plugged
+        in again, the simulator restarted); returns what ``connect`` does. ``timeout`` None tries
+        until ``cancel`` is set."""
         self.close()
-        deadline = time.monotonic() + timeout
+        deadline = None if timeout is None else time.monotonic() + timeout
+        cancel = cancel or threading.Event()
         last_error: Optional[LinkError] = None
-        while time.monotonic() < deadline:
+        while deadline is None or time.monotonic() < deadline:
             try:
                 return self.connect(boot_timeout)
             except LinkError as error:
                 last_error = error
                 self.close()
-                time.sleep(interval)
-        raise LinkClosed(f"{self.url} did not come back within {timeout:.0f} s"
-                         + (f" (last error: {last_error})" if last_error else ""))
+                if cancel.wait(interval):
+                    break
+        waited = "was given up" if cancel.is_set() else f"did not come back within {timeout:.0f} s"
+        raise LinkClosed(f"{self.url} {waited}" + (f" (last error: {last_error})" if last_error else ""))
 
     # -- lines ------------------------------------------------------------
     def _fail(self, error: Exception) -> None:

@@ -62,8 +62,10 @@ class FakeArm:
     """The protocol logic; transports feed it lines and send what it returns."""
 
     def __init__(self, banner: bool = True, silent: bool = False, noise: bool = False,
-                 stale_reply: bool = False, hang_up_after: int = 0, step_time: float = 0.0):
+                 stale_reply: bool = False, hang_up_after: int = 0, step_time: float = 0.0,
+                 start: str = "home"):
         self.banner = banner
+        self.start = start                  # the banner's "start": "home", or "resumed" after a reset
         self.hang_up_after = hang_up_after  # drop the connection once, after this many requests
         self.silent = silent
         self.noise = noise
@@ -84,7 +86,7 @@ class FakeArm:
             lines.append("\x00\xffgarbage from the bootloader")
         if self.banner:
             lines.append(_line({"event": "boot", "fw": "huepick", "version": "0.1.0",
-                                "settings": "defaults", "why": "blank", "start": "home"}))
+                                "settings": "defaults", "why": "blank", "start": self.start}))
         return lines
 
     # -- motion -----------------------------------------------------------

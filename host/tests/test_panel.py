@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 import urllib.request
 
 import pytest
@@ -16,7 +17,7 @@ from starlette.testclient import TestClient
 from huepick import arm
 from huepick.calib import save_model
 from huepick.colors import parse_color
-from huepick.link import ArmLink
+from huepick.link import ArmLink, LinkClosed
 from huepick.panel.controller import ArmController, plates_of
 from huepick.panel.registration import arm_frame_tip, fit_arm_pose
 from huepick.panel.server import COOKIE, Panel, build_app
@@ -332,6 +333,55 @@ def test_a_pick_waits_for_its_done_step(served):
     reply, end = panel.controller.pick({"cmd": "pick", "x": 80, "y": 30})
     assert reply["ok"] is True and end["step"] == "done" and end["id"] == reply["id"]
     assert panel.controller.pick_step == "done"
+
+
+def wait_until(condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "the condition did not come true"
+        time.sleep(0.02)
+
+
+def test_the_controller_reopens_a_dropped_port_and_shows_the_firmware_back(tmp_path):
+    port = tmp_path / "ttyACM0"  # a name that stays, as udev's for a USB serial port
+    first = PtyFirmware(PanelArm()).start()
+    os.symlink(first.url, port)
+    controller = ArmController(ArmLink.open(str(port)), poll_idle=60.0, poll_busy=60.0, reconnect_every=0.2)
+    told = []
+    controller.add_listener(lambda kind, message: told.append((kind, message)))
+    controller.start()
+    restarted = PanelArm()
+    try:
+        first.disconnect()  # the cable pulled, or the simulated Uno killed
+        wait_until(lambda: controller.error)
+        assert "trying the port again every 0.2 s" in controller.error
+        with pytest.raises(LinkClosed):
+            controller.request({"cmd": "status"})
+        time.sleep(0.6)  # tries at a port that is not there
+        assert controller.reconnections == 0 and controller.error
+        restarted.start = "resumed"
+        second = PtyFirmware(restarted).start()
+        os.remove(port)
+        os.symlink(second.url, port)  # the cable put back: the same name, a new device
+        wait_until(lambda: controller.error is None and controller.reconnections == 1)
+        wait_until(lambda: sent(restarted, "get") and sent(restarted, "status"))  # settings read again
+        assert controller.request({"cmd": "status"})["ok"] is True
+        kinds = [kind for kind, _ in told]
+        assert kinds.index("error") < kinds.index("link")
+        boots = [m["start"] for kind, m in told if kind == "event" and m["event"] == "boot"]
+        assert boots == ["home", "resumed"]
+        [(_, back)] = [(k, m) for k, m in told if k == "link"]
+        assert back["up"] is True and back["boot"]["start"] == "resumed"
+        second.close()
+    finally:
+        controller.close()
+        first.close()
+
+
+def test_the_page_shows_the_arm_link_state_and_the_status_carries_it(served):
+    fake, panel, client = served
+    assert 'id="arm-link"' in client.get("/", headers=authorized(panel)).text
+    assert client.get("/api/status", headers=authorized(panel)).json()["link"] == {"error": None, "reconnections": 0}
 
 
 def test_plates_are_numbered_or_the_single_one():

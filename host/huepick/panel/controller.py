@@ -11,7 +11,9 @@ by waiting for each reply. ``stop`` skips the queue: at most one queued request 
 stop are then unanswered together, well within the firmware's 120-byte allowance.
 A reader thread takes every line off the port: a reply completes the request waiting
 for it; events and status replies update the shared state, which every listener (the
-panel's WebSockets) is told about.
+panel's WebSockets) is told about. When the port goes away (the USB cable pulled, the
+simulated Uno killed), the reader says so and opens it again every RECONNECT_S until it
+is back; the firmware's boot event then says how it started ("home" or "resumed").
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ POLL_IDLE_S = 0.5        # status poll while it stands still: faults and resets 
 READ_SLICE_S = 0.05      # how long one read waits; bounds how fast the reader notices close()
 EVENT_LOG = 200          # events kept for tabs that open later
 PICK_TIMEOUT_S = 120.0   # a whole pick-and-place at the slowest speed setting
+RECONNECT_S = 1.0        # how often a dropped port is tried again
 
 Listener = Callable[[str, dict], None]
 
@@ -57,10 +60,13 @@ def tip_of(status: dict, settings: dict) -> List[float]:
 class ArmController:
     """Serializes every request to one ArmLink and keeps the arm's latest state."""
 
-    def __init__(self, link: ArmLink, poll_busy: float = POLL_BUSY_S, poll_idle: float = POLL_IDLE_S):
+    def __init__(self, link: ArmLink, poll_busy: float = POLL_BUSY_S, poll_idle: float = POLL_IDLE_S,
+                 reconnect_every: float = RECONNECT_S):
         self.link = link
         self.poll_busy = poll_busy
         self.poll_idle = poll_idle
+        self.reconnect_every = reconnect_every
+        self.reconnections = 0                  # times the port came back after it went away
         self.status: Optional[dict] = None      # the latest status reply
         self.settings: dict = {}
         self.pick_step: Optional[str] = None
@@ -75,6 +81,8 @@ class ArmController:
         self._next_id = 1
         self._event_count = 0                   # events received so far; numbers each one
         self._closing = threading.Event()
+        self._wake_poller = threading.Event()   # a poll now: closing, or the link is back
+        self._resync = False                    # the settings are to be read again (a new firmware run)
         self._event_seen = threading.Condition()
         self._threads: List[threading.Thread] = []
 
@@ -93,6 +101,7 @@ class ArmController:
 
     def close(self) -> None:
         self._closing.set()
+        self._wake_poller.set()
         for thread in self._threads:
             thread.join(timeout=2)
         self.link.close()
@@ -110,6 +119,8 @@ class ArmController:
 
     # -- requests ---------------------------------------------------------
     def _send(self, message: dict) -> PendingRequest:
+        if self.error:
+            raise LinkClosed(self.error)  # also while the port reopens: its boot is the reader's
         with self._pending_lock:
             ident = self._next_id
             self._next_id = self._next_id % MAX_ID + 1
@@ -196,7 +207,7 @@ class ArmController:
         """Everything a newly opened tab needs to show the arm."""
         return {"status": self.status_shown(), "pick_step": self.pick_step, "faults": self.faults[-10:],
                 "events": list(self.events)[-50:], "error": self.error, "settings": self.settings,
-                "plates": plates_of(self.settings)}
+                "plates": plates_of(self.settings), "reconnections": self.reconnections}
 
     def status_shown(self) -> dict:
         """The latest status with the tip and pitch, from the angles where the firmware sends none."""
@@ -239,10 +250,28 @@ class ArmController:
             try:
                 message = self.link.read_message(READ_SLICE_S)
             except LinkClosed as error:
-                self._fail(str(error))
-                return
+                self._fail(f"{error}; trying the port again every {self.reconnect_every:g} s")
+                self._reconnect()
+                continue
             if message is not None:
                 self._on_message(message)
+
+    def _reconnect(self) -> None:
+        """Opens the port again until it answers (or the controller closes)."""
+        try:
+            boot = self.link.reconnect(timeout=None, interval=self.reconnect_every, cancel=self._closing)
+        except LinkClosed:
+            return  # closing
+        self.reconnections += 1
+        self.pick_step = None
+        self.error = None
+        if boot.get("event") == "boot":
+            self._on_message(boot)   # the log shows how the firmware started: home or resumed
+        self._tell("link", {"up": True, "boot": boot if boot.get("event") == "boot" else None,
+                            "reconnections": self.reconnections})
+        # the reader must not wait for replies itself: the poller reads the settings and status
+        self._resync = True
+        self._wake_poller.set()
 
     def _fail(self, why: str) -> None:
         self.error = why
@@ -255,11 +284,18 @@ class ArmController:
         self._tell("error", {"error": why})
 
     def _poll_loop(self) -> None:
-        while not self._closing.is_set() and not self.error:
+        while not self._closing.is_set():
             busy = (self.status or {}).get("state", "idle") != "idle"
-            if self._closing.wait(self.poll_busy if busy else self.poll_idle):
+            self._wake_poller.wait(self.poll_busy if busy else self.poll_idle)
+            self._wake_poller.clear()
+            if self._closing.is_set():
                 return
+            if self.error:
+                continue  # the reader reopens the port and wakes this poller when it is back
             try:
+                if self._resync:
+                    self.refresh_settings()
+                    self._resync = False
                 self.request({"cmd": "status"})
             except LinkError:
                 continue  # a dead link is reported by the reader; a lost reply by the next poll

@@ -81,6 +81,7 @@ class Panel:
         first = plates.get(1)
         width, height = (view.frame.shape[1], view.frame.shape[0]) if view else (0, 0)
         return {"arm": self.controller.status, "pick_step": self.controller.pick_step,
+                "link": {"error": self.controller.error, "reconnections": self.controller.reconnections},
                 "objects": view.objects if view else [],
                 "camera": {"width": width, "height": height, "frame": view.index if view else 0,
                            "fps": len(self.vision.frame_times), "error": self.vision.error},

@@ -38,6 +38,7 @@ function onMessage({ type, data }) {
     state.faults = data.faults;
     $("#events").replaceChildren();
     data.events.forEach(log);
+    showArmLink(data.error, data.reconnections ? "arm reconnected" : "arm connected");
     buildJoints();
   } else if (type === "status") {
     state.status = data;
@@ -53,8 +54,11 @@ function onMessage({ type, data }) {
   } else if (type === "error") {
     if (jog.waiting) jogFree("jog ended: the arm's link is down");
     log({ event: "link", error: data.error });
-    $("#link-state").textContent = `arm link down: ${data.error}`;
-    $("#link-state").className = "badge bad";
+    showArmLink(data.error);
+  } else if (type === "link") {
+    const start = data.boot ? `, the firmware started: ${data.boot.start}` : "";
+    log({ event: "link", up: true, reconnections: data.reconnections });
+    showArmLink(null, `arm reconnected${start}`);
   } else if (type === "view") {
     Object.assign(state, { objects: data.objects, plates: data.plates, sort: data.sort });
     $("#camera-state").textContent = data.camera.error ? `— ${data.camera.error}` : "";
@@ -65,6 +69,12 @@ function onMessage({ type, data }) {
     showObjects();
   }
   showArm();
+}
+
+// the serial link to the arm: down (the panel tries the port again every second) or up
+function showArmLink(error, upText = "arm connected") {
+  $("#arm-link").textContent = error ? `arm link down: ${error}` : upText;
+  $("#arm-link").className = `badge ${error ? "bad" : "ok"}`;
 }
 
 connect(onMessage, (up) => {
