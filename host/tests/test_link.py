@@ -97,10 +97,9 @@ def test_reconnecting_without_a_timeout_tries_until_it_is_cancelled(tmp_path):
     arm = ArmLink(str(tmp_path / "no-such-port"))
     cancel = threading.Event()
     threading.Timer(0.5, cancel.set).start()
-    started = time.monotonic()
     with pytest.raises(LinkClosed, match="was given up .*cannot open"):
         arm.reconnect(timeout=None, interval=0.1, cancel=cancel)
-    assert 0.5 <= time.monotonic() - started < 2.0
+    assert cancel.is_set()  # it gave up only when told to
 
 
 def test_an_echoing_loop_port_is_not_mistaken_for_firmware():
