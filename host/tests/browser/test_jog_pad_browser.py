@@ -1,5 +1,6 @@
 """The jog pad in chromium against `huepick serve` on the scripted firmware, whose jogs take a
-while to arrive: a click while a jog moves sends nothing, a busy refusal is shown, Stop wins."""
+while to arrive: a click while a jog moves sends nothing, a busy refusal is shown, Stop wins;
+and the header shows the serial link dropped and back."""
 import time
 
 import pytest
@@ -18,6 +19,7 @@ def scripted(tmp_path_factory):
     fake = PanelArm()
     fake.step_time = JOG_S
     transport = TcpFirmware(fake).start()
+    fake.transport = transport
     logs = tmp_path_factory.mktemp("jog")
     save_model(str(logs / "camera.yaml"), default_camera())
     panel = DemoPanel(logs, ["--source", "synthetic", "--port", transport.url, "--calib", str(logs / "camera.yaml")])
@@ -81,3 +83,16 @@ def test_stop_ends_the_jog_at_once_and_frees_the_pad(pad):
     assert "jog ended: stopped" in page.locator("#jog-state").inner_text()
     stopped = [m for m in fake.sent if m.get("event") == "stopped"]
     assert stopped[-1]["id"] == jogs(fake)[-1]["id"]
+
+
+def test_the_header_shows_the_serial_link_come_back_with_how_the_firmware_started(pad):
+    fake, panel, page = pad  # the last test of the module: it drops the module's link
+    page.wait_for_selector("#arm-link:has-text('arm connected')", timeout=5000)
+    fake.start = "resumed"
+    fake.transport.drop()  # the firmware went away; the port takes a new opening at once
+    page.wait_for_selector("#arm-link:has-text('arm reconnected, the firmware started: resumed')",
+                           timeout=10000)
+    assert page.locator("#events li:has-text('disconnected')").count() >= 1
+    assert fake.transport.connections == 2
+    status = page.request.get(panel.base + "/api/status").json()
+    assert status["link"] == {"error": None, "reconnections": 1}
