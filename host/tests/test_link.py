@@ -1,4 +1,5 @@
 import os
+import threading
 import time
 
 import pytest
@@ -11,9 +12,9 @@ def test_waits_for_the_banner_then_gets_one_reply_per_request(firmware):
     with ArmLink.open(firmware.url, boot_timeout=2) as arm:
         assert arm.boot["fw"] == "huepick"
         reply = arm.request({"x": 120, "y": 80})
-        assert reply["ok"] is True and reply["id"] == 1 and len(reply["angles"]) == 4
+        assert reply == {"ok": True, "id": 1}
         arrived = arm.wait_event("arrived", timeout=1, request_id=reply["id"])
-        assert arrived["angles"] == reply["angles"]
+        assert len(arrived["angles"]) == 4
         assert firmware.arm.received[0] == {"x": 120, "y": 80, "id": 1}
 
 
@@ -92,6 +93,15 @@ def test_reconnects_when_the_port_comes_back(tcp_firmware):
     arm.close()
 
 
+def test_reconnecting_without_a_timeout_tries_until_it_is_cancelled(tmp_path):
+    arm = ArmLink(str(tmp_path / "no-such-port"))
+    cancel = threading.Event()
+    threading.Timer(0.5, cancel.set).start()
+    with pytest.raises(LinkClosed, match="was given up .*cannot open"):
+        arm.reconnect(timeout=None, interval=0.1, cancel=cancel)
+    assert cancel.is_set()  # it gave up only when told to
+
+
 def test_an_echoing_loop_port_is_not_mistaken_for_firmware():
     # loop:// echoes every line: the status probe comes back, but without "ok" it is no reply
     with pytest.raises(LinkTimeout, match="no boot banner"):
@@ -108,15 +118,22 @@ def test_lines_the_firmware_cannot_take_are_refused_before_sending(firmware):
         assert [r["cmd"] for r in firmware.arm.received] == ["status"]  # nothing else went out
 
 
-def test_events_that_come_while_no_request_is_pending_are_polled(firmware):
+def test_a_client_that_matches_replies_itself_reads_every_line_in_order(firmware):
     seen = []
     with ArmLink.open(firmware.url, boot_timeout=2, on_event=seen.append) as arm:
+        assert seen == [arm.boot]
+        seen.clear()
         arm.send_line({"cmd": "pick", "x": 100, "y": 20, "id": 5})
+        read = []
         deadline = time.monotonic() + 5
-        while not any(e.get("step") == "done" for e in seen) and time.monotonic() < deadline:
-            arm.poll(0.05)
-        assert [e.get("step") for e in seen][-2:] == ["home", "done"]
-        assert b'"ok": true' in arm.noise[-1]  # the pick's reply answered no pending request
+        while not any(m.get("step") == "done" for m in read) and time.monotonic() < deadline:
+            message = arm.read_message(0.05)
+            if message is not None:
+                read.append(message)
+        assert read[0] == {"ok": True, "id": 5}
+        assert [m["step"] for m in read[1:]][:2] == ["open", "hover"] and read[-1]["step"] == "done"
+        assert seen == read[1:]  # every event also went to on_event
+        assert arm.wait_event("pick", timeout=0, step="hover")["id"] == 5  # and was kept
 
 
 def test_an_interrupted_block_sends_stop_before_it_goes_on_up(firmware):

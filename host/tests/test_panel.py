@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 import urllib.request
 
 import pytest
@@ -16,12 +17,12 @@ from starlette.testclient import TestClient
 from huepick import arm
 from huepick.calib import save_model
 from huepick.colors import parse_color
-from huepick.link import ArmLink
+from huepick.link import ArmLink, LinkClosed
 from huepick.panel.controller import ArmController, plates_of
 from huepick.panel.registration import arm_frame_tip, fit_arm_pose
 from huepick.panel.server import COOKIE, Panel, build_app
-from huepick.panel.vision import SceneFeed, Vision
-from huepick.synthetic import ArmScene, SceneObject, SyntheticCamera, default_camera
+from huepick.panel.vision import Vision
+from huepick.synthetic import ArmScene, SceneFeed, SceneObject, SyntheticCamera, default_camera
 
 SETTINGS = {"L1": 105.0, "L2": 98.0, "L3": 150.0, "base_h": 70.0, "arm_x": 40.0, "arm_y": -110.0,
             "arm_yaw": 90.0, "plate_x": -80.0, "plate_y": -50.0, "plate2_x": 150.0, "plate2_y": -30.0,
@@ -32,14 +33,13 @@ SETTINGS = {"L1": 105.0, "L2": 98.0, "L3": 150.0, "base_h": 70.0, "arm_x": 40.0,
 
 class PanelArm(FakeArm):
     """The scripted firmware with what the panel uses besides moves and picks: get, set,
-    joint, a status with the tip, a save that fails, moves that cannot keep their pitch beyond
-    ``pitch_reach``; ``hold_status`` keeps a status reply back until the next line."""
+    joint, a status with the tip, a save that fails; ``hold_status`` keeps a status reply
+    back until the next line."""
 
     def __init__(self):
         super().__init__()
         self.tip = [100.0, 0.0, 50.0]
         self.hold_status = False
-        self.pitch_reach = 150.0   # beyond this x, a move with its pitch given is out of reach
         self._held = []
 
     def handle(self, raw):
@@ -52,16 +52,13 @@ class PanelArm(FakeArm):
 
         if command == "status":
             self.received.append(request)
-            line = reply(state="idle", angles=[0, 0, 60, 60], pulses=[1500] * 6, grip="open", tip=self.tip)
+            line = reply(state=self.state, angles=[0, 0, 60, 60], pulses=[1500] * 6, grip="open", tip=self.tip)
             if self.hold_status:
                 self.hold_status = False
                 self._held.append(line)
                 return []
             return [line]
         held, self._held = self._held, []
-        if command is None and "pitch" in request and request.get("x", 0) > self.pitch_reach:
-            self.received.append(request)
-            return [json.dumps({"ok": False, **ident, "error": "unreachable", "why": "joint_limits"})] + held
         if command == "get":
             self.received.append(request)
             return [reply(**SETTINGS)] + held
@@ -189,28 +186,51 @@ def test_a_bad_pick_is_refused_and_nothing_is_sent(served, body, why):
     assert len(fake.received) == before
 
 
-def test_a_jog_is_a_move_from_where_the_status_puts_the_tip(served):
-    fake, panel, client = served  # the scripted status: tip (100, 0, 50), angles giving pitch 30
+def test_a_jog_goes_to_the_firmware_as_it_is_and_moves_the_tip_by_the_asked_amounts(served):
+    fake, panel, client = served
+    before = len(fake.received)
     reply = client.post("/api/jog", json={"dz": 10, "dpitch": -5}, headers=authorized(panel))
     assert reply.status_code == 200 and reply.json()["ok"] is True
-    status, move = fake.received[-2:]
-    assert status["cmd"] == "status"
-    assert {k: move[k] for k in ("x", "y", "z", "pitch")} == {"x": 100.0, "y": 0.0, "z": 60.0, "pitch": 25.0}
-    assert "cmd" not in move
-    assert client.post("/api/jog", json={}, headers=authorized(panel)).status_code == 400
-    assert client.post("/api/jog", json={"dx": "1"}, headers=authorized(panel)).status_code == 400
+    [jog] = fake.received[before:]  # no status first: the firmware moves from where the tip is
+    assert jog == {"cmd": "jog", "dz": 10, "dpitch": -5, "id": reply.json()["id"]}
+    panel.controller.request({"cmd": "status"})
+    assert panel.controller.status["tip"] == [100.0, 0.0, 60.0] and fake.pitch == 85.0
+    assert client.post("/api/jog", json={"dx": -20.5, "dy": 3}, headers=authorized(panel)).status_code == 200
+    assert fake.tip == [79.5, 3.0, 60.0]
 
 
-def test_a_jog_lets_the_firmware_choose_the_pitch_where_the_held_one_is_out_of_reach(served):
+@pytest.mark.parametrize("body, why", [
+    ({}, "at least one of dx, dy, dz, dpitch"),
+    ({"dx": "1"}, "'dx' must be a finite number"),
+    ({"dx": True}, "'dx' must be a finite number"),
+    ({"x": 100}, "unknown key(s) x"),
+])
+def test_a_bad_jog_is_refused_and_nothing_is_sent(served, body, why):
     fake, panel, client = served
-    reply = client.post("/api/jog", json={"dx": 60}, headers=authorized(panel))
-    assert reply.status_code == 200
-    held, free = fake.received[-2:]
-    assert held["pitch"] == 30.0 and held["x"] == 160.0
-    assert "pitch" not in free and (free["x"], free["y"], free["z"]) == (160.0, 0.0, 50.0)
-    asked = client.post("/api/jog", json={"dx": 60, "dpitch": 10}, headers=authorized(panel))
-    assert asked.status_code == 422 and asked.json()["why"] == "joint_limits"
-    assert fake.received[-1]["pitch"] == 40.0
+    before = len(fake.received)
+    reply = client.post("/api/jog", json=body, headers=authorized(panel))
+    assert reply.status_code == 400 and why in reply.json()["why"]
+    assert len(fake.received) == before
+
+
+def test_a_jog_while_the_last_one_moves_is_refused_busy_and_stop_ends_it(served):
+    fake, panel, client = served
+    fake.step_time = 0.5  # the first jog's arrived comes half a second after its ok
+    first = client.post("/api/jog", json={"dx": 10}, headers=authorized(panel))
+    assert first.status_code == 200
+    second = client.post("/api/jog", json={"dx": 10}, headers=authorized(panel))
+    assert second.status_code == 422 and second.json()["error"] == "busy"
+    assert client.post("/api/stop", headers=authorized(panel)).json()["ok"] is True
+    stopped = [e for e in panel.controller.events if e.get("event") == "stopped"]
+    for _ in range(100):
+        if stopped:
+            break
+        threading.Event().wait(0.02)
+        stopped = [e for e in panel.controller.events if e.get("event") == "stopped"]
+    assert stopped[-1]["id"] == first.json()["id"]
+    assert fake.tip == [100.0, 0.0, 50.0]  # stopped before the end: neither jog got there
+    fake.step_time = 0.0
+    assert client.post("/api/jog", json={"dx": 10}, headers=authorized(panel)).status_code == 200
 
 
 def test_joint_is_sent_as_the_firmware_command(served):
@@ -313,6 +333,55 @@ def test_a_pick_waits_for_its_done_step(served):
     reply, end = panel.controller.pick({"cmd": "pick", "x": 80, "y": 30})
     assert reply["ok"] is True and end["step"] == "done" and end["id"] == reply["id"]
     assert panel.controller.pick_step == "done"
+
+
+def wait_until(condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "the condition did not come true"
+        time.sleep(0.02)
+
+
+def test_the_controller_reopens_a_dropped_port_and_shows_the_firmware_back(tmp_path):
+    port = tmp_path / "ttyACM0"  # a name that stays, as udev's for a USB serial port
+    first = PtyFirmware(PanelArm()).start()
+    os.symlink(first.url, port)
+    controller = ArmController(ArmLink.open(str(port)), poll_idle=60.0, poll_busy=60.0, reconnect_every=0.2)
+    told = []
+    controller.add_listener(lambda kind, message: told.append((kind, message)))
+    controller.start()
+    restarted = PanelArm()
+    try:
+        first.disconnect()  # the cable pulled, or the simulated Uno killed
+        wait_until(lambda: controller.error)
+        assert "trying the port again every 0.2 s" in controller.error
+        with pytest.raises(LinkClosed):
+            controller.request({"cmd": "status"})
+        time.sleep(0.6)  # tries at a port that is not there
+        assert controller.reconnections == 0 and controller.error
+        restarted.start = "resumed"
+        second = PtyFirmware(restarted).start()
+        os.remove(port)
+        os.symlink(second.url, port)  # the cable put back: the same name, a new device
+        wait_until(lambda: controller.error is None and controller.reconnections == 1)
+        wait_until(lambda: sent(restarted, "get") and sent(restarted, "status"))  # settings read again
+        assert controller.request({"cmd": "status"})["ok"] is True
+        kinds = [kind for kind, _ in told]
+        assert kinds.index("error") < kinds.index("link")
+        boots = [m["start"] for kind, m in told if kind == "event" and m["event"] == "boot"]
+        assert boots == ["home", "resumed"]
+        [(_, back)] = [(k, m) for k, m in told if k == "link"]
+        assert back["up"] is True and back["boot"]["start"] == "resumed"
+        second.close()
+    finally:
+        controller.close()
+        first.close()
+
+
+def test_the_page_shows_the_arm_link_state_and_the_status_carries_it(served):
+    fake, panel, client = served
+    assert 'id="arm-link"' in client.get("/", headers=authorized(panel)).text
+    assert client.get("/api/status", headers=authorized(panel)).json()["link"] == {"error": None, "reconnections": 0}
 
 
 def test_plates_are_numbered_or_the_single_one():
