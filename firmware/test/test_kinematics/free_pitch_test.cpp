@@ -3,6 +3,8 @@
 // edges and narrow limits included.
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "kin_test_support.h"
 
 namespace {
@@ -108,14 +110,7 @@ TEST_P(KinFreePitch, WorkspaceEdgesMatchTheScan)
 
 TEST_P(KinFreePitch, NarrowLimitsMatchTheScan)
 {
-  // No straight elbow, no straight wrist, the shoulder forward: the answers lie on limits.
-  kin_geometry g = default_geometry();
-  g.joint_min[0] = 10;
-  g.joint_max[0] = 80;
-  g.joint_min[1] = 20;
-  g.joint_max[1] = 120;
-  g.joint_min[2] = -60;
-  g.joint_max[2] = -10;
+  kin_geometry g = narrow_limits_geometry();
   std::vector<kin_target> targets;
   for_reachable_targets(g, 31, 150, [&](const kin_pose &, kin_target target) { targets.push_back(target); });
   int reachable;

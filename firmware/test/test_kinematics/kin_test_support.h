@@ -27,6 +27,20 @@ inline kin_geometry default_geometry()
   return g;
 }
 
+// Limits that exclude the straight elbow and the straight wrist and keep the shoulder
+// forward: the free pitch's answers lie on edges of every joint.
+inline kin_geometry narrow_limits_geometry()
+{
+  kin_geometry g = default_geometry();
+  g.joint_min[0] = 10;
+  g.joint_max[0] = 80;
+  g.joint_min[1] = 20;
+  g.joint_max[1] = 120;
+  g.joint_min[2] = -60;
+  g.joint_max[2] = -10;
+  return g;
+}
+
 inline kin_pose random_pose(const kin_geometry &g, KinRandom &random)
 {
   kin_pose pose;

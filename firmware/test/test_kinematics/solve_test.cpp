@@ -132,16 +132,8 @@ TEST_P(KinSolve, OutOfReachDefaultPitchFallsBackToTheClosestReachablePitch)
 
 TEST_P(KinSolve, NarrowLimitsAreMetOnEveryEdge)
 {
-  // Limits that exclude the straight elbow and the straight wrist and keep the shoulder
-  // forward: the free pitch's answers lie on edges of every joint.
   const SolverCase &c = GetParam();
-  kin_geometry g = default_geometry();
-  g.joint_min[0] = 10;
-  g.joint_max[0] = 80;
-  g.joint_min[1] = 20;
-  g.joint_max[1] = 120;
-  g.joint_min[2] = -60;
-  g.joint_max[2] = -10;
+  kin_geometry g = narrow_limits_geometry();
   for_reachable_targets(g, 18, 1000, [&](const kin_pose &truth, kin_target target) {
     kin_result result;
     ASSERT_EQ(c.solve(&g, &target, nullptr, &result), KIN_OK)

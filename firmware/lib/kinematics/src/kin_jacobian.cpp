@@ -175,6 +175,25 @@ static void kin_target_of(const float tip[4], kin_target *target)
   target->has_pitch = 1;
 }
 
+// The start of point-solve attempt `attempt`: facing the target (even), then leaning back
+// (odd); the warm pose's joints, else cold seed attempt / 2: the goal's sum shared out, the
+// elbow bent by the seed (0, +30, -30 deg: away from the singular straight arm), mirrored
+// for a target leaning back. False where the base cannot face that way.
+KIN_NOINLINE static bool kin_start_of(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+                                      uint8_t attempt, float goal_sum, kin_pose *pose)
+{
+  float reach;
+  if (!kin_orient(g, &target->x, warm, attempt & 1, &pose->base, &reach)) return false;
+  const uint8_t seed = attempt >> 1;
+  const float bend = seed == 0 ? 0.0f : (seed == 1 ? 30.0f : -30.0f);
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+    const float share = goal_sum * (1.0f / 3) + bend * (k == 1 ? 2 : -1);
+    pose->joint[k] = kin_clamp(warm ? kin_wrap(warm->joint[k], 180.0f) : (reach < 0 ? -share : share),
+                               g->joint_min[k], g->joint_max[k]);
+  }
+  return true;
+}
+
 // The Jacobian point solve of a checked target into `result`; KIN_OK, or the last
 // iteration's failure with result->iterations set. Out of line: its iteration state is off
 // the stack before the closed form runs to tell why it failed.
@@ -185,34 +204,21 @@ KIN_NOINLINE static kin_status kin_iterate_to(const kin_geometry *g, const kin_t
   const float goal_sum = kin_goal_sum(g, target) * (1.0f / KIN_DEG);
   const float aim[4] = {target->x, target->y, target->z, goal_sum - 90.0f};
   uint8_t used = 0;
-  // Facing the target, then leaning back; cold, from each seed in turn.
   for (uint8_t attempt = 0; attempt < 2 * (warm ? 1 : KIN_COLD_SEEDS); ++attempt) {
-    const uint8_t seed = attempt >> 1;
-    kin_pose pose;
-    float reach;
-    if (!kin_orient(g, &target->x, warm, attempt & 1, &pose.base, &reach)) continue;
-    // Cold: the goal's sum shared out, the elbow bent by the seed (away from the singular
-    // straight arm), mirrored for a target leaning back.
-    const float bend = seed == 0 ? 0.0f : (seed == 1 ? 30.0f : -30.0f);
-    for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-      const float share = goal_sum * (1.0f / 3) + bend * (k == 1 ? 2 : -1);
-      pose.joint[k] = kin_clamp(warm ? kin_wrap(warm->joint[k], 180.0f) : (reach < 0 ? -share : share),
-                                g->joint_min[k], g->joint_max[k]);
-    }
+    kin_pose *pose = &result->pose;
+    if (!kin_start_of(g, target, warm, attempt, goal_sum, pose)) continue;
     kin_state s;
-    kin_state_at(g, &pose, &s);
+    kin_state_at(g, pose, &s);
     uint8_t iterations;
-    status = kin_newton(g, &pose, &s, aim, !target->has_pitch, KIN_JACOBIAN_ITERATIONS, KIN_JACOBIAN_TOLERANCE_MM,
+    status = kin_newton(g, pose, &s, aim, !target->has_pitch, KIN_JACOBIAN_ITERATIONS, KIN_JACOBIAN_TOLERANCE_MM,
                         KIN_JACOBIAN_TOLERANCE_MM, &iterations);
     used = (uint8_t)(used + iterations);
     if (status != KIN_OK) continue;
-    result->pose = pose;
     memcpy(&result->x, s.tip, 3 * sizeof(float));
     result->pitch = s.tip[3];
     float delta[4];
     result->residual = kin_tip_delta(s.tip, &target->x, delta);
-    result->iterations = used;
-    return KIN_OK;
+    break;
   }
   result->iterations = used;
   return status;

@@ -132,7 +132,7 @@ struct kin_planar {
 
   // A pin names a joint limit: joint * 2 + (0 lower, 1 upper limit). With one joint
   // pinned the other two form a 2-link problem with a closed-form answer.
-  // Beyond the limits, solve_free's two more: the elbow straight (6) and folded (7).
+  // solve_free's two more hold the elbow straight (6) and folded (7).
   enum { LIMIT_PINS = 6, FREE_PINS = 8 };
   static uint8_t pin_joint(uint8_t pin) { return pin < LIMIT_PINS ? pin >> 1 : 1; }
   static Angle pin_value(const Model *m, uint8_t pin)
@@ -265,6 +265,7 @@ struct kin_planar {
       // by the square root of its rounding, enough to break the limit the pose is held on.
       if (nearest == M::turn()) return false;
       if (settle(p, joint)) return true;
+      if (!M::rounds_near_stretch) return false;  // only a rounding format skips a pose
       passed = nearest;
     }
   }
