@@ -519,6 +519,17 @@ def test_a_frame_of_another_size_than_the_calibration_gets_no_world_positions():
     assert "calibrated at 640x480" in view.problem
 
 
+def test_a_firmware_that_reports_no_arm_geometry_still_gets_its_camera_view():
+    camera = SyntheticCamera(default_camera(), seed=1)
+    frame, _ = camera.render([SceneObject("red", x=80.0, y=30.0, radius=14.0)])
+    plates_only = {"arm_x": 0.0, "arm_y": 0.0, "plate_x": 60.0, "plate_y": -150.0}  # no L1 .. L3
+    vision = Vision(None, default_camera(), {"red": parse_color("red")},
+                    lambda: (plates_only, {"angles": [0, 0, 60, 60]}))
+    view = vision.process(frame, 1)
+    [red] = view.objects
+    assert math.dist(red["world"], (80.0, 30.0)) < 1.5 and view.jpeg[:2] == b"\xff\xd8"
+
+
 def test_sort_all_gives_up_on_an_object_that_stays_where_it_was_picked(served):
     fake, panel, client = served  # the scripted firmware's picks end "done" and move nothing
     assert client.post("/api/sort", headers=authorized(panel)).json()["ok"] is True

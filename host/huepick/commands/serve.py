@@ -24,7 +24,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import uvicorn
 
-from .. import demo
+from .. import arm, demo
 from ..calib import load_model
 from ..camera import Board, CameraModel
 from ..colors import parse_color
@@ -152,8 +152,11 @@ def _scene_feed(controller: ArmController) -> SceneFeed:
     scene = ArmScene([SceneObject(color, x=x, y=y, radius=DEMO_TOKEN_RADIUS_MM)
                       for color, x, y in DEMO_OBJECTS])
 
+    calibration = [f"{servo}_{part}" for servo in arm.SERVOS for part in ("zero", "us_deg")]
+
     def follow(kind: str, message: dict) -> None:
-        if kind == "status" and message.get("pulses") and controller.settings:
+        # the pulses say where the arm is only through the servos' calibration settings
+        if kind == "status" and message.get("pulses") and all(k in controller.settings for k in calibration):
             scene.follow(controller.settings, message["pulses"])
 
     controller.add_listener(follow)

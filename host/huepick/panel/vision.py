@@ -33,6 +33,7 @@ PLATE_RADIUS_MM = 30.0     # an object this near a plate's centre is on it: sort
 MASK_OPENING = 2           # px of the half-size mask: the detector's 3 px opening at full size
 TUNE_RADIUS_PX = 6         # half side of the region a "tune" click measures
 AXIS_MM = 50.0
+ARM_KEYS = ("arm_x", "arm_y", "arm_yaw", "base_h", "L1", "L2", "L3")   # what drawing the arm takes
 REACH_POINTS = 96
 
 PLATE_BGR = (40, 60, 140)
@@ -97,8 +98,8 @@ def draw_geometry(canvas: np.ndarray, model: CameraModel, settings: dict, status
         u, v = _pixels(model, [(px, py)])[0]
         cv2.putText(canvas, f"plate {number}", (int(u) - 26, int(v) + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.42,
                     PLATE_BGR, 1, cv2.LINE_AA)
-    if "arm_x" not in settings:
-        return
+    if not all(key in settings for key in ARM_KEYS):
+        return  # a firmware that reports no arm geometry: the frame goes on without the arm
     base_x, base_y = settings["arm_x"], settings["arm_y"]
     reach = settings["L1"] + settings["L2"] + settings["L3"]
     cv2.polylines(canvas, [_pixels(model, _circle(base_x, base_y, reach, REACH_POINTS))], True, REACH_BGR, 1,
