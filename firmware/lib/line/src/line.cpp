@@ -5,9 +5,6 @@
 
 #include "flashstr.h"
 
-// kin_line_step goes all the way to the point it is given: the profile paces the line.
-#define LINE_ANY_STEP 1.0e6f
-
 static struct {
   float start[4];   // the tip where the line begins: x, y, z (mm), pitch (deg)
   float along[4];   // goal - start, the pitch the short way round
@@ -51,7 +48,22 @@ OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_po
   kin_tip point;
   float *values = &point.x;  // tip_values(), writable
   for (uint8_t k = 0; k < 4; k++) values[k] = line.start[k] + line.along[k] * share;
-  return kin_line_step(geometry, now, &point, LINE_ANY_STEP, LINE_ANY_STEP, next);
+  kin_target target;
+  target.x = point.x;
+  target.y = point.y;
+  target.z = point.z;
+  target.pitch = point.pitch;
+  target.has_pitch = 1;
+  kin_result result;
+  kin_status status = kin_solve_with(KIN_SOLVER_CLOSED, geometry, &target, now, &result);
+  if (status != KIN_OK) return status;
+  // A step is a few degrees of each joint: more is the other elbow side or the base turned
+  // over, a jump off the line.
+  const float *a = &now->base, *b = &result.pose.base;
+  for (uint8_t j = 0; j < 4; j++)
+    if (fabsf(b[j] - a[j]) > LINE_MAX_JOINT_STEP_DEG) return KIN_JOINT_LIMITS;
+  *next = result.pose;
+  return KIN_OK;
 }
 
 bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {
