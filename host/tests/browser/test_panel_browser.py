@@ -219,14 +219,38 @@ def test_the_wizard_registers_the_arm_from_the_tip_jogged_onto_three_marks(page,
     settings = page.request.get(demo.base + "/api/settings").json()
     wizard_step(page, "start_register")
     marks = page.request.get(demo.base + "/api/wizard").json()["marks"]
-    for mark in (0, 1, 2):
-        tip = tip_from_pulses(settings, status(page, demo)["arm"])
-        x, y = marks[mark]
-        reply = page.request.post(demo.base + "/api/jog", data={
-            "dx": round(x - tip[0], 1), "dy": round(y - tip[1], 1), "dz": round(20.0 - tip[2], 1)})
-        assert reply.status == 200, reply.json()
+    def jog_to(goal, pitch):
+        arm_state = status(page, demo)["arm"]
+        tip = tip_from_pulses(settings, arm_state)
+        step = {"dx": round(goal[0] - tip[0], 1), "dy": round(goal[1] - tip[1], 1),
+                "dz": round(goal[2] - tip[2], 1), "dpitch": round(pitch - arm_state["pitch"], 1)}
+        reply = page.request.post(demo.base + "/api/jog", data=step)
+        assert reply.status == 200, (goal, pitch, step, reply.json())
         wait_for(lambda: (s := status(page, demo)["arm"])["state"] == "idle"
-                 and math.dist(tip_from_pulses(settings, s)[:2], (x, y)) < 1.0, 30, f"the tip did not reach mark {mark}")
+                 and math.dist(tip_from_pulses(settings, s), goal) < 1.5, 30, f"the jog to {goal} did not end")
+
+    # As a person does it: the joints into a low pose with the gripper pointing down, then the
+    # tip jogged in straight lines over each mark and down onto it. The arm's long gripper
+    # reaches near its base only pointing down and far out only tilted up, so between two
+    # marks the tip goes by a point farther out, tilted.
+    base = (settings["arm_x"], settings["arm_y"])
+    for index, joint, deg in ((1, "shoulder", 20), (2, "elbow", 70), (3, "wrist", 80)):
+        assert page.request.post(demo.base + "/api/joint", data={"joint": joint, "deg": deg}).status == 200
+        wait_for(lambda: (s := status(page, demo)["arm"])["state"] == "idle" and s["angles"][index] == deg, 30,
+                 f"the {joint} did not arrive")
+    previous = None
+    for mark in (0, 1, 2):
+        x, y = marks[mark]
+        near = math.dist((x, y), base) < 200
+        if previous is not None:
+            jog_to((previous[0], previous[1], 40.0), previous[2])
+            middle = ((previous[0] + x) / 2 - base[0], (previous[1] + y) / 2 - base[1])
+            out = 220.0 / math.hypot(*middle)
+            jog_to((base[0] + middle[0] * out, base[1] + middle[1] * out, 60.0), 50.0)
+        jog_to((x, y, 40.0), 80.0 if near else 15.0)
+        jog_to((x, y, 20.0), 85.0 if near else 15.0)
+        previous = (x, y, 80.0 if near else 15.0)
+        assert math.dist(tip_from_pulses(settings, status(page, demo)["arm"])[:2], (x, y)) < 1.0, f"not on mark {mark}"
         page.click(f"#wizard-marks button:nth-child({mark + 1})")
         page.wait_for_selector(f"#wizard-marks button:nth-child({mark + 1}):has-text('✓')", timeout=5000)
     wizard_step(page, "fit")
