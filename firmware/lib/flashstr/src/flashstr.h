@@ -1,7 +1,9 @@
 // Constant strings and tables live in flash on the AVR (a string literal would
 // otherwise be copied into the 2 KB of RAM at boot) and in plain memory natively.
 // FLASH_STR("text") is an expression of type `const char *` pointing into flash;
-// such pointers are only ever read through flash_char() / flash_byte() / flash_copy().
+// such pointers are only ever read through flash_char() / flash_byte() / flash_word16() /
+// flash_float() / flash_copy(). A single value is read with its own reader: a copy into
+// RAM would need a stack frame for it.
 #ifndef HUEPICK_FLASHSTR_H
 #define HUEPICK_FLASHSTR_H
 
@@ -15,12 +17,16 @@
 #define FLASH_STR(text) PSTR(text)
 static inline char flash_char(const char *flash) { return (char)pgm_read_byte(flash); }
 static inline uint8_t flash_byte(const uint8_t *flash) { return pgm_read_byte(flash); }
+static inline uint16_t flash_word16(const uint16_t *flash) { return pgm_read_word(flash); }
+static inline float flash_float(const float *flash) { return pgm_read_float(flash); }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy_P(ram, flash, size); }
 #else
 #define FLASH_ATTR
 #define FLASH_STR(text) (text)
 static inline char flash_char(const char *flash) { return *flash; }
 static inline uint8_t flash_byte(const uint8_t *flash) { return *flash; }
+static inline uint16_t flash_word16(const uint16_t *flash) { return *flash; }
+static inline float flash_float(const float *flash) { return *flash; }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy(ram, flash, size); }
 #endif
 

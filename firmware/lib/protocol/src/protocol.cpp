@@ -71,9 +71,7 @@ const char *proto_status_name(proto_status status) { return flash_word(status_wo
 const char *proto_key_name(proto_key key) { return flash_word(key_words, key); }
 const char *proto_command_name(proto_command command) { return flash_word(command_words, command); }
 proto_keys proto_command_keys(proto_command command) {
-  proto_keys keys;
-  flash_copy(&keys, &command_key_table[command].keys, sizeof(keys));
-  return keys;
+  return flash_word16(&command_key_table[command].keys);
 }
 
 // ---- line framing ----
@@ -331,9 +329,7 @@ OUT_OF_LINE static bool token_number(const char *line, const jsmntok_t *token, f
 
 // A value of a numeric kind, within the kind's range (NaN and infinities never are).
 OUT_OF_LINE static bool in_range(float value, uint8_t kind) {
-  float range[2];
-  flash_copy(range, kind_ranges[kind], sizeof(range));
-  return value >= range[0] && value <= range[1];
+  return value >= flash_float(&kind_ranges[kind][0]) && value <= flash_float(&kind_ranges[kind][1]);
 }
 
 // One key's value into its field of the request; false when it is not of the key's kind.
@@ -450,7 +446,8 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
       if (!read_value(line, value, (proto_key)which, request)) return PROTO_BAD_VALUE;
     }
     if (status != PROTO_OK) return status;
-    flash_copy(&takes, &command_key_table[request->command], sizeof(takes));
+    takes.keys = flash_word16(&command_key_table[request->command].keys);
+    takes.required = flash_word16(&command_key_table[request->command].required);
   }
   request->error_key.length = 0;
   proto_keys missing = takes.required & ~request->has;

@@ -44,9 +44,7 @@ static const float units[3] FLASH_ATTR = {1.0f, 0.1f, 0.01f};
 
 // Out of line: LTO copies it into every caller otherwise.
 __attribute__((noinline)) static float decode(uint8_t key, int16_t raw) {
-  float unit;
-  flash_copy(&unit, &units[kind_range(key) >> 4], sizeof(unit));
-  return raw * unit;
+  return raw * flash_float(&units[kind_range(key) >> 4]);
 }
 
 void settings_load_defaults(void) { flash_copy(setting_values, setting_defaults, sizeof(setting_values)); }
