@@ -471,8 +471,7 @@ OUT_OF_LINE proto_status proto_parse(char *line, uint8_t length, proto_request *
   while (end > first && is_blank(end[-1])) end--;
   if (first == end) return PROTO_BAD_JSON;
   // A human at a terminal: a bare help (or ?) is the help command.
-  if (flash_equals(first, (uint8_t)(end - first), FLASH_STR("help")) ||
-      flash_equals(first, (uint8_t)(end - first), FLASH_STR("?"))) {
+  if (word_index(first, (uint8_t)(end - first), FLASH_STR("help\0?\0")) < 2) {
     request->command = PROTO_CMD_HELP;
     return PROTO_OK;
   }
