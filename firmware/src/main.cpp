@@ -10,6 +10,7 @@
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <util/delay_basic.h>
 #include <util/twi.h>
 
 #include "controller.h"
@@ -206,10 +207,10 @@ static uint8_t i2c_read(uint8_t address, uint8_t reg, uint8_t *bytes, uint8_t le
   return i2c_end(error) ? 4 : 0;
 }
 
+// At least `microseconds`: a round of the delay loop is four cycles at 16 MHz, the outer
+// loop and interrupts only make it longer.
 static void wait_us(uint16_t microseconds) {
-  const uint32_t start = micros();
-  while (micros() - start < microseconds) {
-  }
+  for (; microseconds != 0; microseconds--) _delay_loop_2(4);
 }
 
 static void setup() {
