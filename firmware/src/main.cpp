@@ -195,7 +195,9 @@ static uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) 
 // The register pointer in one transaction, then a read of `length` bytes from it in the
 // next (the PCA9685 keeps its pointer between the two); a failed read is a bus error, 4.
 static uint8_t i2c_read(uint8_t address, uint8_t reg, uint8_t *bytes, uint8_t length) {
-  uint8_t error = i2c_write(address, &reg, 1);
+  static uint8_t pointer;  // static: its address taken, a local would need a stack frame
+  pointer = reg;
+  uint8_t error = i2c_write(address, &pointer, 1);
   if (error) return error;
   error = i2c_begin((uint8_t)(address << 1 | TW_READ), TW_MR_SLA_ACK);
   for (uint8_t i = 0; !error && i < length; ++i) {
