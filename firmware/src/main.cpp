@@ -49,7 +49,7 @@ static void clock_begin(void) {
 
 // Microseconds since the clock began, wrapping at 2^32. An overflow not yet counted
 // (its flag set, the interrupt masked here) is counted when the count has already wrapped.
-static uint32_t micros(void) {
+static uint32_t clock_micros(void) {
   const uint8_t sreg = SREG;
   cli();
   uint16_t low = TCNT1;
@@ -144,9 +144,9 @@ ISR(TWI_vect) {
 static uint8_t i2c_step(uint8_t control) {
   i2c_step_done = false;
   TWCR = (uint8_t)(control | _BV(TWINT) | _BV(TWEN) | _BV(TWIE));
-  const uint32_t start = micros();
+  const uint32_t start = clock_micros();
   while (!i2c_step_done)
-    if (micros() - start >= I2C_TIMEOUT_US) return I2C_TIMED_OUT;
+    if (clock_micros() - start >= I2C_TIMEOUT_US) return I2C_TIMED_OUT;
   return TW_STATUS;
 }
 
@@ -172,9 +172,9 @@ static uint8_t i2c_end(uint8_t error) {
     TWCR = 0;
   } else {
     TWCR = _BV(TWINT) | _BV(TWEN) | _BV(TWSTO);
-    const uint32_t start = micros();
+    const uint32_t start = clock_micros();
     while (TWCR & _BV(TWSTO))
-      if (micros() - start >= I2C_TIMEOUT_US) {
+      if (clock_micros() - start >= I2C_TIMEOUT_US) {
         TWCR = 0;
         return 5;
       }
@@ -233,7 +233,7 @@ static void setup() {
   io.bus.wait_us = wait_us;
   io.bus.read = i2c_read;
   controller_init(&io);
-  next_frame_us = micros() + MOTION_FRAME_MS * 1000UL;
+  next_frame_us = clock_micros() + MOTION_FRAME_MS * 1000UL;
 }
 
 static void loop() {
@@ -246,7 +246,7 @@ static void loop() {
   while (serial_waiting() != 0) {
     if (controller_receive(serial_read())) break;
   }
-  uint32_t now = micros();
+  uint32_t now = clock_micros();
   if ((int32_t)(now - next_frame_us) >= 0) {
     // The next frame is a whole frame after this one, also when this one is late (an
     // IK solve, a long reply): late frames are not replayed, since two steps inside one
