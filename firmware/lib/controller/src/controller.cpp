@@ -402,8 +402,7 @@ COMMAND command_jog(const proto_request *request, const char *) {
   target.x = tip.x + request->x;
   target.y = tip.y + request->y;
   target.z = tip.z + request->z;
-  float pitch = tip.pitch + request->pitch;  // within [-180, 180) again
-  target.pitch = pitch >= 180.0f ? pitch - 360.0f : pitch < -180.0f ? pitch + 360.0f : pitch;
+  target.pitch = tip.pitch + request->pitch;  // the solver takes any turn of it
   target.has_pitch = 1;
   return line_to(request, &target);
 }
@@ -728,12 +727,8 @@ OUT_OF_LINE static bool run_line_frame(void) {
   if (outcome == LINE_FAILED) {
     end_request(FLASH_STR("ik"));
     halt();
-    return false;
   }
-  motion_follow(axes);
-  if (outcome != LINE_DONE) return false;
-  motion_stop();  // at rest on the goal: the next line may start at once
-  return true;
+  return outcome == LINE_DONE;
 }
 
 void controller_tick(void) {

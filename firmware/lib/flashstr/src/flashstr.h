@@ -1,7 +1,7 @@
 // Constant strings and tables live in flash on the AVR (a string literal would
 // otherwise be copied into the 2 KB of RAM at boot) and in plain memory natively.
 // FLASH_STR("text") is an expression of type `const char *` pointing into flash;
-// such pointers are only ever read through flash_char() / flash_byte() / flash_word16() /
+// such pointers are only ever read through flash_char() / flash_byte() / flash_word16() / flash_word32() /
 // flash_float() / flash_copy(). A single value is read with its own reader: a copy into
 // RAM would need a stack frame for it.
 #ifndef HUEPICK_FLASHSTR_H
@@ -18,6 +18,7 @@
 static inline char flash_char(const char *flash) { return (char)pgm_read_byte(flash); }
 static inline uint8_t flash_byte(const uint8_t *flash) { return pgm_read_byte(flash); }
 static inline uint16_t flash_word16(const uint16_t *flash) { return pgm_read_word(flash); }
+static inline uint32_t flash_word32(const uint32_t *flash) { return pgm_read_dword(flash); }
 static inline float flash_float(const float *flash) { return pgm_read_float(flash); }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy_P(ram, flash, size); }
 #else
@@ -26,6 +27,7 @@ static inline void flash_copy(void *ram, const void *flash, size_t size) { memcp
 static inline char flash_char(const char *flash) { return *flash; }
 static inline uint8_t flash_byte(const uint8_t *flash) { return *flash; }
 static inline uint16_t flash_word16(const uint16_t *flash) { return *flash; }
+static inline uint32_t flash_word32(const uint32_t *flash) { return *flash; }
 static inline float flash_float(const float *flash) { return *flash; }
 static inline void flash_copy(void *ram, const void *flash, size_t size) { memcpy(ram, flash, size); }
 #endif

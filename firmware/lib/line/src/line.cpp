@@ -23,10 +23,13 @@ void line_axes_of(const kin_pose *pose, float axes[MOTION_AXES]) {
   for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = pose->joint[j];
 }
 
-// A tip's x, y, z and pitch, in that order, as an array.
+// A tip's x, y, z and pitch, in that order, as an array; a target's the same.
 static_assert(offsetof(kin_tip, y) == sizeof(float) && offsetof(kin_tip, z) == 2 * sizeof(float) &&
                   offsetof(kin_tip, pitch) == 3 * sizeof(float) && sizeof(kin_tip) == 4 * sizeof(float),
               "kin_tip: four consecutive floats");
+static_assert(offsetof(kin_target, y) == sizeof(float) && offsetof(kin_target, z) == 2 * sizeof(float) &&
+                  offsetof(kin_target, pitch) == 3 * sizeof(float),
+              "kin_target: x, y, z, pitch as a tip's");
 static const float *tip_values(const kin_tip *tip) { return &tip->x; }
 
 // The line from the tip of `from` to `goal` into line.start and line.along.
@@ -45,14 +48,9 @@ OUT_OF_LINE static void aim(const kin_geometry *geometry, const kin_pose *from, 
 // One step from `now` onto the line's point at `share` of it (0: the start, 1: the goal).
 OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_pose *now, float share,
                                       kin_pose *next) {
-  kin_tip point;
-  float *values = &point.x;  // tip_values(), writable
-  for (uint8_t k = 0; k < 4; k++) values[k] = line.start[k] + line.along[k] * share;
   kin_target target;
-  target.x = point.x;
-  target.y = point.y;
-  target.z = point.z;
-  target.pitch = point.pitch;
+  float *values = &target.x;  // x, y, z, pitch, as a tip's
+  for (uint8_t k = 0; k < 4; k++) values[k] = line.start[k] + line.along[k] * share;
   target.has_pitch = 1;
   kin_result result;
   kin_status status = kin_solve_with(KIN_SOLVER_CLOSED, geometry, &target, now, &result);
@@ -99,13 +97,17 @@ line_outcome line_tick(const kin_geometry *geometry, float axes[MOTION_AXES]) {
   bool last = ++line.frames >= line.total;
   // This frame's point: the minimum-jerk profile's share of the line, the goal at the end.
   float share = last ? 1.0f : motion_ease((float)line.frames / (float)line.total);
-  if (step_to(geometry, &now, share, &next) != KIN_OK) {
-    line.active = 0;
-    return LINE_FAILED;
+  line_outcome outcome = LINE_FAILED;
+  if (step_to(geometry, &now, share, &next) == KIN_OK) {
+    line_axes_of(&next, axes);
+    motion_follow(axes);
+    if (!last) return LINE_GOING;
+    outcome = LINE_DONE;
   }
-  line_axes_of(&next, axes);
-  if (last) line.active = 0;
-  return last ? LINE_DONE : LINE_GOING;
+  // Over, on the goal or where the frame failed: at rest there.
+  line.active = 0;
+  motion_stop();
+  return outcome;
 }
 
 void line_stop(void) { line.active = 0; }

@@ -55,13 +55,13 @@ void line_start(const kin_geometry *geometry, const kin_pose *from, const kin_ti
                 float speed, float accel);
 
 typedef enum : uint8_t {
-  LINE_GOING = 0,  // *axes holds this frame's pose
-  LINE_DONE,       // *axes holds the goal's pose: the line is over
-  LINE_FAILED      // the frame could not keep the tip on the line: *axes untouched, the line is over
+  LINE_GOING = 0,  // the arm follows this frame's point
+  LINE_DONE,       // the arm is at rest on the goal: the line is over
+  LINE_FAILED      // the frame could not keep the tip on the line: the arm halted, the line is over
 } line_outcome;
 
 // One frame: the arm axes of `axes` (base, shoulder, elbow, wrist) for this frame's point,
-// from the arm's current pose; the other axes are left as they are.
+// from the arm's current pose, the other axes as given, to the motion module to follow.
 line_outcome line_tick(const kin_geometry *geometry, float axes[MOTION_AXES]);
 void line_stop(void);
 bool line_active(void);

@@ -71,7 +71,7 @@ const char *proto_status_name(proto_status status) { return flash_word(status_wo
 const char *proto_key_name(proto_key key) { return flash_word(key_words, key); }
 const char *proto_command_name(proto_command command) { return flash_word(command_words, command); }
 proto_keys proto_command_keys(proto_command command) {
-  return flash_word16(&command_key_table[command].keys);
+  return flash_word32(&command_key_table[command].keys);
 }
 
 // ---- line framing ----
@@ -446,8 +446,8 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
       if (!read_value(line, value, (proto_key)which, request)) return PROTO_BAD_VALUE;
     }
     if (status != PROTO_OK) return status;
-    takes.keys = flash_word16(&command_key_table[request->command].keys);
-    takes.required = flash_word16(&command_key_table[request->command].required);
+    takes.keys = flash_word32(&command_key_table[request->command].keys);
+    takes.required = flash_word32(&command_key_table[request->command].required);
   }
   request->error_key.length = 0;
   proto_keys missing = takes.required & ~request->has;
