@@ -346,11 +346,11 @@ static float grasp_z(const proto_request *request) {
   return proto_has(request, PROTO_KEY_Z) ? request->z : settings_get(SETTING_GRASP_Z);
 }
 
-// A straight line of the tip from where it is (at rest) to `target`, its end solved as a
-// point move's and the line checked whole before it starts, then a plain ok; the arrived
-// event ends it.
-OUT_OF_LINE static command_result line_to(const proto_request *request, const kin_target *target) {
-  if (arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
+// Heads for `target`, solved from the arm's pose: a point move, or (`line`) a straight line
+// of the tip from where it is (at rest), checked whole before it starts. A plain ok, then
+// the arrived event.
+OUT_OF_LINE static command_result move_tip(const proto_request *request, const kin_target *target, bool line) {
+  if (line && arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
   kin_geometry geometry;
   build_geometry(&geometry);
   kin_pose from;
@@ -358,6 +358,12 @@ OUT_OF_LINE static command_result line_to(const proto_request *request, const ki
   kin_result end;
   kin_status status = pick_solve(&geometry, target, &from, &end);
   if (status != KIN_OK) return unreachable(status);
+  if (!line) {
+    float axes[MOTION_AXES];
+    motion_target(axes);  // the gripper and roll keep their targets
+    line_axes_of(&end.pose, axes);
+    return move_to(request, axes, false);
+  }
   // The end pitch is the point move's: the requested one, or the solver's choice.
   kin_tip goal = {target->x, target->y, target->z, end.pitch};
   if (!line_clear(&geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
@@ -376,18 +382,7 @@ COMMAND command_move(const proto_request *request, const char *) {
   target.z = grasp_z(request);
   target.pitch = request->pitch;
   target.has_pitch = proto_has(request, PROTO_KEY_PITCH);
-  if (request->line) return line_to(request, &target);
-  kin_geometry geometry;
-  build_geometry(&geometry);
-  float axes[MOTION_AXES];
-  kin_pose warm;
-  line_pose_of(motion_positions(), &warm);
-  kin_result result;
-  kin_status status = pick_solve(&geometry, &target, &warm, &result);
-  if (status != KIN_OK) return unreachable(status);
-  motion_target(axes);  // the gripper and roll keep their targets
-  line_axes_of(&result.pose, axes);
-  return move_to(request, axes, false);
+  return move_tip(request, &target, request->line);
 }
 
 // A relative move of the tip along a straight line: any of dx, dy, dz (world mm) and
@@ -404,7 +399,7 @@ COMMAND command_jog(const proto_request *request, const char *) {
   target.z = tip.z + request->z;
   target.pitch = tip.pitch + request->pitch;  // the solver takes any turn of it
   target.has_pitch = 1;
-  return line_to(request, &target);
+  return move_tip(request, &target, true);
 }
 
 COMMAND command_pick(const proto_request *request, const char *) {
