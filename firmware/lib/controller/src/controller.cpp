@@ -534,8 +534,8 @@ static command_result command_help(const proto_request *request, const char *) {
     report_text(command == 0 ? FLASH_STR("[\"") : FLASH_STR(",\""));
     report_text(proto_command_name((proto_command)command));
     proto_keys keys = proto_command_keys((proto_command)command);
-    for (uint8_t key = 0; key < PROTO_KEY_COUNT; key++) {
-      if (!((keys >> key) & 1u)) continue;
+    for (uint8_t key = 0; keys != 0; key++, keys >>= 1) {
+      if (!(keys & 1u)) continue;
       report_text(FLASH_STR(" "));
       report_text(proto_key_name((proto_key)key));
     }

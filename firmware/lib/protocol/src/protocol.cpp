@@ -440,9 +440,8 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
         setting->value = number;
         continue;
       }
-      proto_keys bit = (proto_keys)1 << which;
-      if (which >= PROTO_KEY_COUNT || !(takes.keys & bit)) return PROTO_UNKNOWN_KEY;
-      request->has |= bit;
+      if (which >= PROTO_KEY_COUNT || !((takes.keys >> which) & 1u)) return PROTO_UNKNOWN_KEY;
+      request->has |= (proto_keys)1 << which;
       if (!read_value(line, value, (proto_key)which, request)) return PROTO_BAD_VALUE;
     }
     if (status != PROTO_OK) return status;
@@ -453,7 +452,7 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
   proto_keys missing = takes.required & ~request->has;
   if (missing) {
     uint8_t which = 0;
-    while (!((missing >> which) & 1u)) which++;
+    for (; !(missing & 1u); missing >>= 1) which++;
     request->error_missing = (proto_key)which;
     return PROTO_MISSING_VALUE;
   }
