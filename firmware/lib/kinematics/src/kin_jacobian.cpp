@@ -55,8 +55,6 @@ typedef struct {
   float tail[2][KIN_JOINTS];  // [0] reach, [1] height of the links from joint k on
 } kin_state;
 
-// The pitch of a joint sum (deg), within [-180, 180).
-static float kin_pitch_of(float sum_deg) { return -kin_wrap(90.0f - sum_deg, 180.0f); }
 
 KIN_NOINLINE static void kin_state_at(const kin_geometry *g, const kin_pose *pose, kin_state *s)
 {
@@ -73,12 +71,6 @@ KIN_NOINLINE static void kin_state_at(const kin_geometry *g, const kin_pose *pos
   s->tip[3] = kin_pitch_of(pose->joint[0] + pose->joint[1] + pose->joint[2]);
 }
 
-void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip)
-{
-  kin_state s;
-  kin_state_at(geometry, pose, &s);
-  memcpy(&tip->x, s.tip, sizeof(s.tip));
-}
 
 // delta = to - from over a tip's four fields, the pitch's the short way round; returns
 // the distance in mm.

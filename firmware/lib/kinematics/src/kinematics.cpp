@@ -139,6 +139,12 @@ void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, 
   *z = geometry->base_h + height;
 }
 
+void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip)
+{
+  kin_world_fk(geometry, pose, &tip->x, &tip->y, &tip->z);
+  tip->pitch = kin_pitch_of(pose->joint[0] + pose->joint[1] + pose->joint[2]);
+}
+
 void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOINTS],
                          float jacobian[2][KIN_JOINTS])
 {
