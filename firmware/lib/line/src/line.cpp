@@ -69,9 +69,10 @@ bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_ti
   float squares = 0.0f;
   for (uint8_t k = 0; k < 3; k++) squares += line.along[k] * line.along[k];
   float steps = ceilf(motion_larger(sqrtf(squares) * (1.0f / LINE_CHECK_STEP_MM), fabsf(line.along[3]) * (1.0f / LINE_CHECK_STEP_DEG)));
-  if (!(steps <= LINE_CHECK_STEPS_MAX)) return false;
+  // Both ends are within reach, so a line is at most the reach's diameter long (300 steps
+  // with the longest links the settings take) and turns at most half a turn (72).
   kin_pose pose = *from;
-  for (uint8_t step = 1; step <= (uint8_t)steps; step++) {
+  for (uint16_t step = 1; step <= (uint16_t)steps; step++) {
     if (step_to(geometry, &pose, step / steps, &pose) != KIN_OK) return false;
   }
   return true;

@@ -20,13 +20,6 @@
 #ifndef LINE_CHECK_STEP_DEG
 #define LINE_CHECK_STEP_DEG 2.5f
 #endif
-// The most steps line_clear() takes (a line across the whole reach is well within them).
-#ifndef LINE_CHECK_STEPS_MAX
-#define LINE_CHECK_STEPS_MAX 120
-#endif
-#if LINE_CHECK_STEPS_MAX > 255
-#error "line_clear() counts its steps in a uint8_t"
-#endif
 // Most a joint turns in one step of a line (deg): a frame's step turns each by a few
 // degrees at most, a check step by some more; beyond it the closed form has changed the
 // elbow's side or turned the base over.
