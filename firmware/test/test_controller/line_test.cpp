@@ -138,3 +138,20 @@ TEST_F(Line, StopHaltsAJogWithItsStoppedEvent) {
   EXPECT_EQ(held.x, later.x);
   EXPECT_TRUE(has(reply("{\"cmd\":\"status\"}"), "\"state\":\"idle\""));
 }
+
+TEST_F(Line, AJogWithoutDpitchLetsTheEndTakeAReachablePitch) {
+  // The grasp pose of (120, 80): the wrist on its limit, the pitch just short of 90.
+  EXPECT_EQ(reply("{\"x\":120,\"y\":80}"), "{\"ok\":true}");
+  settle();
+  Tip before = tip();
+  // Held, the pitch cannot go up from there; asked to stay (dpitch 0), the jog is refused.
+  EXPECT_EQ(reply("{\"cmd\":\"jog\",\"dz\":10,\"dpitch\":0}"), "{\"ok\":false,\"error\":\"unreachable\",\"why\":\"joint_limits\"}");
+  EXPECT_EQ(reply("{\"cmd\":\"jog\",\"dz\":10}"), "{\"ok\":true}");
+  std::vector<std::string> events = frames(600);
+  ASSERT_EQ(events.size(), 1u);
+  Tip after = tip();
+  EXPECT_NEAR(after.x, before.x, 0.11);
+  EXPECT_NEAR(after.y, before.y, 0.11);
+  EXPECT_NEAR(after.z, before.z + 10, 0.11);
+  EXPECT_LT(after.pitch, before.pitch - 1);  // tilted to reach
+}

@@ -399,6 +399,11 @@ COMMAND command_jog(const proto_request *request, const char *) {
   target.z = tip.z + request->z;
   target.pitch = tip.pitch + request->pitch;  // the solver takes any turn of it
   target.has_pitch = 1;
+  command_result result = move_tip(request, &target, true);
+  // Without dpitch the pitch is held where it can be; where it cannot reach the end, the
+  // end takes the pitch a point move would.
+  if (RESULT_STATUS(result) != PROTO_UNREACHABLE || proto_has(request, PROTO_KEY_DPITCH)) return result;
+  target.has_pitch = 0;
   return move_tip(request, &target, true);
 }
 
