@@ -45,9 +45,23 @@ void kin_sincos(float angle, float *sine, float *cosine);
 // joints in degrees (`per_unit` KIN_DEG) or radians (1).
 void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
                     float along_cos[3]);
-// step = J^T (J J^T + damping I)^-1 e for the 2x3 planar Jacobian J (rows: reach, height;
-// zeroed columns step 0): the damped pseudo-inverse, which stays bounded near singularities.
-void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping, float step[KIN_JOINTS]);
+// What kin_planar_newton drives, in the arm's plane: the tip, or with the pitch pinned the
+// wrist point (a third link of 0), the wrist then taking the rest of the joint sum.
+typedef struct {
+  float goal[2];    // reach, height (mm) of the point driven
+  float link[3];    // the chain to it: L1, L2, and L3 (0 when pinned)
+  bool pinned;      // the pitch pinned: the wrist point driven, the wrist completing `sum`
+  float sum;        // the joint sum the pinned wrist completes (deg, modulo a turn)
+  float damping;    // lambda^2 (mm^2) of the damped pseudo-inverse
+  uint8_t cap;      // most steps
+  float tolerance;  // mm
+  bool strict;      // a step past a limit fails (KIN_JOINT_LIMITS) instead of being clamped
+} kin_planar_aim;
+// Damped least squares from joint[] (deg, its own start) toward `aim`: KIN_OK within its
+// tolerance, else KIN_NOT_CONVERGED after `cap` steps or KIN_JOINT_LIMITS (strict);
+// *iterations counts the steps. Shared by kin_solve_dls and the Jacobian solvers.
+kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
+                             uint8_t *iterations);
 // Base orientation `turned` (0 facing the target point, 1 leaning back): base angle and signed reach.
 bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm, uint8_t turned, float *base,
                 float *reach);

@@ -346,8 +346,10 @@ KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
   return sum;
 }
 
-KIN_NOINLINE void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
-                                   float step[KIN_JOINTS])
+// step = J^T (J J^T + damping I)^-1 e for the 2x3 planar Jacobian J (rows: reach, height;
+// zeroed columns step 0): the damped pseudo-inverse, which stays bounded near singularities.
+KIN_NOINLINE static void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
+                                          float step[KIN_JOINTS])
 {
   const float a00 = kin_dot3(jacobian[0], jacobian[0]) + damping, a01 = kin_dot3(jacobian[0], jacobian[1]);
   const float a11 = kin_dot3(jacobian[1], jacobian[1]) + damping, inverse_det = 1.0f / (a00 * a11 - a01 * a01);
@@ -355,24 +357,59 @@ KIN_NOINLINE void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const fl
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
 }
 
-// One damped-least-squares step (deg) over the columns not zeroed, the error and the step
-// clamped.
-static void kin_dls_step(const kin_geometry *g, float jacobian[2][KIN_JOINTS], float e0, float e1,
-                         float step[KIN_JOINTS])
+KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
+                                          uint8_t *iterations)
 {
-  const float total = g->L1 + g->L2 + g->L3, limit = total / 8;
-  const float size = kin_hypot(e0, e1);
-  if (size > limit) {
-    e0 *= limit / size;
-    e1 *= limit / size;
+  bool mirrored = false;
+  for (uint8_t n = 0;; ++n) {
+    // Into the limits, the pinned wrist taking the rest of the joint sum. A strict solve
+    // fails where a step took a joint past a limit; else the joint is clamped onto it and
+    // held there for the step (its column left out, the others take its share).
+    uint8_t held = 0;
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+      if (aim->pinned && j == 2) joint[2] = kin_wrap(aim->sum - joint[0] - joint[1], 180.0f);
+      const float inside = kin_clamp(joint[j], g->joint_min[j], g->joint_max[j]);
+      if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) {
+        if (aim->strict) return KIN_JOINT_LIMITS;
+        held |= (uint8_t)(1 << j);
+      }
+      joint[j] = inside;
+    }
+    // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
+    // chain from joint k on, paper eq. 41-46, summed in place over the link vectors (a
+    // small frame: on the AVR a stack slot past 63 bytes costs extra code at every use).
+    float jacobian[2][KIN_JOINTS];
+    kin_link_terms(aim->link, joint, KIN_DEG, jacobian[1], jacobian[0]);
+    float error[2] = {aim->goal[0], aim->goal[1]};
+    for (int8_t k = 2; k >= 0; --k) {
+      error[0] -= jacobian[1][k];
+      error[1] -= jacobian[0][k];
+      const bool still = held >> k & 1;
+      jacobian[0][k] = still ? 0.0f : aim->goal[1] - error[1];
+      jacobian[1][k] = still ? 0.0f : error[0] - aim->goal[0];
+    }
+    *iterations = n;
+    if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
+      if (!(aim->pinned && (held & 4))) return KIN_OK;
+      // The wrist point met, but the pinned wrist held off its share of the sum: the
+      // elbow's other side (mirrored about the shoulder-wrist line) meets the point with
+      // another sum, once.
+      if (!mirrored) {
+        mirrored = true;
+        joint[0] = 2.0f * atan2f(aim->goal[0], aim->goal[1]) * (1.0f / KIN_DEG) - joint[0];
+        joint[1] = -joint[1];
+        continue;
+      }
+    }
+    if (n == aim->cap) return KIN_NOT_CONVERGED;
+    // The damped step, its largest joint change clamped: the model is linear only nearby.
+    float step[KIN_JOINTS], largest = KIN_MAX_STEP_RAD;
+    kin_damped_solve(jacobian, error, aim->damping, step);
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+      if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
+    const float scale = KIN_MAX_STEP_RAD / KIN_DEG / largest;
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j] * scale;
   }
-  const float damping = (KIN_DAMPING_FRACTION * total) * (KIN_DAMPING_FRACTION * total), error[2] = {e0, e1};
-  kin_damped_solve(jacobian, error, damping, step);
-  float largest = 0;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
-  const float scale = (largest > KIN_MAX_STEP_RAD ? KIN_MAX_STEP_RAD / largest : 1.0f) / KIN_DEG;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] *= scale;
 }
 
 kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target, const kin_pose *start,
@@ -397,40 +434,28 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
     result->status = status;
     return status;
   }
-  float joint[KIN_JOINTS];
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    joint[j] = kin_clamp(kin_wrap(start ? start->joint[j] : 0.0f, 180.0f), g->joint_min[j], g->joint_max[j]);
-  for (uint8_t n = 0;; ++n) {
-    float tip_reach, tip_height;
-    kin_planar_fk(g, joint, &tip_reach, &tip_height);
-    const float e0 = reach - tip_reach, e1 = height - tip_height, miss = kin_hypot(e0, e1);
-    if (miss <= KIN_DLS_TOLERANCE_MM) {
-      result->iterations = n;
-      result->pose.base = base;
-      memcpy(result->pose.joint, joint, sizeof(joint));
-      kin_set_pose(result, 1.0f);
-      kin_world_fk(g, &result->pose, &result->x, &result->y, &result->z);
-      result->residual = kin_hypot(kin_hypot(result->x - target->x, result->y - target->y), result->z - target->z);
-      result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
-      return result->status;
-    }
-    if (n == max_iterations) {
-      result->iterations = n;
-      break;
-    }
-    // Joints at a limit and pushed further out sit still: their columns leave the
-    // Jacobian and the others take the whole error.
-    float jacobian[2][KIN_JOINTS], step[KIN_JOINTS];
-    kin_planar_jacobian(g, joint, jacobian);
-    for (uint8_t pass = 0; pass < 2; ++pass) {
-      kin_dls_step(g, jacobian, e0, e1, step);
-      for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-        if ((joint[j] <= g->joint_min[j] && step[j] < 0) || (joint[j] >= g->joint_max[j] && step[j] > 0))
-          jacobian[0][j] = jacobian[1][j] = 0;
-    }
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-      joint[j] = kin_clamp(kin_wrap(joint[j] + step[j], 180.0f), g->joint_min[j], g->joint_max[j]);
+  kin_planar_aim aim;
+  aim.goal[0] = reach;
+  aim.goal[1] = height;
+  memcpy(aim.link, &g->L1, sizeof(aim.link));
+  const float damping = KIN_DAMPING_FRACTION * (g->L1 + g->L2 + g->L3);
+  aim.damping = damping * damping;
+  aim.pinned = false;
+  aim.sum = 0;
+  aim.cap = max_iterations;
+  aim.tolerance = KIN_DLS_TOLERANCE_MM;
+  aim.strict = false;
+  float *joint = result->pose.joint;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] = kin_wrap(start ? start->joint[j] : 0.0f, 180.0f);
+  if (kin_planar_newton(g, &aim, joint, &result->iterations) == KIN_OK) {
+    result->pose.base = base;
+    kin_set_pose(result, 1.0f);
+    kin_world_fk(g, &result->pose, &result->x, &result->y, &result->z);
+    result->residual = kin_hypot(kin_hypot(result->x - target->x, result->y - target->y), result->z - target->z);
+    result->status = result->residual <= KIN_ACCEPT_MM ? KIN_OK : KIN_NOT_CONVERGED;
+    return result->status;
   }
+  memset(&result->pose, 0, sizeof(result->pose));
   // One local search proves nothing about the joint limits: only the workspace bounds are certain.
   status = kin_classify_free(&model, reach, height);
   if (status == KIN_JOINT_LIMITS) status = KIN_NOT_CONVERGED;
