@@ -68,7 +68,8 @@ KIN_NOINLINE static float kin_tip_delta(const float from[4], const float to[4], 
 KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float aim[4], bool pitch_free, uint8_t cap,
                                              float tolerance, bool strict, kin_pose *pose, uint8_t *iterations)
 {
-  float turn = 1e9f, base = 0;
+  float turn = strict ? KIN_JACOBIAN_MAX_BASE_STEP_DEG : 1e9f, base = 0;
+  bool found = false;
   kin_planar_aim planar;
   for (uint8_t turned = 0; turned < 2; ++turned) {
     float heading, reach;
@@ -76,10 +77,11 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float 
       turn = fabsf(heading - pose->base);
       base = heading;
       planar.goal[0] = reach;
+      found = true;
     }
   }
   *iterations = 0;
-  if (turn > (strict ? KIN_JACOBIAN_MAX_BASE_STEP_DEG : 360.0f)) return KIN_BASE_RANGE;
+  if (!found) return KIN_BASE_RANGE;
   planar.goal[1] = aim[2] - g->base_h;
   memcpy(planar.link, &g->L1, sizeof(planar.link));
   planar.sum = aim[3] + 90.0f;
@@ -180,11 +182,14 @@ kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, cons
   float delta[4];
   const float distance = kin_tip_delta(&tip.x, &goal->x, delta);
   float fraction = 1.0f;
-  if (distance > max_mm) fraction = max_mm / distance;
-  const float turn = fabsf(delta[3]) * fraction;
-  if (turn > max_pitch_deg) fraction *= max_pitch_deg / turn;
-  // The frame that reaches the goal ends on it.
-  const bool last = fraction >= 1.0f;
+  bool last = true;  // the frame that reaches the goal ends on it
+  for (uint8_t k = 0; k < 2; ++k) {
+    const float size = k ? fabsf(delta[3]) : distance, limit = k ? max_pitch_deg : max_mm;
+    if (size * fraction > limit) {
+      fraction = limit / size;
+      last = false;
+    }
+  }
   float *point = &target.x;
   if (!last)
     for (uint8_t k = 0; k < 4; ++k) point[k] = (&tip.x)[k] + delta[k] * fraction;
