@@ -6,7 +6,8 @@
 // solver 0 = closed form in float, 1 = closed form in fixed point, 2 = the Jacobian
 // iteration in float. Cold solves start from nothing; warm solves retarget from the cold
 // solution to a pose a few degrees away, as a move does mid-motion. Region LINE_REGION
-// times Cartesian frames (kin_line_step): vertical lines of a pick's descent, 2 mm a frame.
+// times Cartesian frames (kin_line_step): vertical lines of a pick's descent, each frame given
+// the line's next point 2 mm on with no step limit, as the firmware's line follower calls it.
 // Results (how many succeeded, worst residual) go out on the UART as JSON.
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -178,8 +179,12 @@ static void run_lines(const kin_geometry *g) {
     for (uint8_t frame = 0; frame < 2 * LINE_LENGTH_MM / LINE_FRAME_MM; frame++) {
       kin_pose next;
       kin_result unused;
+      // The line's next point each frame, as the firmware's line follower passes it.
+      kin_tip point = goal;
+      const float done = (frame + 1) * LINE_FRAME_MM;
+      if (done < LINE_LENGTH_MM) point.z = from.z - done;
       CYCLE_MARK_BEGIN(LINE_REGION);
-      kin_status status = kin_line_step(g, &pose, &goal, LINE_FRAME_MM, 2.0f, &next);
+      kin_status status = kin_line_step(g, &pose, &point, 1e6f, 1e6f, &next);
       CYCLE_MARK_END(LINE_REGION);
       unused.residual = 0;
       count(&frames, status, &unused);

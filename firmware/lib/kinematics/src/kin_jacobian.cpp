@@ -71,7 +71,8 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float 
   float turn = strict ? KIN_JACOBIAN_MAX_BASE_STEP_DEG : 1e9f, base = 0;
   bool found = false;
   kin_planar_aim planar;
-  for (uint8_t turned = 0; turned < 2; ++turned) {
+  // The two orientations are half a turn apart: one within a quarter turn is the nearer.
+  for (uint8_t turned = 0; turned < 2 && !(found && turn <= 90.0f); ++turned) {
     float heading, reach;
     if (kin_orient(g, aim, pose, turned, &heading, &reach) && fabsf(heading - pose->base) <= turn) {
       turn = fabsf(heading - pose->base);
@@ -99,6 +100,13 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float 
   planar.strict = strict;
   pose->base = base;
   return kin_planar_newton(g, &planar, pose->joint, iterations);
+}
+
+// Above zero and finite, from the bits (integer compares, no float calls).
+static bool kin_positive_finite(float value)
+{
+  const uint32_t bits = kin_float_bits(value);
+  return (int32_t)bits > 0 && kin_float_exponent(bits) != 255;
 }
 
 static void kin_target_of(const float tip[4], kin_target *target)
@@ -175,7 +183,7 @@ kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, cons
   kin_target_of(&goal->x, &target);
   kin_status status = kin_check(geometry, &target, now);
   if (status != KIN_OK) return status;
-  if (!(max_mm > 0) || !(max_pitch_deg > 0) || isinf(max_mm) || isinf(max_pitch_deg)) return KIN_BAD_INPUT;
+  if (!kin_positive_finite(max_mm) || !kin_positive_finite(max_pitch_deg)) return KIN_BAD_INPUT;
   // The frame's point on the line (into `target`): as far as both limits allow.
   kin_tip tip;
   kin_tip_of(geometry, now, &tip);
@@ -204,7 +212,7 @@ kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, cons
 
 kin_status kin_check_line(const kin_geometry *geometry, const kin_tip *from, const kin_tip *to, float step_mm)
 {
-  if (!from || !to || !(step_mm > 0) || isinf(step_mm)) return KIN_BAD_INPUT;
+  if (!from || !to || !kin_positive_finite(step_mm)) return KIN_BAD_INPUT;
   kin_target target;
   kin_status status;
   for (uint8_t end = 0; end < 2; ++end) {

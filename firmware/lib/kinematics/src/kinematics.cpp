@@ -112,8 +112,8 @@ KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOIN
   float absolute = 0;
   for (uint8_t k = 0; k < 3; ++k) {
     absolute += joint[k] * per_unit;
-    float sine, cosine;
-    kin_sincos(absolute, &sine, &cosine);
+    float sine = 0, cosine = 0;
+    if (link[k] != 0) kin_sincos(absolute, &sine, &cosine);  // a link of 0: the wrist point's chain
     along_sin[k] = link[k] * sine;
     along_cos[k] = link[k] * cosine;
   }
