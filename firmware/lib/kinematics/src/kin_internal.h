@@ -65,8 +65,6 @@ kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, f
 // Base orientation `turned` (0 facing the target point, 1 leaning back): base angle and signed reach.
 bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm, uint8_t turned, float *base,
                 float *reach);
-// j1 + j2 + j3 wanted (rad): the requested pitch, or the default one, + 90 deg.
-float kin_goal_sum(const kin_geometry *g, const kin_target *target);
 // Input validation (KIN_BAD_INPUT), then the table (KIN_BELOW_TABLE).
 kin_status kin_check(const kin_geometry *g, const kin_target *target, const kin_pose *warm);
 

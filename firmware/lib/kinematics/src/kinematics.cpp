@@ -269,7 +269,8 @@ static void kin_model_of(const kin_geometry *g, kin_math_float::Model *m)
   }
 }
 
-float kin_goal_sum(const kin_geometry *g, const kin_target *target)
+// j1 + j2 + j3 wanted (rad): the requested pitch, or the default one, + 90 deg.
+static float kin_goal_sum(const kin_geometry *g, const kin_target *target)
 {
   return ((target->has_pitch ? target->pitch : g->default_pitch) + 90.0f) * KIN_DEG;
 }

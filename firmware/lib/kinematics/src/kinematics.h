@@ -125,13 +125,13 @@ void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip
 // of tip travel and `max_pitch_deg` of pitch along the straight line from now's tip to
 // `goal` (the caller passes the line's next point, or the goal itself: each frame heads
 // from where the tip is, so only points of the line keep its misses from adding up). The
-// Cartesian step
-// goes to joint steps through the damped pseudo-inverse of the 3x4 Jacobian of
-// (x, y, z, pitch) by (base, shoulder, elbow, wrist), joint limits respected, with Newton
-// refinements that keep the tip on the line; the frame that reaches `goal` ends on it.
-// KIN_OK with *next the new pose, or why the step cannot be made without leaving the line
-// by more than KIN_LINE_TOLERANCE_MM (KIN_JOINT_LIMITS, KIN_TOO_FAR, KIN_NOT_CONVERGED ...)
-// with *next == *now: never a jump.
+// base turns to face the frame's point (atan2); the wrist point its pitch fixes is reached
+// by damped Newton steps through the pseudo-inverse of the wrist point's 2x2 Jacobian by
+// shoulder and elbow, the wrist taking the rest of the joint sum; the frame that reaches
+// `goal` ends on it. KIN_OK with *next the new pose, or why the step cannot be made without
+// leaving the line by more than KIN_LINE_TOLERANCE_MM (KIN_JOINT_LIMITS for a joint a step
+// would take past its limit, KIN_BASE_RANGE for a base that would turn more than 20 deg in
+// the frame, KIN_TOO_FAR, KIN_NOT_CONVERGED ...) with *next == *now: never a jump.
 kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *goal, float max_mm,
                          float max_pitch_deg, kin_pose *next);
 
