@@ -113,7 +113,7 @@ KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOIN
   for (uint8_t k = 0; k < 3; ++k) {
     absolute += joint[k] * per_unit;
     float sine = 0, cosine = 0;
-    if (link[k] != 0) kin_sincos(absolute, &sine, &cosine);  // a link of 0: the wrist point's chain
+    if (kin_float_bits(link[k])) kin_sincos(absolute, &sine, &cosine);  // a link of 0: the wrist point's chain
     along_sin[k] = link[k] * sine;
     along_cos[k] = link[k] * cosine;
   }
