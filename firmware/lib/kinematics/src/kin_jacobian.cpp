@@ -134,7 +134,7 @@ static kin_status kin_solve_jacobian(const kin_geometry *g, const kin_target *ta
   if (status == KIN_OK) {
     // From the warm pose; cold, from elbows bent 90, 60 and 30 deg, leaning forward and
     // then back (the straight arm is singular): the first that converges.
-    const float aim[4] = {target->x, target->y, target->z, target->pitch};  // the pitch read only when given
+    const float aim[4] = {target->x, target->y, target->z, target->has_pitch ? target->pitch : 0.0f};
     for (uint8_t attempt = 0; attempt < 2 * KIN_COLD_SEEDS; ++attempt) {
       kin_pose *pose = &result->pose;
       if (warm) {
