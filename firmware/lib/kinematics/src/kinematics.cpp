@@ -349,8 +349,8 @@ KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
 
 // step = J^T (J J^T + damping I)^-1 e for the 2x3 planar Jacobian J (rows: reach, height;
 // zeroed columns step 0): the damped pseudo-inverse, which stays bounded near singularities.
-KIN_NOINLINE static void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
-                                          float step[KIN_JOINTS])
+static void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
+                             float step[KIN_JOINTS])
 {
   const float a00 = kin_dot3(jacobian[0], jacobian[0]) + damping, a01 = kin_dot3(jacobian[0], jacobian[1]);
   const float a11 = kin_dot3(jacobian[1], jacobian[1]) + damping, inverse_det = 1.0f / (a00 * a11 - a01 * a01);
