@@ -339,6 +339,56 @@ TEST(KinLineStep, FromTheStraightArmTheDampedStepStaysBounded)
   EXPECT_GE(followed, 1);
 }
 
+// A frame whose step would take a joint past its limit fails with joint_limits and does not
+// move; the same frame the other way along the line is made.
+TEST(KinLineStep, AStepPastAJointLimitFailsTheFrame)
+{
+  const kin_geometry wide = default_geometry();
+  const kin_pose start = pose_for(wide, 230, 20, 60, 45);
+  kin_tip from;
+  kin_tip_of(&wide, &start, &from);
+  // The wrist's limit put just past where it is now: one way along a vertical line the
+  // wrist turns further, the other way it turns back.
+  int refused = 0, made = 0;
+  for (const float dz : {-2.0f, 2.0f}) {
+    const kin_tip point = tip_at(from.x, from.y, from.z + dz, from.pitch);
+    kin_pose unlimited;
+    ASSERT_EQ(kin_line_step(&wide, &start, &point, 1e6f, 1e6f, &unlimited), KIN_OK);
+    kin_geometry g = wide;
+    g.joint_max[2] = start.joint[2] + 0.01f;
+    kin_pose next;
+    const kin_status status = kin_line_step(&g, &start, &point, 1e6f, 1e6f, &next);
+    if (unlimited.joint[2] > g.joint_max[2]) {
+      EXPECT_EQ(status, KIN_JOINT_LIMITS);
+      EXPECT_EQ(memcmp(&next, &start, sizeof(start)), 0);
+      ++refused;
+    } else {
+      ASSERT_EQ(status, KIN_OK);
+      expect_within_limits(g, next);
+      ++made;
+    }
+  }
+  EXPECT_EQ(refused, 1);
+  EXPECT_EQ(made, 1);
+}
+
+// Near the base axis a short step can need a large base turn: past 20 deg in one frame it
+// is refused (base_range) rather than swung; a smaller turn is made.
+TEST(KinLineStep, ABaseTurnOverTwentyDegreesInAFrameIsRefused)
+{
+  kin_geometry g = default_geometry();
+  // 5 mm from the axis, leaning back: the base at -53 deg.
+  const kin_pose start = pose_for(g, -3, 4, 277, -34);
+  kin_pose next;
+  const kin_tip small_turn = tip_at(-4, 3, 277, -34), large_turn = tip_at(-4.9f, 1, 277, -34);  // 16 and 42 deg
+  ASSERT_EQ(kin_line_step(&g, &start, &small_turn, 1e6f, 1e6f, &next), KIN_OK);
+  kin_tip at;
+  kin_tip_of(&g, &next, &at);
+  EXPECT_LE(tip_distance(at, small_turn), 0.005);
+  EXPECT_EQ(kin_line_step(&g, &start, &large_turn, 1e6f, 1e6f, &next), KIN_BASE_RANGE);
+  EXPECT_EQ(memcmp(&next, &start, sizeof(start)), 0);
+}
+
 TEST(KinLineStep, RefusesBadInput)
 {
   kin_geometry g = default_geometry();
