@@ -47,7 +47,7 @@ def test_a_jog_moves_the_tip_by_the_asked_millimetres_along_a_straight_line(star
     goal = [before[0] - 30, before[1] - 60, before[2] - 20, before[3]]
     assert all(abs(after[i] - goal[i]) <= 0.11 for i in range(4)), (after, goal)
     assert sim.close() == 0
-    # A joint move between the same poses bows away from the line by centimetres; this stays on it.
+    # Every frame's tip on the line, within what whole counts let the pulses say.
     tips = tips_between(sim, arm, t_start + 20000, sim.time_of(arrived))
     assert len(tips) >= 20
     worst = max(off_line(t, before[:3], goal[:3]) for t in tips)
