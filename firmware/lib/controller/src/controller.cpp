@@ -414,7 +414,7 @@ COMMAND command_pick(const proto_request *request, const char *) {
   float place[3];
   uint8_t plate = proto_has(request, PROTO_KEY_PLATE) ? request->plate : 1;
   for (uint8_t i = 0; i < 3; i++) place[i] = settings_get(settings_plate_key(plate, i));
-  if (proto_has(request, PROTO_KEY_TO)) {  // at plate 1's height
+  if (proto_has(request, PROTO_KEY_TO)) {  // at the plate's height
     place[0] = request->to[0];
     place[1] = request->to[1];
   }
