@@ -710,7 +710,7 @@ OUT_OF_LINE static void run_pick_frame(void) {
   report_id(state.pick_id);
   if (step == PICK_ABORTED) {
     report_key(FLASH_STR("why"));
-    report_string(FLASH_STR("ik"));
+    report_string(flash_word(why_words, WHY_IK));
   }
   report_end();
   if (step == PICK_ABORTED) halt();
@@ -725,7 +725,7 @@ OUT_OF_LINE static bool run_line_frame(void) {
   motion_target(axes);  // the roll and gripper hold
   line_outcome outcome = line_tick(&geometry, axes);
   if (outcome == LINE_FAILED) {
-    end_request(FLASH_STR("ik"));
+    end_request(flash_word(why_words, WHY_IK));
     halt();
   }
   return outcome == LINE_DONE;

@@ -6,6 +6,7 @@
 
 #include "cyclemark.h"
 #include "flashstr.h"
+#include "line.h"
 #include "motion.h"
 #include "settings.h"
 

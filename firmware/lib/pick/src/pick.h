@@ -11,7 +11,6 @@
 #include <stdint.h>
 
 #include "kinematics.h"
-#include "line.h"
 #include "motion.h"
 
 // The steps in order: X(ID, "word", action, gripper closed, line or move from, to)
