@@ -35,7 +35,8 @@ DEFAULT_SETTINGS = {"arm_x": 0.0, "arm_y": 0.0, "arm_yaw": 0.0, "grasp_z": 15.0,
                     "plate_x": 60.0, "plate_y": -150.0, "plate_z": 20.0,
                     "plate2_x": 150.0, "plate2_y": -150.0, "plate2_z": 20.0,
                     "plate3_x": -60.0, "plate3_y": -150.0, "plate3_z": 20.0,
-                    "plate4_x": -150.0, "plate4_y": -150.0, "plate4_z": 20.0, "pitch": 90.0}
+                    "plate4_x": -150.0, "plate4_y": -150.0, "plate4_z": 20.0, "pitch": 90.0, "ik": 0}
+IK_SOLVERS = (0, 1)        # the "ik" setting: 0 closed form, 1 the Jacobian iteration
 MAX_MM = 5000.0            # |dx|, |dy|, |dz| of a jog
 MAX_DPITCH = 180.0         # |dpitch| of a jog
 # the keys each request takes besides "cmd" and "id"
@@ -240,7 +241,7 @@ class FakeArm:
             for key, value in changes.items():
                 if key not in self.settings:
                     return refuse("unknown_key", key=key)
-                if not _number(value):
+                if not _number(value) or (key == "ik" and value not in IK_SOLVERS):
                     return refuse("bad_value", key=key)
             self.settings.update(changes)
             return {"ok": True, **ident}, []

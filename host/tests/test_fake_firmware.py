@@ -1,5 +1,5 @@
-"""The scripted firmware answers the straight-line protocol as docs/protocol.md has it: jog
-and ``"line": true`` moves, so that the host's tests speak the real protocol."""
+"""The scripted firmware answers the straight-line protocol as docs/protocol.md has it: jog,
+``"line": true`` moves and the ``ik`` setting, so that the host's tests speak the real protocol."""
 import pytest
 
 from huepick.link import ArmLink
@@ -62,3 +62,10 @@ def test_stop_ends_a_jog_with_stopped_for_its_id(arm):
     assert link.wait_event("stopped", timeout=1, request_id=jog["id"])["id"] == jog["id"]
 
 
+def test_the_ik_setting_takes_the_two_solvers_only(arm):
+    _, link = arm
+    assert link.request({"cmd": "get", "key": "ik"})["ik"] == 0
+    assert link.request({"cmd": "set", "ik": 1})["ok"] is True
+    assert link.request({"cmd": "get", "key": "ik"})["ik"] == 1
+    assert link.request({"cmd": "set", "ik": 2}, check=False)["error"] == "bad_value"
+    assert link.request({"cmd": "get", "key": "ik"})["ik"] == 1

@@ -1,4 +1,4 @@
-// Straight-line Cartesian motion through the controller: jog and move "line":true.
+// Straight-line Cartesian motion through the controller: jog, move "line":true, the ik setting.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -154,4 +154,24 @@ TEST_F(Line, AJogWithoutDpitchLetsTheEndTakeAReachablePitch) {
   EXPECT_NEAR(after.y, before.y, 0.11);
   EXPECT_NEAR(after.z, before.z + 10, 0.11);
   EXPECT_LT(after.pitch, before.pitch - 1);  // tilted to reach
+}
+
+TEST_F(Line, TheIkSettingChoosesTheJacobianForPointMoves) {
+  EXPECT_EQ(reply("{\"cmd\":\"get\",\"key\":\"ik\"}"), "{\"ok\":true,\"ik\":0}");
+  EXPECT_TRUE(has(reply("{\"cmd\":\"set\",\"ik\":2}"), "\"error\":\"bad_value\""));
+  EXPECT_EQ(reply("{\"cmd\":\"set\",\"ik\":1}"), "{\"ok\":true}");
+  EXPECT_EQ(reply("{\"x\":150,\"y\":-40,\"z\":30,\"pitch\":80}"), "{\"ok\":true}");
+  settle();
+  Tip after = tip();
+  EXPECT_NEAR(after.x, 150, 0.11);
+  EXPECT_NEAR(after.y, -40, 0.11);
+  EXPECT_NEAR(after.z, 30, 0.11);
+  EXPECT_NEAR(after.pitch, 80, 0.11);
+  // Both refuse what is out of reach before anything moves.
+  EXPECT_TRUE(has(reply("{\"x\":600,\"y\":0}"), "\"why\":\"too_far\""));
+  // A whole pick with the Jacobian.
+  EXPECT_EQ(reply("{\"cmd\":\"pick\",\"x\":120,\"y\":80,\"id\":8}"), "{\"ok\":true,\"id\":8}");
+  std::vector<std::string> events = frames(3000);
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events.back(), "{\"event\":\"pick\",\"step\":\"done\",\"id\":8}");
 }

@@ -282,20 +282,18 @@ TEST_F(Settings, OtherVersionLoadsDefaults) {
 }
 
 TEST_F(Settings, SlotSavedBeforeTheLastKeyLoadsWithThatKeyAtItsDefault) {
-  const setting_key last = (setting_key)(SETTINGS_COUNT - 1);
-  const float last_default = settings_get(last);
-  settings_change changes[] = {{SETTING_L2, 90.0f}, {last, last_default - 10.0f}};
+  settings_change changes[] = {{SETTING_L2, 90.0f}, {SETTING_IK, 1.0f}};
   ASSERT_TRUE(settings_apply(changes, 2));
   ASSERT_TRUE(settings_save(&storage));
-  // The slot as a table without its last key wrote it: one value fewer, 0xFF in its place.
+  // The slot as the table before `ik` wrote it: one value fewer, 0xFF where ik is now.
   storage_bytes[SLOT0 + 3] = SETTINGS_COUNT - 1;
-  storage_bytes[SLOT0 + SETTINGS_SLOT_HEADER + 2 * last] = 0xFF;
-  storage_bytes[SLOT0 + SETTINGS_SLOT_HEADER + 2 * last + 1] = 0xFF;
+  storage_bytes[SLOT0 + SETTINGS_SLOT_HEADER + 2 * SETTING_IK] = 0xFF;
+  storage_bytes[SLOT0 + SETTINGS_SLOT_HEADER + 2 * SETTING_IK + 1] = 0xFF;
   seal_slot(SLOT0);
   settings_load_defaults();
   EXPECT_EQ(settings_load(&storage), SETTINGS_FROM_STORAGE);
   EXPECT_FLOAT_EQ(settings_get(SETTING_L2), 90.0f);
-  EXPECT_FLOAT_EQ(settings_get(last), last_default);
+  EXPECT_FLOAT_EQ(settings_get(SETTING_IK), 0.0f);
   // The next save writes the whole table.
   ASSERT_TRUE(settings_save(&storage));
   EXPECT_EQ(storage_bytes[SLOT1 + 3], SETTINGS_COUNT);

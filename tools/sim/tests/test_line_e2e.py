@@ -1,6 +1,7 @@
 """End-to-end: straight-line Cartesian motion on the real ELF in the simulated Uno: jog and
-move "line":true follow the straight line and end on it, a stop ends them, and nothing ever
-jumps."""
+move "line":true follow the straight line (the Jacobian step every frame) and end on it,
+a stop ends them, the ik setting takes the Jacobian for point moves and picks, and nothing
+ever jumps."""
 import math
 
 from huepick import arm as host_arm
@@ -75,5 +76,20 @@ def test_a_line_move_ends_on_its_target_and_a_stop_ends_a_jog(start_sim, firmwar
     assert reply["ok"] is True and any(e.get("event") == "stopped" and e.get("id") == 3 for e in stopped)
     held = wait_idle(sim)["tip"]
     assert -120 + 1 < held[1] < -60, held  # halted on the way
+    assert sim.close() == 0
+    assert_no_jump(sim)
+
+
+def test_the_jacobian_point_solver_moves_and_picks(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    boot(sim)
+    assert sim.reply_to({"cmd": "set", "ik": 1})[0] == {"ok": True}
+    assert sim.reply_to({"cmd": "get", "key": "ik"})[0] == {"ok": True, "ik": 1}
+    assert sim.reply_to({"x": 150, "y": -40, "z": 30, "pitch": 80, "id": 5})[0] == {"ok": True, "id": 5}
+    sim.wait_event("arrived", id=5)
+    assert [round(v, 1) for v in tip_of(wait_idle(sim))] == [150.0, -40.0, 30.0, 80.0]
+    assert sim.reply_to({"x": 600, "y": 0})[0] == {"ok": False, "error": "unreachable", "why": "too_far"}
+    assert sim.reply_to({"cmd": "pick", "x": 150, "y": 60, "id": 6})[0] == {"ok": True, "id": 6}
+    sim.wait_event("pick", step="done", id=6, timeout=120)
     assert sim.close() == 0
     assert_no_jump(sim)

@@ -1,7 +1,7 @@
 // Pick-and-place as a non-blocking sequence, advanced once per PWM frame:
 //   open, hover, descend, close, lift, carry, lower, release, raise, home, done.
 // The vertical steps (descend, lift, lower, raise) are straight Cartesian lines (line.h:
-// the closed form every frame); the others are joint moves.
+// a Jacobian step every frame); the others are joint moves.
 // Every pose the pick needs is solved in pick_start(), before anything moves. Heights,
 // plate, gripper angles, roll, home pose, speed and accel come from the settings, read
 // as needed (they cannot change during a pick: `set` is refused while the arm moves).
@@ -40,8 +40,8 @@ typedef enum : uint8_t {
 #ifndef PICK_GRIP_DWELL_MS
 #define PICK_GRIP_DWELL_MS 300
 #endif
-// The firmware's one point-to-point IK call (the move command uses it too): the closed
-// form, between the IK cycle marks, and never an OK with a non-finite angle.
+// The firmware's one point-to-point IK call (the move command uses it too): the solver of
+// the `ik` setting, between the IK cycle marks, and never an OK with a non-finite angle.
 kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
                       const kin_pose *warm, kin_result *result);
 

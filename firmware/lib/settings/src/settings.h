@@ -49,7 +49,8 @@
   X(CHANNEL, 0, 15)          \
   X(ZERO, 0, 3000)           \
   X(US_DEG, -50, 50)         \
-  X(PULSE, 300, 2700)
+  X(PULSE, 300, 2700)         \
+  X(SOLVER, 0, 1)
 
 // Every servo's default pulse range (µs).
 #define SETTINGS_DEFAULT_MIN_US 500
@@ -116,7 +117,8 @@
   SETTINGS_JOINT(X, BASE, "base")                            \
   SETTINGS_JOINT(X, SHOULDER, "shoulder")                    \
   SETTINGS_JOINT(X, ELBOW, "elbow")                          \
-  SETTINGS_JOINT(X, WRIST, "wrist")
+  SETTINGS_JOINT(X, WRIST, "wrist")                          \
+  X(IK, "ik", 0, SOLVER, SETTING_INTEGER)
 
 #define SETTINGS_ENUM_ENTRY(id, name, value, range, kind) SETTING_##id,
 typedef enum : uint8_t { SETTINGS_TABLE(SETTINGS_ENUM_ENTRY) SETTINGS_COUNT, SETTING_NONE = SETTINGS_COUNT } setting_key;
