@@ -7,7 +7,7 @@
 // iteration in float. Cold solves start from nothing; warm solves retarget from the cold
 // solution to a pose a few degrees away, as a move does mid-motion. Region LINE_REGION
 // times Cartesian frames (kin_line_step): vertical lines of a pick's descent, each frame given
-// the line's next point 2 mm on with no step limit, as the firmware's line follower calls it.
+// the line's next point 2 mm on, as the firmware's line follower calls it.
 // Results (how many succeeded, worst residual) go out on the UART as JSON.
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -170,8 +170,8 @@ static void run_lines(const kin_geometry *g) {
     kin_tip_of(g, &pose, &from);
     goal = from;
     goal.z -= LINE_LENGTH_MM;
-    if (kin_check_line(g, &from, &goal, LINE_FRAME_MM) != KIN_OK) continue;
-    // From the pose the check followed (the closed form's elbow side), not the random one.
+    // From the closed form's pose (its elbow side), not the random one; a line that runs out
+    // of reach on the way ends at its first refused frame.
     kin_result start;
     if (kin_solve(g, &target, 0, &start) != KIN_OK) continue;
     pose = start.pose;
@@ -184,7 +184,7 @@ static void run_lines(const kin_geometry *g) {
       const float done = (frame + 1) * LINE_FRAME_MM;
       if (done < LINE_LENGTH_MM) point.z = from.z - done;
       CYCLE_MARK_BEGIN(LINE_REGION);
-      kin_status status = kin_line_step(g, &pose, &point, 1e6f, 1e6f, &next);
+      kin_status status = kin_line_step(g, &pose, &point, &next);
       CYCLE_MARK_END(LINE_REGION);
       unused.residual = 0;
       count(&frames, status, &unused);

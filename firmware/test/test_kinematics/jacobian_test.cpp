@@ -1,4 +1,4 @@
-// The Jacobian solvers: the point-to-point iteration, the Cartesian line step, the path check.
+// The Jacobian solvers: the point-to-point iteration and the Cartesian line step.
 // test_kinematics_fixed runs this suite again against the fixed-point build (KIN_FIXED=1).
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 
 namespace {
 
-// The closed form the build links: what kin_solve_with, kin_check_line and the refusals lean on.
+// The closed form the build links: what kin_solve_with and the refusals lean on.
 kin_status closed_solve(const kin_geometry *g, const kin_target *t, const kin_pose *warm, kin_result *r)
 {
   return KIN_FIXED ? kin_solve_fixed(g, t, warm, r) : kin_solve(g, t, warm, r);
@@ -194,13 +194,15 @@ kin_status walk(const kin_geometry &g, kin_pose &pose, const kin_tip &goal, floa
       aim.z = (float)(start.z + (goal.z - start.z) * done / length);
     }
     kin_pose next;
-    const kin_status status = kin_line_step(&g, &pose, &aim, max_mm + 0.1f, 2.0f, &next);
+    const kin_status status = kin_line_step(&g, &pose, &aim, &next);
     if (status != KIN_OK) {
       EXPECT_EQ(memcmp(&next, &pose, sizeof(pose)), 0) << "a failed step moved";
       return status;
     }
     kin_tip after;
     kin_tip_of(&g, &next, &after);
+    EXPECT_LE(tip_distance(after, aim), KIN_LINE_TOLERANCE_MM + 1e-4) << "step " << k;
+    EXPECT_LT(angle_apart(after.pitch, aim.pitch), 0.01);
     EXPECT_LE(tip_distance(before, after), max_mm + 0.2);
     *worst_off_line = fmax(*worst_off_line, off_line(start, goal, after));
     expect_within_limits(g, next);
@@ -209,6 +211,30 @@ kin_status walk(const kin_geometry &g, kin_pose &pose, const kin_tip &goal, floa
     if (done >= length) break;  // that frame aimed at the goal itself
   }
   return KIN_OK;
+}
+
+// Whether the closed form, warm from each point the one before, reaches every point of the
+// line from the tip of `pose` to `goal` (sampled at most `step_mm` apart) with the elbow on
+// one side and the base not turned over: a line the arm can follow continuously.
+bool closed_form_follows(const kin_geometry &g, const kin_pose &pose, const kin_tip &goal, float step_mm)
+{
+  kin_tip from;
+  kin_tip_of(&g, &pose, &from);
+  const int samples = (int)ceil(tip_distance(from, goal) / step_mm);
+  kin_pose previous = pose;
+  for (int k = 1; k <= samples; ++k) {
+    const double along = (double)k / samples;
+    kin_target target = target_at((float)(from.x + (goal.x - from.x) * along), (float)(from.y + (goal.y - from.y) * along),
+                                  (float)(from.z + (goal.z - from.z) * along));
+    target.has_pitch = 1;
+    target.pitch = goal.pitch;
+    kin_result result;
+    if (closed_solve(&g, &target, &previous, &result) != KIN_OK) return false;
+    if ((result.pose.joint[1] < 0) != (previous.joint[1] < 0) && fabsf(result.pose.joint[1]) > 1.0f) return false;
+    if (fabsf(result.pose.base - previous.base) > 90.0f) return false;
+    previous = result.pose;
+  }
+  return true;
 }
 
 TEST(KinLineStep, FollowsStraightLinesToTheirGoals)
@@ -223,13 +249,8 @@ TEST(KinLineStep, FollowsStraightLinesToTheirGoals)
     kin_tip_of(&g, &other, &goal);
     goal.pitch = from.pitch;  // straight lines with the gripper held
     if (from.z < 20 || goal.z < 20) continue;
-    if (kin_check_line(&g, &from, &goal, 2.0f) != KIN_OK) continue;
-    // Only lines the current elbow side can follow: the closed form, warm, stays on it.
-    kin_target target;
-    target.x = goal.x, target.y = goal.y, target.z = goal.z, target.pitch = goal.pitch, target.has_pitch = 1;
-    kin_result end;
-    ASSERT_EQ(kin_solve(&g, &target, &pose, &end), KIN_OK);
-    if ((end.pose.joint[1] >= 0) != (pose.joint[1] >= 0) || fabsf(end.pose.base - pose.base) > 90) continue;
+    // Only lines the closed form follows on the current elbow side and base orientation.
+    if (!closed_form_follows(g, pose, goal, 2.0f)) continue;
     ++lines;
     int frames;
     double worst;
@@ -273,28 +294,6 @@ TEST(KinLineStep, DescendsAVerticalLineExactly)
   EXPECT_LE(worst, 0.05);
 }
 
-// Given the goal itself every frame, the tip still arrives on it, in as many frames as the
-// distance takes.
-TEST(KinLineStep, ArrivesOnAGoalPassedEveryFrame)
-{
-  kin_geometry g = default_geometry();
-  kin_pose pose = pose_for(g, 230, -30, 70, 45);
-  const kin_tip goal = tip_at(250, 10, 40, 50);
-  kin_tip at;
-  int frames = 0;
-  for (; frames < 100; ++frames) {
-    kin_tip_of(&g, &pose, &at);
-    if (tip_distance(at, goal) <= 0.002 && angle_apart(at.pitch, goal.pitch) <= 0.05) break;
-    kin_pose next;
-    ASSERT_EQ(kin_line_step(&g, &pose, &goal, 2.0f, 1.0f, &next), KIN_OK) << "frame " << frames;
-    pose = next;
-  }
-  // 53.9 mm at 2 mm a frame; the pitch turns 5 deg at 1 deg a frame, well within.
-  EXPECT_GE(frames, 27);
-  EXPECT_LE(frames, 28);
-  EXPECT_LE(tip_distance(at, goal), 0.002);
-}
-
 TEST(KinLineStep, StopsAtTheEdgeOfTheWorkspaceWithoutAJump)
 {
   kin_geometry g = default_geometry();
@@ -323,8 +322,12 @@ TEST(KinLineStep, FromTheStraightArmTheDampedStepStaysBounded)
   for (const kin_tip &goal : {tip_at(from.x + 20, from.y, from.z - 20, from.pitch),
                               tip_at(from.x, from.y + 15, from.z - 5, from.pitch),
                               tip_at(from.x, from.y, from.z - 10, from.pitch)}) {
+    // The line's first point, 2 mm on.
+    const double share = 2.0 / tip_distance(from, goal);
+    const kin_tip point = tip_at((float)(from.x + (goal.x - from.x) * share), (float)(from.y + (goal.y - from.y) * share),
+                                 (float)(from.z + (goal.z - from.z) * share), from.pitch);
     kin_pose pose = straight, next;
-    const kin_status status = kin_line_step(&g, &pose, &goal, 2.0f, 2.0f, &next);
+    const kin_status status = kin_line_step(&g, &pose, &point, &next);
     if (status != KIN_OK) {
       EXPECT_EQ(memcmp(&next, &pose, sizeof(pose)), 0);
       continue;
@@ -332,7 +335,7 @@ TEST(KinLineStep, FromTheStraightArmTheDampedStepStaysBounded)
     for (int j = 0; j < KIN_JOINTS; ++j) EXPECT_LE(fabsf(next.joint[j] - pose.joint[j]), 20.0f) << "joint " << j;
     kin_tip at;
     kin_tip_of(&g, &next, &at);
-    EXPECT_LE(off_line(from, goal, at), KIN_LINE_TOLERANCE_MM + 1e-3);
+    EXPECT_LE(tip_distance(at, point), KIN_LINE_TOLERANCE_MM + 1e-4);
     expect_within_limits(g, next);
     ++followed;
   }
@@ -353,11 +356,11 @@ TEST(KinLineStep, AStepPastAJointLimitFailsTheFrame)
   for (const float dz : {-2.0f, 2.0f}) {
     const kin_tip point = tip_at(from.x, from.y, from.z + dz, from.pitch);
     kin_pose unlimited;
-    ASSERT_EQ(kin_line_step(&wide, &start, &point, 1e6f, 1e6f, &unlimited), KIN_OK);
+    ASSERT_EQ(kin_line_step(&wide, &start, &point, &unlimited), KIN_OK);
     kin_geometry g = wide;
     g.joint_max[2] = start.joint[2] + 0.01f;
     kin_pose next;
-    const kin_status status = kin_line_step(&g, &start, &point, 1e6f, 1e6f, &next);
+    const kin_status status = kin_line_step(&g, &start, &point, &next);
     if (unlimited.joint[2] > g.joint_max[2]) {
       EXPECT_EQ(status, KIN_JOINT_LIMITS);
       EXPECT_EQ(memcmp(&next, &start, sizeof(start)), 0);
@@ -381,61 +384,57 @@ TEST(KinLineStep, ABaseTurnOverTwentyDegreesInAFrameIsRefused)
   const kin_pose start = pose_for(g, -3, 4, 277, -34);
   kin_pose next;
   const kin_tip small_turn = tip_at(-4, 3, 277, -34), large_turn = tip_at(-4.9f, 1, 277, -34);  // 16 and 42 deg
-  ASSERT_EQ(kin_line_step(&g, &start, &small_turn, 1e6f, 1e6f, &next), KIN_OK);
+  ASSERT_EQ(kin_line_step(&g, &start, &small_turn, &next), KIN_OK);
   kin_tip at;
   kin_tip_of(&g, &next, &at);
-  EXPECT_LE(tip_distance(at, small_turn), 0.005);
-  EXPECT_EQ(kin_line_step(&g, &start, &large_turn, 1e6f, 1e6f, &next), KIN_BASE_RANGE);
+  EXPECT_LE(tip_distance(at, small_turn), KIN_LINE_TOLERANCE_MM + 1e-4);
+  EXPECT_EQ(kin_line_step(&g, &start, &large_turn, &next), KIN_BASE_RANGE);
   EXPECT_EQ(memcmp(&next, &start, sizeof(start)), 0);
 }
 
-TEST(KinLineStep, RefusesBadInput)
+TEST(KinLineStep, RefusesBadInputAndUnreachablePointsWithoutMoving)
 {
   kin_geometry g = default_geometry();
-  kin_pose now = {0, {10, 40, 30}}, next;
-  const kin_tip goal = tip_at(200, 0, 50, 60);
-  EXPECT_EQ(kin_line_step(&g, &now, &goal, 0.0f, 2.0f, &next), KIN_BAD_INPUT);
-  EXPECT_EQ(kin_line_step(&g, &now, &goal, NAN, 2.0f, &next), KIN_BAD_INPUT);
-  EXPECT_EQ(kin_line_step(&g, &now, &goal, 2.0f, -1.0f, &next), KIN_BAD_INPUT);
-  const kin_tip below = tip_at(200, 0, -5, 60);
-  EXPECT_EQ(kin_line_step(&g, &now, &below, 2.0f, 2.0f, &next), KIN_BELOW_TABLE);
+  const kin_pose now = {0, {10, 40, 30}};
+  kin_pose next;
+  const kin_tip bad = tip_at(200, NAN, 50, 60), below = tip_at(200, 0, -5, 60), far = tip_at(600, 0, 80, 0);
+  EXPECT_EQ(kin_line_step(&g, &now, &bad, &next), KIN_BAD_INPUT);
+  EXPECT_EQ(memcmp(&next, &now, sizeof(now)), 0);
+  EXPECT_EQ(kin_line_step(&g, &now, &below, &next), KIN_BELOW_TABLE);
+  EXPECT_EQ(memcmp(&next, &now, sizeof(now)), 0);
+  // Out of reach: the closed form's reason.
+  EXPECT_EQ(kin_line_step(&g, &now, &far, &next), KIN_TOO_FAR);
   EXPECT_EQ(memcmp(&next, &now, sizeof(now)), 0);
 }
 
-// Past the base axis the base would have to swing round: the path check refuses the line,
-// and the frames stop at the axis rather than turn the base in one go.
+// The caller may step a pose in place: `next` the same as `now`, on success and failure.
+TEST(KinLineStep, StepsAPoseInPlace)
+{
+  kin_geometry g = default_geometry();
+  kin_pose pose = pose_for(g, 250, 40, 80, 45);
+  const kin_pose start = pose;
+  const kin_tip point = tip_at(250, 40, 78, 45), far = tip_at(600, 0, 80, 0);
+  ASSERT_EQ(kin_line_step(&g, &pose, &point, &pose), KIN_OK);
+  kin_tip at;
+  kin_tip_of(&g, &pose, &at);
+  EXPECT_LE(tip_distance(at, point), KIN_LINE_TOLERANCE_MM + 1e-4);
+  EXPECT_NE(memcmp(&pose, &start, sizeof(pose)), 0);
+  const kin_pose moved = pose;
+  EXPECT_EQ(kin_line_step(&g, &pose, &far, &pose), KIN_TOO_FAR);
+  EXPECT_EQ(memcmp(&pose, &moved, sizeof(pose)), 0);
+}
+
+// Past the base axis the base would have to swing round: the frames stop at the axis rather
+// than turn the base in one go.
 TEST(KinLineStep, AcrossTheBaseAxisTheBaseWouldSwingRound)
 {
   kin_geometry g = default_geometry();
   const kin_tip from = tip_at(-3, 4, 277, -34), to = tip_at(25, 25, 273, -34);
-  EXPECT_EQ(kin_check_line(&g, &from, &to, 2), KIN_BASE_RANGE);
   kin_pose pose = pose_for(g, from.x, from.y, from.z, from.pitch);
   int frames;
   double worst;
   EXPECT_NE(walk(g, pose, to, 2.0f, &frames, &worst), KIN_OK);
   EXPECT_LE(worst, 0.1);
-}
-
-kin_status check_line(const kin_tip &from, const kin_tip &to, float step_mm)
-{
-  kin_geometry g = default_geometry();
-  return kin_check_line(&g, &from, &to, step_mm);
-}
-
-TEST(KinCheckLine, AcceptsAReachableSegmentAndNamesTheFirstFailure)
-{
-  EXPECT_EQ(check_line(tip_at(250, -50, 60, 45), tip_at(250, 50, 60, 45), 5), KIN_OK);
-  // Out past the reach on the way.
-  EXPECT_EQ(check_line(tip_at(300, 0, 60, 0), tip_at(600, 0, 60, 0), 5), KIN_TOO_FAR);
-  // Through the table.
-  EXPECT_EQ(check_line(tip_at(250, 50, 10, 45), tip_at(250, 50, -10, 45), 5), KIN_BELOW_TABLE);
-  // Both ends reachable, the middle of the way not (the base axis at this pitch and height).
-  const kin_tip one_end = tip_at(10, 250, 60, 45), other_end = tip_at(10, -250, 60, 45);
-  EXPECT_EQ(check_line(one_end, one_end, 5), KIN_OK);
-  EXPECT_EQ(check_line(other_end, other_end, 5), KIN_OK);
-  EXPECT_NE(check_line(one_end, other_end, 5), KIN_OK);
-  EXPECT_EQ(check_line(tip_at(150, 0, 60, 90), tip_at(150, 1, 60, 90), 0), KIN_BAD_INPUT);
-  EXPECT_EQ(check_line(tip_at(150, 0, 60, 90), tip_at(150, 1, NAN, 90), 5), KIN_BAD_INPUT);
 }
 
 }  // namespace

@@ -35,8 +35,8 @@
 #ifndef KIN_DAMPING_FRACTION
 #define KIN_DAMPING_FRACTION 0.005f  // DLS damping as a fraction of the total arm length
 #endif
-#ifndef KIN_MAX_STEP_RAD
-#define KIN_MAX_STEP_RAD 0.35f       // largest joint change per DLS iteration (20 deg)
+#ifndef KIN_MAX_STEP_DEG
+#define KIN_MAX_STEP_DEG 20.0f       // largest joint change per damped Newton step
 #endif
 
 // kin_solve_dls's axis radius, the least normal float: only a distance of exactly 0 is
@@ -113,7 +113,8 @@ KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOIN
   for (uint8_t k = 0; k < 3; ++k) {
     absolute += joint[k] * per_unit;
     float sine, cosine;
-    kin_sincos(absolute, &sine, &cosine);
+    // A link of length 0 (a pinned wrist's) needs no trigonometry: kin_sincos takes 0 exactly.
+    kin_sincos(kin_float_bits(link[k]) << 1 ? absolute : 0.0f, &sine, &cosine);
     along_sin[k] = link[k] * sine;
     along_cos[k] = link[k] * cosine;
   }
@@ -355,15 +356,26 @@ KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
   return sum;
 }
 
-// step = J^T (J J^T + damping I)^-1 e for the 2x3 planar Jacobian J (rows: reach, height;
-// zeroed columns step 0): the damped pseudo-inverse, which stays bounded near singularities.
-static void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
-                             float step[KIN_JOINTS])
+// joint += J^T (J J^T + damping I)^-1 e (deg) for the 2x3 planar Jacobian J (rows: reach,
+// height, per radian; a zeroed column steps 0): the damped pseudo-inverse, which stays
+// bounded near singularities, its largest joint change clamped (the model is linear only
+// nearby). The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate. Out of line: its
+// frame is off kin_planar_newton's.
+KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
+                                         float joint[KIN_JOINTS])
 {
-  const float a00 = kin_dot3(jacobian[0], jacobian[0]) + damping, a01 = kin_dot3(jacobian[0], jacobian[1]);
-  const float a11 = kin_dot3(jacobian[1], jacobian[1]) + damping, inverse_det = 1.0f / (a00 * a11 - a01 * a01);
-  const float y0 = (a11 * error[0] - a01 * error[1]) * inverse_det, y1 = (a00 * error[1] - a01 * error[0]) * inverse_det;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
+  float a[3], y[2];
+  for (uint8_t k = 0; k < 3; ++k)
+    a[k] = kin_dot3(jacobian[k >> 1], jacobian[(k + 1) >> 1]) + (k == 1 ? 0.0f : damping);
+  const float per_det = (1.0f / KIN_DEG) / (a[0] * a[2] - a[1] * a[1]);
+  for (uint8_t r = 0; r < 2; ++r) y[r] = (a[2 - 2 * r] * error[r] - a[1] * error[1 - r]) * per_det;
+  float step[KIN_JOINTS], largest = KIN_MAX_STEP_DEG;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    step[j] = jacobian[0][j] * y[0] + jacobian[1][j] * y[1];
+    if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
+  }
+  const float scale = KIN_MAX_STEP_DEG / largest;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j] * scale;
 }
 
 KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
@@ -405,19 +417,13 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
       // another sum, once.
       if (!mirrored) {
         mirrored = true;
-        joint[0] = 2.0f * atan2f(aim->goal[0], aim->goal[1]) * (1.0f / KIN_DEG) - joint[0];
+        joint[0] = atan2f(aim->goal[0], aim->goal[1]) * (2.0f / KIN_DEG) - joint[0];
         joint[1] = -joint[1];
         continue;
       }
     }
     if (n == aim->cap) return KIN_NOT_CONVERGED;
-    // The damped step, its largest joint change clamped: the model is linear only nearby.
-    float step[KIN_JOINTS], largest = KIN_MAX_STEP_RAD;
-    kin_damped_solve(jacobian, error, aim->damping, step);
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-      if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
-    const float scale = KIN_MAX_STEP_RAD / KIN_DEG / largest;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j] * scale;
+    kin_damped_step(jacobian, error, aim->damping, joint);
   }
 }
 

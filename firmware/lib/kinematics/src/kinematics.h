@@ -95,7 +95,7 @@ kin_status kin_solve_fixed(const kin_geometry *geometry, const kin_target *targe
 // The two point-to-point solvers. Both refuse an unreachable target with the same status
 // codes and never return a pose outside the joint limits. The closed form of a build is
 // kin_solve, or kin_solve_fixed in one built with KIN_FIXED=1 (tools/build-firmware --ik
-// fixed); kin_line_step and kin_check_line lean on the same one.
+// fixed); kin_line_step leans on the same one for its reasons.
 typedef enum {
   KIN_SOLVER_CLOSED = 0,    // the build's closed form: exact, no iteration
   KIN_SOLVER_JACOBIAN = 1   // the paper's Jacobian pseudo-inverse iteration, seeded from `warm`
@@ -118,31 +118,21 @@ typedef struct {
 void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip);
 
 #ifndef KIN_LINE_TOLERANCE_MM
-#define KIN_LINE_TOLERANCE_MM 0.05f  // a Cartesian frame ends at most this far from its line point
+#define KIN_LINE_TOLERANCE_MM 0.002f  // a line step ends at most this far from its point
 #endif
 
-// One frame of straight-line Cartesian motion: from `now` toward `goal` by at most `max_mm`
-// of tip travel and `max_pitch_deg` of pitch along the straight line from now's tip to
-// `goal` (the caller passes the line's next point, or the goal itself: each frame heads
-// from where the tip is, so only points of the line keep its misses from adding up). The
-// base turns to face the frame's point (atan2); the wrist point its pitch fixes is reached
-// by damped Newton steps through the pseudo-inverse of the wrist point's 2x2 Jacobian by
-// shoulder and elbow, the wrist taking the rest of the joint sum; the frame that reaches
-// `goal` ends on it. KIN_OK with *next the new pose, or why the step cannot be made without
-// leaving the line by more than KIN_LINE_TOLERANCE_MM (KIN_JOINT_LIMITS for a joint a step
-// would take past its limit, KIN_BASE_RANGE for a base that would turn more than 20 deg in
-// the frame, KIN_TOO_FAR, KIN_NOT_CONVERGED ...) with *next == *now: never a jump.
-kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *goal, float max_mm,
-                         float max_pitch_deg, kin_pose *next);
-
-// Whole-path check before a line starts: KIN_OK when every point of the straight segment
-// from -> to (pitch interpolated along it), sampled at most `step_mm` apart, is reachable
-// by the closed form within the limits, on one elbow side and one base orientation all the
-// way; else the status of the first point that is not (KIN_JOINT_LIMITS for an elbow that
-// would have to change sides, KIN_BASE_RANGE for a base that would have to turn over).
-// The first point is solved cold, so the side is the closed form's choice there. Each
-// sample costs one closed-form solve: the caller's step_mm sets the price.
-kin_status kin_check_line(const kin_geometry *geometry, const kin_tip *from, const kin_tip *to, float step_mm);
+// One step of straight-line Cartesian motion: from `now` onto `point` (x, y, z mm, pitch
+// deg), the line's next point a few mm on (the caller paces the line and hands every step
+// its point; the last step's point is the goal). The base turns to face the point (atan2),
+// facing it or leaning back, whichever turns it less; the wrist point its pitch fixes is
+// reached by damped Newton steps through the pseudo-inverse of the wrist point's 2x2
+// Jacobian by shoulder and elbow, the wrist taking the rest of the joint sum. KIN_OK with
+// *next within KIN_LINE_TOLERANCE_MM of the point; else *next == *now and the reason:
+// the closed form's when the point is out of reach (KIN_TOO_FAR, KIN_BELOW_TABLE ...),
+// KIN_JOINT_LIMITS for a joint a Newton step would take past its limit, KIN_BASE_RANGE for
+// a base that would turn more than 20 deg, KIN_NOT_CONVERGED. Never a jump: the elbow keeps
+// its side. `next` may be `now`.
+kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point, kin_pose *next);
 
 // Damped least squares alone, as in the paper but damped, step-clamped and limited: from
 // `start` (NULL: the straight arm), pitch left free, no seeding, at most max_iterations.
