@@ -19,6 +19,7 @@
 
 #include "kinematics.h"
 #include "kin_internal.h"
+#include "kin_math_float.h"
 
 #ifndef KIN_JACOBIAN_ITERATIONS
 #define KIN_JACOBIAN_ITERATIONS 32       // the point solver's cap, per start
@@ -66,10 +67,9 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float 
   memcpy(planar.link, &g->L1, sizeof(planar.link));
   planar.sum = aim[3] + 90.0f;
   if (!pitch_free) {
-    float sine, cosine;
-    kin_sincos(planar.sum * KIN_DEG, &sine, &cosine);
-    planar.goal[0] -= g->L3 * sine;
-    planar.goal[1] -= g->L3 * cosine;
+    float offset[2];
+    kin_math_float::polar(g->L3, planar.sum * KIN_DEG, &offset[0], &offset[1]);
+    for (uint8_t k = 0; k < 2; ++k) planar.goal[k] -= offset[k];
     planar.link[2] = 0;
   }
   planar.pinned = !pitch_free;

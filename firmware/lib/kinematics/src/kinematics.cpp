@@ -358,8 +358,7 @@ KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
 
 // joint += J^T (J J^T + damping I)^-1 e (deg) for the 2x3 planar Jacobian J (rows: reach,
 // height, per radian; a zeroed column steps 0): the damped pseudo-inverse, which stays
-// bounded near singularities, its largest joint change clamped (the model is linear only
-// nearby). The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate. Out of line: its
+// bounded near singularities, each joint's change clamped (the model is linear only nearby). The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate. Out of line: its
 // frame is off kin_planar_newton's.
 KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
                                          float joint[KIN_JOINTS])
@@ -369,13 +368,8 @@ KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], co
     a[k] = kin_dot3(jacobian[k >> 1], jacobian[(k + 1) >> 1]) + (k == 1 ? 0.0f : damping);
   const float per_det = (1.0f / KIN_DEG) / (a[0] * a[2] - a[1] * a[1]);
   for (uint8_t r = 0; r < 2; ++r) y[r] = (a[2 - 2 * r] * error[r] - a[1] * error[1 - r]) * per_det;
-  float step[KIN_JOINTS], largest = KIN_MAX_STEP_DEG;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    step[j] = jacobian[0][j] * y[0] + jacobian[1][j] * y[1];
-    if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
-  }
-  const float scale = KIN_MAX_STEP_DEG / largest;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j] * scale;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+    joint[j] += kin_clamp(jacobian[0][j] * y[0] + jacobian[1][j] * y[1], -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
 }
 
 KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
