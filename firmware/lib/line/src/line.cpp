@@ -45,23 +45,13 @@ OUT_OF_LINE static void aim(const kin_geometry *geometry, const kin_pose *from, 
   if (*turn < -180.0f) *turn += 360.0f;
 }
 
-// One step from `now` onto the line's point at `share` of it (0: the start, 1: the goal).
+// One Jacobian step from `now` onto the line's point at `share` of it (0: the start, 1: the goal).
 OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_pose *now, float share,
                                       kin_pose *next) {
-  kin_target target;
-  float *values = &target.x;  // x, y, z, pitch, as a tip's
+  kin_tip point;
+  float *values = &point.x;  // x, y, z, pitch, as tip_values() reads them
   for (uint8_t k = 0; k < 4; k++) values[k] = line.start[k] + line.along[k] * share;
-  target.has_pitch = 1;
-  kin_result result;
-  kin_status status = kin_solve_with(KIN_SOLVER_CLOSED, geometry, &target, now, &result);
-  if (status != KIN_OK) return status;
-  // A step is a few degrees of each joint: more is the other elbow side or the base turned
-  // over, a jump off the line.
-  const float *a = &now->base, *b = &result.pose.base;
-  for (uint8_t j = 0; j < 4; j++)
-    if (fabsf(b[j] - a[j]) > LINE_MAX_JOINT_STEP_DEG) return KIN_JOINT_LIMITS;
-  *next = result.pose;
-  return KIN_OK;
+  return kin_line_step(geometry, now, &point, next);
 }
 
 bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {

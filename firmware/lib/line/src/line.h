@@ -1,8 +1,9 @@
 // Straight-line Cartesian motion of the gripper tip: jog, a move with "line":true and the
 // pick's vertical descents and lifts. The tip follows a minimum-jerk profile along the
-// segment from where it starts to the goal, pitch interpolated; every PWM frame solves the
-// profile's next point by the closed form, warm from the arm's pose of the frame before (its
-// elbow side kept), and the last frame ends on the goal. A line starts from rest.
+// segment from where it starts to the goal, pitch interpolated; every PWM frame maps the
+// profile's next point to joint angles by the damped Jacobian pseudo-inverse (kin_line_step),
+// from the arm's pose of the frame before, so a frame's error never adds up, and the last
+// frame ends on the goal. A line starts from rest.
 #ifndef HUEPICK_LINE_H
 #define HUEPICK_LINE_H
 
@@ -20,12 +21,6 @@
 #ifndef LINE_CHECK_STEP_DEG
 #define LINE_CHECK_STEP_DEG 2.5f
 #endif
-// Most a joint turns in one step of a line (deg): a frame's step turns each by a few
-// degrees at most, a check step by some more; beyond it the closed form has changed the
-// elbow's side or turned the base over.
-#ifndef LINE_MAX_JOINT_STEP_DEG
-#define LINE_MAX_JOINT_STEP_DEG 20.0f
-#endif
 // Shortest line (s); longer ones are paced by the speed and acceleration limits.
 #ifndef LINE_MIN_S
 #define LINE_MIN_S 0.4f
@@ -37,8 +32,8 @@ void line_pose_of(const float axes[MOTION_AXES], kin_pose *pose);
 void line_axes_of(const kin_pose *pose, float axes[MOTION_AXES]);
 
 // Whether the straight line from the tip of `from` to `goal` (a point within reach) can be
-// followed: it is followed through in steps from `from`, on the arm's elbow side, each
-// step warm from where the one before ended, the last onto the goal.
+// followed: it is followed through in Jacobian steps (kin_line_step) from `from`, on the
+// arm's elbow side, each step from where the one before ended, the last onto the goal.
 bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal);
 
 // Starts the line from the tip of `from` (the arm's pose, at rest) to `goal`, whose pose
