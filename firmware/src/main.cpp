@@ -96,8 +96,9 @@ static void serial_begin(void) {
   UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }
 
+// Unsigned throughout: a signed remainder would be a division call, not a mask.
 static uint8_t serial_waiting(void) {
-  return (uint8_t)((SERIAL_RX_BUFFER_SIZE + serial_rx_head - serial_rx_tail) % SERIAL_RX_BUFFER_SIZE);
+  return (uint8_t)((SERIAL_RX_BUFFER_SIZE + (uint16_t)serial_rx_head - serial_rx_tail) % SERIAL_RX_BUFFER_SIZE);
 }
 
 static uint8_t serial_read(void) {
@@ -129,25 +130,32 @@ static void eeprom_write(uint16_t address, uint8_t value) { eeprom_update_byte((
 // NACK, 3 data NACK, 4 bus error, 5 timeout.
 #define I2C_TIMED_OUT 0x01  // never a TWI status: its low three bits are always 0
 
-static volatile bool i2c_step_done;
+static volatile uint8_t i2c_step_done;
 
 // A bus step has ended (TWINT). The interrupt only tells the waiter: it masks itself and
 // writes TWINT as 0, which leaves the flag set and the bus held until the next step.
 ISR(TWI_vect) {
   TWCR = (uint8_t)(TWCR & ~(_BV(TWIE) | _BV(TWINT)));
-  i2c_step_done = true;
+  i2c_step_done = 1;
+}
+
+// Waits until the `mask` bits at `address` (i2c_step_done, or a TWI register) read
+// `value`; false when they do not within I2C_TIMEOUT_US. One wait for both of the bus's
+// waits: the end of a step and the end of a stop condition.
+static bool i2c_wait(volatile uint8_t *address, uint8_t mask, uint8_t value) {
+  const uint32_t start = clock_micros();
+  while ((*address & mask) != value)
+    if (clock_micros() - start >= I2C_TIMEOUT_US) return false;
+  return true;
 }
 
 // The TWI status after one bus step (`control`: TWSTA, TWEA), I2C_TIMED_OUT when the step
 // does not end in time. The end is waited for through the interrupt, not by polling
 // TWINT: simavr's TWI shows TWINT set again before a step without its interrupt has ended.
 static uint8_t i2c_step(uint8_t control) {
-  i2c_step_done = false;
+  i2c_step_done = 0;
   TWCR = (uint8_t)(control | _BV(TWINT) | _BV(TWEN) | _BV(TWIE));
-  const uint32_t start = clock_micros();
-  while (!i2c_step_done)
-    if (clock_micros() - start >= I2C_TIMEOUT_US) return I2C_TIMED_OUT;
-  return TW_STATUS;
+  return i2c_wait(&i2c_step_done, 1, 1) ? TW_STATUS : I2C_TIMED_OUT;
 }
 
 // A start condition and the address byte; 0 when the slave acknowledged it. An
@@ -166,30 +174,43 @@ static uint8_t i2c_begin(uint8_t address_byte, uint8_t acknowledged) {
 }
 
 // The stop condition, or after a timeout a reset of the TWI (the next step enables it
-// again); returns `error`.
+// again); returns `error`, 5 when the stop itself times out.
 static uint8_t i2c_end(uint8_t error) {
-  if (error == 5) {
-    TWCR = 0;
-  } else {
+  if (error != 5) {
     TWCR = _BV(TWINT) | _BV(TWEN) | _BV(TWSTO);
-    const uint32_t start = clock_micros();
-    while (TWCR & _BV(TWSTO))
-      if (clock_micros() - start >= I2C_TIMEOUT_US) {
-        TWCR = 0;
-        return 5;
-      }
+    if (i2c_wait(&TWCR, _BV(TWSTO), 0)) return error;
+    error = 5;
   }
+  TWCR = 0;
   return error;
 }
 
-static uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) {
-  uint8_t error = i2c_begin((uint8_t)(address << 1 | TW_WRITE), TW_MT_SLA_ACK);
+// One transaction: the address byte, whose R/W bit says which way, then `length` data
+// bytes sent from `bytes` or read into it, each acknowledged but for the last one read.
+// A data byte not acknowledged is 3 when writing, 4 when reading.
+static uint8_t i2c_transfer(uint8_t address_byte, uint8_t *bytes, uint8_t length) {
+  const bool reading = address_byte & TW_READ;
+  uint8_t error = i2c_begin(address_byte, reading ? TW_MR_SLA_ACK : TW_MT_SLA_ACK);
   for (uint8_t i = 0; !error && i < length; ++i) {
-    TWDR = bytes[i];
-    const uint8_t status = i2c_step(0);
-    if (status != TW_MT_DATA_ACK) error = status == I2C_TIMED_OUT ? 5 : 3;
+    uint8_t control = 0, expected = TW_MT_DATA_ACK;
+    if (reading) {
+      const bool last = i + 1 == length;
+      if (!last) control = _BV(TWEA);
+      expected = last ? TW_MR_DATA_NACK : TW_MR_DATA_ACK;
+    } else {
+      TWDR = bytes[i];
+    }
+    const uint8_t status = i2c_step(control);
+    if (status == I2C_TIMED_OUT) error = 5;
+    else if (status != expected) error = reading ? 4 : 3;
+    else if (reading) bytes[i] = TWDR;
   }
   return i2c_end(error);
+}
+
+// `bytes` is only read: a write transaction never stores into it.
+static uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) {
+  return i2c_transfer((uint8_t)(address << 1 | TW_WRITE), (uint8_t *)bytes, length);
 }
 
 // The register pointer in one transaction, then a read of `length` bytes from it in the
@@ -197,16 +218,9 @@ static uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) 
 static uint8_t i2c_read(uint8_t address, uint8_t reg, uint8_t *bytes, uint8_t length) {
   static uint8_t pointer;  // static: its address taken, a local would need a stack frame
   pointer = reg;
-  uint8_t error = i2c_write(address, &pointer, 1);
+  const uint8_t error = i2c_write(address, &pointer, 1);
   if (error) return error;
-  error = i2c_begin((uint8_t)(address << 1 | TW_READ), TW_MR_SLA_ACK);
-  for (uint8_t i = 0; !error && i < length; ++i) {
-    const bool last = i + 1 == length;  // acknowledged, but for the last byte
-    const uint8_t status = i2c_step(last ? 0 : _BV(TWEA));
-    if (status == (last ? TW_MR_DATA_NACK : TW_MR_DATA_ACK)) bytes[i] = TWDR;
-    else error = status == I2C_TIMED_OUT ? 5 : 4;
-  }
-  return i2c_end(error) ? 4 : 0;
+  return i2c_transfer((uint8_t)(address << 1 | TW_READ), bytes, length) ? 4 : 0;
 }
 
 // At least `microseconds`: a round of the delay loop is four cycles at 16 MHz, the outer
