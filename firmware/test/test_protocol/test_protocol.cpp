@@ -442,6 +442,8 @@ TEST(Parse, BareHelpAndQuestionMarkAreTheHelpCommand) {
   }
   EXPECT_EQ(parse("helps"), PROTO_BAD_JSON);
   EXPECT_EQ(parse("??"), PROTO_BAD_JSON);
+  // A NUL byte is no word separator: "help" NUL "?" is neither word.
+  EXPECT_EQ(parse(std::string("help\0?", 6)), PROTO_BAD_JSON);
 }
 
 TEST(Parse, BringUpCommandsAndTheirKeys) {

@@ -2,7 +2,8 @@
 
 bool flash_equals(const char *text, uint8_t length, const char *flash) {
   for (; length != 0; length--) {
-    if (flash_char(flash++) != *text++) return false;
+    const char c = flash_char(flash++);
+    if (c == '\0' || c != *text++) return false;  // a NUL in the text never reads past the word
   }
   return flash_char(flash) == '\0';
 }
