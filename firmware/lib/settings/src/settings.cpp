@@ -36,20 +36,20 @@ static const uint8_t setting_kinds[SETTINGS_COUNT] FLASH_ATTR = {SETTINGS_TABLE(
 // hundredths for rates (0.01 µs/deg), whole units for integers. As stored.
 static int16_t setting_values[SETTINGS_COUNT];
 
-__attribute__((noinline)) static uint8_t kind_range(uint8_t key) { return flash_byte(&setting_kinds[key]); }
+OUT_OF_LINE static uint8_t kind_range(uint8_t key) { return flash_byte(&setting_kinds[key]); }
 
-__attribute__((noinline)) uint8_t settings_decimals(setting_key key) { return kind_range(key) >> 4; }
+OUT_OF_LINE uint8_t settings_decimals(setting_key key) { return kind_range(key) >> 4; }
 
 static const float units[3] FLASH_ATTR = {1.0f, 0.1f, 0.01f};
 
 // Out of line: LTO copies it into every caller otherwise.
-__attribute__((noinline)) static float decode(uint8_t key, int16_t raw) {
+OUT_OF_LINE static float decode(uint8_t key, int16_t raw) {
   return raw * flash_float(&units[kind_range(key) >> 4]);
 }
 
 void settings_load_defaults(void) { flash_copy(setting_values, setting_defaults, sizeof(setting_values)); }
 
-__attribute__((noinline)) float settings_get(setting_key key) {
+OUT_OF_LINE float settings_get(setting_key key) {
   return decode(key, setting_values[key]);
 }
 
@@ -88,7 +88,7 @@ setting_key settings_find(const char *text, uint8_t length) {
 }
 
 // The value in the key's unit, when it is in range and of the key's kind.
-__attribute__((noinline)) static bool encode(uint8_t key, float value, int16_t *raw) {
+OUT_OF_LINE static bool encode(uint8_t key, float value, int16_t *raw) {
   uint8_t kind = kind_range(key);
   int16_t bounds[2];
   flash_copy(bounds, range_bounds[kind & 0x0F], sizeof(bounds));
@@ -142,7 +142,7 @@ bool settings_apply(const settings_change *changes, uint8_t count) {
   return true;
 }
 
-__attribute__((noinline)) static uint16_t crc_step(uint16_t crc, uint8_t byte) {
+OUT_OF_LINE static uint16_t crc_step(uint16_t crc, uint8_t byte) {
   crc ^= (uint16_t)((uint16_t)byte << 8);
   for (uint8_t bit = 0; bit < 8; bit++) crc = (crc & 0x8000u) ? (uint16_t)((crc << 1) ^ 0x1021u) : (uint16_t)(crc << 1);
   return crc;
@@ -218,7 +218,7 @@ static settings_origin take_slot(uint8_t slot, settings_origin layout) {
 
 // Out of line: inlined into the sketch's setup(), and with it into main(), its locals
 // would stay on the stack for good.
-__attribute__((noinline)) settings_origin settings_load(const settings_storage *storage) {
+OUT_OF_LINE settings_origin settings_load(const settings_storage *storage) {
   settings_io = storage;
   settings_load_defaults();
   settings_current_slot = SETTINGS_SLOTS;
@@ -248,7 +248,7 @@ static bool put_byte(uint16_t address, uint8_t value) {
 
 // The CRC is the slot's last bytes written: until they are, the slot is invalid and the
 // other one is the newest valid.
-__attribute__((noinline)) bool settings_save(const settings_storage *storage) {
+OUT_OF_LINE bool settings_save(const settings_storage *storage) {
   settings_io = storage;
   const uint8_t slot = settings_next_slot;
   const uint16_t base = slot_address(slot);
