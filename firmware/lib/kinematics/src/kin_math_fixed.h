@@ -151,4 +151,39 @@ struct kin_math_fixed {
   }
 };
 
+// What both fixed-point solvers (the closed form, the Jacobian iteration) take from their
+// float interface, in kin_solve_fixed.cpp: one reading of the inputs, one choice of base
+// orientation, one report.
+struct kin_fixed_input {
+  const kin_math_fixed::Model *model;  // the geometry's chain, converted once and kept
+  int32_t x, y, height;                // the target from the base axis and the shoulder axis (Q5)
+  uint32_t across_squared;             // x^2 + y^2 (Q10)
+  int32_t pitch;                       // the requested pitch, else the default one (binary)
+};
+
+// One base orientation for a target: the base angle (binary, and in degrees), the signed
+// planar reach (Q5) and the world direction of positive reach (Q15).
+struct kin_fixed_orientation {
+  int32_t base;
+  float degrees;
+  int32_t reach;
+  int32_t toward_x, toward_y;
+};
+
+// The inputs checked (KIN_BAD_INPUT, KIN_BELOW_TABLE, KIN_TOO_FAR beyond the whole chain)
+// and converted.
+kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_fixed_input *in);
+// The orientations the base range allows, facing the target first, then leaning back; over
+// the axis one, the warm base's. Returns how many (0: KIN_BASE_RANGE).
+uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const kin_pose *warm,
+                         kin_fixed_orientation orientation[2]);
+// The result of joints (binary) whose chain puts the tip at tip[] (reach, height; Q5) for
+// the target at the orientation's reach and `height`: KIN_OK within KIN_ACCEPT_MM.
+kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_orientation *o, const int32_t tip[2],
+                            int32_t height, const int32_t joint[3], kin_result *result);
+// Degrees (|value| < 2^17) to a binary angle; false for NaN, infinity and beyond.
+bool kin_fixed_angle(float degrees, int32_t *out);
+// A binary angle within half a turn to degrees.
+float kin_fixed_degrees(int32_t angle);
+
 #endif

@@ -59,7 +59,7 @@ static bool kin_fixed_mm(float mm, int32_t *out)
   return kin_fixed_scaled(mm, KIN_FIXED_MM_MULTIPLIER, KIN_FIXED_MM_SHIFT, out);
 }
 
-static bool kin_fixed_angle(float degrees, int32_t *out)
+bool kin_fixed_angle(float degrees, int32_t *out)
 {
   return kin_fixed_scaled(degrees, KIN_FIXED_DEGREE_MULTIPLIER, KIN_FIXED_DEGREE_SHIFT, out);
 }
@@ -171,7 +171,7 @@ static float kin_fixed_to_float(int32_t value)
 
 // A joint angle or pitch (within half a turn) to degrees: x 360 / 2^20 is x 45 / 2^17,
 // one integer multiply and the exponent.
-KIN_NOINLINE static float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float<17>(angle * 45); }
+KIN_NOINLINE float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float<17>(angle * 45); }
 
 // The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
 static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
@@ -183,12 +183,6 @@ static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32
   return true;
 }
 
-// One base orientation: the angle and the signed planar reach (Q5).
-struct kin_fixed_orientation {
-  int32_t base;
-  int32_t reach;
-};
-
 // origin + reach x direction: a Q5 reach times a Q15 direction is Q20 millimetres,
 // below 2^30 for arms up to 512 mm.
 KIN_NOINLINE static float kin_fixed_along(float origin, int32_t reach, int32_t direction)
@@ -196,40 +190,38 @@ KIN_NOINLINE static float kin_fixed_along(float origin, int32_t reach, int32_t d
   return origin + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(reach * direction);
 }
 
-// Fills the result from the solved joints and the tip the chain computed; the world
-// position is the tip's reach along `toward`, the unit direction of positive reach (Q15).
-KIN_NOINLINE static kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_planar::problem *p,
-                                   float base, const int32_t joint[3], int32_t toward_x, int32_t toward_y,
-                                   kin_result *result)
+// Fills the result from the solved joints and the tip the chain computed (Q5); the world
+// position is the tip's reach along the orientation's direction of positive reach.
+KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_orientation *o, const int32_t tip[2],
+                                         int32_t height, const int32_t joint[3], kin_result *result)
 {
-  result->pose.base = base;
+  result->pose.base = o->degrees;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
   // Binary angles wrap at a turn: a pitch is reported within one, [-180, 180).
   int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
   const uint32_t in_turn = (uint32_t)pitch & (KIN_TRIG_TURN - 1);
   result->pitch = kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
-  result->x = kin_fixed_along(g->arm_x, p->tip[0], toward_x);
-  result->y = kin_fixed_along(g->arm_y, p->tip[0], toward_y);
-  result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(p->tip[1]);
+  result->x = kin_fixed_along(g->arm_x, tip[0], o->toward_x);
+  result->y = kin_fixed_along(g->arm_y, tip[0], o->toward_y);
+  result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(tip[1]);
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
-  const int32_t miss_reach = p->tip[0] - p->reach, miss_height = p->tip[1] - p->height;
+  const int32_t miss_reach = tip[0] - o->reach, miss_height = tip[1] - height;
   const uint32_t miss_q7 = kin_trig_isqrt((uint32_t)(miss_reach * miss_reach + miss_height * miss_height) * 16);
   result->residual = kin_fixed_to_float<7>((int32_t)miss_q7);
   result->status = miss_q7 <= KIN_FIXED_ACCEPT_Q7 ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }
 
-static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
-                                  kin_result *result)
+kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_fixed_input *in)
 {
-  int32_t x, y, height, pitch;
+  int32_t x, y, height;
   if (!g || !target || !kin_fixed_prepared_geometry(g)) return KIN_BAD_INPUT;
   const kin_fixed::Model &model = kin_fixed_cached_model;
   const kin_fixed_frame &frame = kin_fixed_cached_frame;
   if (!kin_fixed_mm(target->x, &x) || !kin_fixed_mm(target->y, &y) || !kin_fixed_mm(target->z, &height))
     return KIN_BAD_INPUT;
-  if (target->has_pitch ? !kin_fixed_angle(target->pitch, &pitch) : (pitch = frame.default_pitch, false))
+  if (target->has_pitch ? !kin_fixed_angle(target->pitch, &in->pitch) : (in->pitch = frame.default_pitch, false))
     return KIN_BAD_INPUT;
   if (warm && !kin_fixed_pose_sane(warm)) return KIN_BAD_INPUT;
   if (kin_fixed_negative(target->z)) return KIN_BELOW_TABLE;
@@ -240,61 +232,75 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
       kin_fixed::magnitude(height) >= KIN_FIXED_NEAR_Q5)
     return KIN_TOO_FAR;
   const int32_t total = model.link[0] + model.link[1] + model.link[2] + 1;
-  const uint32_t across_squared = (uint32_t)(x * x) + (uint32_t)(y * y);
-  if (across_squared + (uint32_t)(height * height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
+  in->across_squared = (uint32_t)(x * x) + (uint32_t)(y * y);
+  if (in->across_squared + (uint32_t)(height * height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
+  in->model = &model;
+  in->x = x;
+  in->y = y;
+  in->height = height;
+  return KIN_OK;
+}
 
+uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const kin_pose *warm,
+                         kin_fixed_orientation orientation[2])
+{
+  const kin_fixed_frame &frame = kin_fixed_cached_frame;
+  const int32_t x = in->x, y = in->y, yaw = frame.yaw;
+  if (in->across_squared <= KIN_FIXED_AXIS_SQUARED) {
+    // Above the axis every base angle is right: keep the current one and reach along it.
+    kin_fixed_orientation *o = &orientation[0];
+    o->degrees = kin_axis_base(g, warm);
+    kin_fixed_angle(o->degrees, &o->base);  // sane: a warm base checked, or a range end
+    const int32_t heading = yaw + o->base;
+    kin_trig_sincos_q15(heading, &o->toward_y, &o->toward_x);
+    o->reach = kin_trig_shift15(x * o->toward_x + y * o->toward_y + (1L << 14));
+    return 1;
+  }
+  // Rounded root: Q5 squared times 4 is Q12, its root Q6.
+  const int32_t reach = (int32_t)((kin_trig_isqrt(in->across_squared * 4) + 1) / 2);
+  const int32_t low = frame.base_min - KIN_FIXED_RANGE_SLACK, high = frame.base_max + KIN_FIXED_RANGE_SLACK;
+  // |x|, |y| <= reach < 2^15: the arm is at most 512 mm.
+  const int32_t toward_x = kin_trig_fraction_q15(x, reach), toward_y = kin_trig_fraction_q15(y, reach);
+  // Facing the target, then turned half a turn with the arm leaning back (a negative
+  // reach, away from where `toward` points).
+  int32_t heading = kin_fixed_planar::wrap(kin_trig_atan2(y, x) - yaw);
+  uint8_t count = 0;
+  for (uint8_t turned = 0; turned < 2; ++turned) {
+    kin_fixed_orientation *o = &orientation[count];
+    if (kin_fixed_fit_base(low, high, heading, &o->base)) {
+      // The base range may lie anywhere (|deg| < 2^17): a float multiply, not x 45.
+      o->degrees = kin_fixed::angle_to_degrees(o->base);
+      o->reach = turned ? -reach : reach;
+      o->toward_x = turned ? -toward_x : toward_x;
+      o->toward_y = turned ? -toward_y : toward_y;
+      ++count;
+    }
+    heading = kin_fixed_planar::wrap(heading + (int32_t)KIN_TRIG_HALF);
+  }
+  return count;
+}
+
+static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+                                  kin_result *result)
+{
+  kin_fixed_input in;
+  const kin_status status = kin_fixed_read(g, target, warm, &in);
+  if (status != KIN_OK) return status;
   kin_fixed_planar::problem problem;
   memset(&problem, 0, sizeof(problem));
-  problem.model = &model;
-  problem.height = height;
-  problem.goal_sum = pitch + (int32_t)KIN_TRIG_QUARTER;
+  problem.model = in.model;
+  problem.height = in.height;
+  problem.goal_sum = in.pitch + (int32_t)KIN_TRIG_QUARTER;
   problem.has_pitch = target->has_pitch ? 1 : 0;
   if (warm) problem.warm_elbow = warm->joint[1] >= 0 ? 1 : -1;
-
-  const int32_t yaw = frame.yaw;
   kin_fixed_orientation orientation[2];
-  uint8_t count = 0;
-  int32_t toward_x, toward_y;  // Q15
-  float kept_base = 0;
-  const bool on_axis = across_squared <= KIN_FIXED_AXIS_SQUARED;
-  if (on_axis) {
-    // Above the axis every base angle is right: keep the current one and reach along it.
-    kept_base = kin_axis_base(g, warm);
-    kin_fixed_angle(kept_base, &orientation[0].base);  // sane: a warm base checked above, or a range end
-    const int32_t heading = yaw + orientation[0].base;
-    const int32_t cosine = kin_trig_cos_q15(heading), sine = kin_trig_sin_q15(heading);
-    orientation[0].reach = kin_trig_shift15(x * cosine + y * sine + (1L << 14));
-    toward_x = cosine;
-    toward_y = sine;
-    count = 1;
-  } else {
-    // Rounded root: Q5 squared times 4 is Q12, its root Q6.
-    const int32_t reach = (int32_t)((kin_trig_isqrt(across_squared * 4) + 1) / 2);
-    const int32_t low = frame.base_min - KIN_FIXED_RANGE_SLACK, high = frame.base_max + KIN_FIXED_RANGE_SLACK;
-    // Facing the target, then turned half a turn with the arm leaning back.
-    int32_t heading = kin_fixed_planar::wrap(kin_trig_atan2(y, x) - yaw);
-    for (uint8_t turned = 0; turned < 2; ++turned) {
-      if (kin_fixed_fit_base(low, high, heading, &orientation[count].base)) {
-        orientation[count].reach = turned ? -reach : reach;
-        ++count;
-      }
-      heading = kin_fixed_planar::wrap(heading + (int32_t)KIN_TRIG_HALF);
-    }
-    if (count == 0) return KIN_BASE_RANGE;
-    // |x|, |y| <= reach < 2^15: the arm is at most 512 mm.
-    toward_x = kin_trig_fraction_q15(x, reach);
-    toward_y = kin_trig_fraction_q15(y, reach);
-  }
-
+  const uint8_t count = kin_fixed_orient(g, &in, warm, orientation);
+  if (count == 0) return KIN_BASE_RANGE;
   for (uint8_t i = 0; i < count; ++i) {
     problem.reach = orientation[i].reach;
     int32_t joint[3];
-    if (!kin_fixed_planar::solve(&problem, joint)) continue;
-    // The base range may lie anywhere (|deg| < 2^17): a float multiply, not x 45.
-    const float base = on_axis ? kept_base : kin_fixed::angle_to_degrees(orientation[i].base);
-    // Off the axis `toward` points at the target, and a negative reach leans away from it.
-    const int32_t sign = !on_axis && orientation[i].reach < 0 ? -1 : 1;
-    return kin_fixed_report(g, &problem, base, joint, toward_x * sign, toward_y * sign, result);
+    if (kin_fixed_planar::solve(&problem, joint))
+      return kin_fixed_report(g, &orientation[i], problem.tip, in.height, joint, result);
   }
   problem.reach = orientation[0].reach;
   return kin_fixed_planar::classify(&problem, problem.has_pitch);

@@ -1,0 +1,344 @@
+// The Jacobian solvers in fixed point (kin_jacobian_fixed.h): the design of the float ones
+// (kin_jacobian.cpp, kinematics.cpp's kin_planar_newton) in integers. Rotated into the
+// arm's plane by the base's atan2, the planar block is the damped pseudo-inverse of the
+// 2x2 Jacobian of the wrist point by shoulder and elbow (pitch given, the wrist completing
+// the joint sum) or of the paper's 2x3 one of the tip (pitch free), eq. 41-46.
+//
+// Numbers: joint angles binary (kin_trig.h), link vectors and positions in Q20 mm (a Q5
+// length times a Q15 sine, exact; below 2^29 for arms up to 512 mm). The damped solve
+// step = J^T (J J^T + lambda^2 I)^-1 e spans more range than 32 bits hold, so each stage is
+// scaled by a power of two to 14 to 16 significant bits and the shifts are added up: block
+// floating point, 16 x 16-bit products and one 32-bit division per joint.
+#include <string.h>
+
+#include "kin_jacobian_fixed.h"
+#include "kin_math_fixed.h"
+
+typedef kin_math_fixed kin_fixed;
+
+#ifndef KIN_FIXED_JACOBIAN_ITERATIONS
+#define KIN_FIXED_JACOBIAN_ITERATIONS 32      // the point solver's cap, per start
+#endif
+#ifndef KIN_FIXED_JACOBIAN_TOLERANCE_MM
+#define KIN_FIXED_JACOBIAN_TOLERANCE_MM 0.02f  // the point solver converges this close to the target
+#endif
+#ifndef KIN_FIXED_LINE_TOLERANCE_MM
+#define KIN_FIXED_LINE_TOLERANCE_MM 0.01f      // a line frame ends this close to its point
+#endif
+#ifndef KIN_FIXED_LINE_REFINEMENTS
+#define KIN_FIXED_LINE_REFINEMENTS 6           // Newton steps per frame: a frame's step is small
+#endif
+#ifndef KIN_FIXED_LINE_MAX_BASE_STEP_DEG
+#define KIN_FIXED_LINE_MAX_BASE_STEP_DEG 20    // a line frame turns the base at most this far
+#endif
+#define KIN_FIXED_COLD_SEEDS 3                 // cold starts, each leaning forward and back
+#define KIN_FIXED_POSITION_BITS 20             // positions and link vectors: Q20 mm
+#define KIN_FIXED_DAMPING_LOG2 0               // lambda = 2^this mm: below it a direction is damped
+#define KIN_FIXED_MAX_STEP (KIN_TRIG_TURN / 18)  // largest joint change per step: 20 deg
+#define KIN_FIXED_STEP_SLACK 3                 // binary units (0.001 deg) a joint may lie past a limit
+#define KIN_FIXED_SIDE_SLACK ((int32_t)(KIN_TRIG_TURN / 360))  // an elbow within 1 deg of straight has no side
+#define KIN_FIXED_DEGREES(deg) ((int32_t)((deg) * KIN_TRIG_UNITS_PER_DEGREE + 0.5f))
+// 2^20 / (2 pi) = 4 x this: radians to binary units, by a 16-bit factor.
+#define KIN_FIXED_RADIAN_QUARTER 41722
+// The convergence test compares Q16 millimetres (an error below 0.5 mm squares within 2^31).
+#define KIN_FIXED_TEST_SHIFT 4
+#define KIN_FIXED_TEST_Q16(mm) ((int32_t)((mm) * 65536.0f + 0.5f))
+
+// What the Newton iteration drives, in the arm's plane (kin_planar_aim in integers).
+struct kin_fixed_aim {
+  int32_t goal[2];      // reach, height (Q20) of the point driven
+  int32_t link[3];      // L1, L2, and L3 (0 when pinned) (Q5)
+  bool pinned;          // the pitch pinned: the wrist point driven, the wrist completing `sum`
+  int32_t sum;          // the joint sum the pinned wrist completes (binary)
+  uint8_t cap;          // most steps
+  int32_t tolerance;    // Q16 mm
+  bool strict;          // a step past a limit fails (KIN_JOINT_LIMITS) instead of being clamped
+};
+
+// Scales values[] by one power of two so the largest magnitude lies in [2^(bits-1), 2^bits)
+// (bits <= 30); returns the exponent: true value = scaled value x 2^exponent.
+KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t bits)
+{
+  uint32_t span = 0;  // the OR of the magnitudes has the largest one's bit length
+  for (uint8_t k = 0; k < count; ++k) span |= (uint32_t)kin_fixed::magnitude(values[k]);
+  if (span == 0) return 0;
+  int8_t exponent = 0;
+  while (span >> bits) {
+    span >>= 1;
+    ++exponent;
+  }
+  while (!(span >> (bits - 1))) {
+    span <<= 1;
+    --exponent;
+  }
+  for (uint8_t k = 0; k < count; ++k)
+    values[k] = exponent > 0 ? values[k] >> exponent : (int32_t)((uint32_t)values[k] << -exponent);
+  return exponent;
+}
+
+// value x 2^exponent, saturated at 2^30 in magnitude (a step that large is clamped anyway).
+static int32_t kin_fixed_scale(int32_t value, int8_t exponent)
+{
+  for (; exponent < 0; ++exponent) value >>= 1;
+  for (; exponent > 0 && kin_fixed::magnitude(value) < (1L << 29); --exponent) value *= 2;
+  if (exponent > 0) return value < 0 ? -(1L << 30) : (1L << 30);
+  return value;
+}
+
+// step = J^T (J J^T + lambda^2 I)^-1 e (binary joint units) for the 2x3 planar Jacobian J
+// (Q20 mm per radian; zeroed columns step 0) and the error e (Q20 mm), its largest joint
+// change then halved until within KIN_FIXED_MAX_STEP. J and e are scaled in place.
+KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], int32_t error[2],
+                                               int32_t step[KIN_JOINTS])
+{
+  const int8_t j_exp = kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14);
+  // lambda^2 in the scaled Jacobian's units, 2^(2 (position bits + log2 lambda - j_exp)).
+  const int8_t damping_exp = (int8_t)(2 * (KIN_FIXED_POSITION_BITS + KIN_FIXED_DAMPING_LOG2 - j_exp));
+  const int32_t damping = damping_exp >= 29 ? (1L << 29) : damping_exp <= 0 ? 1 : (1L << damping_exp);
+  int32_t normal[3] = {damping, 0, damping};  // J J^T + lambda^2 I: a00, a01, a11
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+    normal[0] += jacobian[0][k] * jacobian[0][k];
+    normal[1] += jacobian[0][k] * jacobian[1][k];
+    normal[2] += jacobian[1][k] * jacobian[1][k];
+  }
+  const int8_t a_exp = kin_fixed_fit(normal, 3, 15);
+  // One unit on the diagonal keeps the scaled matrix positive definite through its rounding.
+  ++normal[0];
+  ++normal[2];
+  int32_t det = normal[0] * normal[2] - normal[1] * normal[1];
+  const int8_t e_exp = kin_fixed_fit(error, 2, 15);
+  int32_t solved[2] = {normal[2] * error[0] - normal[1] * error[1], normal[0] * error[1] - normal[1] * error[0]};
+  const int8_t y_exp = kin_fixed_fit(solved, 2, 15);
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = jacobian[0][j] * solved[0] + jacobian[1][j] * solved[1];
+  const int8_t t_exp = kin_fixed_fit(step, KIN_JOINTS, 30);
+  const int8_t d_exp = kin_fixed_fit(&det, 1, 16);
+  // radians = step / det x 2^(t + y + e - a - j - d): the Jacobian's Q20 cancels the error's.
+  const int8_t exponent = (int8_t)(t_exp + y_exp + e_exp - a_exp - j_exp - d_exp + 2);
+  int32_t largest = 0;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    step[j] = kin_fixed_scale(step[j] / det * KIN_FIXED_RADIAN_QUARTER, exponent);
+    if (kin_fixed::magnitude(step[j]) > largest) largest = kin_fixed::magnitude(step[j]);
+  }
+  // The model is linear only nearby.
+  for (; largest > (int32_t)KIN_FIXED_MAX_STEP; largest >>= 1)
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] >>= 1;
+}
+
+// Within the tolerance (Q16 mm).
+static bool kin_fixed_close(const int32_t error[2], int32_t tolerance)
+{
+  const int32_t reach = error[0] >> KIN_FIXED_TEST_SHIFT, height = error[1] >> KIN_FIXED_TEST_SHIFT;
+  if (kin_fixed::magnitude(reach) >= (1L << 15) || kin_fixed::magnitude(height) >= (1L << 15)) return false;
+  return (uint32_t)(reach * reach) + (uint32_t)(height * height) <= (uint32_t)(tolerance * tolerance);
+}
+
+// kin_planar_newton in integers: damped least squares from joint[] (binary, its own start)
+// toward `aim`: KIN_OK within its tolerance, else KIN_NOT_CONVERGED after `cap` steps or
+// KIN_JOINT_LIMITS (strict); *iterations counts the steps. position[] gets the chain's
+// last point (Q20).
+KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const kin_fixed_aim *aim,
+                                                int32_t joint[KIN_JOINTS], int32_t position[2], uint8_t *iterations)
+{
+  bool mirrored = false;
+  for (uint8_t n = 0;; ++n) {
+    // Into the limits, the pinned wrist taking the rest of the joint sum. A strict solve
+    // fails where a step took a joint past a limit; else the joint is clamped onto it and
+    // held there for the step (its column left out, the others take its share).
+    uint8_t held = 0;
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+      if (aim->pinned && j == 2) joint[2] = kin_fixed::wrap(aim->sum - joint[0] - joint[1]);
+      const int32_t inside = joint[j] < m->lower[j] ? m->lower[j] : joint[j] > m->upper[j] ? m->upper[j] : joint[j];
+      if (kin_fixed::magnitude(inside - joint[j]) > KIN_FIXED_STEP_SLACK) {
+        if (aim->strict) return KIN_JOINT_LIMITS;
+        held |= (uint8_t)(1 << j);
+      }
+      joint[j] = inside;
+    }
+    // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
+    // chain from joint k on, summed from the tip inward.
+    int32_t along[2][KIN_JOINTS], jacobian[2][KIN_JOINTS], error[2];
+    int32_t absolute = 0;
+    for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+      absolute += joint[k];
+      int32_t sine, cosine;
+      kin_trig_sincos_q15(absolute, &sine, &cosine);
+      along[0][k] = aim->link[k] * sine;
+      along[1][k] = aim->link[k] * cosine;
+    }
+    position[0] = position[1] = 0;
+    for (int8_t k = 2; k >= 0; --k) {
+      position[0] += along[0][k];
+      position[1] += along[1][k];
+      const bool still = held >> k & 1;
+      jacobian[0][k] = still ? 0 : position[1];
+      jacobian[1][k] = still ? 0 : -position[0];
+    }
+    error[0] = aim->goal[0] - position[0];
+    error[1] = aim->goal[1] - position[1];
+    *iterations = n;
+    if (kin_fixed_close(error, aim->tolerance)) {
+      if (!(aim->pinned && (held & 4))) return KIN_OK;
+      // The wrist point met, but the pinned wrist held off its share of the sum: the
+      // elbow's other side (mirrored about the shoulder-wrist line) meets the point with
+      // another sum, once.
+      if (!mirrored) {
+        mirrored = true;
+        joint[0] = kin_fixed::wrap(2 * kin_trig_atan2(aim->goal[0], aim->goal[1]) - joint[0]);
+        joint[1] = -joint[1];
+        continue;
+      }
+    }
+    if (n == aim->cap) return KIN_NOT_CONVERGED;
+    int32_t step[KIN_JOINTS];
+    kin_fixed_damped_step(jacobian, error, step);
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j];
+  }
+}
+
+// The orientation that turns the base least from `base` (binary), and how far it turns.
+static const kin_fixed_orientation *kin_fixed_nearest(const kin_fixed_orientation *orientation, uint8_t count,
+                                                      int32_t base, int32_t *turn)
+{
+  const kin_fixed_orientation *best = 0;
+  for (uint8_t i = 0; i < count; ++i) {
+    const int32_t off = kin_fixed::magnitude(orientation[i].base - base);
+    if (!best || off < *turn) {
+      best = &orientation[i];
+      *turn = off;
+    }
+  }
+  return best;
+}
+
+// The planar aim for the target at an orientation: the tip, or with the pitch pinned the
+// wrist point (Q20).
+static void kin_fixed_aim_at(const kin_fixed_input *in, const kin_fixed_orientation *o, bool pinned,
+                             kin_fixed_aim *aim)
+{
+  const kin_fixed::Model *m = in->model;
+  const uint8_t up = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
+  aim->goal[0] = o->reach << up;
+  aim->goal[1] = in->height << up;
+  memcpy(aim->link, m->link, sizeof(aim->link));
+  aim->pinned = pinned;
+  aim->sum = in->pitch + (int32_t)KIN_TRIG_QUARTER;
+  if (pinned) {
+    int32_t sine, cosine;
+    kin_trig_sincos_q15(aim->sum, &sine, &cosine);
+    aim->goal[0] -= m->link[2] * sine;
+    aim->goal[1] -= m->link[2] * cosine;
+    aim->link[2] = 0;
+  }
+}
+
+// A pose's joints as binary angles (the pose checked sane).
+static void kin_fixed_joints_of(const kin_pose *pose, int32_t joint[KIN_JOINTS])
+{
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) kin_fixed_angle(pose->joint[j], &joint[j]);
+}
+
+// Why an iteration that failed with `status` found no pose: a local iteration proves
+// nothing about reachability, so the closed form tells (KIN_OK from it: `status` stands).
+KIN_NOINLINE static kin_status kin_fixed_why_not(const kin_geometry *g, const kin_target *target,
+                                                 const kin_pose *warm, kin_status status)
+{
+  kin_result closed;
+  const kin_status reachable = kin_solve_fixed(g, target, warm, &closed);
+  return reachable != KIN_OK ? reachable : status;
+}
+
+static kin_status kin_fixed_jacobian(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+                                     kin_result *result)
+{
+  kin_fixed_input in;
+  kin_status status = kin_fixed_read(g, target, warm, &in);
+  if (status != KIN_OK) return status;
+  kin_fixed_orientation orientation[2];
+  const uint8_t count = kin_fixed_orient(g, &in, warm, orientation);
+  if (count == 0) return KIN_BASE_RANGE;
+  int32_t base = 0, turn = 0;
+  if (warm) kin_fixed_angle(warm->base, &base);
+  const kin_fixed_orientation *o = kin_fixed_nearest(orientation, count, base, &turn);
+  kin_fixed_aim aim;
+  kin_fixed_aim_at(&in, o, target->has_pitch, &aim);
+  aim.cap = KIN_FIXED_JACOBIAN_ITERATIONS;
+  aim.tolerance = KIN_FIXED_TEST_Q16(KIN_FIXED_JACOBIAN_TOLERANCE_MM);
+  aim.strict = false;
+  // From the warm pose; cold, from elbows bent 90, 60 and 30 deg, leaning forward and then
+  // back (the straight arm is singular): the first that converges.
+  int32_t joint[KIN_JOINTS], position[2];
+  for (uint8_t attempt = 0; attempt < 2 * KIN_FIXED_COLD_SEEDS; ++attempt) {
+    if (warm) {
+      kin_fixed_joints_of(warm, joint);
+    } else {
+      const int32_t bent = KIN_FIXED_DEGREES(30) * (attempt >> 1);
+      joint[0] = bent;
+      joint[1] = KIN_FIXED_DEGREES(90) - bent;
+      joint[2] = KIN_FIXED_DEGREES(90);
+      if (attempt & 1)
+        for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] = -joint[j];
+    }
+    uint8_t used;
+    status = kin_fixed_newton(in.model, &aim, joint, position, &used);
+    result->iterations = (uint8_t)(result->iterations + used);
+    if (status == KIN_OK || warm) break;
+  }
+  if (status == KIN_OK) {
+    // The tip: the chain's last point, or the wrist point plus the last link.
+    const uint8_t down = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
+    int32_t tip[2], offset[2] = {0, 0};
+    if (aim.pinned) kin_fixed::polar(in.model->link[2], aim.sum, &offset[0], &offset[1]);
+    for (uint8_t k = 0; k < 2; ++k) tip[k] = ((position[k] + (1L << (down - 1))) >> down) + offset[k];
+    return kin_fixed_report(g, o, tip, in.height, joint, result);
+  }
+  return kin_fixed_why_not(g, target, warm, KIN_NOT_CONVERGED);
+}
+
+kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
+                                    kin_result *result)
+{
+  memset(result, 0, sizeof(*result));
+  const kin_status status = kin_fixed_jacobian(geometry, target, warm, result);
+  if (status != KIN_OK) memset(&result->pose, 0, sizeof(result->pose));
+  result->status = status;
+  return status;
+}
+
+kin_status kin_fixed_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point,
+                               kin_pose *next)
+{
+  if (!now || !next || !point) return KIN_BAD_INPUT;
+  *next = *now;
+  kin_target target;
+  memcpy(&target.x, &point->x, 4 * sizeof(float));
+  target.has_pitch = 1;
+  kin_fixed_input in;
+  kin_status status = kin_fixed_read(geometry, &target, now, &in);
+  if (status != KIN_OK) return status;
+  kin_fixed_orientation orientation[2];
+  const uint8_t count = kin_fixed_orient(geometry, &in, now, orientation);
+  int32_t base, turn = 0;
+  kin_fixed_angle(now->base, &base);
+  const kin_fixed_orientation *o = kin_fixed_nearest(orientation, count, base, &turn);
+  if (!o || turn > KIN_FIXED_DEGREES(KIN_FIXED_LINE_MAX_BASE_STEP_DEG)) return KIN_BASE_RANGE;
+  kin_fixed_aim aim;
+  kin_fixed_aim_at(&in, o, true, &aim);
+  aim.cap = KIN_FIXED_LINE_REFINEMENTS;
+  aim.tolerance = KIN_FIXED_TEST_Q16(KIN_FIXED_LINE_TOLERANCE_MM);
+  aim.strict = true;
+  int32_t joint[KIN_JOINTS], position[2];
+  kin_fixed_joints_of(now, joint);
+  const int32_t elbow = joint[1];
+  uint8_t iterations;
+  status = kin_fixed_newton(in.model, &aim, joint, position, &iterations);
+  // A line is followed continuously: the elbow never crosses to its other side.
+  if (status == KIN_OK && (elbow < 0) != (joint[1] < 0) && kin_fixed::magnitude(joint[1]) > KIN_FIXED_SIDE_SLACK &&
+      kin_fixed::magnitude(elbow) > KIN_FIXED_SIDE_SLACK)
+    status = KIN_JOINT_LIMITS;
+  if (status == KIN_OK) {
+    next->base = o->degrees;
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) next->joint[j] = kin_fixed_degrees(joint[j]);
+    return KIN_OK;
+  }
+  return kin_fixed_why_not(geometry, &target, now, status);
+}

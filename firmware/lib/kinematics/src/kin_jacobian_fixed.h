@@ -1,0 +1,27 @@
+// The Jacobian solvers in fixed point: the same contracts as the float ones of
+// kin_jacobian.cpp, the arithmetic in integers (kin_math_fixed.h, kin_trig.h); floats only
+// at the interface. A build with KIN_FIXED=1 dispatches to these.
+// Internal header: included by the kinematics sources and their tests only.
+#ifndef HUEPICK_KIN_JACOBIAN_FIXED_H
+#define HUEPICK_KIN_JACOBIAN_FIXED_H
+
+#include "kinematics.h"
+
+// kin_solve_with(KIN_SOLVER_JACOBIAN, ...) in fixed point: the damped pseudo-inverse
+// iteration from `warm` (NULL: cold starts, elbows bent 90, 60 and 30 deg leaning forward
+// and back), pitch given (the wrist point by shoulder and elbow, the wrist completing the
+// joint sum) or free (the tip by all three); the base by atan2, joints held within their
+// limits. A target it cannot reach is refused with kin_solve_fixed's reason.
+kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
+                                    kin_result *result);
+
+// One frame of straight-line motion in fixed point: from `now` onto the line's `point`
+// (pitch given) by damped Newton steps, within KIN_FIXED_LINE_TOLERANCE_MM by the fixed
+// forward kinematics. Strict: a step past a joint limit, or onto the other elbow side,
+// fails KIN_JOINT_LIMITS; a base turn beyond KIN_FIXED_LINE_MAX_BASE_STEP_DEG fails
+// KIN_BASE_RANGE; else the point's own reason (kin_solve_fixed) or KIN_NOT_CONVERGED. On
+// any failure *next == *now.
+kin_status kin_fixed_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point,
+                               kin_pose *next);
+
+#endif
