@@ -20,7 +20,7 @@ typedef kin_math_fixed kin_fixed;
 #define KIN_FIXED_JACOBIAN_ITERATIONS 32      // the point solver's cap, per start
 #endif
 #ifndef KIN_FIXED_JACOBIAN_TOLERANCE_MM
-#define KIN_FIXED_JACOBIAN_TOLERANCE_MM 0.02f  // the point solver converges this close to the target
+#define KIN_FIXED_JACOBIAN_TOLERANCE_MM 0.01f  // the point solver converges this close to the target
 #endif
 #ifndef KIN_FIXED_LINE_TOLERANCE_MM
 #define KIN_FIXED_LINE_TOLERANCE_MM 0.01f      // a line frame ends this close to its point
@@ -85,6 +85,13 @@ static int32_t kin_fixed_scale(int32_t value, int8_t exponent)
   return value;
 }
 
+// u . v over two entries, u's `stride` apart, of values fitted within 16 bits: 16 x 16-bit
+// products, the AVR's cheap multiply.
+KIN_NOINLINE static int32_t kin_fixed_dot2(const int32_t *u, uint8_t stride, const int32_t *v)
+{
+  return (int32_t)(int16_t)u[0] * (int16_t)v[0] + (int32_t)(int16_t)u[stride] * (int16_t)v[1];
+}
+
 // step = J^T (J J^T + lambda^2 I)^-1 e (binary joint units) for the 2x3 planar Jacobian J
 // (Q20 mm per radian; zeroed columns step 0) and the error e (Q20 mm), its largest joint
 // change then halved until within KIN_FIXED_MAX_STEP. J and e are scaled in place.
@@ -95,21 +102,24 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   // lambda^2 in the scaled Jacobian's units, 2^(2 (position bits + log2 lambda - j_exp)).
   const int8_t damping_exp = (int8_t)(2 * (KIN_FIXED_POSITION_BITS + KIN_FIXED_DAMPING_LOG2 - j_exp));
   const int32_t damping = damping_exp >= 29 ? (1L << 29) : damping_exp <= 0 ? 1 : (1L << damping_exp);
-  int32_t normal[3] = {damping, 0, damping};  // J J^T + lambda^2 I: a00, a01, a11
+  // J J^T + lambda^2 I as a00, a01, a11: the columns' products summed.
+  int32_t normal[3] = {damping, 0, damping};
   for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-    normal[0] += jacobian[0][k] * jacobian[0][k];
-    normal[1] += jacobian[0][k] * jacobian[1][k];
-    normal[2] += jacobian[1][k] * jacobian[1][k];
+    const int32_t column[2] = {jacobian[0][k], jacobian[1][k]};
+    for (uint8_t e = 0; e < 3; ++e)
+      normal[e] += (int32_t)(int16_t)column[e >> 1] * (int16_t)column[(e + 1) >> 1];
   }
   const int8_t a_exp = kin_fixed_fit(normal, 3, 15);
-  // One unit on the diagonal keeps the scaled matrix positive definite through its rounding.
-  ++normal[0];
-  ++normal[2];
-  int32_t det = normal[0] * normal[2] - normal[1] * normal[1];
+  // A unit on the diagonal keeps the scaled matrix positive definite through its rounding.
+  for (uint8_t e = 0; e < 3; e = (uint8_t)(e + 2))
+    if (normal[e] < INT16_MAX) ++normal[e];
+  // The adjugate's rows: (a11, -a01) and (-a01, a00).
+  int32_t adjugate[4] = {normal[2], -normal[1], -normal[1], normal[0]};
+  int32_t det = kin_fixed_dot2(normal, 1, adjugate);
   const int8_t e_exp = kin_fixed_fit(error, 2, 15);
-  int32_t solved[2] = {normal[2] * error[0] - normal[1] * error[1], normal[0] * error[1] - normal[1] * error[0]};
+  int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 2, 1, error)};
   const int8_t y_exp = kin_fixed_fit(solved, 2, 15);
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = jacobian[0][j] * solved[0] + jacobian[1][j] * solved[1];
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = kin_fixed_dot2(&jacobian[0][j], KIN_JOINTS, solved);
   const int8_t t_exp = kin_fixed_fit(step, KIN_JOINTS, 30);
   const int8_t d_exp = kin_fixed_fit(&det, 1, 16);
   // radians = step / det x 2^(t + y + e - a - j - d): the Jacobian's Q20 cancels the error's.
@@ -156,19 +166,15 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
     // chain from joint k on, summed from the tip inward.
-    int32_t along[2][KIN_JOINTS], jacobian[2][KIN_JOINTS], error[2];
-    int32_t absolute = 0;
-    for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-      absolute += joint[k];
-      int32_t sine, cosine;
-      kin_trig_sincos_q15(absolute, &sine, &cosine);
-      along[0][k] = aim->link[k] * sine;
-      along[1][k] = aim->link[k] * cosine;
-    }
+    int32_t jacobian[2][KIN_JOINTS], error[2], absolute[KIN_JOINTS];
+    absolute[0] = joint[0];
+    for (uint8_t k = 1; k < KIN_JOINTS; ++k) absolute[k] = absolute[k - 1] + joint[k];
     position[0] = position[1] = 0;
     for (int8_t k = 2; k >= 0; --k) {
-      position[0] += along[0][k];
-      position[1] += along[1][k];
+      int32_t sine, cosine;
+      kin_trig_sincos_q15(absolute[k], &sine, &cosine);
+      position[0] += aim->link[k] * sine;
+      position[1] += aim->link[k] * cosine;
       const bool still = held >> k & 1;
       jacobian[0][k] = still ? 0 : position[1];
       jacobian[1][k] = still ? 0 : -position[0];
@@ -231,12 +237,6 @@ static void kin_fixed_aim_at(const kin_fixed_input *in, const kin_fixed_orientat
   }
 }
 
-// A pose's joints as binary angles (the pose checked sane).
-static void kin_fixed_joints_of(const kin_pose *pose, int32_t joint[KIN_JOINTS])
-{
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) kin_fixed_angle(pose->joint[j], &joint[j]);
-}
-
 // Why an iteration that failed with `status` found no pose: a local iteration proves
 // nothing about reachability, so the closed form tells (KIN_OK from it: `status` stands).
 KIN_NOINLINE static kin_status kin_fixed_why_not(const kin_geometry *g, const kin_target *target,
@@ -247,29 +247,33 @@ KIN_NOINLINE static kin_status kin_fixed_why_not(const kin_geometry *g, const ki
   return reachable != KIN_OK ? reachable : status;
 }
 
-static kin_status kin_fixed_jacobian(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
-                                     kin_result *result)
+// Both solvers' one run from `from` (NULL: the cold seeds): the target read, the base
+// turned to the orientation nearest from's base by atan2, the planar chain iterated, the
+// result reported. A line frame (`line`) is strict: pitch given, a bounded base turn, the
+// joint limits and the elbow's side kept, a few steps to its tolerance.
+static kin_status kin_fixed_run(const kin_geometry *g, const kin_target *target, const kin_pose *from, bool line,
+                                kin_result *result)
 {
   kin_fixed_input in;
-  kin_status status = kin_fixed_read(g, target, warm, &in);
+  kin_status status = kin_fixed_read(g, target, from, &in);
   if (status != KIN_OK) return status;
   kin_fixed_orientation orientation[2];
-  const uint8_t count = kin_fixed_orient(g, &in, warm, orientation);
-  if (count == 0) return KIN_BASE_RANGE;
+  const uint8_t count = kin_fixed_orient(g, &in, from, orientation);
   int32_t base = 0, turn = 0;
-  if (warm) kin_fixed_angle(warm->base, &base);
+  if (from) kin_fixed_angle(from->base, &base);
   const kin_fixed_orientation *o = kin_fixed_nearest(orientation, count, base, &turn);
+  if (!o || (line && turn > KIN_FIXED_DEGREES(KIN_FIXED_LINE_MAX_BASE_STEP_DEG))) return KIN_BASE_RANGE;
   kin_fixed_aim aim;
   kin_fixed_aim_at(&in, o, target->has_pitch, &aim);
-  aim.cap = KIN_FIXED_JACOBIAN_ITERATIONS;
-  aim.tolerance = KIN_FIXED_TEST_Q16(KIN_FIXED_JACOBIAN_TOLERANCE_MM);
-  aim.strict = false;
-  // From the warm pose; cold, from elbows bent 90, 60 and 30 deg, leaning forward and then
+  aim.cap = line ? KIN_FIXED_LINE_REFINEMENTS : KIN_FIXED_JACOBIAN_ITERATIONS;
+  aim.tolerance = KIN_FIXED_TEST_Q16(line ? KIN_FIXED_LINE_TOLERANCE_MM : KIN_FIXED_JACOBIAN_TOLERANCE_MM);
+  aim.strict = line;
+  // From the given pose; cold, from elbows bent 90, 60 and 30 deg, leaning forward and then
   // back (the straight arm is singular): the first that converges.
   int32_t joint[KIN_JOINTS], position[2];
   for (uint8_t attempt = 0; attempt < 2 * KIN_FIXED_COLD_SEEDS; ++attempt) {
-    if (warm) {
-      kin_fixed_joints_of(warm, joint);
+    if (from) {
+      for (uint8_t j = 0; j < KIN_JOINTS; ++j) kin_fixed_angle(from->joint[j], &joint[j]);  // checked sane
     } else {
       const int32_t bent = KIN_FIXED_DEGREES(30) * (attempt >> 1);
       joint[0] = bent;
@@ -278,27 +282,30 @@ static kin_status kin_fixed_jacobian(const kin_geometry *g, const kin_target *ta
       if (attempt & 1)
         for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] = -joint[j];
     }
+    const int32_t elbow = joint[1];
     uint8_t used;
     status = kin_fixed_newton(in.model, &aim, joint, position, &used);
     result->iterations = (uint8_t)(result->iterations + used);
-    if (status == KIN_OK || warm) break;
+    // A line is followed continuously: the elbow never crosses to its other side.
+    if (line && status == KIN_OK && (elbow < 0) != (joint[1] < 0) &&
+        kin_fixed::magnitude(joint[1]) > KIN_FIXED_SIDE_SLACK && kin_fixed::magnitude(elbow) > KIN_FIXED_SIDE_SLACK)
+      status = KIN_JOINT_LIMITS;
+    if (status == KIN_OK || from) break;
   }
-  if (status == KIN_OK) {
-    // The tip: the chain's last point, or the wrist point plus the last link.
-    const uint8_t down = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
-    int32_t tip[2], offset[2] = {0, 0};
-    if (aim.pinned) kin_fixed::polar(in.model->link[2], aim.sum, &offset[0], &offset[1]);
-    for (uint8_t k = 0; k < 2; ++k) tip[k] = ((position[k] + (1L << (down - 1))) >> down) + offset[k];
-    return kin_fixed_report(g, o, tip, in.height, joint, result);
-  }
-  return kin_fixed_why_not(g, target, warm, KIN_NOT_CONVERGED);
+  if (status != KIN_OK) return kin_fixed_why_not(g, target, from, status);
+  // The tip: the chain's last point, or the wrist point plus the last link.
+  const uint8_t down = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
+  int32_t tip[2], offset[2] = {0, 0};
+  if (aim.pinned) kin_fixed::polar(in.model->link[2], aim.sum, &offset[0], &offset[1]);
+  for (uint8_t k = 0; k < 2; ++k) tip[k] = ((position[k] + (1L << (down - 1))) >> down) + offset[k];
+  return kin_fixed_report(g, o, tip, in.height, joint, result);
 }
 
 kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                                     kin_result *result)
 {
   memset(result, 0, sizeof(*result));
-  const kin_status status = kin_fixed_jacobian(geometry, target, warm, result);
+  const kin_status status = kin_fixed_run(geometry, target, warm, false, result);
   if (status != KIN_OK) memset(&result->pose, 0, sizeof(result->pose));
   result->status = status;
   return status;
@@ -312,33 +319,9 @@ kin_status kin_fixed_line_step(const kin_geometry *geometry, const kin_pose *now
   kin_target target;
   memcpy(&target.x, &point->x, 4 * sizeof(float));
   target.has_pitch = 1;
-  kin_fixed_input in;
-  kin_status status = kin_fixed_read(geometry, &target, now, &in);
-  if (status != KIN_OK) return status;
-  kin_fixed_orientation orientation[2];
-  const uint8_t count = kin_fixed_orient(geometry, &in, now, orientation);
-  int32_t base, turn = 0;
-  kin_fixed_angle(now->base, &base);
-  const kin_fixed_orientation *o = kin_fixed_nearest(orientation, count, base, &turn);
-  if (!o || turn > KIN_FIXED_DEGREES(KIN_FIXED_LINE_MAX_BASE_STEP_DEG)) return KIN_BASE_RANGE;
-  kin_fixed_aim aim;
-  kin_fixed_aim_at(&in, o, true, &aim);
-  aim.cap = KIN_FIXED_LINE_REFINEMENTS;
-  aim.tolerance = KIN_FIXED_TEST_Q16(KIN_FIXED_LINE_TOLERANCE_MM);
-  aim.strict = true;
-  int32_t joint[KIN_JOINTS], position[2];
-  kin_fixed_joints_of(now, joint);
-  const int32_t elbow = joint[1];
-  uint8_t iterations;
-  status = kin_fixed_newton(in.model, &aim, joint, position, &iterations);
-  // A line is followed continuously: the elbow never crosses to its other side.
-  if (status == KIN_OK && (elbow < 0) != (joint[1] < 0) && kin_fixed::magnitude(joint[1]) > KIN_FIXED_SIDE_SLACK &&
-      kin_fixed::magnitude(elbow) > KIN_FIXED_SIDE_SLACK)
-    status = KIN_JOINT_LIMITS;
-  if (status == KIN_OK) {
-    next->base = o->degrees;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) next->joint[j] = kin_fixed_degrees(joint[j]);
-    return KIN_OK;
-  }
-  return kin_fixed_why_not(geometry, &target, now, status);
+  kin_result result;
+  memset(&result, 0, sizeof(result));
+  const kin_status status = kin_fixed_run(geometry, &target, now, true, &result);
+  if (status == KIN_OK) *next = result.pose;
+  return status;
 }
