@@ -33,9 +33,9 @@ typedef kin_math_fixed kin_fixed;
 #endif
 #define KIN_FIXED_COLD_SEEDS 3                 // cold starts, each leaning forward and back
 #define KIN_FIXED_POSITION_BITS 20             // positions and link vectors: Q20 mm
-#define KIN_FIXED_DAMPING_LOG2 0               // lambda = 2^this mm: below it a direction is damped
+static_assert(KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS == 15, "a Q5 length times a Q15 sine, back by kin_trig_shift15");
 #define KIN_FIXED_MAX_STEP (KIN_TRIG_TURN / 18)  // largest joint change per step: 20 deg
-#define KIN_FIXED_STEP_SLACK 3                 // binary units (0.001 deg) a joint may lie past a limit
+#define KIN_FIXED_STEP_SLACK 146               // binary units (0.05 deg, the closed form's): past a limit by rounding, then clamped
 #define KIN_FIXED_SIDE_SLACK ((int32_t)(KIN_TRIG_TURN / 360))  // an elbow within 1 deg of straight has no side
 #define KIN_FIXED_DEGREES(deg) ((int32_t)((deg) * KIN_TRIG_UNITS_PER_DEGREE + 0.5f))
 // 2^20 / (2 pi) = 4 x this: radians to binary units, by a 16-bit factor.
@@ -99,18 +99,17 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
                                                int32_t step[KIN_JOINTS])
 {
   const int8_t j_exp = kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14);
-  // lambda^2 in the scaled Jacobian's units, 2^(2 (position bits + log2 lambda - j_exp)).
-  const int8_t damping_exp = (int8_t)(2 * (KIN_FIXED_POSITION_BITS + KIN_FIXED_DAMPING_LOG2 - j_exp));
-  const int32_t damping = damping_exp >= 29 ? (1L << 29) : damping_exp <= 0 ? 1 : (1L << damping_exp);
-  // J J^T + lambda^2 I as a00, a01, a11: the columns' products summed.
-  int32_t normal[3] = {damping, 0, damping};
+  // J J^T as a00, a01, a11: the columns' products summed.
+  int32_t normal[3] = {0, 0, 0};
   for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
     const int32_t column[2] = {jacobian[0][k], jacobian[1][k]};
     for (uint8_t e = 0; e < 3; ++e)
       normal[e] += (int32_t)(int16_t)column[e >> 1] * (int16_t)column[(e + 1) >> 1];
   }
   const int8_t a_exp = kin_fixed_fit(normal, 3, 15);
-  // A unit on the diagonal keeps the scaled matrix positive definite through its rounding.
+  // The damping: one unit on the diagonal of the matrix scaled to 15 bits, lambda^2 between
+  // 2^-15 and 2^-14 of its largest entry (lambda near 1.5 mm for a 350 mm arm). It keeps
+  // the matrix positive definite through its rounding and the step bounded at singularities.
   for (uint8_t e = 0; e < 3; e = (uint8_t)(e + 2))
     if (normal[e] < INT16_MAX) ++normal[e];
   // The adjugate's rows: (a11, -a01) and (-a01, a00).
@@ -151,16 +150,19 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
 {
   bool mirrored = false;
   for (uint8_t n = 0;; ++n) {
-    // Into the limits, the pinned wrist taking the rest of the joint sum. A strict solve
-    // fails where a step took a joint past a limit; else the joint is clamped onto it and
-    // held there for the step (its column left out, the others take its share).
-    uint8_t held = 0;
+    // Into the limits, the pinned wrist taking the rest of the joint sum: a joint past a
+    // limit is clamped onto it and held there for the step (its column left out, the
+    // others take its share). A strict solve moves freely instead and fails if it ends
+    // past a limit: its start may lie past one (a frame's new pitch all in the wrist), its
+    // end must not.
+    uint8_t held = 0, outside = 0;
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
       if (aim->pinned && j == 2) joint[2] = kin_fixed::wrap(aim->sum - joint[0] - joint[1]);
       const int32_t inside = joint[j] < m->lower[j] ? m->lower[j] : joint[j] > m->upper[j] ? m->upper[j] : joint[j];
       if (kin_fixed::magnitude(inside - joint[j]) > KIN_FIXED_STEP_SLACK) {
-        if (aim->strict) return KIN_JOINT_LIMITS;
-        held |= (uint8_t)(1 << j);
+        outside |= (uint8_t)(1 << j);
+        if (aim->strict) continue;
+        held = outside;
       }
       joint[j] = inside;
     }
@@ -183,6 +185,7 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
     error[1] = aim->goal[1] - position[1];
     *iterations = n;
     if (kin_fixed_close(error, aim->tolerance)) {
+      if (aim->strict && outside) return KIN_JOINT_LIMITS;
       if (!(aim->pinned && (held & 4))) return KIN_OK;
       // The wrist point met, but the pinned wrist held off its share of the sum: the
       // elbow's other side (mirrored about the shoulder-wrist line) meets the point with
@@ -293,11 +296,10 @@ static kin_status kin_fixed_run(const kin_geometry *g, const kin_target *target,
     if (status == KIN_OK || from) break;
   }
   if (status != KIN_OK) return kin_fixed_why_not(g, target, from, status);
-  // The tip: the chain's last point, or the wrist point plus the last link.
-  const uint8_t down = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
+  // The tip: the chain's last point, or the wrist point plus the last link (Q20 to Q5).
   int32_t tip[2], offset[2] = {0, 0};
   if (aim.pinned) kin_fixed::polar(in.model->link[2], aim.sum, &offset[0], &offset[1]);
-  for (uint8_t k = 0; k < 2; ++k) tip[k] = ((position[k] + (1L << (down - 1))) >> down) + offset[k];
+  for (uint8_t k = 0; k < 2; ++k) tip[k] = kin_trig_shift15(position[k] + (1L << 14)) + offset[k];
   return kin_fixed_report(g, o, tip, in.height, joint, result);
 }
 

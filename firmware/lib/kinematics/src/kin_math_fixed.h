@@ -156,7 +156,8 @@ struct kin_math_fixed {
 // orientation, one report.
 struct kin_fixed_input {
   const kin_math_fixed::Model *model;  // the geometry's chain, converted once and kept
-  int32_t x, y, height;                // the target from the base axis and the shoulder axis (Q5)
+  int32_t x, y, height;                // the target from the base axis and the shoulder axis (Q5),
+                                       // in this order (kin_fixed_read fills them in a loop)
   uint32_t across_squared;             // x^2 + y^2 (Q10)
   int32_t pitch;                       // the requested pitch, else the default one (binary)
 };

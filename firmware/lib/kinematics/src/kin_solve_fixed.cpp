@@ -213,31 +213,31 @@ KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_
   return result->status;
 }
 
+static_assert(offsetof(kin_target, z) == 2 * sizeof(float) && offsetof(kin_fixed_input, height) ==
+                  offsetof(kin_fixed_input, x) + 2 * sizeof(int32_t),
+              "x, y and z (height) consecutive in the target and the input");
+
 kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_fixed_input *in)
 {
-  int32_t x, y, height;
   if (!g || !target || !kin_fixed_prepared_geometry(g)) return KIN_BAD_INPUT;
   const kin_fixed::Model &model = kin_fixed_cached_model;
   const kin_fixed_frame &frame = kin_fixed_cached_frame;
-  if (!kin_fixed_mm(target->x, &x) || !kin_fixed_mm(target->y, &y) || !kin_fixed_mm(target->z, &height))
-    return KIN_BAD_INPUT;
+  int32_t *place = &in->x;  // x, y, height, as the target's x, y, z
+  for (uint8_t k = 0; k < 3; ++k)
+    if (!kin_fixed_mm((&target->x)[k], &place[k])) return KIN_BAD_INPUT;
   if (target->has_pitch ? !kin_fixed_angle(target->pitch, &in->pitch) : (in->pitch = frame.default_pitch, false))
     return KIN_BAD_INPUT;
   if (warm && !kin_fixed_pose_sane(warm)) return KIN_BAD_INPUT;
   if (kin_fixed_negative(target->z)) return KIN_BELOW_TABLE;
-  x -= frame.arm_x;
-  y -= frame.arm_y;
-  height -= frame.base_h;
-  if (kin_fixed::magnitude(x) >= KIN_FIXED_NEAR_Q5 || kin_fixed::magnitude(y) >= KIN_FIXED_NEAR_Q5 ||
-      kin_fixed::magnitude(height) >= KIN_FIXED_NEAR_Q5)
-    return KIN_TOO_FAR;
+  // From the base axis and the shoulder: the frame's base_h, arm_x, arm_y are its first three.
+  for (uint8_t k = 0; k < 3; ++k) {
+    place[k] -= (&frame.base_h)[k == 2 ? 0 : k + 1];
+    if (kin_fixed::magnitude(place[k]) >= KIN_FIXED_NEAR_Q5) return KIN_TOO_FAR;
+  }
   const int32_t total = model.link[0] + model.link[1] + model.link[2] + 1;
-  in->across_squared = (uint32_t)(x * x) + (uint32_t)(y * y);
-  if (in->across_squared + (uint32_t)(height * height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
+  in->across_squared = (uint32_t)(in->x * in->x) + (uint32_t)(in->y * in->y);
+  if (in->across_squared + (uint32_t)(in->height * in->height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
   in->model = &model;
-  in->x = x;
-  in->y = y;
-  in->height = height;
   return KIN_OK;
 }
 

@@ -46,21 +46,25 @@ static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 1] = {
 // The quadrant (0..3) of a position in the turn, from its third byte.
 static uint8_t kin_trig_quadrant(uint32_t turn_position) { return (uint8_t)((uint8_t)(turn_position >> 16) >> 2); }
 
-// position / 8 for a position in a quadrant (at most a quarter, 2^18), in 16 bits: its
-// upper bytes and its low byte shifted apart, not a 32-bit shift loop.
-static uint16_t kin_trig_eighth(uint32_t position)
-{
-  return (uint16_t)((uint16_t)((uint16_t)(position >> 8) << 5) | (uint8_t)((uint8_t)position >> 3));
-}
+#define KIN_TRIG_SEGMENT_BITS 11  // a quarter (2^18 units) in 128 segments of 2^11
 
-// Linear interpolation between entries index and index + 1; fraction in 1/256 steps.
-// 16 x 16 -> 32-bit products and constant shifts: cheap on the AVR.
-static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint8_t fraction)
+// Linear interpolation between entries index and index + 1, rounded; fraction in 1/65536
+// steps. 16 x 16 -> 32-bit products and a whole-word shift: cheap on the AVR.
+static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint16_t fraction)
 {
   uint16_t low = KIN_TRIG_READ(table, index);
   if (index >= KIN_TRIG_SEGMENTS) return low;
   int16_t rise = (int16_t)(KIN_TRIG_READ(table, index + 1) - low);
-  return (int32_t)low + (((int32_t)rise * fraction) >> 8);
+  return (int32_t)low + (((int32_t)rise * fraction + 32768L) >> 16);
+}
+
+// The sine of a position in a quadrant (at most a quarter, 2^18): its segment from the upper
+// bytes (a byte move and three shifts, not a 32-bit shift loop), the rest of it the fraction.
+static int32_t kin_trig_quadrant_sine(uint32_t position)
+{
+  const uint16_t index = (uint16_t)((uint16_t)(position >> 8) >> (KIN_TRIG_SEGMENT_BITS - 8));
+  const uint16_t fraction = (uint16_t)((uint16_t)position << (16 - KIN_TRIG_SEGMENT_BITS));
+  return kin_trig_interpolate(kin_trig_sine, index, fraction);
 }
 
 // Alone, the sine and cosine are rare (the base over its axis, the free pitch's elbow
@@ -84,10 +88,9 @@ void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
   uint32_t turn_position = (uint32_t)angle & (KIN_TRIG_TURN - 1);
   uint8_t quadrant = kin_trig_quadrant(turn_position);
   uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
-  // The cosine is the sine a quadrant on: the same two table points, swapped.
-  uint16_t rising = kin_trig_eighth(in_quadrant), falling = kin_trig_eighth(KIN_TRIG_QUARTER - in_quadrant);
-  int32_t along = kin_trig_interpolate(kin_trig_sine, rising >> 8, (uint8_t)rising);
-  int32_t back = kin_trig_interpolate(kin_trig_sine, falling >> 8, (uint8_t)falling);
+  // The cosine is the sine a quadrant on: the same table read from the quadrant's far end.
+  int32_t along = kin_trig_quadrant_sine(in_quadrant);
+  int32_t back = kin_trig_quadrant_sine(KIN_TRIG_QUARTER - in_quadrant);
   int32_t s = (quadrant & 1) ? back : along, c = (quadrant & 1) ? along : back;
   *sine = (quadrant & 2) ? -s : s;
   *cosine = ((quadrant + 1) & 2) ? -c : c;
@@ -97,7 +100,7 @@ void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
 static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
 {
   return (int32_t)(ratio_q15 << 2) + kin_trig_interpolate(kin_trig_atan_bow, (uint16_t)(ratio_q15 >> 8),
-                                                         (uint8_t)ratio_q15);
+                                                         (uint16_t)((uint16_t)ratio_q15 << 8));
 }
 
 // floor(smaller * 2^steps / larger) for smaller <= larger < 2^16, steps <= 16, by long

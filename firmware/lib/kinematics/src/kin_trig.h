@@ -22,7 +22,7 @@
 // where the AVR would otherwise loop fifteen single-bit shifts.
 static inline int32_t kin_trig_shift15(int32_t value) { return (int32_t)((uint32_t)value << 1) >> 16; }
 
-// sin and cos in Q15 (32768 = 1.0); worst error about 9e-5 (2.8 units, measured over a turn).
+// sin and cos in Q15 (32768 = 1.0); worst error about 4.5e-5 (1.5 units, measured over a turn).
 int32_t kin_trig_sin_q15(int32_t angle);
 int32_t kin_trig_cos_q15(int32_t angle);
 // Both at once, for the price of about one.
