@@ -45,10 +45,12 @@ static_assert(KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS == 15, "a Q5 lengt
 #define KIN_FIXED_TEST_Q16(mm) ((int32_t)((mm) * 65536.0f + 0.5f))
 
 // What the Newton iteration drives, in the arm's plane (kin_planar_aim in integers).
+// Small: the iteration's frames stay within the AVR's 63-byte reach of the frame pointer.
 struct kin_fixed_aim {
   int32_t goal[2];      // reach, height (Q20) of the point driven
-  int32_t link[3];      // L1, L2, and L3 (0 when pinned) (Q5)
-  bool pinned;          // the pitch pinned: the wrist point driven, the wrist completing `sum`
+  int32_t height;       // the target's height (Q5), which the result's miss is measured from
+  bool pinned;          // the pitch pinned: the wrist point driven (the chain to it without
+                        // its last link), the wrist completing `sum`
   int32_t sum;          // the joint sum the pinned wrist completes (binary)
   uint8_t cap;          // most steps
   int32_t tolerance;    // Q16 mm
@@ -63,16 +65,10 @@ KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t
   for (uint8_t k = 0; k < count; ++k) span |= (uint32_t)kin_fixed::magnitude(values[k]);
   if (span == 0) return 0;
   int8_t exponent = 0;
-  while (span >> bits) {
-    span >>= 1;
-    ++exponent;
-  }
-  while (!(span >> (bits - 1))) {
-    span <<= 1;
-    --exponent;
-  }
-  for (uint8_t k = 0; k < count; ++k)
-    values[k] = exponent > 0 ? values[k] >> exponent : (int32_t)((uint32_t)values[k] << -exponent);
+  for (; span >> bits; span >>= 1, ++exponent)
+    for (uint8_t k = 0; k < count; ++k) values[k] >>= 1;
+  for (; !(span >> (bits - 1)); span <<= 1, --exponent)
+    for (uint8_t k = 0; k < count; ++k) values[k] *= 2;
   return exponent;
 }
 
@@ -92,12 +88,13 @@ KIN_NOINLINE static int32_t kin_fixed_dot2(const int32_t *u, uint8_t stride, con
   return (int32_t)(int16_t)u[0] * (int16_t)v[0] + (int32_t)(int16_t)u[stride] * (int16_t)v[1];
 }
 
-// step = J^T (J J^T + lambda^2 I)^-1 e (binary joint units) for the 2x3 planar Jacobian J
+// joint += J^T (J J^T + lambda^2 I)^-1 e (binary joint units) for the 2x3 planar Jacobian J
 // (Q20 mm per radian; zeroed columns step 0) and the error e (Q20 mm), its largest joint
-// change then halved until within KIN_FIXED_MAX_STEP. J and e are scaled in place.
+// change halved until within KIN_FIXED_MAX_STEP. J and e are scaled in place.
 KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], int32_t error[2],
-                                               int32_t step[KIN_JOINTS])
+                                               int32_t joint[KIN_JOINTS])
 {
+  int32_t step[KIN_JOINTS];
   const int8_t j_exp = kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14);
   // J J^T as a00, a01, a11: the columns' products summed.
   int32_t normal[3] = {0, 0, 0};
@@ -131,6 +128,7 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   // The model is linear only nearby.
   for (; largest > (int32_t)KIN_FIXED_MAX_STEP; largest >>= 1)
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] >>= 1;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j];
 }
 
 // Within the tolerance (Q16 mm).
@@ -168,15 +166,16 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
     // chain from joint k on, summed from the tip inward.
-    int32_t jacobian[2][KIN_JOINTS], error[2], absolute[KIN_JOINTS];
-    absolute[0] = joint[0];
-    for (uint8_t k = 1; k < KIN_JOINTS; ++k) absolute[k] = absolute[k - 1] + joint[k];
+    int32_t jacobian[2][KIN_JOINTS], error[2];
+    int32_t absolute = joint[0] + joint[1] + joint[2];  // of link k, from the last one inward
     position[0] = position[1] = 0;
     for (int8_t k = 2; k >= 0; --k) {
       int32_t sine, cosine;
-      kin_trig_sincos_q15(absolute[k], &sine, &cosine);
-      position[0] += aim->link[k] * sine;
-      position[1] += aim->link[k] * cosine;
+      kin_trig_sincos_q15(absolute, &sine, &cosine);
+      absolute -= joint[k];
+      const int32_t link = aim->pinned && k == 2 ? 0 : m->link[k];
+      position[0] += link * sine;
+      position[1] += link * cosine;
       const bool still = held >> k & 1;
       jacobian[0][k] = still ? 0 : position[1];
       jacobian[1][k] = still ? 0 : -position[0];
@@ -198,46 +197,62 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
       }
     }
     if (n == aim->cap) return KIN_NOT_CONVERGED;
-    int32_t step[KIN_JOINTS];
-    kin_fixed_damped_step(jacobian, error, step);
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j];
+    kin_fixed_damped_step(jacobian, error, joint);
   }
 }
 
-// The orientation that turns the base least from `base` (binary), and how far it turns.
-static const kin_fixed_orientation *kin_fixed_nearest(const kin_fixed_orientation *orientation, uint8_t count,
-                                                      int32_t base, int32_t *turn)
+// The target read and the base turned to the orientation nearest from's base (`line`: at
+// most KIN_FIXED_LINE_MAX_BASE_STEP_DEG), into *o; the planar aim at the tip, or with the
+// pitch given at the wrist point (Q20), into *aim.
+KIN_NOINLINE static kin_status kin_fixed_start(const kin_geometry *g, const kin_target *target, const kin_pose *from,
+                                               bool line, kin_fixed_orientation *o, kin_fixed_aim *aim,
+                                               const kin_fixed::Model **model)
 {
-  const kin_fixed_orientation *best = 0;
+  kin_fixed_input in;
+  const kin_status status = kin_fixed_read(g, target, from, &in);
+  if (status != KIN_OK) return status;
+  kin_fixed_orientation orientation[2];
+  const uint8_t count = kin_fixed_orient(g, &in, from, orientation);
+  int32_t base = 0, turn = KIN_TRIG_TURN;
+  if (from) kin_fixed_angle(from->base, &base);
   for (uint8_t i = 0; i < count; ++i) {
     const int32_t off = kin_fixed::magnitude(orientation[i].base - base);
-    if (!best || off < *turn) {
-      best = &orientation[i];
-      *turn = off;
+    if (off < turn) {
+      *o = orientation[i];
+      turn = off;
     }
   }
-  return best;
-}
-
-// The planar aim for the target at an orientation: the tip, or with the pitch pinned the
-// wrist point (Q20).
-static void kin_fixed_aim_at(const kin_fixed_input *in, const kin_fixed_orientation *o, bool pinned,
-                             kin_fixed_aim *aim)
-{
-  const kin_fixed::Model *m = in->model;
+  if (count == 0 || (line && turn > KIN_FIXED_DEGREES(KIN_FIXED_LINE_MAX_BASE_STEP_DEG))) return KIN_BASE_RANGE;
+  const kin_fixed::Model *m = *model = in.model;
   const uint8_t up = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
   aim->goal[0] = o->reach << up;
-  aim->goal[1] = in->height << up;
-  memcpy(aim->link, m->link, sizeof(aim->link));
-  aim->pinned = pinned;
-  aim->sum = in->pitch + (int32_t)KIN_TRIG_QUARTER;
-  if (pinned) {
+  aim->goal[1] = in.height << up;
+  aim->height = in.height;
+  aim->pinned = target->has_pitch;
+  aim->sum = in.pitch + (int32_t)KIN_TRIG_QUARTER;
+  if (aim->pinned) {
     int32_t sine, cosine;
     kin_trig_sincos_q15(aim->sum, &sine, &cosine);
     aim->goal[0] -= m->link[2] * sine;
     aim->goal[1] -= m->link[2] * cosine;
-    aim->link[2] = 0;
   }
+  aim->cap = line ? KIN_FIXED_LINE_REFINEMENTS : KIN_FIXED_JACOBIAN_ITERATIONS;
+  aim->tolerance = KIN_FIXED_TEST_Q16(line ? KIN_FIXED_LINE_TOLERANCE_MM : KIN_FIXED_JACOBIAN_TOLERANCE_MM);
+  aim->strict = line;
+  return KIN_OK;
+}
+
+// The result of the joints the iteration ended on, whose chain ends at position[] (Q20):
+// the tip, or the wrist point then plus the last link.
+KIN_NOINLINE static kin_status kin_fixed_finish(const kin_geometry *g, const kin_fixed::Model *m,
+                                                const kin_fixed_orientation *o, const kin_fixed_aim *aim,
+                                                const int32_t joint[KIN_JOINTS], const int32_t position[2],
+                                                kin_result *result)
+{
+  int32_t tip[2] = {0, 0};
+  if (aim->pinned) kin_fixed::polar(m->link[2], aim->sum, &tip[0], &tip[1]);
+  for (uint8_t k = 0; k < 2; ++k) tip[k] += kin_trig_shift15(position[k] + (1L << 14));
+  return kin_fixed_report(g, o, tip, aim->height, joint, result);
 }
 
 // Why an iteration that failed with `status` found no pose: a local iteration proves
@@ -250,27 +265,18 @@ KIN_NOINLINE static kin_status kin_fixed_why_not(const kin_geometry *g, const ki
   return reachable != KIN_OK ? reachable : status;
 }
 
-// Both solvers' one run from `from` (NULL: the cold seeds): the target read, the base
-// turned to the orientation nearest from's base by atan2, the planar chain iterated, the
-// result reported. A line frame (`line`) is strict: pitch given, a bounded base turn, the
-// joint limits and the elbow's side kept, a few steps to its tolerance.
+// Both solvers' one run from `from` (NULL: the cold seeds): kin_fixed_start, the planar
+// chain iterated, the result reported. A line frame (`line`) is strict: pitch given, a
+// bounded base turn, the joint limits and the elbow's side kept, a few steps to its
+// tolerance.
 static kin_status kin_fixed_run(const kin_geometry *g, const kin_target *target, const kin_pose *from, bool line,
                                 kin_result *result)
 {
-  kin_fixed_input in;
-  kin_status status = kin_fixed_read(g, target, from, &in);
-  if (status != KIN_OK) return status;
-  kin_fixed_orientation orientation[2];
-  const uint8_t count = kin_fixed_orient(g, &in, from, orientation);
-  int32_t base = 0, turn = 0;
-  if (from) kin_fixed_angle(from->base, &base);
-  const kin_fixed_orientation *o = kin_fixed_nearest(orientation, count, base, &turn);
-  if (!o || (line && turn > KIN_FIXED_DEGREES(KIN_FIXED_LINE_MAX_BASE_STEP_DEG))) return KIN_BASE_RANGE;
+  kin_fixed_orientation o;
   kin_fixed_aim aim;
-  kin_fixed_aim_at(&in, o, target->has_pitch, &aim);
-  aim.cap = line ? KIN_FIXED_LINE_REFINEMENTS : KIN_FIXED_JACOBIAN_ITERATIONS;
-  aim.tolerance = KIN_FIXED_TEST_Q16(line ? KIN_FIXED_LINE_TOLERANCE_MM : KIN_FIXED_JACOBIAN_TOLERANCE_MM);
-  aim.strict = line;
+  const kin_fixed::Model *m;
+  kin_status status = kin_fixed_start(g, target, from, line, &o, &aim, &m);
+  if (status != KIN_OK) return status;
   // From the given pose; cold, from elbows bent 90, 60 and 30 deg, leaning forward and then
   // back (the straight arm is singular): the first that converges.
   int32_t joint[KIN_JOINTS], position[2];
@@ -287,7 +293,7 @@ static kin_status kin_fixed_run(const kin_geometry *g, const kin_target *target,
     }
     const int32_t elbow = joint[1];
     uint8_t used;
-    status = kin_fixed_newton(in.model, &aim, joint, position, &used);
+    status = kin_fixed_newton(m, &aim, joint, position, &used);
     result->iterations = (uint8_t)(result->iterations + used);
     // A line is followed continuously: the elbow never crosses to its other side.
     if (line && status == KIN_OK && (elbow < 0) != (joint[1] < 0) &&
@@ -296,11 +302,7 @@ static kin_status kin_fixed_run(const kin_geometry *g, const kin_target *target,
     if (status == KIN_OK || from) break;
   }
   if (status != KIN_OK) return kin_fixed_why_not(g, target, from, status);
-  // The tip: the chain's last point, or the wrist point plus the last link (Q20 to Q5).
-  int32_t tip[2], offset[2] = {0, 0};
-  if (aim.pinned) kin_fixed::polar(in.model->link[2], aim.sum, &offset[0], &offset[1]);
-  for (uint8_t k = 0; k < 2; ++k) tip[k] = kin_trig_shift15(position[k] + (1L << 14)) + offset[k];
-  return kin_fixed_report(g, o, tip, in.height, joint, result);
+  return kin_fixed_finish(g, m, &o, &aim, joint, position, result);
 }
 
 kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
