@@ -57,6 +57,20 @@ struct kin_fixed_aim {
   bool strict;          // a step past a limit fails (KIN_JOINT_LIMITS) instead of being clamped
 };
 
+// value x 2^exponent (|exponent| < 32): whole bytes first, each a byte move on the AVR
+// where a variable 32-bit shift is a loop of single bits; saturated at 2^30 in magnitude
+// (a step that large is clamped anyway).
+KIN_NOINLINE static int32_t kin_fixed_shift(int32_t value, int8_t exponent)
+{
+  for (; exponent <= -8; exponent = (int8_t)(exponent + 8)) value >>= 8;
+  for (; exponent < 0; ++exponent) value >>= 1;
+  for (; exponent > 0; --exponent) {
+    if (kin_fixed::magnitude(value) >= (1L << 29)) return value < 0 ? -(1L << 30) : (1L << 30);
+    value *= 2;
+  }
+  return value;
+}
+
 // Scales values[] by one power of two so the largest magnitude lies in [2^(bits-1), 2^bits)
 // (bits <= 30); returns the exponent: true value = scaled value x 2^exponent.
 KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t bits)
@@ -64,21 +78,12 @@ KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t
   uint32_t span = 0;  // the OR of the magnitudes has the largest one's bit length
   for (uint8_t k = 0; k < count; ++k) span |= (uint32_t)kin_fixed::magnitude(values[k]);
   if (span == 0) return 0;
+  const uint32_t top = 1UL << bits;
   int8_t exponent = 0;
-  for (; span >> bits; span >>= 1, ++exponent)
-    for (uint8_t k = 0; k < count; ++k) values[k] >>= 1;
-  for (; !(span >> (bits - 1)); span <<= 1, --exponent)
-    for (uint8_t k = 0; k < count; ++k) values[k] *= 2;
+  for (; span >= top; span >>= 1) ++exponent;
+  for (; span < top / 2; span <<= 1) --exponent;
+  for (uint8_t k = 0; k < count; ++k) values[k] = kin_fixed_shift(values[k], (int8_t)-exponent);
   return exponent;
-}
-
-// value x 2^exponent, saturated at 2^30 in magnitude (a step that large is clamped anyway).
-static int32_t kin_fixed_scale(int32_t value, int8_t exponent)
-{
-  for (; exponent < 0; ++exponent) value >>= 1;
-  for (; exponent > 0 && kin_fixed::magnitude(value) < (1L << 29); --exponent) value *= 2;
-  if (exponent > 0) return value < 0 ? -(1L << 30) : (1L << 30);
-  return value;
 }
 
 // u . v over two entries, u's `stride` apart, of values fitted within 16 bits: 16 x 16-bit
@@ -116,13 +121,16 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 2, 1, error)};
   const int8_t y_exp = kin_fixed_fit(solved, 2, 15);
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = kin_fixed_dot2(&jacobian[0][j], KIN_JOINTS, solved);
-  const int8_t t_exp = kin_fixed_fit(step, KIN_JOINTS, 30);
+  const int8_t t_exp = kin_fixed_fit(step, KIN_JOINTS, 15);
   const int8_t d_exp = kin_fixed_fit(&det, 1, 16);
   // radians = step / det x 2^(t + y + e - a - j - d): the Jacobian's Q20 cancels the error's.
-  const int8_t exponent = (int8_t)(t_exp + y_exp + e_exp - a_exp - j_exp - d_exp + 2);
+  // One division for all three: step / det = (step x 2^30 / det) / 2^30, the reciprocal
+  // within (2^14, 2^15], the product taken back by 2^15 before the radian factor.
+  const int32_t reciprocal = (1L << 30) / det;
+  const int8_t exponent = (int8_t)(t_exp + y_exp + e_exp - a_exp - j_exp - d_exp + 2 - 15);
   int32_t largest = 0;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-    step[j] = kin_fixed_scale(step[j] / det * KIN_FIXED_RADIAN_QUARTER, exponent);
+    step[j] = kin_fixed_shift(kin_trig_shift15(step[j] * reciprocal) * KIN_FIXED_RADIAN_QUARTER, exponent);
     if (kin_fixed::magnitude(step[j]) > largest) largest = kin_fixed::magnitude(step[j]);
   }
   // The model is linear only nearby.
