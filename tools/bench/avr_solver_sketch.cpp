@@ -4,9 +4,10 @@
 // PRNG), so every one is reachable. Each solve is wrapped in cycle marks (GPIOR0 / GPIOR1);
 // the simulator times them. Region ids: 10 + 10 * solver + 2 * pitch_free + warm, with
 // solver 0 = closed form in float, 1 = closed form in fixed point, 2 = the Jacobian
-// iteration in float. Cold solves start from nothing; warm solves retarget from the cold
-// solution to a pose a few degrees away, as a move does mid-motion. Region LINE_REGION
-// times Cartesian frames (kin_line_step): vertical lines of a pick's descent, each frame given
+// iteration in float, 3 = the Jacobian iteration in fixed point. Cold solves start from
+// nothing; warm solves retarget from the cold solution to a pose a few degrees away, as a
+// move does mid-motion. Region LINE_REGION times Cartesian frames (kin_line_step; + 1 the
+// fixed-point kin_fixed_line_step): vertical lines of a pick's descent, each frame given
 // the line's next point 2 mm on with no step limit, as the firmware's line follower calls it.
 // Results (how many succeeded, worst residual) go out on the UART as JSON.
 #include <avr/interrupt.h>
@@ -18,6 +19,7 @@
 
 #include "cyclemark.h"
 #include "kinematics.h"
+#include "kin_jacobian_fixed.h"
 
 #ifndef BENCH_TARGETS
 #define BENCH_TARGETS 1000
@@ -157,7 +159,8 @@ static void run_solver(const kin_geometry *g, solver_fn solve, uint8_t solver_in
 }
 
 // Vertical descents from random reachable points, the pitch held, frame by frame.
-static void run_lines(const kin_geometry *g) {
+// The float line step, or with `fixed` the fixed-point one (region LINE_REGION + 1).
+static void run_lines(const kin_geometry *g, bool fixed) {
   tally frames = {0, 0, 0};
   long lines = 0, finished = 0;
   prng_state = 0x5EED1234UL;
@@ -183,22 +186,24 @@ static void run_lines(const kin_geometry *g) {
       kin_tip point = goal;
       const float done = (frame + 1) * LINE_FRAME_MM;
       if (done < LINE_LENGTH_MM) point.z = from.z - done;
-      CYCLE_MARK_BEGIN(LINE_REGION);
-      kin_status status = kin_line_step(g, &pose, &point, 1e6f, 1e6f, &next);
-      CYCLE_MARK_END(LINE_REGION);
+      CYCLE_MARK_BEGIN(LINE_REGION + fixed);
+      kin_status status = fixed ? kin_fixed_line_step(g, &pose, &point, &next)
+                                : kin_line_step(g, &pose, &point, 1e6f, 1e6f, &next);
+      CYCLE_MARK_END(LINE_REGION + fixed);
       unused.residual = 0;
       count(&frames, status, &unused);
       if (status != KIN_OK) break;
       kin_tip at;
       kin_tip_of(g, &next, &at);
       pose = next;
-      if (at.z <= goal.z + 0.005f) {
+      // The float step ends on the goal; the fixed one within its table trigonometry's error.
+      if (at.z <= goal.z + (fixed ? KIN_LINE_TOLERANCE_MM : 0.005f)) {
         ++finished;
         break;
       }
     }
   }
-  uart_print("{\"lines\":");
+  uart_print(fixed ? "{\"format\":\"fixed\",\"lines\":" : "{\"format\":\"float\",\"lines\":");
   uart_print_long(lines);
   uart_print(",\"finished\":");
   uart_print_long(finished);
@@ -207,7 +212,7 @@ static void run_lines(const kin_geometry *g) {
   uart_print(",\"failed\":");
   uart_print_long(frames.failed);
   uart_print(",\"region\":");
-  uart_print_long(LINE_REGION);
+  uart_print_long(LINE_REGION + fixed);
   uart_print("}\n");
 }
 
@@ -220,8 +225,10 @@ int main() {
     run_solver(&geometry, kin_solve, 0, "closed/float", pitch_free);
     run_solver(&geometry, kin_solve_fixed, 1, "closed/fixed", pitch_free);
     run_solver(&geometry, solve_jacobian, 2, "jacobian/float", pitch_free);
+    run_solver(&geometry, kin_fixed_jacobian_solve, 3, "jacobian/fixed", pitch_free);
   }
-  run_lines(&geometry);
+  run_lines(&geometry, false);
+  run_lines(&geometry, true);
   uart_print("{\"event\":\"done\"}\n");
   _delay_ms(2);  // let the last bytes leave a real UART
   cli();
