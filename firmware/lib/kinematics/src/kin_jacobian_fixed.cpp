@@ -8,7 +8,7 @@
 // length times a Q15 sine, exact; below 2^29 for arms up to 512 mm). The damped solve
 // step = J^T (J J^T + lambda^2 I)^-1 e spans more range than 32 bits hold, so each stage is
 // scaled by a power of two to 14 to 16 significant bits and the shifts are added up: block
-// floating point, 16 x 16-bit products and one 32-bit division per joint.
+// floating point, 16 x 16-bit products and one 32-bit division a step.
 #include <string.h>
 
 #include "kin_jacobian_fixed.h"
@@ -33,9 +33,9 @@ typedef kin_math_fixed kin_fixed;
 #endif
 #define KIN_FIXED_COLD_SEEDS 3                 // cold starts, each leaning forward and back
 #define KIN_FIXED_POSITION_BITS 20             // positions and link vectors: Q20 mm
-static_assert(KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS == 15, "a Q5 length times a Q15 sine, back by kin_trig_shift15");
+static_assert(KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS == 15, "Q5 x Q15 is Q20, back by kin_trig_shift15");
 #define KIN_FIXED_MAX_STEP (KIN_TRIG_TURN / 18)  // largest joint change per step: 20 deg
-#define KIN_FIXED_STEP_SLACK 146               // binary units (0.05 deg, the closed form's): past a limit by rounding, then clamped
+#define KIN_FIXED_STEP_SLACK 146               // 0.05 deg (the closed form's): past a limit by rounding, clamped
 #define KIN_FIXED_SIDE_SLACK ((int32_t)(KIN_TRIG_TURN / 360))  // an elbow within 1 deg of straight has no side
 #define KIN_FIXED_DEGREES(deg) ((int32_t)((deg) * KIN_TRIG_UNITS_PER_DEGREE + 0.5f))
 // 2^20 / (2 pi) = 4 x this: radians to binary units, by a 16-bit factor.
@@ -54,7 +54,8 @@ struct kin_fixed_aim {
   int32_t sum;          // the joint sum the pinned wrist completes (binary)
   uint8_t cap;          // most steps
   int32_t tolerance;    // Q16 mm
-  bool strict;          // a step past a limit fails (KIN_JOINT_LIMITS) instead of being clamped
+  bool strict;          // joints move freely and an end past a limit fails (KIN_JOINT_LIMITS),
+                        // instead of being clamped and held
 };
 
 // value x 2^exponent (|exponent| < 32): whole bytes first, each a byte move on the AVR
@@ -117,6 +118,7 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   // The adjugate's rows: (a11, -a01) and (-a01, a00).
   int32_t adjugate[4] = {normal[2], -normal[1], -normal[1], normal[0]};
   int32_t det = kin_fixed_dot2(normal, 1, adjugate);
+  if (det < 1) det = 1;  // a rank-one J J^T whose rounding ate the unit
   const int8_t e_exp = kin_fixed_fit(error, 2, 15);
   int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 2, 1, error)};
   const int8_t y_exp = kin_fixed_fit(solved, 2, 15);
