@@ -38,14 +38,18 @@ double tip_apart(const kin_tip &a, const kin_tip &b)
   return sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) + (a.z - b.z) * (a.z - b.z));
 }
 
-void expect_within_limits(const kin_geometry &g, const kin_pose &pose)
+// Base and joints each within its range, up to the binary angles' rounding back to degrees.
+::testing::AssertionResult within_limits(const kin_geometry &g, const kin_pose &pose)
 {
-  EXPECT_GE(pose.base, g.base_min - 1e-3);
-  EXPECT_LE(pose.base, g.base_max + 1e-3);
-  for (int j = 0; j < KIN_JOINTS; ++j) {
-    EXPECT_GE(pose.joint[j], g.joint_min[j] - 1e-3) << "joint " << j;
-    EXPECT_LE(pose.joint[j], g.joint_max[j] + 1e-3) << "joint " << j;
+  static_assert(sizeof(kin_pose) == (1 + KIN_JOINTS) * sizeof(float), "kin_pose: base, then the joints");
+  const float *angle = &pose.base;
+  for (int k = 0; k <= KIN_JOINTS; ++k) {
+    const float low = k ? g.joint_min[k - 1] : g.base_min, high = k ? g.joint_max[k - 1] : g.base_max;
+    if (angle[k] < low - 1e-3f || angle[k] > high + 1e-3f)
+      return ::testing::AssertionFailure() << "angle " << k << " = " << angle[k] << " outside [" << low << ", "
+                                           << high << "]";
   }
+  return ::testing::AssertionSuccess();
 }
 
 bool same_pose(const kin_pose &a, const kin_pose &b) { return memcmp(&a, &b, sizeof(a)) == 0; }
@@ -74,7 +78,7 @@ void expect_reaches(const kin_geometry &g, const kin_target &t, const kin_result
   if (t.has_pitch) {
     EXPECT_LT(angle_apart(r.pitch, t.pitch), kPitchDeg);
   }
-  expect_within_limits(g, r.pose);
+  EXPECT_TRUE(within_limits(g, r.pose));
 }
 
 // Over a grid of targets from one warm pose, pitch given and free: every success reaches
@@ -227,7 +231,7 @@ TEST(FixedLineStep, FollowsALineFrameByFrame)
       const kin_tip reached = tip_of(g, next);
       worst = fmax(worst, tip_apart(reached, point));
       EXPECT_LT(angle_apart(reached.pitch, point.pitch), kPitchDeg) << "frame " << k;
-      expect_within_limits(g, next);
+      EXPECT_TRUE(within_limits(g, next));
       EXPECT_EQ(next.joint[1] >= 0, now.joint[1] >= 0) << "frame " << k;
       now = next;
     }
