@@ -73,7 +73,7 @@ KIN_NOINLINE static int32_t kin_fixed_shift(int32_t value, int8_t exponent)
 }
 
 // Scales values[] by one power of two so the largest magnitude lies in [2^(bits-1), 2^bits)
-// (bits <= 30); returns the exponent: true value = scaled value x 2^exponent.
+// (bits <= 16); returns the exponent: true value = scaled value x 2^exponent.
 KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t bits)
 {
   uint32_t span = 0;  // the OR of the magnitudes has the largest one's bit length
@@ -81,7 +81,9 @@ KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t
   if (span == 0) return 0;
   const uint32_t top = 1UL << bits;
   int8_t exponent = 0;
+  for (; span >= top << 8; span >>= 8) exponent = (int8_t)(exponent + 8);  // whole bytes first
   for (; span >= top; span >>= 1) ++exponent;
+  for (; span < top >> 9; span <<= 8) exponent = (int8_t)(exponent - 8);
   for (; span < top / 2; span <<= 1) --exponent;
   for (uint8_t k = 0; k < count; ++k) values[k] = kin_fixed_shift(values[k], (int8_t)-exponent);
   return exponent;
@@ -180,12 +182,14 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
     int32_t absolute = joint[0] + joint[1] + joint[2];  // of link k, from the last one inward
     position[0] = position[1] = 0;
     for (int8_t k = 2; k >= 0; --k) {
-      int32_t sine, cosine;
-      kin_trig_sincos_q15(absolute, &sine, &cosine);
+      // The pinned chain ends at the wrist point: no last link to turn.
+      if (!aim->pinned || k != 2) {
+        int32_t sine, cosine;
+        kin_trig_sincos_q15(absolute, &sine, &cosine);
+        position[0] += m->link[k] * sine;
+        position[1] += m->link[k] * cosine;
+      }
       absolute -= joint[k];
-      const int32_t link = aim->pinned && k == 2 ? 0 : m->link[k];
-      position[0] += link * sine;
-      position[1] += link * cosine;
       const bool still = held >> k & 1;
       jacobian[0][k] = still ? 0 : position[1];
       jacobian[1][k] = still ? 0 : -position[0];
@@ -312,6 +316,11 @@ static kin_status kin_fixed_run(const kin_geometry *g, const kin_target *target,
     if (status == KIN_OK || from) break;
   }
   if (status != KIN_OK) return kin_fixed_why_not(g, target, from, status);
+  if (line) {  // a frame's pose is all its caller takes
+    result->pose.base = o.degrees;
+    for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
+    return KIN_OK;
+  }
   return kin_fixed_finish(g, m, &o, &aim, joint, position, result);
 }
 
