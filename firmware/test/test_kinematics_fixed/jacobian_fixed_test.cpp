@@ -291,4 +291,31 @@ TEST(FixedLineStep, KeepsTheElbowsSide)
   EXPECT_GT(kept, 0);
 }
 
+// The fixed forward kinematics agrees with the float one within the table trigonometry's
+// error and its 1/32 mm rounding of reach and height (here with the base's direction too),
+// pitch included, over random poses of an arm placed off the origin and turned.
+TEST(FixedTipOf, AgreesWithTheFloatForwardKinematics)
+{
+  const double kForwardMm = 0.08;
+  kin_geometry g = default_geometry();
+  g.arm_x = 40;
+  g.arm_y = -25;
+  g.arm_yaw = 30;
+  KinRandom random(41);
+  for (int k = 0; k < 500; ++k) {
+    const kin_pose pose = random_pose(g, random);
+    kin_tip fixed;
+    kin_fixed_tip_of(&g, &pose, &fixed);
+    const kin_tip floating = tip_of(g, pose);
+    EXPECT_LT(tip_apart(fixed, floating), kForwardMm) << pose.base << " " << pose.joint[0];
+    EXPECT_LT(angle_apart(fixed.pitch, floating.pitch), kPitchDeg);
+    EXPECT_GE(fixed.pitch, -180.0f);
+    EXPECT_LT(fixed.pitch, 180.0f);
+  }
+  kin_pose bad = pose_of(NAN, 0, 0, 0);
+  kin_tip tip;
+  kin_fixed_tip_of(&g, &bad, &tip);
+  EXPECT_TRUE(isnan(tip.x) && isnan(tip.y) && isnan(tip.z) && isnan(tip.pitch));
+}
+
 }  // namespace

@@ -24,4 +24,9 @@ kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_targ
 kin_status kin_fixed_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point,
                                kin_pose *next);
 
+// kin_tip_of in fixed point (kin_solve_fixed.cpp): the same table trigonometry as these
+// solvers, within 0.05 mm of the float one, and no float trigonometry to link. NaN in every
+// field for a geometry or pose kin_solve_fixed would refuse as bad input.
+void kin_fixed_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip);
+
 #endif

@@ -8,6 +8,7 @@
 
 #include "kinematics.h"
 #include "kin_internal.h"
+#include "kin_jacobian_fixed.h"
 #include "kin_math_fixed.h"
 #include "kin_planar.h"
 
@@ -190,6 +191,15 @@ KIN_NOINLINE static float kin_fixed_along(float origin, int32_t reach, int32_t d
   return origin + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(reach * direction);
 }
 
+// The pitch of the joints (binary) in degrees: binary angles wrap at a turn, so it is
+// reported within one, [-180, 180).
+KIN_NOINLINE static float kin_fixed_pitch(const int32_t joint[3])
+{
+  const int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
+  const uint32_t in_turn = (uint32_t)pitch & (KIN_TRIG_TURN - 1);
+  return kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
+}
+
 // Fills the result from the solved joints and the tip the chain computed (Q5); the world
 // position is the tip's reach along the orientation's direction of positive reach.
 KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_orientation *o, const int32_t tip[2],
@@ -197,10 +207,7 @@ KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_
 {
   result->pose.base = o->degrees;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
-  // Binary angles wrap at a turn: a pitch is reported within one, [-180, 180).
-  int32_t pitch = joint[0] + joint[1] + joint[2] - (int32_t)KIN_TRIG_QUARTER;
-  const uint32_t in_turn = (uint32_t)pitch & (KIN_TRIG_TURN - 1);
-  result->pitch = kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
+  result->pitch = kin_fixed_pitch(joint);
   result->x = kin_fixed_along(g->arm_x, tip[0], o->toward_x);
   result->y = kin_fixed_along(g->arm_y, tip[0], o->toward_y);
   result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(tip[1]);
@@ -313,4 +320,23 @@ kin_status kin_solve_fixed(const kin_geometry *geometry, const kin_target *targe
   kin_status status = kin_fixed_solve(geometry, target, warm, result);
   result->status = status;
   return status;
+}
+
+void kin_fixed_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip)
+{
+  int32_t angle[1 + KIN_JOINTS];  // base, then the joints
+  bool sane = kin_fixed_prepared_geometry(geometry);
+  for (uint8_t k = 0; k <= KIN_JOINTS && sane; ++k) sane = kin_fixed_angle((&pose->base)[k], &angle[k]);
+  if (!sane) {
+    const float nothing = __builtin_nanf("");
+    tip->x = tip->y = tip->z = tip->pitch = nothing;
+    return;
+  }
+  int32_t planar[2], toward_x, toward_y;
+  kin_fixed::tip(&kin_fixed_cached_model, angle + 1, planar);
+  kin_trig_sincos_q15(kin_fixed_cached_frame.yaw + angle[0], &toward_y, &toward_x);
+  tip->x = kin_fixed_along(geometry->arm_x, planar[0], toward_x);
+  tip->y = kin_fixed_along(geometry->arm_y, planar[0], toward_y);
+  tip->z = geometry->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(planar[1]);
+  tip->pitch = kin_fixed_pitch(angle + 1);
 }
