@@ -176,24 +176,12 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
       }
       joint[j] = inside;
     }
-    // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
-    // chain from joint k on, summed from the tip inward.
+    // The error, and the Jacobian; a held joint's column left out. The pinned chain ends
+    // at the wrist point: no last link.
     int32_t jacobian[2][KIN_JOINTS], error[2];
-    int32_t absolute = joint[0] + joint[1] + joint[2];  // of link k, from the last one inward
-    position[0] = position[1] = 0;
-    for (int8_t k = 2; k >= 0; --k) {
-      // The pinned chain ends at the wrist point: no last link to turn.
-      if (!aim->pinned || k != 2) {
-        int32_t sine, cosine;
-        kin_trig_sincos_q15(absolute, &sine, &cosine);
-        position[0] += m->link[k] * sine;
-        position[1] += m->link[k] * cosine;
-      }
-      absolute -= joint[k];
-      const bool still = held >> k & 1;
-      jacobian[0][k] = still ? 0 : position[1];
-      jacobian[1][k] = still ? 0 : -position[0];
-    }
+    kin_fixed::chain(m, joint, aim->pinned ? 2 : 3, position, jacobian);
+    for (uint8_t k = 0; k < KIN_JOINTS; ++k)
+      if (held >> k & 1) jacobian[0][k] = jacobian[1][k] = 0;
     error[0] = aim->goal[0] - position[0];
     error[1] = aim->goal[1] - position[1];
     *iterations = n;

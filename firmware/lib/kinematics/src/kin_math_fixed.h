@@ -49,19 +49,33 @@ struct kin_math_fixed {
     return kin_trig_shift15(length * unit_q15 + (1L << 14));
   }
 
-  // Forward kinematics of the whole chain: the tip's reach and height (Q5).
-  KIN_NOINLINE static void tip(const Model *m, const int32_t joint[3], int32_t position[2])
+  // The end of the chain's first `links` links (reach, height; Q20, a Q5 length times a Q15
+  // sine, exact) and its Jacobian by the three joints: column k is (height, -reach) of the
+  // chain from joint k on, per radian (paper eq. 41-46; 0 past `links`).
+  KIN_NOINLINE static void chain(const Model *m, const int32_t joint[3], uint8_t links, int32_t position[2],
+                                 int32_t jacobian[2][3])
   {
-    int32_t absolute = 0;
-    position[0] = 0;
-    position[1] = 0;
-    for (uint8_t k = 0; k < 3; ++k) {
-      absolute += joint[k];
-      int32_t sine, cosine;
-      kin_trig_sincos_q15(absolute, &sine, &cosine);
-      position[0] += scale_q15(m->link[k], sine);
-      position[1] += scale_q15(m->link[k], cosine);
+    int32_t absolute = joint[0] + joint[1] + joint[2];  // of link k, from the last one inward
+    position[0] = position[1] = 0;
+    for (int8_t k = 2; k >= 0; --k) {
+      if (k < links) {
+        int32_t sine, cosine;
+        kin_trig_sincos_q15(absolute, &sine, &cosine);
+        position[0] += m->link[k] * sine;
+        position[1] += m->link[k] * cosine;
+      }
+      absolute -= joint[k];
+      jacobian[0][k] = position[1];
+      jacobian[1][k] = -position[0];
     }
+  }
+
+  // Forward kinematics of the whole chain: the tip's reach and height (Q5).
+  static void tip(const Model *m, const int32_t joint[3], int32_t position[2])
+  {
+    int32_t jacobian[2][3];
+    chain(m, joint, 3, position, jacobian);
+    for (uint8_t k = 0; k < 2; ++k) position[k] = kin_trig_shift15(position[k] + (1L << 14));
   }
 
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
