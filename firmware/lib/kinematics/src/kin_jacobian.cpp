@@ -39,13 +39,14 @@
 #define KIN_COLD_SEEDS 3                 // cold starts, each leaning forward and back
 
 
-// From `pose` toward the world tip `aim` (x, y, z mm, pitch deg; `pitch_free`: the position
-// alone, the paper's iteration, so the pitch moves as little as the position lets it): the
-// base by atan2, facing the aim or leaning back, whichever turns it less, the planar chain
-// by kin_planar_newton. A strict solve is a line step's: within KIN_LINE_TOLERANCE_MM in at
-// most KIN_LINE_STEPS, a joint past a limit failing it, the base turning at most
-// KIN_JACOBIAN_MAX_BASE_STEP_DEG (else KIN_BASE_RANGE). `pose` ends at the last pose tried.
-KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float aim[4], bool pitch_free, bool strict,
+// From `pose` toward `target` (x, y, z mm, and its pitch when it has one; without one the
+// position alone, the paper's iteration, so the pitch moves as little as the position lets
+// it): the base by atan2, facing the target or leaning back, whichever turns it less, the
+// planar chain by kin_planar_newton. A strict solve is a line step's: within
+// KIN_LINE_TOLERANCE_MM in at most KIN_LINE_STEPS, a joint past a limit failing it, the
+// base turning at most KIN_JACOBIAN_MAX_BASE_STEP_DEG (else KIN_BASE_RANGE). `pose` ends at
+// the last pose tried.
+KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const kin_target *target, bool strict,
                                              kin_pose *pose, uint8_t *iterations)
 {
   float turn = strict ? KIN_JACOBIAN_MAX_BASE_STEP_DEG : 1e9f, base = 0;
@@ -54,7 +55,7 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float 
   // The two orientations are half a turn apart: one within a quarter turn is the nearer.
   for (uint8_t turned = 0; turned < 2 && !(found && turn <= 90.0f); ++turned) {
     float heading, reach;
-    if (kin_orient(g, aim, pose, turned, &heading, &reach) && fabsf(heading - pose->base) <= turn) {
+    if (kin_orient(g, &target->x, pose, turned, &heading, &reach) && fabsf(heading - pose->base) <= turn) {
       turn = fabsf(heading - pose->base);
       base = heading;
       planar.goal[0] = reach;
@@ -63,16 +64,16 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float 
   }
   *iterations = 0;
   if (!found) return KIN_BASE_RANGE;
-  planar.goal[1] = aim[2] - g->base_h;
+  planar.goal[1] = target->z - g->base_h;
   memcpy(planar.link, &g->L1, sizeof(planar.link));
-  planar.sum = aim[3] + 90.0f;
-  if (!pitch_free) {
+  planar.sum = target->pitch + 90.0f;
+  planar.pinned = target->has_pitch;
+  if (planar.pinned) {
     float offset[2];
     kin_math_float::polar(g->L3, planar.sum * KIN_DEG, &offset[0], &offset[1]);
     for (uint8_t k = 0; k < 2; ++k) planar.goal[k] -= offset[k];
     planar.link[2] = 0;
   }
-  planar.pinned = !pitch_free;
   planar.damping = KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM;
   planar.cap = strict ? KIN_LINE_STEPS : KIN_JACOBIAN_ITERATIONS;
   planar.tolerance = strict ? KIN_LINE_TOLERANCE_MM : KIN_JACOBIAN_TOLERANCE_MM;
@@ -81,61 +82,64 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const float 
   return kin_planar_newton(g, &planar, pose->joint, iterations);
 }
 
-// Why an iteration that failed with `status` found no pose: a local iteration proves
-// nothing about reachability, so the closed form tells (KIN_OK from it: `status` stands).
-// Out of line: its result is off the callers' stacks.
-KIN_NOINLINE static kin_status kin_why_not(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
-                                           kin_status status)
-{
-  kin_result closed;
-  const kin_status reachable = kin_closed_solve(g, target, warm, &closed);
-  return reachable != KIN_OK ? reachable : status;
-}
-
 // Cold, from elbows bent 90, 60 and 30 deg, leaning forward and then back (the straight arm
 // is singular): the first start that converges. Only a solve without a warm pose comes here.
-KIN_NOINLINE static kin_status kin_cold_newton(const kin_geometry *g, const kin_target *target, kin_result *result)
+KIN_NOINLINE static kin_status kin_cold_newton(const kin_geometry *g, const kin_target *target, kin_pose *pose,
+                                               uint8_t *iterations)
 {
   kin_status status = KIN_NOT_CONVERGED;
   for (uint8_t attempt = 0; attempt < 2 * KIN_COLD_SEEDS && status != KIN_OK; ++attempt) {
-    kin_pose *pose = &result->pose;
     pose->base = 0;
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
       const int8_t bend = (int8_t)(j == 2 ? 90 : (j ? 90 - 30 * (attempt >> 1) : 30 * (attempt >> 1)));
       pose->joint[j] = attempt & 1 ? -bend : bend;
     }
     uint8_t used;
-    status = kin_newton_to(g, &target->x, !target->has_pitch, false, pose, &used);
-    result->iterations = (uint8_t)(result->iterations + used);
+    status = kin_newton_to(g, target, false, pose, &used);
+    *iterations = (uint8_t)(*iterations + used);
   }
   return status;
+}
+
+// Both Jacobian solvers: the checks, the iteration from `warm` (NULL: cold, never strict)
+// into *pose, and why it failed (a local iteration proves nothing about reachability, so
+// the closed form tells; KIN_OK from it: the iteration's status stands). *iterations, 0
+// on entry, counts the steps.
+KIN_NOINLINE static kin_status kin_jacobian_to(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+                                               bool strict, kin_pose *pose, uint8_t *iterations)
+{
+  kin_status status = kin_check(g, target, warm);
+  if (status != KIN_OK) return status;
+  if (warm) {
+    *pose = *warm;
+    status = kin_newton_to(g, target, strict, pose, iterations);
+  } else {
+    status = kin_cold_newton(g, target, pose, iterations);
+  }
+  if (status == KIN_OK) return KIN_OK;
+  kin_result closed;
+  const kin_status reachable = kin_closed_solve(g, target, warm, &closed);
+  return reachable != KIN_OK ? reachable : status;
 }
 
 static kin_status kin_solve_jacobian(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
                                      kin_result *result)
 {
   memset(result, 0, sizeof(*result));
-  kin_status status = kin_check(g, target, warm);
-  if (status != KIN_OK) return result->status = status;
-  // The aim is the target's x, y, z and pitch (the pitch unread when it is free).
-  if (warm) {
-    result->pose = *warm;
-    status = kin_newton_to(g, &target->x, !target->has_pitch, false, &result->pose, &result->iterations);
-  } else {
-    status = kin_cold_newton(g, target, result);
+  const kin_status status = kin_jacobian_to(g, target, warm, false, &result->pose, &result->iterations);
+  if (status == KIN_OK) {
+    kin_tip tip;
+    kin_tip_of(g, &result->pose, &tip);
+    float squares = 0;
+    for (uint8_t k = 0; k < 3; ++k) {
+      const float miss = (&tip.x)[k] - (&target->x)[k];
+      (&result->x)[k] = (&tip.x)[k];
+      squares += miss * miss;
+    }
+    result->pitch = tip.pitch;
+    result->residual = sqrtf(squares);
   }
-  if (status != KIN_OK) return result->status = kin_why_not(g, target, warm, status);
-  kin_tip tip;
-  kin_tip_of(g, &result->pose, &tip);
-  float squares = 0;
-  for (uint8_t k = 0; k < 3; ++k) {
-    const float miss = (&tip.x)[k] - (&target->x)[k];
-    (&result->x)[k] = (&tip.x)[k];
-    squares += miss * miss;
-  }
-  result->pitch = tip.pitch;
-  result->residual = sqrtf(squares);
-  return result->status = KIN_OK;
+  return result->status = status;
 }
 
 kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const kin_target *target,
@@ -147,17 +151,14 @@ kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const
 
 kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point, kin_pose *next)
 {
+  if (!now) return KIN_BAD_INPUT;  // a line step starts from a pose, never cold
   kin_target target;
   memcpy(&target.x, &point->x, 4 * sizeof(float));
   target.has_pitch = 1;
   // Worked on a copy: `next` may be `now`, which a failure hands back.
-  kin_pose pose = *now;
-  kin_status status = kin_check(geometry, &target, now);
-  if (status == KIN_OK) {
-    uint8_t steps;
-    status = kin_newton_to(geometry, &target.x, false, true, &pose, &steps);
-    if (status != KIN_OK) status = kin_why_not(geometry, &target, now, status);
-  }
+  kin_pose pose;
+  uint8_t steps = 0;
+  const kin_status status = kin_jacobian_to(geometry, &target, now, true, &pose, &steps);
   if (status == KIN_OK) *next = pose;
   else if (next != now) *next = *now;
   return status;
