@@ -46,8 +46,8 @@
 // KIN_LINE_TOLERANCE_MM in at most KIN_LINE_STEPS, a joint past a limit failing it, the
 // base turning at most KIN_JACOBIAN_MAX_BASE_STEP_DEG (else KIN_BASE_RANGE). `pose` ends at
 // the last pose tried.
-KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const kin_target *target, bool strict,
-                                             kin_pose *pose, uint8_t *iterations)
+static kin_status kin_newton_to(const kin_geometry *g, const kin_target *target, bool strict, kin_pose *pose,
+                                uint8_t *iterations)
 {
   float turn = strict ? KIN_JACOBIAN_MAX_BASE_STEP_DEG : 1e9f, base = 0;
   bool found = false;
@@ -82,41 +82,31 @@ KIN_NOINLINE static kin_status kin_newton_to(const kin_geometry *g, const kin_ta
   return kin_planar_newton(g, &planar, pose->joint, iterations);
 }
 
-// Cold, from elbows bent 90, 60 and 30 deg, leaning forward and then back (the straight arm
-// is singular): the first start that converges. Only a solve without a warm pose comes here.
-KIN_NOINLINE static kin_status kin_cold_newton(const kin_geometry *g, const kin_target *target, kin_pose *pose,
-                                               uint8_t *iterations)
-{
-  kin_status status = KIN_NOT_CONVERGED;
-  for (uint8_t attempt = 0; attempt < 2 * KIN_COLD_SEEDS && status != KIN_OK; ++attempt) {
-    pose->base = 0;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
-      const int8_t bend = (int8_t)(j == 2 ? 90 : (j ? 90 - 30 * (attempt >> 1) : 30 * (attempt >> 1)));
-      pose->joint[j] = attempt & 1 ? -bend : bend;
-    }
-    uint8_t used;
-    status = kin_newton_to(g, target, false, pose, &used);
-    *iterations = (uint8_t)(*iterations + used);
-  }
-  return status;
-}
-
-// Both Jacobian solvers: the checks, the iteration from `warm` (NULL: cold, never strict)
-// into *pose, and why it failed (a local iteration proves nothing about reachability, so
-// the closed form tells; KIN_OK from it: the iteration's status stands). *iterations, 0
-// on entry, counts the steps.
+// Both Jacobian solvers: the checks, the iteration into *pose from `warm`, or cold (never
+// strict) from elbows bent 90, 60 and 30 deg, leaning forward and then back (the straight
+// arm is singular) until a start converges, and why it failed (a local iteration proves
+// nothing about reachability, so the closed form tells; KIN_OK from it: the iteration's
+// status stands). *iterations, 0 on entry, counts the steps of every start.
 KIN_NOINLINE static kin_status kin_jacobian_to(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
                                                bool strict, kin_pose *pose, uint8_t *iterations)
 {
   kin_status status = kin_check(g, target, warm);
   if (status != KIN_OK) return status;
-  if (warm) {
-    *pose = *warm;
-    status = kin_newton_to(g, target, strict, pose, iterations);
-  } else {
-    status = kin_cold_newton(g, target, pose, iterations);
+  for (uint8_t attempt = 0; attempt < (warm ? 1 : 2 * KIN_COLD_SEEDS); ++attempt) {
+    if (warm) {
+      *pose = *warm;
+    } else {
+      pose->base = 0;
+      for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+        const int8_t bend = (int8_t)(j == 2 ? 90 : (j ? 90 - 30 * (attempt >> 1) : 30 * (attempt >> 1)));
+        pose->joint[j] = attempt & 1 ? -bend : bend;
+      }
+    }
+    uint8_t used;
+    status = kin_newton_to(g, target, strict, pose, &used);
+    *iterations = (uint8_t)(*iterations + used);
+    if (status == KIN_OK) return KIN_OK;
   }
-  if (status == KIN_OK) return KIN_OK;
   kin_result closed;
   const kin_status reachable = kin_closed_solve(g, target, warm, &closed);
   return reachable != KIN_OK ? reachable : status;
