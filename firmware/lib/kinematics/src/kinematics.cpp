@@ -383,28 +383,31 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
     // fails where a step took a joint past a limit; else the joint is clamped onto it and
     // held there for the step (its column left out, the others take its share).
     uint8_t held = 0;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    for (uint8_t j = 0, bit = 1; j < KIN_JOINTS; ++j, bit <<= 1) {
       if (aim->pinned && j == 2) joint[2] = kin_wrap(aim->sum - joint[0] - joint[1], 180.0f);
       const float inside = kin_clamp(joint[j], g->joint_min[j], g->joint_max[j]);
       if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) {
         if (aim->strict) return KIN_JOINT_LIMITS;
-        held |= (uint8_t)(1 << j);
+        held |= bit;
       }
       joint[j] = inside;
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
     // chain from joint k on, paper eq. 41-46, summed in place over the link vectors (a
     // small frame: on the AVR a stack slot past 63 bytes costs extra code at every use).
-    float jacobian[2][KIN_JOINTS];
+    float jacobian[2][KIN_JOINTS], tail[2] = {0, 0};
     kin_link_terms(aim->link, joint, KIN_DEG, jacobian[1], jacobian[0]);
-    float error[2] = {aim->goal[0], aim->goal[1]};
     for (int8_t k = 2; k >= 0; --k) {
-      error[0] -= jacobian[1][k];
-      error[1] -= jacobian[0][k];
-      const bool still = held >> k & 1;
-      jacobian[0][k] = still ? 0.0f : aim->goal[1] - error[1];
-      jacobian[1][k] = still ? 0.0f : error[0] - aim->goal[0];
+      tail[0] += jacobian[1][k];
+      tail[1] += jacobian[0][k];
+      const bool still = held & 4;
+      held = (uint8_t)(held << 1);
+      jacobian[0][k] = still ? 0.0f : tail[1];
+      jacobian[1][k] = still ? 0.0f : -tail[0];
     }
+    held >>= 3;
+    float error[2];
+    for (uint8_t k = 0; k < 2; ++k) error[k] = aim->goal[k] - tail[k];
     *iterations = n;
     if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
       if (!(aim->pinned && (held & 4))) return KIN_OK;
