@@ -36,6 +36,7 @@
 #ifndef KIN_LINE_STEPS
 #define KIN_LINE_STEPS 6                 // Newton steps per line step: a point a few mm on takes two or three
 #endif
+#define KIN_NO_TURN_DEG 1e9f             // no orientation found yet
 #define KIN_COLD_SEEDS 3                 // cold starts, each leaning forward and back
 
 
@@ -49,21 +50,21 @@
 static kin_status kin_newton_to(const kin_geometry *g, const kin_target *target, bool strict, kin_pose *pose,
                                 uint8_t *iterations)
 {
-  float turn = strict ? KIN_JACOBIAN_MAX_BASE_STEP_DEG : 1e9f, base = 0;
-  bool found = false;
+  float turn = KIN_NO_TURN_DEG, base = 0;
   kin_planar_aim planar;
   // The two orientations are half a turn apart: one within a quarter turn is the nearer.
-  for (uint8_t turned = 0; turned < 2 && !(found && turn <= 90.0f); ++turned) {
+  for (uint8_t turned = 0; turned < 2 && turn > 90.0f; ++turned) {
     float heading, reach;
-    if (kin_orient(g, &target->x, pose, turned, &heading, &reach) && fabsf(heading - pose->base) <= turn) {
+    if (kin_orient(g, &target->x, pose, turned, &heading, &reach) && fabsf(heading - pose->base) < turn) {
       turn = fabsf(heading - pose->base);
       base = heading;
       planar.goal[0] = reach;
-      found = true;
     }
   }
   *iterations = 0;
-  if (!found) return KIN_BASE_RANGE;
+  // Neither orientation within the base range (the turn still KIN_NO_TURN_DEG, far above any
+  // turn between two sane angles), or a line step's base turning too far.
+  if (turn > (strict ? KIN_JACOBIAN_MAX_BASE_STEP_DEG : 1e8f)) return KIN_BASE_RANGE;
   planar.goal[1] = target->z - g->base_h;
   memcpy(planar.link, &g->L1, sizeof(planar.link));
   planar.sum = target->pitch + 90.0f;

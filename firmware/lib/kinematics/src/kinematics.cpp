@@ -112,9 +112,9 @@ KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOIN
   float absolute = 0;
   for (uint8_t k = 0; k < 3; ++k) {
     absolute += joint[k] * per_unit;
-    float sine, cosine;
-    // A link of length 0 (a pinned wrist's) needs no trigonometry: kin_sincos takes 0 exactly.
-    kin_sincos(kin_float_bits(link[k]) << 1 ? absolute : 0.0f, &sine, &cosine);
+    // A link of length 0 (a pinned wrist's) needs no trigonometry.
+    float sine = 0, cosine = 0;
+    if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute, &sine, &cosine);
     along_sin[k] = link[k] * sine;
     along_cos[k] = link[k] * cosine;
   }
