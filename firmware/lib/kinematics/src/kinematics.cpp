@@ -35,8 +35,8 @@
 #ifndef KIN_DAMPING_FRACTION
 #define KIN_DAMPING_FRACTION 0.005f  // DLS damping as a fraction of the total arm length
 #endif
-#ifndef KIN_MAX_STEP_RAD
-#define KIN_MAX_STEP_RAD 0.35f       // largest joint change per DLS iteration (20 deg)
+#ifndef KIN_MAX_STEP_DEG
+#define KIN_MAX_STEP_DEG 20.0f       // largest joint change per damped Newton step
 #endif
 
 // kin_solve_dls's axis radius, the least normal float: only a distance of exactly 0 is
@@ -112,8 +112,9 @@ KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOIN
   float absolute = 0;
   for (uint8_t k = 0; k < 3; ++k) {
     absolute += joint[k] * per_unit;
-    float sine, cosine;
-    kin_sincos(absolute, &sine, &cosine);
+    // A link of length 0 (a pinned wrist's) needs no trigonometry.
+    float sine = 0, cosine = 0;
+    if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute, &sine, &cosine);
     along_sin[k] = link[k] * sine;
     along_cos[k] = link[k] * cosine;
   }
@@ -348,22 +349,29 @@ static kin_status kin_classify_free(const kin_math_float::Model *m, float reach,
   return kin_float_planar::classify(&problem, false);
 }
 
-KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
+KIN_NOINLINE static float kin_dot(const float u[], const float v[], uint8_t count)
 {
   float sum = 0;
-  for (uint8_t k = 0; k < 3; ++k) sum += u[k] * v[k];
+  for (uint8_t k = 0; k < count; ++k) sum += u[k] * v[k];
   return sum;
 }
 
-// step = J^T (J J^T + damping I)^-1 e for the 2x3 planar Jacobian J (rows: reach, height;
-// zeroed columns step 0): the damped pseudo-inverse, which stays bounded near singularities.
-static void kin_damped_solve(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
-                             float step[KIN_JOINTS])
+// joint += J^T (J J^T + damping I)^-1 e (deg) for the 2x3 planar Jacobian J (rows: reach,
+// height, per radian; a zeroed column steps 0): the damped pseudo-inverse, which stays
+// bounded near singularities, each joint's change clamped (the model is linear only nearby).
+// The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate, whose rows (a11, -a01) and
+// (-a01, a00) overlap in `adjugate`. Out of line: its frame is off kin_planar_newton's.
+KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
+                                         float joint[KIN_JOINTS])
 {
-  const float a00 = kin_dot3(jacobian[0], jacobian[0]) + damping, a01 = kin_dot3(jacobian[0], jacobian[1]);
-  const float a11 = kin_dot3(jacobian[1], jacobian[1]) + damping, inverse_det = 1.0f / (a00 * a11 - a01 * a01);
-  const float y0 = (a11 * error[0] - a01 * error[1]) * inverse_det, y1 = (a00 * error[1] - a01 * error[0]) * inverse_det;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = jacobian[0][j] * y0 + jacobian[1][j] * y1;
+  float adjugate[3], y[2];
+  for (uint8_t k = 0; k < 3; ++k)
+    adjugate[2 - k] = kin_dot(jacobian[k >> 1], jacobian[(k + 1) >> 1], KIN_JOINTS) + (k == 1 ? 0.0f : damping);
+  adjugate[1] = -adjugate[1];
+  const float per_det = (1.0f / KIN_DEG) / (adjugate[0] * adjugate[2] - adjugate[1] * adjugate[1]);
+  for (uint8_t r = 0; r < 2; ++r) y[r] = kin_dot(&adjugate[r], error, 2) * per_det;
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
+    joint[j] += kin_clamp(jacobian[0][j] * y[0] + jacobian[1][j] * y[1], -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
 }
 
 KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
@@ -375,28 +383,31 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
     // fails where a step took a joint past a limit; else the joint is clamped onto it and
     // held there for the step (its column left out, the others take its share).
     uint8_t held = 0;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    for (uint8_t j = 0, bit = 1; j < KIN_JOINTS; ++j, bit <<= 1) {
       if (aim->pinned && j == 2) joint[2] = kin_wrap(aim->sum - joint[0] - joint[1], 180.0f);
       const float inside = kin_clamp(joint[j], g->joint_min[j], g->joint_max[j]);
       if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) {
         if (aim->strict) return KIN_JOINT_LIMITS;
-        held |= (uint8_t)(1 << j);
+        held |= bit;
       }
       joint[j] = inside;
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
     // chain from joint k on, paper eq. 41-46, summed in place over the link vectors (a
     // small frame: on the AVR a stack slot past 63 bytes costs extra code at every use).
-    float jacobian[2][KIN_JOINTS];
+    float jacobian[2][KIN_JOINTS], tail[2] = {0, 0};
     kin_link_terms(aim->link, joint, KIN_DEG, jacobian[1], jacobian[0]);
-    float error[2] = {aim->goal[0], aim->goal[1]};
     for (int8_t k = 2; k >= 0; --k) {
-      error[0] -= jacobian[1][k];
-      error[1] -= jacobian[0][k];
-      const bool still = held >> k & 1;
-      jacobian[0][k] = still ? 0.0f : aim->goal[1] - error[1];
-      jacobian[1][k] = still ? 0.0f : error[0] - aim->goal[0];
+      tail[0] += jacobian[1][k];
+      tail[1] += jacobian[0][k];
+      const bool still = held & 4;
+      held = (uint8_t)(held << 1);
+      jacobian[0][k] = still ? 0.0f : tail[1];
+      jacobian[1][k] = still ? 0.0f : -tail[0];
     }
+    held >>= 3;
+    float error[2];
+    for (uint8_t k = 0; k < 2; ++k) error[k] = aim->goal[k] - tail[k];
     *iterations = n;
     if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
       if (!(aim->pinned && (held & 4))) return KIN_OK;
@@ -405,19 +416,13 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
       // another sum, once.
       if (!mirrored) {
         mirrored = true;
-        joint[0] = 2.0f * atan2f(aim->goal[0], aim->goal[1]) * (1.0f / KIN_DEG) - joint[0];
+        joint[0] = atan2f(aim->goal[0], aim->goal[1]) * (2.0f / KIN_DEG) - joint[0];
         joint[1] = -joint[1];
         continue;
       }
     }
     if (n == aim->cap) return KIN_NOT_CONVERGED;
-    // The damped step, its largest joint change clamped: the model is linear only nearby.
-    float step[KIN_JOINTS], largest = KIN_MAX_STEP_RAD;
-    kin_damped_solve(jacobian, error, aim->damping, step);
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-      if (fabsf(step[j]) > largest) largest = fabsf(step[j]);
-    const float scale = KIN_MAX_STEP_RAD / KIN_DEG / largest;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j] * scale;
+    kin_damped_step(jacobian, error, aim->damping, joint);
   }
 }
 
