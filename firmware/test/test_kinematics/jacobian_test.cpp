@@ -375,6 +375,30 @@ TEST(KinLineStep, AStepPastAJointLimitFailsTheFrame)
   EXPECT_EQ(made, 1);
 }
 
+// A pick's descent at (120, 80) starts with the wrist on its limit (the reachable pitch
+// nearest straight down) and turns the pitch toward 90 on the way down: every pose of the
+// line is within the limits, though a Newton iterate toward the first point crosses the
+// wrist's. Each frame is made, within the limits, and the line ends on its goal.
+TEST(KinLineStep, AStepFromAJointOnItsLimitIsMadeWhereTheLineStaysWithin)
+{
+  const kin_geometry g = default_geometry();
+  kin_pose pose = pose_for(g, 120, 80, 60, 72.9984f);
+  ASSERT_NEAR(pose.joint[2], g.joint_max[2], 1e-3);
+  const kin_tip from = tip_at(120, 80, 60, 72.9984f), goal = tip_at(120, 80, 15, 89.7586f);
+  const int frames = 7;
+  for (int k = 1; k <= frames; ++k) {
+    const float share = (float)k / frames;
+    const kin_tip point = tip_at(120, 80, from.z + (goal.z - from.z) * share, from.pitch + (goal.pitch - from.pitch) * share);
+    kin_pose next;
+    ASSERT_EQ(kin_line_step(&g, &pose, &point, &next), KIN_OK) << "frame " << k;
+    expect_within_limits(g, next);
+    kin_tip at;
+    kin_tip_of(&g, &next, &at);
+    EXPECT_LE(tip_distance(at, point), 0.005) << "frame " << k;
+    pose = next;
+  }
+}
+
 // Near the base axis a short step can need a large base turn: past 20 deg in one frame it
 // is refused (base_range) rather than swung; a smaller turn is made.
 TEST(KinLineStep, ABaseTurnOverTwentyDegreesInAFrameIsRefused)

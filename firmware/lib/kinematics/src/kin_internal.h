@@ -57,7 +57,7 @@ typedef struct {
   float damping;    // lambda^2 (mm^2) of the damped pseudo-inverse
   uint8_t cap;      // most steps
   float tolerance;  // mm
-  bool strict;      // a step past a limit fails (KIN_JOINT_LIMITS) instead of being clamped
+  bool strict;      // a line step: the elbow keeps its side, a pinned wrist held off the sum fails
 } kin_planar_aim;
 // Damped least squares from joint[] (deg, its own start) toward `aim`: KIN_OK within its
 // tolerance, else KIN_NOT_CONVERGED after `cap` steps or KIN_JOINT_LIMITS (strict);

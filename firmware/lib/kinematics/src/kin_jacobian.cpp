@@ -44,8 +44,8 @@
 // position alone, the paper's iteration, so the pitch moves as little as the position lets
 // it): the base by atan2, facing the target or leaning back, whichever turns it less, the
 // planar chain by kin_planar_newton. A strict solve is a line step's: within
-// KIN_LINE_TOLERANCE_MM in at most KIN_LINE_STEPS, a joint past a limit failing it, the
-// base turning at most KIN_JACOBIAN_MAX_BASE_STEP_DEG (else KIN_BASE_RANGE). `pose` ends at
+// KIN_LINE_TOLERANCE_MM in at most KIN_LINE_STEPS, a pinned wrist that would have to go
+// past its limit (or the elbow to its other side) failing it, the base turning at most KIN_JACOBIAN_MAX_BASE_STEP_DEG (else KIN_BASE_RANGE). `pose` ends at
 // the last pose tried.
 static kin_status kin_newton_to(const kin_geometry *g, const kin_target *target, bool strict, kin_pose *pose,
                                 uint8_t *iterations)

@@ -379,17 +379,15 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
 {
   bool mirrored = false;
   for (uint8_t n = 0;; ++n) {
-    // Into the limits, the pinned wrist taking the rest of the joint sum. A strict solve
-    // fails where a step took a joint past a limit; else the joint is clamped onto it and
-    // held there for the step (its column left out, the others take its share).
+    // Into the limits, the pinned wrist taking the rest of the joint sum: a joint a step
+    // took past a limit is clamped onto it and held there for the step (its column left
+    // out, the others take its share). An iterate is not a pose the arm goes to, so a
+    // strict solve judges only where it converges.
     uint8_t held = 0;
     for (uint8_t j = 0, bit = 1; j < KIN_JOINTS; ++j, bit <<= 1) {
       if (aim->pinned && j == 2) joint[2] = kin_wrap(aim->sum - joint[0] - joint[1], 180.0f);
       const float inside = kin_clamp(joint[j], g->joint_min[j], g->joint_max[j]);
-      if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) {
-        if (aim->strict) return KIN_JOINT_LIMITS;
-        held |= bit;
-      }
+      if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) held |= bit;
       joint[j] = inside;
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
@@ -411,6 +409,8 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
     *iterations = n;
     if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
       if (!(aim->pinned && (held & 4))) return KIN_OK;
+      // The other elbow side is a jump, never a line's step.
+      if (aim->strict) return KIN_JOINT_LIMITS;
       // The wrist point met, but the pinned wrist held off its share of the sum: the
       // elbow's other side (mirrored about the shoulder-wrist line) meets the point with
       // another sum, once.

@@ -129,7 +129,8 @@ void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip
 // Jacobian by shoulder and elbow, the wrist taking the rest of the joint sum. KIN_OK with
 // *next within KIN_LINE_TOLERANCE_MM of the point; else *next == *now and the reason:
 // the closed form's when the point is out of reach (KIN_TOO_FAR, KIN_BELOW_TABLE ...),
-// KIN_JOINT_LIMITS for a joint a Newton step would take past its limit, KIN_BASE_RANGE for
+// KIN_JOINT_LIMITS for a point the wrist meets only past its limit (an iterate on the way
+// may cross a limit: it is clamped and held, only the end is judged), KIN_BASE_RANGE for
 // a base that would turn more than 20 deg, KIN_NOT_CONVERGED. Never a jump: the elbow keeps
 // its side. `next` may be `now`.
 kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point, kin_pose *next);
