@@ -25,6 +25,7 @@
 #include <string.h>
 
 #include "kin_internal.h"
+#include "kin_jacobian_fixed.h"
 #include "kin_math_float.h"
 #include "kin_planar.h"
 
@@ -140,9 +141,11 @@ void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, 
   *z = geometry->base_h + height;
 }
 
-// Beside kin_world_fk, which it then takes inline.
+// Beside kin_world_fk, which it then takes inline. A fixed-point build takes the fixed
+// forward kinematics, on the closed form's table trigonometry, and so links no float sine.
 void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip)
 {
+  if (KIN_FIXED) return kin_fixed_tip_of(geometry, pose, tip);
   kin_world_fk(geometry, pose, &tip->x, &tip->y, &tip->z);
   // Within [-180, 180): leaning back over the base, straight down is 90, not -270.
   tip->pitch = kin_pitch_of(pose->joint[0] + pose->joint[1] + pose->joint[2]);
