@@ -174,22 +174,31 @@ static uint8_t write_servo(uint8_t servo, uint16_t wanted) {
 
 static void report_id(int32_t id);
 
+// The pick's event of a step it entered, with the pick's id; an aborted pick's says why.
+OUT_OF_LINE static void report_pick_step(pick_step step, const char *flash_why) {
+  report_event_begin(FLASH_STR("pick"));
+  report_key(FLASH_STR("step"));
+  report_string(pick_step_name(step));
+  report_id(state.pick_id);
+  if (step == PICK_ABORTED) {
+    report_key(FLASH_STR("why"));
+    report_string(flash_why);
+  }
+  report_end();
+}
+
 // The request in progress ends: a pick with an aborted pick event, a move with stopped;
 // both name the request and why.
 static void end_request(const char *flash_why) {
   if (pick_active()) {
-    report_event_begin(FLASH_STR("pick"));
-    report_key(FLASH_STR("step"));
-    report_string(pick_step_name(PICK_ABORTED));
+    report_pick_step(PICK_ABORTED, flash_why);
   } else if (state.move_pending) {
     report_event_begin(FLASH_STR("stopped"));
-  } else {
-    return;
+    report_id(state.move_id);
+    report_key(FLASH_STR("why"));
+    report_string(flash_why);
+    report_end();
   }
-  report_id(pick_active() ? state.pick_id : state.move_id);
-  report_key(FLASH_STR("why"));
-  report_string(flash_why);
-  report_end();
 }
 
 // The angle of a servo whose pulse is `counts` (through its calibration).
@@ -704,15 +713,7 @@ OUT_OF_LINE static void run_pick_frame(void) {
   build_geometry(&geometry);
   pick_step step = pick_tick(&geometry);
   if (step == PICK_NONE) return;
-  report_event_begin(FLASH_STR("pick"));
-  report_key(FLASH_STR("step"));
-  report_string(pick_step_name(step));
-  report_id(state.pick_id);
-  if (step == PICK_ABORTED) {
-    report_key(FLASH_STR("why"));
-    report_string(flash_word(why_words, WHY_IK));
-  }
-  report_end();
+  report_pick_step(step, flash_word(why_words, WHY_IK));
   if (step == PICK_ABORTED) halt();
 }
 
