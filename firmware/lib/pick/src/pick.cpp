@@ -58,18 +58,17 @@ static const uint8_t pose_points[POSE_COUNT][3] FLASH_ATTR = {
     {FROM_PLACE, FROM_PLACE, FROM_PLACE},     // plate
     {FROM_PLACE, FROM_PLACE, FROM_HOVER},     // plate hover
 };
-static float points[2][3];  // the object's and the place's x, y, z
 
-// Coordinate i (x, y, z) of a pose's point.
-OUT_OF_LINE static float coordinate(uint8_t which, uint8_t i) {
+// Coordinate i (x, y, z) of a pose's point; `ends` are the object's and the place's x, y, z.
+OUT_OF_LINE static float coordinate(const float *const ends[2], uint8_t which, uint8_t i) {
   uint8_t source = flash_byte(&pose_points[which][i]);
-  return source == FROM_HOVER ? settings_get(SETTING_HOVER_Z) : points[source][i];
+  return source == FROM_HOVER ? settings_get(SETTING_HOVER_Z) : ends[source][i];
 }
 
-static void point_of(uint8_t which, kin_target *target) {
-  target->x = coordinate(which, 0);
-  target->y = coordinate(which, 1);
-  target->z = coordinate(which, 2);
+static void point_of(const float *const ends[2], uint8_t which, kin_target *target) {
+  target->x = coordinate(ends, which, 0);
+  target->y = coordinate(ends, which, 1);
+  target->z = coordinate(ends, which, 2);
 }
 
 // No pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as
@@ -104,15 +103,14 @@ kin_status pick_start(const kin_geometry *geometry, const float object[3], const
   *path = false;
   // Solved straight into place (no pick runs, see pick.h): no second set on the stack.
   step = PICK_NONE;
-  memcpy(points[FROM_OBJECT], object, sizeof(points[0]));
-  memcpy(points[FROM_PLACE], place, sizeof(points[0]));
+  const float *const ends[2] = {object, place};  // in point_source order
   // The arm's pose warm-starts the first solve from the hover slot, solved only later.
   line_pose_of(motion_positions(), &poses[POSE_HOVER]);
   const kin_pose *last = &poses[POSE_HOVER];
   for (uint8_t i = 0; i < POSE_COUNT; i++) {
     uint8_t which = flash_byte(&solve_order[i]);
     kin_target target;
-    point_of(which, &target);
+    point_of(ends, which, &target);
     kin_status status = solve(geometry, &target, last, &poses[which]);
     if (status != KIN_OK) return status;
     last = &poses[which];
