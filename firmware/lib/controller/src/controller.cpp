@@ -650,7 +650,7 @@ static command_result dispatch(const proto_request *request, const char *line) {
   return result;
 }
 
-// Out of line, like run_pick_frame(): the sketch's loop() would otherwise hold the
+// Out of line, like run_cartesian_frame(): the sketch's loop() would otherwise hold the
 // request and the tick's geometry in one frame, both under every IK solve.
 OUT_OF_LINE static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
@@ -708,10 +708,8 @@ bool controller_receive(uint8_t byte) {
 
 // ---- frames ----
 
-OUT_OF_LINE static void run_pick_frame(void) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
-  pick_step step = pick_tick(&geometry);
+static void run_pick_frame(const kin_geometry *geometry) {
+  pick_step step = pick_tick(geometry);
   if (step == PICK_NONE) return;
   report_pick_step(step, flash_word(why_words, WHY_IK));
   if (step == PICK_ABORTED) halt();
@@ -719,12 +717,10 @@ OUT_OF_LINE static void run_pick_frame(void) {
 
 // One frame of a jog or line move; true on its last. A frame that cannot keep the tip on
 // the line ends the request there.
-OUT_OF_LINE static bool run_line_frame(void) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
+static bool run_line_frame(const kin_geometry *geometry) {
   float axes[MOTION_AXES];
   motion_target(axes);  // the roll and gripper hold
-  line_outcome outcome = line_tick(&geometry, axes);
+  line_outcome outcome = line_tick(geometry, axes);
   if (outcome == LINE_FAILED) {
     end_request(flash_word(why_words, WHY_IK));
     halt();
@@ -732,14 +728,23 @@ OUT_OF_LINE static bool run_line_frame(void) {
   return outcome == LINE_DONE;
 }
 
+// The frame of a pick or a line, with the geometry they solve in; true when a line ended
+// on its goal. Out of line, like handle_line(): the sketch's loop() would otherwise hold
+// the geometry and the request in one frame.
+OUT_OF_LINE static bool run_cartesian_frame(void) {
+  kin_geometry geometry;
+  build_geometry(&geometry);
+  if (pick_active()) {
+    run_pick_frame(&geometry);
+    return false;
+  }
+  return run_line_frame(&geometry);
+}
+
 void controller_tick(void) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_MOTION);
   bool arrived = false;
-  if (pick_active()) {
-    run_pick_frame();
-  } else if (line_active()) {
-    arrived = run_line_frame();
-  }
+  if (pick_active() || line_active()) arrived = run_cartesian_frame();
   arrived |= motion_tick();
   output_frame();
   // No move is pending during a pick: the pick takes it over, moves are refused meanwhile.
