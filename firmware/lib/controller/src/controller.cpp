@@ -323,8 +323,9 @@ static command_result awaiting_arrival(const proto_request *request) {
   return OK_RESULT;
 }
 
-// The tip of a pose: world x, y, z and the gripper's pitch.
-static void tip_of(const float axes[MOTION_AXES], kin_tip *tip) {
+// The tip of a pose: world x, y, z and the gripper's pitch. Out of line: its geometry is
+// not on a caller's stack (jog's is under the IK solve).
+OUT_OF_LINE static void tip_of(const float axes[MOTION_AXES], kin_tip *tip) {
   kin_geometry geometry;
   build_geometry(&geometry);
   kin_pose pose;
