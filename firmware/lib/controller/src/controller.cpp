@@ -28,6 +28,9 @@ static struct {
   uint8_t raw;           // a pulse command placed a servo: status says "raw"
   // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
   int32_t move_id, pick_id;
+  // The arm's geometry as the settings give it: built at boot and by every set and
+  // defaults, the only commands that change settings, so that no frame rebuilds it.
+  kin_geometry geometry;
 } state;
 
 #define NO_ID (-1)
@@ -323,14 +326,11 @@ static command_result awaiting_arrival(const proto_request *request) {
   return OK_RESULT;
 }
 
-// The tip of a pose: world x, y, z and the gripper's pitch. Out of line: its geometry is
-// not on a caller's stack (jog's is under the IK solve).
-OUT_OF_LINE static void tip_of(const float axes[MOTION_AXES], kin_tip *tip) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
+// The tip of a pose: world x, y, z and the gripper's pitch.
+static void tip_of(const float axes[MOTION_AXES], kin_tip *tip) {
   kin_pose pose;
   line_pose_of(axes, &pose);
-  kin_tip_of(&geometry, &pose, tip);
+  kin_tip_of(&state.geometry, &pose, tip);
 }
 
 // The request's speed, at most the setting.
@@ -361,12 +361,11 @@ static float grasp_z(const proto_request *request) {
 // the arrived event.
 OUT_OF_LINE static command_result move_tip(const proto_request *request, const kin_target *target, bool line) {
   if (line && arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
-  kin_geometry geometry;
-  build_geometry(&geometry);
+  const kin_geometry *geometry = &state.geometry;
   kin_pose from;
   line_pose_of(motion_positions(), &from);
   kin_result end;
-  kin_status status = pick_solve(&geometry, target, &from, &end);
+  kin_status status = pick_solve(geometry, target, &from, &end);
   if (status != KIN_OK) return unreachable(status);
   if (!line) {
     float axes[MOTION_AXES];
@@ -376,11 +375,11 @@ OUT_OF_LINE static command_result move_tip(const proto_request *request, const k
   }
   // The end pitch is the point move's: the requested one, or the solver's choice.
   kin_tip goal = {target->x, target->y, target->z, end.pitch};
-  if (!line_clear(&geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
+  if (!line_clear(geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   state.raw = 0;
   reply_begin(request);
   report_end();
-  line_start(&geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
+  line_start(geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
   rewrite_all_channels();
   return awaiting_arrival(request);
 }
@@ -418,8 +417,6 @@ COMMAND command_jog(const proto_request *request, const char *) {
 }
 
 COMMAND command_pick(const proto_request *request, const char *) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
   float object[3] = {request->x, request->y, grasp_z(request)};
   float place[3];
   uint8_t plate = proto_has(request, PROTO_KEY_PLATE) ? request->plate : 1;
@@ -429,7 +426,7 @@ COMMAND command_pick(const proto_request *request, const char *) {
     place[1] = request->to[1];
   }
   bool path;
-  kin_status status = pick_start(&geometry, object, place, &path);
+  kin_status status = pick_start(&state.geometry, object, place, &path);
   if (path) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   if (status != KIN_OK) return unreachable(status);
   state.move_pending = 0;  // a move under way is taken over by the pick
@@ -617,6 +614,7 @@ COMMAND command_settings(const proto_request *request, const char *line) {
     // Each value is valid alone: what is left is how they fit together (min < max, ...).
     if (!settings_apply(changes, request->setting_count)) return RESULT(PROTO_BAD_VALUE, WHY_INCONSISTENT, 0);
   }
+  build_geometry(&state.geometry);
   setting_key grip = was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED;
   if (!heads_for(MOTION_ROLL, SETTING_ROLL) || !heads_for(MOTION_GRIP, grip)) retarget(false, settings_get(grip));
   rewrite_all_channels();
@@ -652,7 +650,7 @@ static command_result dispatch(const proto_request *request, const char *line) {
 }
 
 // Out of line, like run_cartesian_frame(): the sketch's loop() would otherwise hold the
-// request and the tick's geometry in one frame, both under every IK solve.
+// request and the tick's locals in one frame, both under every IK solve.
 OUT_OF_LINE static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
   proto_request request;
@@ -729,17 +727,15 @@ static bool run_line_frame(const kin_geometry *geometry) {
   return outcome == LINE_DONE;
 }
 
-// The frame of a pick or a line, with the geometry they solve in; true when a line ended
-// on its goal. Out of line, like handle_line(): the sketch's loop() would otherwise hold
-// the geometry and the request in one frame.
+// The frame of a pick or a line; true when a line ended on its goal. Out of line, like
+// handle_line(): the sketch's loop() would otherwise hold its locals and the request's in
+// one frame.
 OUT_OF_LINE static bool run_cartesian_frame(void) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
   if (pick_active()) {
-    run_pick_frame(&geometry);
+    run_pick_frame(&state.geometry);
     return false;
   }
-  return run_line_frame(&geometry);
+  return run_line_frame(&state.geometry);
 }
 
 void controller_tick(void) {
@@ -799,6 +795,7 @@ OUT_OF_LINE void controller_init(const controller_io *new_io) {
   memset(&state, 0, sizeof(state));
 
   settings_origin origin = settings_load(&io.storage);
+  build_geometry(&state.geometry);
   state.pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
   // A board still driving the servos keeps them where they are; one at its power-on
   // defaults gets the home pose once, at once: there is no way to know where they are.
