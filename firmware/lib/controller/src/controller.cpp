@@ -112,20 +112,26 @@ static bool grip_is_open(void) {
 
 static int16_t clamp(int16_t value, int16_t low, int16_t high) { return value < low ? low : value > high ? high : value; }
 
-// A servo's pulse for the current pose (µs), always inside its calibrated range; with
-// `counts`, also the board's counts for it, whose pulse is inside the range too.
+// A servo's pulse for the current pose (µs), always inside its calibrated range, and the
+// board's counts for it, whose pulse is inside the range too.
 OUT_OF_LINE static uint16_t pulse_of(uint8_t servo, uint16_t *counts) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
   uint16_t pulse = motion_pulse_us(&calibration, motion_positions()[servo]);
-  if (counts) {
-    *counts = pca_counts_within(pulse, (uint16_t)calibration.min, (uint16_t)calibration.max, PCA_PRESCALE_50HZ);
-  }
+  *counts = pca_counts_within(pulse, (uint16_t)calibration.min, (uint16_t)calibration.max, PCA_PRESCALE_50HZ);
   return pulse;
 }
 
-static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
-  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) pulses[servo] = pulse_of(servo, NULL);
+// The pulses of the current pose; true while the output still ramps a servo towards its
+// pose (after a calibration change): a board channel whose counts are not yet the pose's.
+static bool pose_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
+  bool ramping = false;
+  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
+    uint16_t counts;
+    pulses[servo] = pulse_of(servo, &counts);
+    if (state.written[servo] != 0 && counts != state.written[servo]) ramping = true;
+  }
+  return ramping && !state.pwm_fault;
 }
 
 // The motion invariant, in board counts per frame for one servo: the speed and
@@ -502,25 +508,16 @@ static command_result command_stop(const proto_request *request, const char *) {
   return OK_RESULT;
 }
 
-// Moving also while the output still ramps a servo towards its pose (after a calibration
-// change): a board channel whose counts are not yet those of the pose.
-static bool arm_busy(void) {
-  if (arm_moving()) return true;
-  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    uint16_t counts;
-    pulse_of(servo, &counts);
-    if (state.written[servo] != 0 && counts != state.written[servo] && !state.pwm_fault) return true;
-  }
-  return false;
-}
-
+// Moving also while the output still ramps a servo towards its pose.
 COMMAND command_status(const proto_request *request, const char *) {
+  uint16_t pulses[SETTINGS_SERVOS];
+  bool ramping = pose_pulses(pulses);
   reply_begin(request);
   report_key(FLASH_STR("state"));
-  report_string(pick_active() ? FLASH_STR("picking")
-                : arm_busy()  ? FLASH_STR("moving")
-                : state.raw   ? FLASH_STR("raw")
-                              : FLASH_STR("idle"));
+  report_string(pick_active()             ? FLASH_STR("picking")
+                : arm_moving() || ramping ? FLASH_STR("moving")
+                : state.raw               ? FLASH_STR("raw")
+                                          : FLASH_STR("idle"));
   report_angles(motion_positions());
   kin_tip tip;
   tip_of(motion_positions(), &tip);
@@ -528,8 +525,6 @@ COMMAND command_status(const proto_request *request, const char *) {
   report_fixed_array(&tip.x, 3, 1);  // x, y, z
   report_key(FLASH_STR("pitch"));
   report_fixed(tip.pitch, 1);
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
   report_key(FLASH_STR("pulses"));
   report_integer_array(pulses, SETTINGS_SERVOS);
   report_key(FLASH_STR("grip"));
@@ -834,4 +829,4 @@ OUT_OF_LINE void controller_init(const controller_io *new_io) {
 }
 
 bool controller_pwm_fault(void) { return state.pwm_fault != 0; }
-void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]) { compute_pulses(pulses); }
+void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]) { pose_pulses(pulses); }
