@@ -211,7 +211,7 @@ static void end_request(const char *flash_why) {
 }
 
 // The angle of a servo whose pulse is `counts` (through its calibration).
-OUT_OF_LINE static float angle_of_counts(uint8_t servo, uint16_t counts) {
+static float angle_of_counts(uint8_t servo, uint16_t counts) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
   float pulse = counts * ((PCA_PRESCALE_50HZ + 1) / 25.0f);
