@@ -64,9 +64,17 @@ static_assert(PROTO_STATUS_COUNT <= 16 && WHY_COUNT <= 32 && PROTO_KEY_COUNT < S
                   PROTO_MAX_SETTINGS <= 128 - SETTING_KEY,
               "a command_result holds status, reason and key");
 
+// For a function whose callers all pass it the same address: a copy specialised for it
+// would reach every field at a fixed address, with longer instructions than through a pointer.
+#if defined(__clang__)
+#define NOT_SPECIALISED  // an attribute clang does not know
+#else
+#define NOT_SPECIALISED __attribute__((noclone))
+#endif
+
 // ---- settings views ----
 
-OUT_OF_LINE static void build_geometry(kin_geometry *geometry) {
+OUT_OF_LINE NOT_SPECIALISED static void build_geometry(kin_geometry *geometry) {
   geometry->L1 = settings_get(SETTING_L1);
   geometry->L2 = settings_get(SETTING_L2);
   geometry->L3 = settings_get(SETTING_L3);
@@ -646,7 +654,7 @@ static command_result dispatch(const proto_request *request, const char *line) {
 
 // Out of line, like run_cartesian_frame(): the sketch's loop() would otherwise hold the
 // request and the tick's locals in one frame, both under every IK solve.
-OUT_OF_LINE static void handle_line(char *line, uint8_t length) {
+OUT_OF_LINE NOT_SPECIALISED static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
   proto_request request;
   proto_status status = proto_parse(line, length, &request);
