@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <string>
@@ -234,6 +235,47 @@ TEST_F(Controller, SetGetSaveAndReboot) {
   world.eeprom[20] ^= 0x10;
   boot(false);
   EXPECT_TRUE(has(boot_lines[0], "\"settings\":\"defaults\",\"why\":\"bad_crc\"")) << boot_lines[0];
+}
+
+// The "tip":[x,y,z] of a status reply.
+static std::vector<double> status_tip(const std::string &status) {
+  std::vector<double> tip;
+  size_t at = status.find("\"tip\":[");
+  if (at == std::string::npos) return tip;
+  const char *text = status.c_str() + at + 7;
+  for (int i = 0; i < 3; i++) {
+    char *end;
+    tip.push_back(std::strtod(text, &end));
+    text = end + 1;  // past the comma
+  }
+  return tip;
+}
+
+TEST_F(Controller, GeometrySettingsTakeEffectAtOnceAndAfterDefaults) {
+  const std::vector<double> home = status_tip(reply("{\"cmd\":\"status\"}"));
+  ASSERT_EQ(home.size(), 3u);
+  // The base moves 40 mm along x and the shoulder 10 mm up: the same angles put the tip there.
+  EXPECT_EQ(reply("{\"cmd\":\"set\",\"arm_x\":-40,\"base_h\":80}"), "{\"ok\":true}");
+  std::vector<double> moved = status_tip(reply("{\"cmd\":\"status\"}"));
+  ASSERT_EQ(moved.size(), 3u);
+  EXPECT_NEAR(moved[0], home[0] - 40.0, 0.11);
+  EXPECT_NEAR(moved[1], home[1], 0.11);
+  EXPECT_NEAR(moved[2], home[2] + 10.0, 0.11);
+  // A move is solved in the new geometry: its arm lands on the asked point.
+  EXPECT_EQ(reply("{\"x\":100,\"y\":20,\"z\":30}"), "{\"ok\":true}");
+  frames(400);
+  std::vector<double> there = status_tip(reply("{\"cmd\":\"status\"}"));
+  ASSERT_EQ(there.size(), 3u);
+  EXPECT_NEAR(there[0], 100.0, 0.11);
+  EXPECT_NEAR(there[1], 20.0, 0.11);
+  EXPECT_NEAR(there[2], 30.0, 0.11);
+  // Back to the defaults: the pose is the same, the tip where the default geometry puts it.
+  EXPECT_EQ(reply("{\"cmd\":\"defaults\"}"), "{\"ok\":true}");
+  std::vector<double> back = status_tip(reply("{\"cmd\":\"status\"}"));
+  ASSERT_EQ(back.size(), 3u);
+  EXPECT_NEAR(back[0], 100.0 + 40.0, 0.11);
+  EXPECT_NEAR(back[1], 20.0, 0.11);
+  EXPECT_NEAR(back[2], 30.0 - 10.0, 0.11);
 }
 
 TEST_F(Controller, SetOfUnknownKeyAppliesNothing) {
