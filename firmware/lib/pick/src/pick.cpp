@@ -16,7 +16,8 @@ typedef enum : uint8_t { ACTION_GRIP = 0, ACTION_MOVE, ACTION_LINE, ACTION_HOME 
 static kin_pose poses[POSE_COUNT];
 static uint8_t step;
 static uint8_t step_started;  // the step's action has been issued
-static uint16_t frames;       // in the current step (the gripper's dwell)
+static uint8_t frames;        // in the current step (the gripper's dwell)
+static_assert(PICK_GRIP_DWELL_MS / MOTION_FRAME_MS < 255, "the dwell's frames fit a byte");
 
 // The step words one after the other, in pick_step order from PICK_OPEN.
 #define STEP_WORD(id, word, action, closed, from, to) word "\0"
