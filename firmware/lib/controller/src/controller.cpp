@@ -28,6 +28,9 @@ static struct {
   uint8_t raw;           // a pulse command placed a servo: status says "raw"
   // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
   int32_t move_id, pick_id;
+  // The arm's geometry as the settings give it: built at boot and by every set and
+  // defaults, the only commands that change settings, so that no frame rebuilds it.
+  kin_geometry geometry;
 } state;
 
 #define NO_ID (-1)
@@ -61,9 +64,17 @@ static_assert(PROTO_STATUS_COUNT <= 16 && WHY_COUNT <= 32 && PROTO_KEY_COUNT < S
                   PROTO_MAX_SETTINGS <= 128 - SETTING_KEY,
               "a command_result holds status, reason and key");
 
+// For a function whose callers all pass it the same address: a copy specialised for it
+// would reach every field at a fixed address, with longer instructions than through a pointer.
+#if defined(__clang__)
+#define NOT_SPECIALISED  // an attribute clang does not know
+#else
+#define NOT_SPECIALISED __attribute__((noclone))
+#endif
+
 // ---- settings views ----
 
-OUT_OF_LINE static void build_geometry(kin_geometry *geometry) {
+OUT_OF_LINE NOT_SPECIALISED static void build_geometry(kin_geometry *geometry) {
   geometry->L1 = settings_get(SETTING_L1);
   geometry->L2 = settings_get(SETTING_L2);
   geometry->L3 = settings_get(SETTING_L3);
@@ -109,20 +120,26 @@ static bool grip_is_open(void) {
 
 static int16_t clamp(int16_t value, int16_t low, int16_t high) { return value < low ? low : value > high ? high : value; }
 
-// A servo's pulse for the current pose (µs), always inside its calibrated range; with
-// `counts`, also the board's counts for it, whose pulse is inside the range too.
+// A servo's pulse for the current pose (µs), always inside its calibrated range, and the
+// board's counts for it, whose pulse is inside the range too.
 OUT_OF_LINE static uint16_t pulse_of(uint8_t servo, uint16_t *counts) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
   uint16_t pulse = motion_pulse_us(&calibration, motion_positions()[servo]);
-  if (counts) {
-    *counts = pca_counts_within(pulse, (uint16_t)calibration.min, (uint16_t)calibration.max, PCA_PRESCALE_50HZ);
-  }
+  *counts = pca_counts_within(pulse, (uint16_t)calibration.min, (uint16_t)calibration.max, PCA_PRESCALE_50HZ);
   return pulse;
 }
 
-static void compute_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
-  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) pulses[servo] = pulse_of(servo, NULL);
+// The pulses of the current pose; true while the output still ramps a servo towards its
+// pose (after a calibration change): a board channel whose counts are not yet the pose's.
+static bool pose_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
+  bool ramping = false;
+  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
+    uint16_t counts;
+    pulses[servo] = pulse_of(servo, &counts);
+    if (state.written[servo] != 0 && counts != state.written[servo]) ramping = true;
+  }
+  return ramping && !state.pwm_fault;
 }
 
 // The motion invariant, in board counts per frame for one servo: the speed and
@@ -174,26 +191,35 @@ static uint8_t write_servo(uint8_t servo, uint16_t wanted) {
 
 static void report_id(int32_t id);
 
+// The pick's event of a step it entered, with the pick's id; an aborted pick's says why.
+OUT_OF_LINE static void report_pick_step(pick_step step, const char *flash_why) {
+  report_event_begin(FLASH_STR("pick"));
+  report_key(FLASH_STR("step"));
+  report_string(pick_step_name(step));
+  report_id(state.pick_id);
+  if (step == PICK_ABORTED) {
+    report_key(FLASH_STR("why"));
+    report_string(flash_why);
+  }
+  report_end();
+}
+
 // The request in progress ends: a pick with an aborted pick event, a move with stopped;
 // both name the request and why.
 static void end_request(const char *flash_why) {
   if (pick_active()) {
-    report_event_begin(FLASH_STR("pick"));
-    report_key(FLASH_STR("step"));
-    report_string(pick_step_name(PICK_ABORTED));
+    report_pick_step(PICK_ABORTED, flash_why);
   } else if (state.move_pending) {
     report_event_begin(FLASH_STR("stopped"));
-  } else {
-    return;
+    report_id(state.move_id);
+    report_key(FLASH_STR("why"));
+    report_string(flash_why);
+    report_end();
   }
-  report_id(pick_active() ? state.pick_id : state.move_id);
-  report_key(FLASH_STR("why"));
-  report_string(flash_why);
-  report_end();
 }
 
 // The angle of a servo whose pulse is `counts` (through its calibration).
-OUT_OF_LINE static float angle_of_counts(uint8_t servo, uint16_t counts) {
+static float angle_of_counts(uint8_t servo, uint16_t counts) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
   float pulse = counts * ((PCA_PRESCALE_50HZ + 1) / 25.0f);
@@ -316,11 +342,9 @@ static command_result awaiting_arrival(const proto_request *request) {
 
 // The tip of a pose: world x, y, z and the gripper's pitch.
 static void tip_of(const float axes[MOTION_AXES], kin_tip *tip) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
   kin_pose pose;
   line_pose_of(axes, &pose);
-  kin_tip_of(&geometry, &pose, tip);
+  kin_tip_of(&state.geometry, &pose, tip);
 }
 
 // The request's speed, at most the setting.
@@ -351,12 +375,11 @@ static float grasp_z(const proto_request *request) {
 // the arrived event.
 OUT_OF_LINE static command_result move_tip(const proto_request *request, const kin_target *target, bool line) {
   if (line && arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
-  kin_geometry geometry;
-  build_geometry(&geometry);
+  const kin_geometry *geometry = &state.geometry;
   kin_pose from;
   line_pose_of(motion_positions(), &from);
   kin_result end;
-  kin_status status = pick_solve(&geometry, target, &from, &end);
+  kin_status status = pick_solve(geometry, target, &from, &end);
   if (status != KIN_OK) return unreachable(status);
   if (!line) {
     float axes[MOTION_AXES];
@@ -366,11 +389,11 @@ OUT_OF_LINE static command_result move_tip(const proto_request *request, const k
   }
   // The end pitch is the point move's: the requested one, or the solver's choice.
   kin_tip goal = {target->x, target->y, target->z, end.pitch};
-  if (!line_clear(&geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
+  if (!line_clear(geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   state.raw = 0;
   reply_begin(request);
   report_end();
-  line_start(&geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
+  line_start(geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
   rewrite_all_channels();
   return awaiting_arrival(request);
 }
@@ -408,8 +431,6 @@ COMMAND command_jog(const proto_request *request, const char *) {
 }
 
 COMMAND command_pick(const proto_request *request, const char *) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
   float object[3] = {request->x, request->y, grasp_z(request)};
   float place[3];
   uint8_t plate = proto_has(request, PROTO_KEY_PLATE) ? request->plate : 1;
@@ -419,7 +440,7 @@ COMMAND command_pick(const proto_request *request, const char *) {
     place[1] = request->to[1];
   }
   bool path;
-  kin_status status = pick_start(&geometry, object, place, &path);
+  kin_status status = pick_start(&state.geometry, object, place, &path);
   if (path) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   if (status != KIN_OK) return unreachable(status);
   state.move_pending = 0;  // a move under way is taken over by the pick
@@ -495,25 +516,16 @@ static command_result command_stop(const proto_request *request, const char *) {
   return OK_RESULT;
 }
 
-// Moving also while the output still ramps a servo towards its pose (after a calibration
-// change): a board channel whose counts are not yet those of the pose.
-static bool arm_busy(void) {
-  if (arm_moving()) return true;
-  for (uint8_t servo = 0; servo < SETTINGS_SERVOS; servo++) {
-    uint16_t counts;
-    pulse_of(servo, &counts);
-    if (state.written[servo] != 0 && counts != state.written[servo] && !state.pwm_fault) return true;
-  }
-  return false;
-}
-
+// Moving also while the output still ramps a servo towards its pose.
 COMMAND command_status(const proto_request *request, const char *) {
+  uint16_t pulses[SETTINGS_SERVOS];
+  bool ramping = pose_pulses(pulses);
   reply_begin(request);
   report_key(FLASH_STR("state"));
-  report_string(pick_active() ? FLASH_STR("picking")
-                : arm_busy()  ? FLASH_STR("moving")
-                : state.raw   ? FLASH_STR("raw")
-                              : FLASH_STR("idle"));
+  report_string(pick_active()             ? FLASH_STR("picking")
+                : arm_moving() || ramping ? FLASH_STR("moving")
+                : state.raw               ? FLASH_STR("raw")
+                                          : FLASH_STR("idle"));
   report_angles(motion_positions());
   kin_tip tip;
   tip_of(motion_positions(), &tip);
@@ -521,8 +533,6 @@ COMMAND command_status(const proto_request *request, const char *) {
   report_fixed_array(&tip.x, 3, 1);  // x, y, z
   report_key(FLASH_STR("pitch"));
   report_fixed(tip.pitch, 1);
-  uint16_t pulses[SETTINGS_SERVOS];
-  compute_pulses(pulses);
   report_key(FLASH_STR("pulses"));
   report_integer_array(pulses, SETTINGS_SERVOS);
   report_key(FLASH_STR("grip"));
@@ -607,6 +617,7 @@ COMMAND command_settings(const proto_request *request, const char *line) {
     // Each value is valid alone: what is left is how they fit together (min < max, ...).
     if (!settings_apply(changes, request->setting_count)) return RESULT(PROTO_BAD_VALUE, WHY_INCONSISTENT, 0);
   }
+  build_geometry(&state.geometry);
   setting_key grip = was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED;
   if (!heads_for(MOTION_ROLL, SETTING_ROLL) || !heads_for(MOTION_GRIP, grip)) retarget(false, settings_get(grip));
   rewrite_all_channels();
@@ -641,9 +652,9 @@ static command_result dispatch(const proto_request *request, const char *line) {
   return result;
 }
 
-// Out of line, like run_pick_frame(): the sketch's loop() would otherwise hold the
-// request and the tick's geometry in one frame, both under every IK solve.
-OUT_OF_LINE static void handle_line(char *line, uint8_t length) {
+// Out of line, like run_cartesian_frame(): the sketch's loop() would otherwise hold the
+// request and the tick's locals in one frame, both under every IK solve.
+OUT_OF_LINE NOT_SPECIALISED static void handle_line(char *line, uint8_t length) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_LINE);
   proto_request request;
   proto_status status = proto_parse(line, length, &request);
@@ -699,31 +710,19 @@ bool controller_receive(uint8_t byte) {
 
 // ---- frames ----
 
-OUT_OF_LINE static void run_pick_frame(void) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
-  pick_step step = pick_tick(&geometry);
+static void run_pick_frame(const kin_geometry *geometry) {
+  pick_step step = pick_tick(geometry);
   if (step == PICK_NONE) return;
-  report_event_begin(FLASH_STR("pick"));
-  report_key(FLASH_STR("step"));
-  report_string(pick_step_name(step));
-  report_id(state.pick_id);
-  if (step == PICK_ABORTED) {
-    report_key(FLASH_STR("why"));
-    report_string(flash_word(why_words, WHY_IK));
-  }
-  report_end();
+  report_pick_step(step, flash_word(why_words, WHY_IK));
   if (step == PICK_ABORTED) halt();
 }
 
 // One frame of a jog or line move; true on its last. A frame that cannot keep the tip on
 // the line ends the request there.
-OUT_OF_LINE static bool run_line_frame(void) {
-  kin_geometry geometry;
-  build_geometry(&geometry);
+static bool run_line_frame(const kin_geometry *geometry) {
   float axes[MOTION_AXES];
   motion_target(axes);  // the roll and gripper hold
-  line_outcome outcome = line_tick(&geometry, axes);
+  line_outcome outcome = line_tick(geometry, axes);
   if (outcome == LINE_FAILED) {
     end_request(flash_word(why_words, WHY_IK));
     halt();
@@ -731,14 +730,21 @@ OUT_OF_LINE static bool run_line_frame(void) {
   return outcome == LINE_DONE;
 }
 
+// The frame of a pick or a line; true when a line ended on its goal. Out of line, like
+// handle_line(): the sketch's loop() would otherwise hold its locals and the request's in
+// one frame.
+OUT_OF_LINE static bool run_cartesian_frame(void) {
+  if (pick_active()) {
+    run_pick_frame(&state.geometry);
+    return false;
+  }
+  return run_line_frame(&state.geometry);
+}
+
 void controller_tick(void) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_MOTION);
   bool arrived = false;
-  if (pick_active()) {
-    run_pick_frame();
-  } else if (line_active()) {
-    arrived = run_line_frame();
-  }
+  if (pick_active() || line_active()) arrived = run_cartesian_frame();
   arrived |= motion_tick();
   output_frame();
   // No move is pending during a pick: the pick takes it over, moves are refused meanwhile.
@@ -792,6 +798,7 @@ OUT_OF_LINE void controller_init(const controller_io *new_io) {
   memset(&state, 0, sizeof(state));
 
   settings_origin origin = settings_load(&io.storage);
+  build_geometry(&state.geometry);
   state.pwm_address = (uint8_t)*settings_raw(SETTING_PCA_ADDR);
   // A board still driving the servos keeps them where they are; one at its power-on
   // defaults gets the home pose once, at once: there is no way to know where they are.
@@ -830,4 +837,4 @@ OUT_OF_LINE void controller_init(const controller_io *new_io) {
 }
 
 bool controller_pwm_fault(void) { return state.pwm_fault != 0; }
-void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]) { compute_pulses(pulses); }
+void controller_pulses(uint16_t pulses[SETTINGS_SERVOS]) { pose_pulses(pulses); }
