@@ -33,6 +33,9 @@ enum {
 };
 
 // ATmega328P data-space addresses of the USART0 registers we read for pacing.
+// `out 0x3E, Rr` and `out 0x3D, Rr` (SPH, SPL), Rr masked out.
+#define OUT_SPH_OPCODE 0xBE0E
+#define OUT_SPL_OPCODE 0xBE0D
 #define UCSR0A_ADDR 0xC0
 #define UCSR0B_ADDR 0xC1
 #define UBRR0L_ADDR 0xC4
@@ -432,7 +435,12 @@ static int run(simulator *sim) {
   int started = 0, connected = 1;
   sim->min_sp = RAMEND_328P;
 
+  // The stack pointer is two I/O bytes, written high then low (`out SPH` .. `out SPL`, with
+  // interrupts off): between the two it is neither the old nor the new pointer, so it is not
+  // sampled there.
+  int sp_half_written = 0;
   for (;;) {
+    const avr_flashaddr_t pc_before = avr->pc;
     int state = avr_run(avr);
     if (state == cpu_Done) {
       fprintf(stderr, "uno-sim: firmware halted (interrupts off and sleeping)\n");
@@ -450,8 +458,13 @@ static int run(simulator *sim) {
       restart_uart_feed(sim);
     }
     started = 1;
+    if (pc_before < avr->flashend) {
+      const uint16_t opcode = (uint16_t)(avr->flash[pc_before] | avr->flash[pc_before + 1] << 8);
+      if ((opcode & 0xFE0F) == OUT_SPH_OPCODE) sp_half_written = 1;
+      else if ((opcode & 0xFE0F) == OUT_SPL_OPCODE) sp_half_written = 0;
+    }
     uint16_t sp = avr->data[R_SPL] | (avr->data[R_SPH] << 8);
-    if (sp < sim->min_sp && sp >= RAMSTART_328P) sim->min_sp = sp;
+    if (!sp_half_written && sp < sim->min_sp && sp >= RAMSTART_328P) sim->min_sp = sp;
 
     if (sim_now(sim) < next_poll) continue;
     if (sim->opt.power_cut_at_ms >= 0 && sim_now(sim) >= power_cut) return EXIT_POWER_CUT;
