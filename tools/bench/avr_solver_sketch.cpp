@@ -193,10 +193,12 @@ static void run_lines(const kin_geometry *g, bool fixed) {
       count(&frames, status, &unused);
       if (status != KIN_OK) break;
       kin_tip at;
-      kin_tip_of(g, &next, &at);
+      // The line's end, by each format's own forward kinematics: the float step ends within
+      // KIN_LINE_TOLERANCE_MM of it, the fixed one within its table trigonometry's 0.05 mm.
+      if (fixed) kin_fixed_tip_of(g, &next, &at);
+      else kin_tip_of(g, &next, &at);
       pose = next;
-      // The float step ends on the goal; the fixed one within its table trigonometry's error.
-      if (at.z <= goal.z + (fixed ? KIN_LINE_TOLERANCE_MM : 0.005f)) {
+      if (at.z <= goal.z + (fixed ? 0.05f : KIN_LINE_TOLERANCE_MM)) {
         ++finished;
         break;
       }
