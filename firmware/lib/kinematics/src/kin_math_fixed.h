@@ -49,19 +49,33 @@ struct kin_math_fixed {
     return kin_trig_shift15(length * unit_q15 + (1L << 14));
   }
 
-  // Forward kinematics of the whole chain: the tip's reach and height (Q5).
-  KIN_NOINLINE static void tip(const Model *m, const int32_t joint[3], int32_t position[2])
+  // The end of the chain's first `links` links (reach, height; Q20, a Q5 length times a Q15
+  // sine, exact) and its Jacobian by the three joints: column k is (height, -reach) of the
+  // chain from joint k on, per radian (paper eq. 41-46; 0 past `links`).
+  KIN_NOINLINE static void chain(const Model *m, const int32_t joint[3], uint8_t links, int32_t position[2],
+                                 int32_t jacobian[2][3])
   {
-    int32_t absolute = 0;
-    position[0] = 0;
-    position[1] = 0;
-    for (uint8_t k = 0; k < 3; ++k) {
-      absolute += joint[k];
-      int32_t sine, cosine;
-      kin_trig_sincos_q15(absolute, &sine, &cosine);
-      position[0] += scale_q15(m->link[k], sine);
-      position[1] += scale_q15(m->link[k], cosine);
+    int32_t absolute = joint[0] + joint[1] + joint[2];  // of link k, from the last one inward
+    position[0] = position[1] = 0;
+    for (int8_t k = 2; k >= 0; --k) {
+      if (k < links) {
+        int32_t sine, cosine;
+        kin_trig_sincos_q15(absolute, &sine, &cosine);
+        position[0] += m->link[k] * sine;
+        position[1] += m->link[k] * cosine;
+      }
+      absolute -= joint[k];
+      jacobian[0][k] = position[1];
+      jacobian[1][k] = -position[0];
     }
+  }
+
+  // Forward kinematics of the whole chain: the tip's reach and height (Q5).
+  static void tip(const Model *m, const int32_t joint[3], int32_t position[2])
+  {
+    int32_t jacobian[2][3];
+    chain(m, joint, 3, position, jacobian);
+    for (uint8_t k = 0; k < 2; ++k) position[k] = kin_trig_shift15(position[k] + (1L << 14));
   }
 
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
@@ -150,5 +164,41 @@ struct kin_math_fixed {
     return two_link_lengths(m->link[0], m->link[1], reach, height, s);
   }
 };
+
+// What both fixed-point solvers (the closed form, the Jacobian iteration) take from their
+// float interface, in kin_solve_fixed.cpp: one reading of the inputs, one choice of base
+// orientation, one report.
+struct kin_fixed_input {
+  const kin_math_fixed::Model *model;  // the geometry's chain, converted once and kept
+  int32_t x, y, height;                // the target from the base axis and the shoulder axis (Q5),
+                                       // in this order (kin_fixed_read fills them in a loop)
+  uint32_t across_squared;             // x^2 + y^2 (Q10)
+  int32_t pitch;                       // the requested pitch, else the default one (binary)
+};
+
+// One base orientation for a target: the base angle (binary, and in degrees), the signed
+// planar reach (Q5) and the world direction of positive reach (Q15).
+struct kin_fixed_orientation {
+  int32_t base;
+  float degrees;
+  int32_t reach;
+  int32_t toward_x, toward_y;
+};
+
+// The inputs checked (KIN_BAD_INPUT, KIN_BELOW_TABLE, KIN_TOO_FAR beyond the whole chain)
+// and converted.
+kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_fixed_input *in);
+// The orientations the base range allows, facing the target first, then leaning back; over
+// the axis one, the warm base's. Returns how many (0: KIN_BASE_RANGE).
+uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const kin_pose *warm,
+                         kin_fixed_orientation orientation[2]);
+// The result of joints (binary) whose chain puts the tip at tip[] (reach, height; Q5) for
+// the target at the orientation's reach and `height`: KIN_OK within KIN_ACCEPT_MM.
+kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_orientation *o, const int32_t tip[2],
+                            int32_t height, const int32_t joint[3], kin_result *result);
+// Degrees (|value| < 2^17) to a binary angle; false for NaN, infinity and beyond.
+bool kin_fixed_angle(float degrees, int32_t *out);
+// A binary angle within half a turn to degrees.
+float kin_fixed_degrees(int32_t angle);
 
 #endif

@@ -25,6 +25,7 @@
 #include <string.h>
 
 #include "kin_internal.h"
+#include "kin_jacobian_fixed.h"
 #include "kin_math_float.h"
 #include "kin_planar.h"
 
@@ -112,9 +113,9 @@ KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOIN
   float absolute = 0;
   for (uint8_t k = 0; k < 3; ++k) {
     absolute += joint[k] * per_unit;
-    float sine, cosine;
-    // A link of length 0 (a pinned wrist's) needs no trigonometry: kin_sincos takes 0 exactly.
-    kin_sincos(kin_float_bits(link[k]) << 1 ? absolute : 0.0f, &sine, &cosine);
+    // A link of length 0 (a pinned wrist's) needs no trigonometry.
+    float sine = 0, cosine = 0;
+    if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute, &sine, &cosine);
     along_sin[k] = link[k] * sine;
     along_cos[k] = link[k] * cosine;
   }
@@ -140,9 +141,11 @@ void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, 
   *z = geometry->base_h + height;
 }
 
-// Beside kin_world_fk, which it then takes inline.
+// Beside kin_world_fk, which it then takes inline. A fixed-point build takes the fixed
+// forward kinematics, on the closed form's table trigonometry, and so links no float sine.
 void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip)
 {
+  if (KIN_FIXED) return kin_fixed_tip_of(geometry, pose, tip);
   kin_world_fk(geometry, pose, &tip->x, &tip->y, &tip->z);
   // Within [-180, 180): leaning back over the base, straight down is 90, not -270.
   tip->pitch = kin_pitch_of(pose->joint[0] + pose->joint[1] + pose->joint[2]);
@@ -349,25 +352,27 @@ static kin_status kin_classify_free(const kin_math_float::Model *m, float reach,
   return kin_float_planar::classify(&problem, false);
 }
 
-KIN_NOINLINE static float kin_dot3(const float u[3], const float v[3])
+KIN_NOINLINE static float kin_dot(const float u[], const float v[], uint8_t count)
 {
   float sum = 0;
-  for (uint8_t k = 0; k < 3; ++k) sum += u[k] * v[k];
+  for (uint8_t k = 0; k < count; ++k) sum += u[k] * v[k];
   return sum;
 }
 
 // joint += J^T (J J^T + damping I)^-1 e (deg) for the 2x3 planar Jacobian J (rows: reach,
 // height, per radian; a zeroed column steps 0): the damped pseudo-inverse, which stays
-// bounded near singularities, each joint's change clamped (the model is linear only nearby). The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate. Out of line: its
-// frame is off kin_planar_newton's.
+// bounded near singularities, each joint's change clamped (the model is linear only nearby).
+// The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate, whose rows (a11, -a01) and
+// (-a01, a00) overlap in `adjugate`. Out of line: its frame is off kin_planar_newton's.
 KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
                                          float joint[KIN_JOINTS])
 {
-  float a[3], y[2];
+  float adjugate[3], y[2];
   for (uint8_t k = 0; k < 3; ++k)
-    a[k] = kin_dot3(jacobian[k >> 1], jacobian[(k + 1) >> 1]) + (k == 1 ? 0.0f : damping);
-  const float per_det = (1.0f / KIN_DEG) / (a[0] * a[2] - a[1] * a[1]);
-  for (uint8_t r = 0; r < 2; ++r) y[r] = (a[2 - 2 * r] * error[r] - a[1] * error[1 - r]) * per_det;
+    adjugate[2 - k] = kin_dot(jacobian[k >> 1], jacobian[(k + 1) >> 1], KIN_JOINTS) + (k == 1 ? 0.0f : damping);
+  adjugate[1] = -adjugate[1];
+  const float per_det = (1.0f / KIN_DEG) / (adjugate[0] * adjugate[2] - adjugate[1] * adjugate[1]);
+  for (uint8_t r = 0; r < 2; ++r) y[r] = kin_dot(&adjugate[r], error, 2) * per_det;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j)
     joint[j] += kin_clamp(jacobian[0][j] * y[0] + jacobian[1][j] * y[1], -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
 }
@@ -382,27 +387,28 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
     // out, the others take its share). An iterate is not a pose the arm goes to, so a
     // strict solve judges only where it converges.
     uint8_t held = 0;
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    for (uint8_t j = 0, bit = 1; j < KIN_JOINTS; ++j, bit <<= 1) {
       if (aim->pinned && j == 2) joint[2] = kin_wrap(aim->sum - joint[0] - joint[1], 180.0f);
       const float inside = kin_clamp(joint[j], g->joint_min[j], g->joint_max[j]);
-      if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) {
-        held |= (uint8_t)(1 << j);
-      }
+      if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) held |= bit;
       joint[j] = inside;
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
     // chain from joint k on, paper eq. 41-46, summed in place over the link vectors (a
     // small frame: on the AVR a stack slot past 63 bytes costs extra code at every use).
-    float jacobian[2][KIN_JOINTS];
+    float jacobian[2][KIN_JOINTS], tail[2] = {0, 0};
     kin_link_terms(aim->link, joint, KIN_DEG, jacobian[1], jacobian[0]);
-    float error[2] = {aim->goal[0], aim->goal[1]};
     for (int8_t k = 2; k >= 0; --k) {
-      error[0] -= jacobian[1][k];
-      error[1] -= jacobian[0][k];
-      const bool still = held >> k & 1;
-      jacobian[0][k] = still ? 0.0f : aim->goal[1] - error[1];
-      jacobian[1][k] = still ? 0.0f : error[0] - aim->goal[0];
+      tail[0] += jacobian[1][k];
+      tail[1] += jacobian[0][k];
+      const bool still = held & 4;
+      held = (uint8_t)(held << 1);
+      jacobian[0][k] = still ? 0.0f : tail[1];
+      jacobian[1][k] = still ? 0.0f : -tail[0];
     }
+    held >>= 3;
+    float error[2];
+    for (uint8_t k = 0; k < 2; ++k) error[k] = aim->goal[k] - tail[k];
     *iterations = n;
     if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
       if (!(aim->pinned && (held & 4))) return KIN_OK;
