@@ -148,9 +148,11 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
     ax >>= 1;
     ay >>= 1;
   }
-  int32_t angle;
-  if (ay <= ax) angle = kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)ay, (uint16_t)ax));
-  else angle = (int32_t)KIN_TRIG_QUARTER - kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)ax, (uint16_t)ay));
+  // Above the diagonal the angle is a quarter less that of the swapped vector: one ratio
+  // and one table walk either way.
+  const bool steep = ay > ax;
+  int32_t angle = kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)(steep ? ax : ay), (uint16_t)(steep ? ay : ax)));
+  if (steep) angle = (int32_t)KIN_TRIG_QUARTER - angle;
   if (x < 0) angle = (int32_t)KIN_TRIG_HALF - angle;
   return y < 0 ? -angle : angle;
 }
