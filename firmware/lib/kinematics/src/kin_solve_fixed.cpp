@@ -157,22 +157,22 @@ static bool kin_fixed_negative(float value)
   return (bits >> 31) && (bits << 1) != 0;
 }
 
-// value / 2^FractionBits as a float: the conversion, then the exponent lowered, exact
-// and without the ~150-cycle float multiply of the AVR.
-template <uint8_t FractionBits>
-static float kin_fixed_to_float(int32_t value)
+// value / 2^fraction_bits as a float: the conversion, then the exponent lowered, exact
+// and without the ~150-cycle float multiply of the AVR. The exponent's field starts at bit
+// 23: seven bits into the upper half-word, so the shift is a 16-bit one and byte moves.
+KIN_NOINLINE static float kin_fixed_to_float(int32_t value, uint8_t fraction_bits)
 {
   float converted = (float)value;
   if (value == 0) return converted;
   uint32_t bits = kin_float_bits(converted);
-  bits -= (uint32_t)FractionBits << 23;
+  bits -= (uint32_t)(uint16_t)(fraction_bits << 7) << 16;
   memcpy(&converted, &bits, sizeof(bits));
   return converted;
 }
 
 // A joint angle or pitch (within half a turn) to degrees: x 360 / 2^20 is x 45 / 2^17,
 // one integer multiply and the exponent.
-KIN_NOINLINE float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float<17>(angle * 45); }
+KIN_NOINLINE float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float(angle * 45, 17); }
 
 // The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
 static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
@@ -184,12 +184,6 @@ static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32
   return true;
 }
 
-// origin + reach x direction: a Q5 reach times a Q15 direction is Q20 millimetres,
-// below 2^30 for arms up to 512 mm.
-KIN_NOINLINE static float kin_fixed_along(float origin, int32_t reach, int32_t direction)
-{
-  return origin + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS + 15>(reach * direction);
-}
 
 // The pitch of the joints (binary) in degrees: binary angles wrap at a turn, so it is
 // reported within one, [-180, 180).
@@ -200,6 +194,22 @@ KIN_NOINLINE static float kin_fixed_pitch(const int32_t joint[3])
   return kin_fixed_degrees(in_turn >= KIN_TRIG_HALF ? (int32_t)(in_turn - KIN_TRIG_TURN) : (int32_t)in_turn);
 }
 
+// The world position of a planar tip (reach, height; Q5) into xyz[]: the base axis plus the
+// reach along the world direction of positive reach (Q15), the shoulder axis plus the height.
+// Each a Q20 millimetre offset, below 2^30 for arms up to 512 mm; the pitch of the joints.
+static_assert(offsetof(kin_result, z) == offsetof(kin_result, x) + 2 * sizeof(float) &&
+                  offsetof(kin_tip, z) == offsetof(kin_tip, x) + 2 * sizeof(float),
+              "x, y and z consecutive in the result and the tip");
+KIN_NOINLINE static void kin_fixed_place(const kin_geometry *g, const int32_t planar[2], int32_t toward_x,
+                                         int32_t toward_y, const int32_t joint[3], float xyz[3], float *pitch)
+{
+  const float origin[3] = {g->arm_x, g->arm_y, g->base_h};
+  const int32_t factor[3] = {toward_x, toward_y, 1L << 15};
+  for (uint8_t k = 0; k < 3; ++k)
+    xyz[k] = origin[k] + kin_fixed_to_float(planar[k == 2 ? 1 : 0] * factor[k], KIN_FIXED_LENGTH_BITS + 15);
+  *pitch = kin_fixed_pitch(joint);
+}
+
 // Fills the result from the solved joints and the tip the chain computed (Q5); the world
 // position is the tip's reach along the orientation's direction of positive reach.
 KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_orientation *o, const int32_t tip[2],
@@ -207,15 +217,12 @@ KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_
 {
   result->pose.base = o->degrees;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
-  result->pitch = kin_fixed_pitch(joint);
-  result->x = kin_fixed_along(g->arm_x, tip[0], o->toward_x);
-  result->y = kin_fixed_along(g->arm_y, tip[0], o->toward_y);
-  result->z = g->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(tip[1]);
+  kin_fixed_place(g, tip, o->toward_x, o->toward_y, joint, &result->x, &result->pitch);
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
   const int32_t miss_reach = tip[0] - o->reach, miss_height = tip[1] - height;
   const uint32_t miss_q7 = kin_trig_isqrt((uint32_t)(miss_reach * miss_reach + miss_height * miss_height) * 16);
-  result->residual = kin_fixed_to_float<7>((int32_t)miss_q7);
+  result->residual = kin_fixed_to_float((int32_t)miss_q7, 7);
   result->status = miss_q7 <= KIN_FIXED_ACCEPT_Q7 ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
 }
@@ -335,8 +342,5 @@ void kin_fixed_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_ti
   int32_t planar[2], toward_x, toward_y;
   kin_fixed::tip(&kin_fixed_cached_model, angle + 1, planar);
   kin_trig_sincos_q15(kin_fixed_cached_frame.yaw + angle[0], &toward_y, &toward_x);
-  tip->x = kin_fixed_along(geometry->arm_x, planar[0], toward_x);
-  tip->y = kin_fixed_along(geometry->arm_y, planar[0], toward_y);
-  tip->z = geometry->base_h + kin_fixed_to_float<KIN_FIXED_LENGTH_BITS>(planar[1]);
-  tip->pitch = kin_fixed_pitch(angle + 1);
+  kin_fixed_place(geometry, planar, toward_x, toward_y, angle + 1, &tip->x, &tip->pitch);
 }
