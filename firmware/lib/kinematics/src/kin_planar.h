@@ -278,22 +278,23 @@ struct kin_planar {
     const uint8_t pinned = p->near_pin >> 1;
     const Angle value = pin_value(m, p->near_pin), sum = p->goal_sum;
     Length wrist_reach = p->reach - p->goal_offset[0], wrist_height = p->height - p->goal_offset[1];
+    // One link's vector at a known angle: the upper arm at the pinned shoulder, the forearm
+    // at the absolute angle sum - wrist with the wrist pinned, or the forearm relative to
+    // the upper arm with the elbow pinned.
+    const Angle angle = pinned == 2 ? sum - value : value;
+    Length across, along;
+    M::polar(m->link[pinned == 0 ? 0 : 1], angle, &across, &along);
     Angle pose[3];
-    if (pinned == 0) {
-      Length elbow_reach, elbow_height;
-      M::polar(m->link[0], value, &elbow_reach, &elbow_height);
-      pose[0] = value;
-      pose[1] = M::aim(wrist_reach - elbow_reach, wrist_height - elbow_height) - value;
-    } else if (pinned == 1) {
-      Length across, along;
-      M::polar(m->link[1], value, &across, &along);
+    if (pinned == 1) {
       pose[0] = M::aim(wrist_reach, wrist_height) - M::aim(across, along + m->link[0]);
       pose[1] = value;
     } else {
-      Length back_reach, back_height;
-      M::polar(m->link[1], sum - value, &back_reach, &back_height);
-      pose[0] = M::aim(wrist_reach - back_reach, wrist_height - back_height);
-      pose[1] = sum - value - pose[0];
+      // The free link then runs from the elbow to the wrist point (shoulder pinned: the
+      // forearm's absolute angle) or from the shoulder to the elbow (wrist pinned: the
+      // shoulder's angle).
+      const Angle toward = M::aim(wrist_reach - across, wrist_height - along);
+      pose[0] = pinned == 0 ? value : toward;
+      pose[1] = pinned == 0 ? toward - value : angle - toward;
     }
     pose[2] = sum - pose[0] - pose[1];
     for (uint8_t j = 0; j < 3; ++j) pose[j] = wrap(pose[j]);
