@@ -231,7 +231,9 @@ static_assert(offsetof(kin_target, z) == 2 * sizeof(float) && offsetof(kin_fixed
                   offsetof(kin_fixed_input, x) + 2 * sizeof(int32_t),
               "x, y and z (height) consecutive in the target and the input");
 
-kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_fixed_input *in)
+// Out of line: inlined, its locals and the solver's share one frame, past the 63 bytes the
+// AVR reaches from the frame pointer in one instruction.
+KIN_NOINLINE kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_fixed_input *in)
 {
   if (!g || !target || !kin_fixed_prepared_geometry(g)) return KIN_BAD_INPUT;
   const kin_fixed::Model &model = kin_fixed_cached_model;
