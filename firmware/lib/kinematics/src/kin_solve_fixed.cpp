@@ -195,18 +195,17 @@ KIN_NOINLINE static float kin_fixed_pitch(const int32_t joint[3])
 }
 
 // The world position of a planar tip (reach, height; Q5) into xyz[]: the base axis plus the
-// reach along the world direction of positive reach (Q15), the shoulder axis plus the height.
-// Each a Q20 millimetre offset, below 2^30 for arms up to 512 mm; the pitch of the joints.
-static_assert(offsetof(kin_result, z) == offsetof(kin_result, x) + 2 * sizeof(float) &&
-                  offsetof(kin_tip, z) == offsetof(kin_tip, x) + 2 * sizeof(float),
-              "x, y and z consecutive in the result and the tip");
-KIN_NOINLINE static void kin_fixed_place(const kin_geometry *g, const int32_t planar[2], int32_t toward_x,
-                                         int32_t toward_y, const int32_t joint[3], float xyz[3], float *pitch)
+// reach along the world direction of positive reach (toward[]: x, y in Q15), the shoulder
+// axis plus the height. Each a Q20 millimetre offset, below 2^30 for arms up to 512 mm;
+// the pitch of the joints.
+KIN_NOINLINE static void kin_fixed_place(const kin_geometry *g, const int32_t planar[2], const int32_t toward[2],
+                                         const int32_t joint[3], float xyz[3], float *pitch)
 {
-  const float origin[3] = {g->arm_x, g->arm_y, g->base_h};
-  const int32_t factor[3] = {toward_x, toward_y, 1L << 15};
-  for (uint8_t k = 0; k < 3; ++k)
-    xyz[k] = origin[k] + kin_fixed_to_float(planar[k == 2 ? 1 : 0] * factor[k], KIN_FIXED_LENGTH_BITS + 15);
+  for (uint8_t k = 0; k < 3; ++k) {
+    const int32_t offset = k == 2 ? planar[1] * (1L << 15) : planar[0] * toward[k];
+    // The geometry's base_h, arm_x, arm_y are consecutive: the origins of z, x, y.
+    xyz[k] = (&g->base_h)[k == 2 ? 0 : k + 1] + kin_fixed_to_float(offset, KIN_FIXED_LENGTH_BITS + 15);
+  }
   *pitch = kin_fixed_pitch(joint);
 }
 
@@ -217,7 +216,7 @@ KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_
 {
   result->pose.base = o->degrees;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) result->pose.joint[j] = kin_fixed_degrees(joint[j]);
-  kin_fixed_place(g, tip, o->toward_x, o->toward_y, joint, &result->x, &result->pitch);
+  kin_fixed_place(g, tip, &o->toward_x, joint, &result->x, &result->pitch);
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
   const int32_t miss_reach = tip[0] - o->reach, miss_height = tip[1] - height;
@@ -341,8 +340,8 @@ void kin_fixed_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_ti
     tip->x = tip->y = tip->z = tip->pitch = nothing;
     return;
   }
-  int32_t planar[2], toward_x, toward_y;
+  int32_t planar[2], toward[2];  // toward: x, y
   kin_fixed::tip(&kin_fixed_cached_model, angle + 1, planar);
-  kin_trig_sincos_q15(kin_fixed_cached_frame.yaw + angle[0], &toward_y, &toward_x);
-  kin_fixed_place(geometry, planar, toward_x, toward_y, angle + 1, &tip->x, &tip->pitch);
+  kin_trig_sincos_q15(kin_fixed_cached_frame.yaw + angle[0], &toward[1], &toward[0]);
+  kin_fixed_place(geometry, planar, toward, angle + 1, &tip->x, &tip->pitch);
 }
