@@ -148,7 +148,7 @@ static bool kin_fixed_close(const int32_t error[2], int32_t tolerance)
 {
   const int32_t reach = error[0] >> KIN_FIXED_TEST_SHIFT, height = error[1] >> KIN_FIXED_TEST_SHIFT;
   if (kin_fixed::magnitude(reach) >= (1L << 15) || kin_fixed::magnitude(height) >= (1L << 15)) return false;
-  return (uint32_t)(reach * reach) + (uint32_t)(height * height) <= (uint32_t)(tolerance * tolerance);
+  return kin_fixed::squared_norm(reach, height) <= (uint32_t)(tolerance * tolerance);
 }
 
 // kin_planar_newton in integers: damped least squares from joint[] (binary, its own start)

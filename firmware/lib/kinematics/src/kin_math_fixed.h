@@ -36,10 +36,13 @@ struct kin_math_fixed {
   static float angle_to_degrees(int32_t angle) { return (float)angle * (1.0f / KIN_TRIG_UNITS_PER_DEGREE); }
 
 
+  // a^2 + b^2, for |a|, |b| < 2^15 (or a sum below 2^32).
+  KIN_NOINLINE static uint32_t squared_norm(int32_t a, int32_t b) { return (uint32_t)(a * a) + (uint32_t)(b * b); }
+
   // Rounded: the root of 4 x the Q10 square is Q6.
   KIN_NOINLINE static int32_t distance(int32_t reach, int32_t height)
   {
-    return (int32_t)((kin_trig_isqrt(((uint32_t)(reach * reach) + (uint32_t)(height * height)) * 4) + 1) / 2);
+    return (int32_t)((kin_trig_isqrt(squared_norm(reach, height) * 4) + 1) / 2);
   }
 
 
@@ -91,7 +94,7 @@ struct kin_math_fixed {
   KIN_NOINLINE static bool within_tolerance(const Model *, const int32_t error[2], uint8_t tolerances)
   {
     if (magnitude(error[0]) > 4096 || magnitude(error[1]) > 4096) return false;
-    int32_t squared = error[0] * error[0] + error[1] * error[1];
+    int32_t squared = (int32_t)squared_norm(error[0], error[1]);
     return squared <= KIN_FIXED_TOLERANCE_Q5 * KIN_FIXED_TOLERANCE_Q5 * tolerances * tolerances;
   }
 
@@ -139,7 +142,7 @@ struct kin_math_fixed {
   KIN_NOINLINE static bool two_link_lengths(int32_t l1, int32_t l2, int32_t reach, int32_t height, TwoLink *s)
   {
     if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
-    int32_t distance_squared = (int32_t)((uint32_t)(reach * reach) + (uint32_t)(height * height));
+    int32_t distance_squared = (int32_t)squared_norm(reach, height);
     if (distance_squared < 0) return false;  // beyond 2^31: far out of reach
     // A wrist point a rounding step beyond full stretch (or full fold) counts as on it.
     const int32_t slack = 2;

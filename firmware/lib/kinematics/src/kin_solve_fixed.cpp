@@ -220,7 +220,7 @@ KIN_NOINLINE kin_status kin_fixed_report(const kin_geometry *g, const kin_fixed_
   // The miss is in the plane (the reach is along the target's direction): Q5 squared
   // times 16 is Q14, its root Q7.
   const int32_t miss_reach = tip[0] - o->reach, miss_height = tip[1] - height;
-  const uint32_t miss_q7 = kin_trig_isqrt((uint32_t)(miss_reach * miss_reach + miss_height * miss_height) * 16);
+  const uint32_t miss_q7 = kin_trig_isqrt(kin_fixed::squared_norm(miss_reach, miss_height) * 16);
   result->residual = kin_fixed_to_float((int32_t)miss_q7, 7);
   result->status = miss_q7 <= KIN_FIXED_ACCEPT_Q7 ? KIN_OK : KIN_NOT_CONVERGED;
   return result->status;
@@ -250,7 +250,7 @@ KIN_NOINLINE kin_status kin_fixed_read(const kin_geometry *g, const kin_target *
     if (kin_fixed::magnitude(place[k]) >= KIN_FIXED_NEAR_Q5) return KIN_TOO_FAR;
   }
   const int32_t total = model.link[0] + model.link[1] + model.link[2] + 1;
-  in->across_squared = (uint32_t)(in->x * in->x) + (uint32_t)(in->y * in->y);
+  in->across_squared = kin_fixed::squared_norm(in->x, in->y);
   if (in->across_squared + (uint32_t)(in->height * in->height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
   in->model = &model;
   return KIN_OK;
