@@ -184,7 +184,6 @@ static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32
   return true;
 }
 
-
 // The pitch of the joints (binary) in degrees: binary angles wrap at a turn, so it is
 // reported within one, [-180, 180).
 KIN_NOINLINE static float kin_fixed_pitch(const int32_t joint[3])
@@ -232,7 +231,8 @@ static_assert(offsetof(kin_target, z) == 2 * sizeof(float) && offsetof(kin_fixed
 
 // Out of line: inlined, its locals and the solver's share one frame, past the 63 bytes the
 // AVR reaches from the frame pointer in one instruction.
-KIN_NOINLINE kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_fixed_input *in)
+KIN_NOINLINE kin_status kin_fixed_read(const kin_geometry *g, const kin_target *target, const kin_pose *warm,
+                                       kin_fixed_input *in)
 {
   if (!g || !target || !kin_fixed_prepared_geometry(g)) return KIN_BAD_INPUT;
   const kin_fixed::Model &model = kin_fixed_cached_model;

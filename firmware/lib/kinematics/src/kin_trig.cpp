@@ -148,7 +148,7 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
     ax >>= 1;
     ay >>= 1;
   }
-  // Above the diagonal the angle is a quarter less that of the swapped vector: one ratio
+  // Above the diagonal the angle is a quarter turn less the swapped vector's: one ratio
   // and one table walk either way.
   const bool steep = ay > ax;
   int32_t angle = kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)(steep ? ax : ay), (uint16_t)(steep ? ay : ax)));
