@@ -60,7 +60,7 @@ static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint1
 
 // The sine of a position in a quadrant (at most a quarter, 2^18): its segment from the upper
 // bytes (a byte move and three shifts, not a 32-bit shift loop), the rest of it the fraction.
-static int32_t kin_trig_quadrant_sine(uint32_t position)
+KIN_NOINLINE static int32_t kin_trig_quadrant_sine(uint32_t position)
 {
   const uint16_t index = (uint16_t)((uint16_t)(position >> 8) >> (KIN_TRIG_SEGMENT_BITS - 8));
   const uint16_t fraction = (uint16_t)((uint16_t)position << (16 - KIN_TRIG_SEGMENT_BITS));
