@@ -47,7 +47,7 @@ struct kin_planar {
     return a >= m->lower[j] - M::limit_slack() && a <= m->upper[j] + M::limit_slack();
   }
 
-  KIN_NOINLINE static Angle clamp(const Model *m, uint8_t j, Angle a)
+  static Angle clamp(const Model *m, uint8_t j, Angle a)
   {
     if (a < m->lower[j]) return m->lower[j];
     if (a > m->upper[j]) return m->upper[j];
