@@ -81,7 +81,7 @@ struct kin_math_fixed {
     for (uint8_t k = 0; k < 2; ++k) position[k] = kin_trig_shift15(position[k] + (1L << 14));
   }
 
-  KIN_NOINLINE static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
+  static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
 
   // Into (-half, half] by whole turns.
   KIN_NOINLINE static int32_t wrap(int32_t a)
