@@ -119,12 +119,12 @@ def test_an_unknown_benchmark_file_is_listed_whole(tmp_path):
 
 def test_a_known_record_becomes_a_table_row(tmp_path):
     render = load_script("tools/docs/render-benchmarks")
-    record = {"bench": "firmware_memory", "flash_bytes": 20000, "flash_budget": 28672,
+    record = {"bench": "firmware_memory", "format": "fixed", "flash_bytes": 20000, "flash_budget": 28672,
               "static_ram_bytes": 900, "ram_budget": 1024, "stack_peak_bytes": 500,
               "ram_free_at_peak": 648, "within_budget": True}
     (tmp_path / "bench-avr.jsonl").write_text(json.dumps(record) + "\n")
     page = render.render(tmp_path)
-    assert "| 20,000 B | 28,672 B | 900 B | 1,024 B | 500 B | 648 B | yes |" in page
+    assert "| fixed | 20,000 B | 28,672 B | 900 B | 1,024 B | 500 B | 648 B | yes |" in page
     assert "Other results" not in page
 
 
