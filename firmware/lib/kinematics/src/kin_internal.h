@@ -43,10 +43,10 @@ float kin_hypot(float a, float b);
 float kin_clamp(float value, float low, float high);
 // sin and cos of one angle (rad) for one trigonometric call.
 void kin_sincos(float angle, float *sine, float *cosine);
-// Each link's vector (length x sine and cosine of its absolute angle, from vertical), the
-// joints in degrees (`per_unit` KIN_DEG) or radians (1).
-void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
-                    float along_cos[3]);
+// The reach (row 0) and height (row 1) each joint's part of the chain adds, from that joint
+// to the tip (the tip in column 0, the Jacobian's columns): joints in degrees (`per_unit`
+// KIN_DEG) or radians (1).
+void kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit, float tails[2][KIN_JOINTS]);
 // What kin_planar_newton drives, in the arm's plane: the tip, or with the pitch pinned the
 // wrist point (a third link of 0), the wrist then taking the rest of the joint sum.
 typedef struct {

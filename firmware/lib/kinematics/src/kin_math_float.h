@@ -56,10 +56,10 @@ struct kin_math_float {
   // Forward kinematics of the chain: the tip's reach and height.
   KIN_NOINLINE static void tip(const Model *m, const float joint[3], float position[2])
   {
-    float along_sin[3], along_cos[3];
-    kin_link_terms(m->link, joint, 1.0f, along_sin, along_cos);
-    position[0] = along_sin[0] + along_sin[1] + along_sin[2];
-    position[1] = along_cos[0] + along_cos[1] + along_cos[2];
+    float tails[2][3];
+    kin_chain_tails(m->link, joint, 1.0f, tails);
+    position[0] = tails[0][0];
+    position[1] = tails[1][0];
   }
 
   // A closed-form pose's tip is the target, up to float rounding: nothing to confirm.

@@ -105,28 +105,35 @@ KIN_NOINLINE void kin_sincos(float angle, float *sine, float *cosine)
   *(by_cosine ? sine : cosine) = (by_cosine ? a < 0 : size > 0.5f * KIN_PI) ? -other : other;
 }
 
-// The link vectors (length x sine and cosine of the absolute angle), shared by every
-// forward kinematics and the Jacobians: joints in degrees (`per_unit` KIN_DEG) or radians (1).
-KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
-                                 float along_cos[3])
+// The chain from each joint on to the tip, shared by every forward kinematics and the
+// Jacobians: tails[0][k] and tails[1][k] are the reach and height the links k..2 add (each
+// link's length x sine and cosine of its absolute angle, from vertical), so the tip is
+// (tails[0][0], tails[1][0]) and joint k's column of the Jacobian is (tails[1][k],
+// -tails[0][k]). Joints in degrees (`per_unit` KIN_DEG) or radians (1).
+KIN_NOINLINE void kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit,
+                                  float tails[2][KIN_JOINTS])
 {
   float absolute = 0;
-  for (uint8_t k = 0; k < 3; ++k) {
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
     absolute += joint[k] * per_unit;
     // A link of length 0 (a pinned wrist's) needs no trigonometry.
     float sine = 0, cosine = 0;
     if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute, &sine, &cosine);
-    along_sin[k] = link[k] * sine;
-    along_cos[k] = link[k] * cosine;
+    tails[0][k] = link[k] * sine;
+    tails[1][k] = link[k] * cosine;
   }
+  // Summed from the tip back, both rows in one pass over the pair as one array.
+  float *term = &tails[0][0];
+  for (uint8_t k = 2 * KIN_JOINTS - 1; k-- > 0;)
+    if (k != KIN_JOINTS - 1) term[k] += term[k + 1];
 }
 
 void kin_planar_fk(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
 {
-  float along_sin[3], along_cos[3];
-  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
-  *reach = along_sin[0] + along_sin[1] + along_sin[2];
-  *height = along_cos[0] + along_cos[1] + along_cos[2];
+  float tails[2][KIN_JOINTS];
+  kin_chain_tails(&geometry->L1, joint, KIN_DEG, tails);
+  *reach = tails[0][0];
+  *height = tails[1][0];
 }
 
 void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, float *y, float *z)
@@ -154,14 +161,11 @@ void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip
 void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOINTS],
                          float jacobian[2][KIN_JOINTS])
 {
-  float along_sin[3], along_cos[3];
-  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
-  float tail_sin = 0, tail_cos = 0;
-  for (int8_t k = 2; k >= 0; --k) {
-    tail_sin += along_sin[k];
-    tail_cos += along_cos[k];
-    jacobian[0][k] = tail_cos;   // eq. 41-43
-    jacobian[1][k] = -tail_sin;  // eq. 44-46
+  kin_chain_tails(&geometry->L1, joint, KIN_DEG, jacobian);
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+    const float reach = jacobian[0][k];
+    jacobian[0][k] = jacobian[1][k];  // eq. 41-43
+    jacobian[1][k] = -reach;          // eq. 44-46
   }
 }
 
@@ -394,21 +398,16 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
       joint[j] = inside;
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
-    // chain from joint k on, paper eq. 41-46, summed in place over the link vectors (a
-    // small frame: on the AVR a stack slot past 63 bytes costs extra code at every use).
-    float jacobian[2][KIN_JOINTS], tail[2] = {0, 0};
-    kin_link_terms(aim->link, joint, KIN_DEG, jacobian[1], jacobian[0]);
-    for (int8_t k = 2; k >= 0; --k) {
-      tail[0] += jacobian[1][k];
-      tail[1] += jacobian[0][k];
-      const bool still = held & 4;
-      held = (uint8_t)(held << 1);
-      jacobian[0][k] = still ? 0.0f : tail[1];
-      jacobian[1][k] = still ? 0.0f : -tail[0];
-    }
-    held >>= 3;
-    float error[2];
-    for (uint8_t k = 0; k < 2; ++k) error[k] = aim->goal[k] - tail[k];
+    // chain from joint k on, paper eq. 41-46, the tails of kin_chain_tails. The damped step
+    // J^T (J J^T + damping I)^-1 e is the same with J's rows and e's swapped, or one row's
+    // sign flipped in both: so J is the tails as they are, (reach; height), and e is the
+    // height's miss negated, then the reach's.
+    float jacobian[2][KIN_JOINTS];
+    kin_chain_tails(aim->link, joint, KIN_DEG, jacobian);
+    float error[2] = {jacobian[1][0] - aim->goal[1], aim->goal[0] - jacobian[0][0]};
+    // A held joint's column steps 0.
+    for (uint8_t k = 0, bit = 1; k < KIN_JOINTS; ++k, bit <<= 1)
+      if (held & bit) jacobian[0][k] = jacobian[1][k] = 0;
     *iterations = n;
     if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
       if (!(aim->pinned && (held & 4))) return KIN_OK;
