@@ -356,29 +356,32 @@ static kin_status kin_classify_free(const kin_math_float::Model *m, float reach,
   return kin_float_planar::classify(&problem, false);
 }
 
-KIN_NOINLINE static float kin_dot(const float u[], const float v[], uint8_t count)
+// The dot product of `count` elements of u, `stride` apart, with the first `count` of v.
+KIN_NOINLINE static float kin_dot(const float u[], uint8_t stride, const float v[], uint8_t count)
 {
   float sum = 0;
-  for (uint8_t k = 0; k < count; ++k) sum += u[k] * v[k];
+  for (uint8_t k = 0; k < count; ++k, u += stride) sum += *u * v[k];
   return sum;
 }
 
-// joint += J^T (J J^T + damping I)^-1 e (deg) for the 2x3 planar Jacobian J (rows: reach,
-// height, per radian; a zeroed column steps 0): the damped pseudo-inverse, which stays
-// bounded near singularities, each joint's change clamped (the model is linear only nearby).
-// The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate, whose rows (a11, -a01) and
-// (-a01, a00) overlap in `adjugate`. Out of line: its frame is off kin_planar_newton's.
+// joint += J^T (J J^T + damping I)^-1 e (deg) for a 2x3 planar Jacobian J (per radian; a
+// zeroed column steps 0): the damped pseudo-inverse, which stays bounded near
+// singularities, each joint's change clamped (the model is linear only nearby). The
+// symmetric 2x2 (a00, a01, a11) is inverted by its adjugate: laid out as (a11, -a01, a00,
+// a01), its rows (a11, -a01) and (-a01, a00) and the determinant a11 a00 - a01 a01 are
+// each one dot product of neighbours. Out of line: its frame is off kin_planar_newton's.
 KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
                                          float joint[KIN_JOINTS])
 {
-  float adjugate[3], y[2];
-  for (uint8_t k = 0; k < 3; ++k)
-    adjugate[2 - k] = kin_dot(jacobian[k >> 1], jacobian[(k + 1) >> 1], KIN_JOINTS) + (k == 1 ? 0.0f : damping);
-  adjugate[1] = -adjugate[1];
-  const float per_det = (1.0f / KIN_DEG) / (adjugate[0] * adjugate[2] - adjugate[1] * adjugate[1]);
-  for (uint8_t r = 0; r < 2; ++r) y[r] = kin_dot(&adjugate[r], error, 2) * per_det;
+  float adjugate[4], y[2];
+  for (uint8_t k = 0; k < 3; ++k)  // a00, a01, a11 into places 2, 3, 0
+    adjugate[(k + 2) & 3] =
+        kin_dot(jacobian[k >> 1], 1, jacobian[(k + 1) >> 1], KIN_JOINTS) + (k == 1 ? 0.0f : damping);
+  adjugate[1] = -adjugate[3];
+  const float per_det = (1.0f / KIN_DEG) / kin_dot(adjugate, 1, &adjugate[2], 2);
+  for (uint8_t r = 0; r < 2; ++r) y[r] = kin_dot(&adjugate[r], 1, error, 2) * per_det;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    joint[j] += kin_clamp(jacobian[0][j] * y[0] + jacobian[1][j] * y[1], -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
+    joint[j] += kin_clamp(kin_dot(&jacobian[0][j], KIN_JOINTS, y, 2), -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
 }
 
 KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
