@@ -45,8 +45,8 @@ float kin_clamp(float value, float low, float high);
 void kin_sincos(float angle, float *sine, float *cosine);
 // The reach (row 0) and height (row 1) each joint's part of the chain adds, from that joint
 // to the tip (the tip in column 0, the Jacobian's columns): joints in degrees (`per_unit`
-// KIN_DEG) or radians (1).
-void kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit, float tails[2][KIN_JOINTS]);
+// KIN_DEG) or radians (1). Returns the joints' sum, in their unit.
+float kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit, float tails[2][KIN_JOINTS]);
 // What kin_planar_newton drives, in the arm's plane: the tip, or with the pitch pinned the
 // wrist point (a third link of 0), the wrist then taking the rest of the joint sum.
 typedef struct {

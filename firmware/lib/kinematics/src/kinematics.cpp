@@ -109,16 +109,17 @@ KIN_NOINLINE void kin_sincos(float angle, float *sine, float *cosine)
 // Jacobians: tails[0][k] and tails[1][k] are the reach and height the links k..2 add (each
 // link's length x sine and cosine of its absolute angle, from vertical), so the tip is
 // (tails[0][0], tails[1][0]) and joint k's column of the Jacobian is (tails[1][k],
-// -tails[0][k]). Joints in degrees (`per_unit` KIN_DEG) or radians (1).
-KIN_NOINLINE void kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit,
-                                  float tails[2][KIN_JOINTS])
+// -tails[0][k]). Joints in degrees (`per_unit` KIN_DEG) or radians (1); returns their sum,
+// in their unit.
+KIN_NOINLINE float kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit,
+                                   float tails[2][KIN_JOINTS])
 {
   float absolute = 0;
   for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-    absolute += joint[k] * per_unit;
+    absolute += joint[k];
     // A link of length 0 (a pinned wrist's) needs no trigonometry.
     float sine = 0, cosine = 0;
-    if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute, &sine, &cosine);
+    if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute * per_unit, &sine, &cosine);
     tails[0][k] = link[k] * sine;
     tails[1][k] = link[k] * cosine;
   }
@@ -126,36 +127,51 @@ KIN_NOINLINE void kin_chain_tails(const float link[3], const float joint[KIN_JOI
   float *term = &tails[0][0];
   for (uint8_t k = 2 * KIN_JOINTS - 1; k-- > 0;)
     if (k != KIN_JOINTS - 1) term[k] += term[k + 1];
+  return absolute;
+}
+
+// The tip's reach and height; returns the joint sum (deg).
+static float kin_planar_tip(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
+{
+  float tails[2][KIN_JOINTS];
+  const float sum = kin_chain_tails(&geometry->L1, joint, KIN_DEG, tails);
+  *reach = tails[0][0];
+  *height = tails[1][0];
+  return sum;
 }
 
 void kin_planar_fk(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
 {
-  float tails[2][KIN_JOINTS];
-  kin_chain_tails(&geometry->L1, joint, KIN_DEG, tails);
-  *reach = tails[0][0];
-  *height = tails[1][0];
+  kin_planar_tip(geometry, joint, reach, height);
 }
 
-void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, float *y, float *z)
+// The world tip of a pose; returns its joint sum (deg).
+static inline __attribute__((always_inline)) float kin_world_tip(const kin_geometry *geometry, const kin_pose *pose,
+                                                                 float *x, float *y, float *z)
 {
   float reach, height;
-  kin_planar_fk(geometry, pose->joint, &reach, &height);
+  const float sum = kin_planar_tip(geometry, pose->joint, &reach, &height);
   float heading = (geometry->arm_yaw + pose->base) * KIN_DEG;
   float sine, cosine;
   kin_sincos(heading, &sine, &cosine);
   *x = geometry->arm_x + reach * cosine;
   *y = geometry->arm_y + reach * sine;
   *z = geometry->base_h + height;
+  return sum;
 }
 
-// Beside kin_world_fk, which it then takes inline. A fixed-point build takes the fixed
-// forward kinematics, on the closed form's table trigonometry, and so links no float sine.
+void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, float *y, float *z)
+{
+  kin_world_tip(geometry, pose, x, y, z);
+}
+
+// A fixed-point build takes the fixed forward kinematics, on the closed form's table
+// trigonometry, and so links no float sine.
 void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip)
 {
   if (KIN_FIXED) return kin_fixed_tip_of(geometry, pose, tip);
-  kin_world_fk(geometry, pose, &tip->x, &tip->y, &tip->z);
   // Within [-180, 180): leaning back over the base, straight down is 90, not -270.
-  tip->pitch = kin_pitch_of(pose->joint[0] + pose->joint[1] + pose->joint[2]);
+  tip->pitch = kin_pitch_of(kin_world_tip(geometry, pose, &tip->x, &tip->y, &tip->z));
 }
 
 void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOINTS],
