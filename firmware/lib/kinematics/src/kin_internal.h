@@ -10,6 +10,15 @@
 
 #include "kin_trig.h"  // KIN_NOINLINE
 
+// For a function whose callers all pass it the same geometry: a copy specialised for that
+// address reaches every field at a fixed address, with longer instructions than through a
+// pointer.
+#if defined(__GNUC__) && !defined(__clang__)
+#define KIN_NOT_SPECIALISED __attribute__((noclone))
+#else
+#define KIN_NOT_SPECIALISED
+#endif
+
 #ifndef KIN_AXIS_RADIUS_MM
 #define KIN_AXIS_RADIUS_MM 0.05f  // the closed forms: closer to the base axis, the base angle is kept
 #endif

@@ -316,7 +316,7 @@ static inline __attribute__((always_inline)) void kin_set_pose(kin_result *resul
   result->pitch = -kin_wrap(down, 180.0f);
 }
 
-kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
+KIN_NOT_SPECIALISED kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                      kin_result *result)
 {
   memset(result, 0, sizeof(*result));
