@@ -65,7 +65,7 @@ typedef struct {
   float sum;        // the joint sum the pinned wrist completes (deg, modulo a turn)
   float damping;    // lambda^2 (mm^2) of the damped pseudo-inverse
   uint8_t cap;      // most steps
-  float tolerance;  // mm
+  float tolerance_squared;  // mm^2: the square of the error it stops within
   bool strict;      // a line step: the elbow keeps its side, a pinned wrist held off the sum fails
 } kin_planar_aim;
 // Damped least squares from joint[] (deg, its own start) toward `aim`: KIN_OK within its

@@ -77,7 +77,8 @@ static kin_status kin_newton_to(const kin_geometry *g, const kin_target *target,
   }
   planar.damping = KIN_JACOBIAN_DAMPING_MM * KIN_JACOBIAN_DAMPING_MM;
   planar.cap = strict ? KIN_LINE_STEPS : KIN_JACOBIAN_ITERATIONS;
-  planar.tolerance = strict ? KIN_LINE_TOLERANCE_MM : KIN_JACOBIAN_TOLERANCE_MM;
+  planar.tolerance_squared = strict ? KIN_LINE_TOLERANCE_MM * KIN_LINE_TOLERANCE_MM
+                                    : KIN_JACOBIAN_TOLERANCE_MM * KIN_JACOBIAN_TOLERANCE_MM;
   planar.strict = strict;
   pose->base = base;
   return kin_planar_newton(g, &planar, pose->joint, iterations);

@@ -428,7 +428,7 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
     for (uint8_t k = 0, bit = 1; k < KIN_JOINTS; ++k, bit <<= 1)
       if (held & bit) jacobian[0][k] = jacobian[1][k] = 0;
     *iterations = n;
-    if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
+    if (kin_dot(error, 1, error, 2) <= aim->tolerance_squared) {
       if (!(aim->pinned && (held & 4))) return KIN_OK;
       // The other elbow side is a jump, never a line's step.
       if (aim->strict) return KIN_JOINT_LIMITS;
@@ -478,7 +478,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
   aim.pinned = false;
   aim.sum = 0;
   aim.cap = max_iterations;
-  aim.tolerance = KIN_DLS_TOLERANCE_MM;
+  aim.tolerance_squared = KIN_DLS_TOLERANCE_MM * KIN_DLS_TOLERANCE_MM;
   aim.strict = false;
   float *joint = result->pose.joint;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] = kin_wrap(start ? start->joint[j] : 0.0f, 180.0f);
