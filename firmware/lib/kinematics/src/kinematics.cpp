@@ -93,11 +93,6 @@ KIN_NOINLINE float kin_clamp(float value, float low, float high)
 // cycles instead of 3.5 on the AVR.
 KIN_NOINLINE void kin_sincos(float angle, float *sine, float *cosine)
 {
-  if (angle == 0) {  // a joint or a pin at zero, often: exact, no call
-    *sine = 0;
-    *cosine = 1;
-    return;
-  }
   const float a = kin_wrap(angle, KIN_PI), size = fabsf(a);
   const bool by_cosine = size > 0.25f * KIN_PI && size < 0.75f * KIN_PI;
   const float first = by_cosine ? cosf(a) : sinf(a), other = sqrtf(1.0f - first * first);
