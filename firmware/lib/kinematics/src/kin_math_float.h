@@ -36,8 +36,7 @@ struct kin_math_float {
   static float distance(float reach, float height) { return kin_hypot(reach, height); }
   static float wrap(float a) { return kin_wrap(a, KIN_PI); }
   static float magnitude(float v) { return fabsf(v); }
-  // Straight along the first link (a straight pin, often): exact, no call.
-  static float aim(float reach, float height) { return reach == 0 && height > 0 ? 0 : atan2f(reach, height); }
+  static float aim(float reach, float height) { return atan2f(reach, height); }
 
   // The point `length` out along `angle` (from vertical): (reach, height).
   KIN_NOINLINE static void polar(float length, float angle, float *reach, float *height)
