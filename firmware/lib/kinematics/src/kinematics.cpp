@@ -386,9 +386,9 @@ KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], co
 {
   float adjugate[4], y[2];
   for (uint8_t k = 0; k < 3; ++k)  // a00, a01, a11 into places 2, 3, 0
-    adjugate[(k + 2) & 3] =
-        kin_dot(jacobian[k >> 1], 1, jacobian[(k + 1) >> 1], KIN_JOINTS) + (k == 1 ? 0.0f : damping);
+    adjugate[(k + 2) & 3] = kin_dot(jacobian[k >> 1], 1, jacobian[(k + 1) >> 1], KIN_JOINTS);
   adjugate[1] = -adjugate[3];
+  for (uint8_t k = 0; k < 4; k += 2) adjugate[k] += damping;
   const float per_det = (1.0f / KIN_DEG) / kin_dot(adjugate, 1, &adjugate[2], 2);
   for (uint8_t r = 0; r < 2; ++r) y[r] = kin_dot(&adjugate[r], 1, error, 2) * per_det;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j)
