@@ -94,10 +94,11 @@ KIN_NOINLINE float kin_clamp(float value, float low, float high)
 KIN_NOINLINE void kin_sincos(float angle, float *sine, float *cosine)
 {
   const float a = kin_wrap(angle, KIN_PI), size = fabsf(a);
-  const bool by_cosine = size > 0.25f * KIN_PI && size < 0.75f * KIN_PI;
+  // Outside the middle quarters, the cosine is negative in the far one.
+  const bool far = size >= 0.75f * KIN_PI, by_cosine = size > 0.25f * KIN_PI && !far;
   const float first = by_cosine ? cosf(a) : sinf(a), other = sqrtf(1.0f - first * first);
   *(by_cosine ? cosine : sine) = first;
-  *(by_cosine ? sine : cosine) = (by_cosine ? a < 0 : size > 0.5f * KIN_PI) ? -other : other;
+  *(by_cosine ? sine : cosine) = (by_cosine ? a < 0 : far) ? -other : other;
 }
 
 // The chain from each joint on to the tip, shared by every forward kinematics and the
