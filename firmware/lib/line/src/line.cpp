@@ -4,6 +4,7 @@
 #include <stddef.h>
 
 #include "flashstr.h"
+#include "kin_internal.h"  // kin_wrap
 
 static struct {
   float start[4];   // the tip where the line begins: x, y, z (mm), pitch (deg)
@@ -40,9 +41,7 @@ OUT_OF_LINE static void aim(const kin_geometry *geometry, const kin_pose *from, 
     line.start[k] = tip_values(&start)[k];
     line.along[k] = tip_values(goal)[k] - line.start[k];
   }
-  float *turn = &line.along[3];
-  if (*turn > 180.0f) *turn -= 360.0f;
-  if (*turn < -180.0f) *turn += 360.0f;
+  line.along[3] = kin_wrap(line.along[3], 180.0f);  // the short way round
 }
 
 // One step from `now` onto the line's point at `share` of it (0: the start, 1: the goal).
