@@ -218,11 +218,10 @@ static void end_request(const char *flash_why) {
   }
 }
 
-// The angle of a servo whose pulse is `counts` (through its calibration).
-static float angle_of_counts(uint8_t servo, uint16_t counts) {
+// The angle of a servo whose pulse is `pulse` (µs, through its calibration).
+OUT_OF_LINE static float angle_of_pulse(uint8_t servo, float pulse) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
-  float pulse = counts * ((PCA_PRESCALE_50HZ + 1) / 25.0f);
   return (pulse - calibration.zero) / (calibration.us_deg * 0.01f);
 }
 
@@ -496,9 +495,7 @@ COMMAND command_pulse(const proto_request *request, const char *) {
   uint8_t servo = 0;
   while (servo < SETTINGS_SERVOS && servo_channel(servo) != request->ch) servo++;
   if (servo == SETTINGS_SERVOS) return RESULT(PROTO_BAD_VALUE, 0, PROTO_KEY_CH + 1);
-  motion_servo calibration;
-  servo_calibration(servo, &calibration);
-  return move_servo(request, servo, (request->us - calibration.zero) / (calibration.us_deg * 0.01f), true);
+  return move_servo(request, servo, angle_of_pulse(servo, request->us), true);
 }
 
 static command_result command_stop(const proto_request *request, const char *) {
@@ -783,7 +780,7 @@ static bool read_board_pose(float axes[MOTION_AXES]) {
         (uint16_t)(counts - 1) >= PCA_FULL_OFF - 1) {
       return false;
     }
-    axes[servo] = angle_of_counts(servo, counts);
+    axes[servo] = angle_of_pulse(servo, counts * ((PCA_PRESCALE_50HZ + 1) / 25.0f));
     state.written[servo] = counts;
   }
   return true;
