@@ -285,12 +285,10 @@ static void start_motion(const float axes[MOTION_AXES], float speed) {
   rewrite_all_channels();
 }
 
-// Heads for where the arm was heading (or, with `home`, the home pose), the roll at
-// its setting and the gripper at `grip`.
-OUT_OF_LINE static void retarget(bool home, float grip) {
+// Heads for where the arm was heading, the roll at its setting and the gripper at `grip`.
+OUT_OF_LINE static void retarget(float grip) {
   float axes[MOTION_AXES];
   motion_target(axes);
-  if (home) settings_get_run(SETTING_HOME_BASE, 4, axes);
   axes[MOTION_ROLL] = settings_get(SETTING_ROLL);
   axes[MOTION_GRIP] = grip;
   start_motion(axes, settings_get(SETTING_SPEED));
@@ -450,7 +448,7 @@ COMMAND command_pick(const proto_request *request, const char *) {
 }
 
 static command_result command_grip(const proto_request *request, const char *) {
-  retarget(false, settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED));
+  retarget(settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED));
   return OK_RESULT;
 }
 
@@ -616,7 +614,7 @@ COMMAND command_settings(const proto_request *request, const char *line) {
   }
   build_geometry(&state.geometry);
   setting_key grip = was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED;
-  if (!heads_for(MOTION_ROLL, SETTING_ROLL) || !heads_for(MOTION_GRIP, grip)) retarget(false, settings_get(grip));
+  if (!heads_for(MOTION_ROLL, SETTING_ROLL) || !heads_for(MOTION_GRIP, grip)) retarget(settings_get(grip));
   rewrite_all_channels();
   return OK_RESULT;
 }
