@@ -60,16 +60,15 @@ static const uint8_t pose_points[POSE_COUNT][3] FLASH_ATTR = {
     {FROM_PLACE, FROM_PLACE, FROM_HOVER},     // plate hover
 };
 
-// Coordinate i (x, y, z) of a pose's point; `ends` are the object's and the place's x, y, z.
-OUT_OF_LINE static float coordinate(const float *const ends[2], uint8_t which, uint8_t i) {
-  uint8_t source = flash_byte(&pose_points[which][i]);
-  return source == FROM_HOVER ? settings_get(SETTING_HOVER_Z) : ends[source][i];
-}
-
+// The point of a pose (x, y, z into a target); `ends` are the object's and the place's x, y, z.
 static void point_of(const float *const ends[2], uint8_t which, kin_target *target) {
-  target->x = coordinate(ends, which, 0);
-  target->y = coordinate(ends, which, 1);
-  target->z = coordinate(ends, which, 2);
+  static_assert(offsetof(kin_target, y) == sizeof(float) && offsetof(kin_target, z) == 2 * sizeof(float),
+                "kin_target: x, y, z consecutive");
+  float *point = &target->x;
+  for (uint8_t i = 0; i < 3; i++) {
+    uint8_t source = flash_byte(&pose_points[which][i]);
+    point[i] = source == FROM_HOVER ? settings_get(SETTING_HOVER_Z) : ends[source][i];
+  }
 }
 
 // No pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as
