@@ -170,9 +170,12 @@ static void plan(float speed_limit, float accel_limit) {
 // The pose of the plan at this frame: q = target - D (1 - s(u)) + v0 T h(u) (motion.h);
 // the velocity kept is the one of the frame's step, as the servos see it.
 static void evaluate(void) {
+  // Both factored through (1 - u)^3: 1 - s(u) = (1 - u)^3 (1 + 3u + 6u^2) and
+  // h(u) = u (1 - u)^3 (1 + 3u).
   float u = (float)m.frame / (float)m.plan_frames;
-  float rest = 1.0f - motion_ease(u);
-  float carry = motion_duration() * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
+  float left = 1.0f - u, cube = left * left * left, three_u = 3.0f * u;
+  float rest = cube * (1.0f + three_u + 6.0f * u * u);
+  float carry = motion_duration() * u * cube * (1.0f + three_u);
   float *position = m.positions;
   const float *target = m.targets;
   for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
