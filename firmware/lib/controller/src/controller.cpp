@@ -317,7 +317,7 @@ static void reply_angles(const proto_request *request, const float axes[]) {
   report_angles(axes);
 }
 
-static command_result unreachable(kin_status status) {
+OUT_OF_LINE static command_result unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return RESULT(PROTO_BAD_VALUE, 0, 0);
   if (status > KIN_NOT_CONVERGED) status = KIN_NOT_CONVERGED;
   return RESULT(PROTO_UNREACHABLE, WHY_TOO_FAR + (status - KIN_TOO_FAR), 0);
@@ -363,7 +363,7 @@ OUT_OF_LINE static command_result move_to(const proto_request *request, const fl
   return awaiting_arrival(request);
 }
 
-static float grasp_z(const proto_request *request) {
+OUT_OF_LINE static float grasp_z(const proto_request *request) {
   return proto_has(request, PROTO_KEY_Z) ? request->z : settings_get(SETTING_GRASP_Z);
 }
 
