@@ -248,7 +248,7 @@ static void enter_fault(void) {
 }
 
 // The next frame writes every channel, changed or not.
-static void rewrite_all_channels(void) { state.rewrite = 1; }
+OUT_OF_LINE static void rewrite_all_channels(void) { state.rewrite = 1; }
 
 // At the boot's address also when retried: an unsaved pca_addr must not redirect them.
 static bool start_pwm(void) {
