@@ -141,7 +141,7 @@ pick_step pick_current(void) { return (pick_step)step; }
 static const uint8_t step_plans[PICK_HOME - PICK_OPEN + 1] FLASH_ATTR = {PICK_STEPS(STEP_PLAN)};
 #undef STEP_PLAN
 
-static uint8_t current_plan(void) { return flash_byte(&step_plans[step - PICK_OPEN]); }
+OUT_OF_LINE static uint8_t current_plan(void) { return flash_byte(&step_plans[step - PICK_OPEN]); }
 #define PLAN_ACTION(plan) ((plan) & 3)
 #define PLAN_TO(plan) (((plan) >> 2) & 3)
 #define PLAN_FROM(plan) (((plan) >> 4) & 3)
