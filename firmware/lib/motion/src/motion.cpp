@@ -113,7 +113,7 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
   float accel = accel_limit * duration;
   for (const axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
     float d = a->delta * inverse, v0 = a->start_velocity;
-    if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
+    if (fabsf(d) + fabsf(v0) == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
     // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
     // not speed up at first, where the samples are too sparse to see it.
     if (fabsf(v0) >= 0.9f * speed_limit && v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
