@@ -175,7 +175,7 @@ static void evaluate(void) {
   float u = (float)m.frame / (float)m.plan_frames;
   float left = 1.0f - u, cube = left * left * left, three_u = 3.0f * u;
   float rest = cube * (1.0f + three_u + 6.0f * u * u);
-  float carry = motion_duration() * u * cube * (1.0f + three_u);
+  float carry = m.frame * MOTION_FRAME_S * cube * (1.0f + three_u);  // T u: the time so far
   float *position = m.positions;
   const float *target = m.targets;
   for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
