@@ -673,12 +673,13 @@ OUT_OF_LINE NOT_SPECIALISED static void handle_line(char *line, uint8_t length) 
     } else if (which != 0) {
       named = (proto_key)(which - 1);
     }
-    if (key.length != 0) {
+    if (key.length != 0 || named != PROTO_KEY_NONE) {
       report_key(FLASH_STR("key"));
-      report_string_text(line + key.start, key.length);
-    } else if (named != PROTO_KEY_NONE) {
-      report_key(FLASH_STR("key"));
-      report_string(proto_key_name(named));
+      if (key.length != 0) {
+        report_string_text(line + key.start, key.length);
+      } else {
+        report_string(proto_key_name(named));
+      }
     }
     report_end();
   }
