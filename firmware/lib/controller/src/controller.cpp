@@ -33,6 +33,10 @@ static struct {
   kin_geometry geometry;
 } state;
 
+// Words more than one reply or event writes, in flash once.
+static const char key_why[] FLASH_ATTR = "why";
+static const char word_stopped[] FLASH_ATTR = "stopped";
+
 #define NO_ID (-1)
 OUT_OF_LINE static int32_t id_of(const proto_request *request) { return request->has_id ? request->id : NO_ID; }
 
@@ -198,7 +202,7 @@ OUT_OF_LINE static void report_pick_step(pick_step step, const char *flash_why) 
   report_string(pick_step_name(step));
   report_id(state.pick_id);
   if (step == PICK_ABORTED) {
-    report_key(FLASH_STR("why"));
+    report_key(key_why);
     report_string(flash_why);
   }
   report_end();
@@ -210,9 +214,9 @@ static void end_request(const char *flash_why) {
   if (pick_active()) {
     report_pick_step(PICK_ABORTED, flash_why);
   } else if (state.move_pending) {
-    report_event_begin(FLASH_STR("stopped"));
+    report_event_begin(word_stopped);
     report_id(state.move_id);
-    report_key(FLASH_STR("why"));
+    report_key(key_why);
     report_string(flash_why);
     report_end();
   }
@@ -504,7 +508,7 @@ static command_result command_stop(const proto_request *request, const char *) {
   reply_angles(request, motion_positions());
   report_end();
   if (halted) {
-    report_event_begin(FLASH_STR("stopped"));
+    report_event_begin(word_stopped);
     report_id(halted_id);
     report_end();
   }
@@ -658,7 +662,7 @@ OUT_OF_LINE NOT_SPECIALISED static void handle_line(char *line, uint8_t length) 
   if (status != PROTO_OK) {
     report_error_begin(status, request.has_id, request.id);
     if (RESULT_WHY(result)) {
-      report_key(FLASH_STR("why"));
+      report_key(key_why);
       report_string(flash_word(why_words, RESULT_WHY(result)));
     }
     // A parse error names the request's key (of the line, or one it lacks); a handler's
@@ -811,7 +815,7 @@ OUT_OF_LINE void controller_init(const controller_io *new_io) {
   // "settings":"eeprom","slot":N, or "settings":"defaults","why":"<the origin's word>"
   if (origin != SETTINGS_FROM_STORAGE) {
     report_string(FLASH_STR("defaults"));
-    report_key(FLASH_STR("why"));
+    report_key(key_why);
   }
   report_string(flash_word(FLASH_STR("eeprom\0blank\0bad_crc\0old_version\0bad_values"), origin));
   if (origin == SETTINGS_FROM_STORAGE) {
