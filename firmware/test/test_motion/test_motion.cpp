@@ -281,3 +281,16 @@ TEST(Motion, PulsesNeverLeaveTheCalibratedRange) {
   EXPECT_EQ(motion_pulse_us(&servo, -120), 2500);
   EXPECT_EQ(motion_pulse_us(&servo, NAN), 500);
 }
+
+// A line's last frame takes the profile at 1 as the goal itself: it must be exactly 1.
+TEST(Motion, EaseIsExactlyZeroAndOneAtItsEnds) {
+  EXPECT_EQ(motion_ease(0.0f), 0.0f);
+  EXPECT_EQ(motion_ease(1.0f), 1.0f);
+  EXPECT_NEAR(motion_ease(0.5f), 0.5f, 1e-6f);
+  float before = 0.0f;
+  for (int k = 1; k <= 100; k++) {
+    float share = motion_ease(k / 100.0f);
+    EXPECT_GE(share, before) << k;
+    before = share;
+  }
+}

@@ -95,8 +95,9 @@ line_outcome line_tick(const kin_geometry *geometry, float axes[MOTION_AXES]) {
   kin_pose now, next;
   line_pose_of(motion_positions(), &now);
   bool last = ++line.frames >= line.total;
-  // This frame's point: the minimum-jerk profile's share of the line, the goal at the end.
-  float share = last ? 1.0f : motion_ease((float)line.frames / (float)line.total);
+  // This frame's point: the minimum-jerk profile's share of the line; the last frame's
+  // share is exactly 1 (the profile at 1 is 1 in float too): the goal.
+  float share = motion_ease((float)line.frames / (float)line.total);
   line_outcome outcome = LINE_FAILED;
   if (step_to(geometry, &now, share, &next) == KIN_OK) {
     line_axes_of(&next, axes);
