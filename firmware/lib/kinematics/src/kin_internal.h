@@ -45,7 +45,6 @@ static inline uint8_t kin_float_exponent(uint32_t bits)
 #define KIN_PI 3.14159265f
 
 // Float helpers of kinematics.cpp, shared with the Jacobian solvers (kin_jacobian.cpp).
-float kin_wrap(float a, float half);  // moved by whole turns into (-half, half]
 // The pitch of a joint sum (deg), within [-180, 180).
 static inline float kin_pitch_of(float sum_deg) { return -kin_wrap(90.0f - sum_deg, 180.0f); }
 float kin_hypot(float a, float b);

@@ -117,6 +117,9 @@ typedef struct {
 // Forward kinematics of a whole pose, with its pitch.
 void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip);
 
+// An angle (deg, or any unit with `half` its half turn) moved by whole turns into (-half, half].
+float kin_wrap(float angle, float half);
+
 #ifndef KIN_LINE_TOLERANCE_MM
 #define KIN_LINE_TOLERANCE_MM 0.002f  // a line step ends at most this far from its point
 #endif

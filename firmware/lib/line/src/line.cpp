@@ -4,7 +4,6 @@
 #include <stddef.h>
 
 #include "flashstr.h"
-#include "kin_internal.h"  // kin_wrap
 
 static struct {
   float start[4];   // the tip where the line begins: x, y, z (mm), pitch (deg)
