@@ -1,8 +1,4 @@
 #include "protocol.h"
-// Measured on the Uno build: these passes make this file's code larger there.
-#if defined(__AVR__) && !defined(__clang__)
-#pragma GCC optimize("no-gcse", "no-move-loop-invariants", "no-split-wide-types")
-#endif
 
 // The only translation unit that includes jsmn.h (JSMN_STATIC): from PlatformIO's
 // lib_deps, or Debian's libjsmn-dev in the offline builds.
