@@ -328,20 +328,29 @@ OUT_OF_LINE static bool in_range(float value, uint8_t kind) {
   return value >= flash_float(&kind_ranges[kind][0]) && value <= flash_float(&kind_ranges[kind][1]);
 }
 
+// A number token of a float kind into `field`; false when it is no number or out of range.
+OUT_OF_LINE static bool read_number(const char *line, const jsmntok_t *token, uint8_t kind, char *field) {
+  float number;
+  int32_t integer;
+  if (!token_number(line, token, &number, &integer) || !in_range(number, kind)) return false;
+  memcpy(field, &number, sizeof(number));
+  return true;
+}
+
 // One key's value into its field of the request; false when it is not of the key's kind.
-static bool read_value(const char *line, const jsmntok_t *value, proto_key which, proto_request *request) {
+OUT_OF_LINE static bool read_value(const char *line, const jsmntok_t *value, proto_key which, proto_request *request) {
   key_place place;
   flash_copy(&place, &key_places[which], sizeof(place));
   char *field = (char *)request + place.offset;
-  float number = 0.0f;
-  int32_t integer = -1;
-  bool is_number = token_number(line, value, &number, &integer);
   if (place.kind <= PROTO_KIND_US) {
-    if (!is_number || !in_range(number, place.kind)) return false;
-    memcpy(field, &number, sizeof(number));
+    return read_number(line, value, place.kind, field);
   } else if (place.kind <= PROTO_KIND_JOINT) {
+    float number;
+    int32_t integer = -1;  // what parse_number() gives any number but a whole one, and what is no number keeps
     if (place.kind == PROTO_KIND_JOINT && value->type == JSMN_STRING) {
       integer = token_word(line, value, JSMN_STRING, joint_words);
+    } else {
+      token_number(line, value, &number, &integer);
     }
     if (integer < 0 || !in_range((float)integer, place.kind)) return false;
     *field = (char)integer;
@@ -356,8 +365,7 @@ static bool read_value(const char *line, const jsmntok_t *value, proto_key which
   } else {  // POINT: [x, y], each a number in MM
     if (value->type != JSMN_ARRAY || value->size != 2) return false;
     for (uint8_t i = 0; i < 2; i++) {
-      if (!token_number(line, value + 1 + i, &number, &integer) || !in_range(number, PROTO_KIND_MM)) return false;
-      memcpy(field + i * sizeof(float), &number, sizeof(number));
+      if (!read_number(line, value + 1 + i, PROTO_KIND_MM, field + i * sizeof(float))) return false;
     }
   }
   return true;
@@ -379,7 +387,6 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
   if (count <= 0 || tokens[0].end != end) return PROTO_BAD_JSON;
   const jsmntok_t *last = tokens + count;
   proto_status status = PROTO_OK;
-  command_keys takes = {0, 0};
   for (uint8_t pass = 0; pass < 2; pass++) {
     for (jsmntok_t *key = tokens + 1; key < last; key++) {
       if (key->parent != 0) continue;  // a value, or inside one
@@ -436,16 +443,14 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
         setting->value = number;
         continue;
       }
-      if (which >= PROTO_KEY_COUNT || !((takes.keys >> which) & 1u)) return PROTO_UNKNOWN_KEY;
+      if (which >= PROTO_KEY_COUNT || !((proto_command_keys(request->command) >> which) & 1u)) return PROTO_UNKNOWN_KEY;
       request->has |= (proto_keys)1 << which;
       if (!read_value(line, value, (proto_key)which, request)) return PROTO_BAD_VALUE;
     }
     if (status != PROTO_OK) return status;
-    takes.keys = flash_word32(&command_key_table[request->command].keys);
-    takes.required = flash_word32(&command_key_table[request->command].required);
   }
   request->error_key.length = 0;
-  proto_keys missing = takes.required & ~request->has;
+  proto_keys missing = flash_word32(&command_key_table[request->command].required) & ~request->has;
   if (missing) {
     uint8_t which = 0;
     for (; !(missing & 1u); missing >>= 1) which++;
