@@ -19,7 +19,7 @@
 #define SERIAL_BAUD 115200
 #define I2C_CLOCK_HZ 400000UL
 // A PCA9685 transaction takes ~150 µs at 400 kHz; 5 ms means the bus is wedged: the TWI
-// is then reset and the transaction returns 5, which the controller turns into a fault event.
+// is then reset and the transaction fails, which the controller turns into a fault event.
 #define I2C_TIMEOUT_US 5000UL
 
 // The serial rings' sizes in bytes (Arduino's names for them); each holds one byte
@@ -126,9 +126,10 @@ static void eeprom_write(uint16_t address, uint8_t value) { eeprom_update_byte((
 
 // The TWI as a bus master that waits for each step: the firmware is the bus's only
 // master and never a slave, and it waits for every transaction anyway, so it needs no
-// buffers and no state machine. Errors are Wire's codes (those of endTransmission()): 2 address
-// NACK, 3 data NACK, 4 bus error, 5 timeout.
+// buffers and no state machine. A failed transaction returns the TWI status of the step
+// that failed with I2C_FAILED set, or I2C_TIMED_OUT: never 0, and each tells what went wrong.
 #define I2C_TIMED_OUT 0x01  // never a TWI status: its low three bits are always 0
+#define I2C_FAILED 0x02
 
 static volatile uint8_t i2c_step_done;
 
@@ -158,28 +159,34 @@ static uint8_t i2c_step(uint8_t control) {
   return i2c_wait(&i2c_step_done, 1, 1) ? TW_STATUS : I2C_TIMED_OUT;
 }
 
+// 0 when a step's status is the one expected, else the transaction's error (see I2C_FAILED).
+static uint8_t i2c_error(uint8_t status, uint8_t expected) {
+  if (status == expected) return 0;
+  return status == I2C_TIMED_OUT ? I2C_TIMED_OUT : (uint8_t)(status | I2C_FAILED);
+}
+
 // A start condition and the address byte; 0 when the slave acknowledged it. An
 // acknowledged SLA+W may read as a data byte's ACK (simavr's TWI reports it so), and
 // Wire's handler takes the two alike: so does this.
 static uint8_t i2c_begin(uint8_t address_byte, uint8_t acknowledged) {
   const uint8_t started = i2c_step(_BV(TWSTA));
-  if (started == I2C_TIMED_OUT) return 5;
-  if (started != TW_START && started != TW_REP_START) return 4;
+  if (started != TW_REP_START) {
+    const uint8_t error = i2c_error(started, TW_START);
+    if (error) return error;
+  }
   TWDR = address_byte;
   const uint8_t status = i2c_step(0);
-  if (status == acknowledged || (acknowledged == TW_MT_SLA_ACK && status == TW_MT_DATA_ACK)) return 0;
-  if (status == I2C_TIMED_OUT) return 5;
-  if (status == TW_MT_SLA_NACK || status == TW_MR_SLA_NACK) return 2;
-  return status == TW_MT_DATA_NACK ? 3 : 4;
+  if (acknowledged == TW_MT_SLA_ACK && status == TW_MT_DATA_ACK) return 0;
+  return i2c_error(status, acknowledged);
 }
 
 // The stop condition, or after a timeout a reset of the TWI (the next step enables it
-// again); returns `error`, 5 when the stop itself times out.
+// again); returns `error`, I2C_TIMED_OUT when the stop itself times out.
 static uint8_t i2c_end(uint8_t error) {
-  if (error != 5) {
+  if (error != I2C_TIMED_OUT) {
     TWCR = _BV(TWINT) | _BV(TWEN) | _BV(TWSTO);
     if (i2c_wait(&TWCR, _BV(TWSTO), 0)) return error;
-    error = 5;
+    error = I2C_TIMED_OUT;
   }
   TWCR = 0;
   return error;
@@ -187,7 +194,6 @@ static uint8_t i2c_end(uint8_t error) {
 
 // One transaction: the address byte, whose R/W bit says which way, then `length` data
 // bytes sent from `bytes` or read into it, each acknowledged but for the last one read.
-// A data byte not acknowledged is 3 when writing, 4 when reading.
 static uint8_t i2c_transfer(uint8_t address_byte, uint8_t *bytes, uint8_t length) {
   const bool reading = address_byte & TW_READ;
   uint8_t error = i2c_begin(address_byte, reading ? TW_MR_SLA_ACK : TW_MT_SLA_ACK);
@@ -200,10 +206,8 @@ static uint8_t i2c_transfer(uint8_t address_byte, uint8_t *bytes, uint8_t length
     } else {
       TWDR = bytes[i];
     }
-    const uint8_t status = i2c_step(control);
-    if (status == I2C_TIMED_OUT) error = 5;
-    else if (status != expected) error = reading ? 4 : 3;
-    else if (reading) bytes[i] = TWDR;
+    error = i2c_error(i2c_step(control), expected);
+    if (!error && reading) bytes[i] = TWDR;
   }
   return i2c_end(error);
 }
@@ -214,13 +218,13 @@ static uint8_t i2c_write(uint8_t address, const uint8_t *bytes, uint8_t length) 
 }
 
 // The register pointer in one transaction, then a read of `length` bytes from it in the
-// next (the PCA9685 keeps its pointer between the two); a failed read is a bus error, 4.
+// next (the PCA9685 keeps its pointer between the two).
 static uint8_t i2c_read(uint8_t address, uint8_t reg, uint8_t *bytes, uint8_t length) {
   static uint8_t pointer;  // static: its address taken, a local would need a stack frame
   pointer = reg;
   const uint8_t error = i2c_write(address, &pointer, 1);
   if (error) return error;
-  return i2c_transfer((uint8_t)(address << 1 | TW_READ), bytes, length) ? 4 : 0;
+  return i2c_transfer((uint8_t)(address << 1 | TW_READ), bytes, length);
 }
 
 // At least `microseconds`: a round of the delay loop is four cycles at 16 MHz, the outer

@@ -48,7 +48,7 @@ uint16_t pca_counts_within(uint16_t microseconds, uint16_t min_us, uint16_t max_
 }
 
 uint8_t pca_write_counts(const pca_bus *bus, uint8_t address, uint8_t channel, uint16_t counts) {
-  if (channel >= PCA_CHANNELS) return 4;  // Wire's "other error"
+  if (channel >= PCA_CHANNELS) return 4;  // nonzero, as the code of a failed transaction is
   if (counts > 4095u) counts = 4095u;
   uint8_t bytes[5] = {(uint8_t)(PCA_REG_LED0_ON_L + 4u * channel), 0, 0, (uint8_t)(counts & 0xFFu),
                       (uint8_t)(counts >> 8)};
@@ -56,7 +56,7 @@ uint8_t pca_write_counts(const pca_bus *bus, uint8_t address, uint8_t channel, u
 }
 
 uint8_t pca_read_counts(const pca_bus *bus, uint8_t address, uint8_t channel, uint16_t *counts) {
-  if (channel >= PCA_CHANNELS) return 4;  // Wire's "other error"
+  if (channel >= PCA_CHANNELS) return 4;  // nonzero, as the code of a failed transaction is
   uint8_t bytes[2];
   uint8_t error = bus->read(address, (uint8_t)(PCA_REG_LED0_ON_L + 4u * channel + 2u), bytes, 2);
   if (error == 0) *counts = (uint16_t)((bytes[1] & 0x1Fu) << 8 | bytes[0]);

@@ -20,11 +20,12 @@
 #define PCA_OSCILLATOR_KHZ 25000UL
 
 typedef struct {
-  // Writes bytes to a 7-bit address in one transaction; 0 on success, else Wire's error code.
+  // Writes bytes to a 7-bit address in one transaction; 0 on success, else the bus's error
+  // code (never 0; what it says is the bus's own).
   uint8_t (*write)(uint8_t address, const uint8_t *bytes, uint8_t length);
   void (*wait_us)(uint16_t microseconds);
   // Reads `length` bytes from register `reg` on (auto-increment as MODE1 says); 0 on
-  // success, else Wire's error code (a short read is an error too).
+  // success, else the bus's error code (a short read is an error too).
   uint8_t (*read)(uint8_t address, uint8_t reg, uint8_t *bytes, uint8_t length);
 } pca_bus;
 
