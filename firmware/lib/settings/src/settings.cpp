@@ -94,9 +94,7 @@ OUT_OF_LINE static bool encode(uint8_t key, float value, int16_t *raw) {
   flash_copy(bounds, range_bounds[kind & 0x0F], sizeof(bounds));
   kind >>= 4;
   if (!(value >= bounds[0] && value <= bounds[1])) return false;  // NaN fails too
-  float unit;
-  flash_copy(&unit, &units[kind], sizeof(unit));
-  float units_of = value / unit;
+  float units_of = value / flash_float(&units[kind]);
   int16_t rounded = (int16_t)(units_of < 0.0f ? units_of - 0.5f : units_of + 0.5f);
   // In range, so the int16 holds it: whole when the rounding kept it.
   if (kind == SETTING_INTEGER && rounded != value) return false;
