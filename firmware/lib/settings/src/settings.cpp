@@ -246,7 +246,7 @@ static bool put_byte(uint16_t address, uint8_t value) {
 
 // The CRC is the slot's last bytes written: until they are, the slot is invalid and the
 // other one is the newest valid.
-OUT_OF_LINE bool settings_save(const settings_storage *storage) {
+bool settings_save(const settings_storage *storage) {
   settings_io = storage;
   const uint8_t slot = settings_next_slot;
   const uint16_t base = slot_address(slot);
