@@ -197,8 +197,8 @@ OUT_OF_LINE static bool parse_number(const char *text, uint8_t length, float *va
   int16_t scale_by = exponent_negative ? exponent - written : exponent + written;
   float number = (float)digits;
   if (digits != 0) {
-    uint8_t n = (uint8_t)(scale_by < 0 ? -scale_by : scale_by);
-    if (scale_by > 45 || scale_by < -45) n = 45;  // 1e45 is infinite already
+    int16_t magnitude = scale_by < 0 ? -scale_by : scale_by;
+    uint8_t n = magnitude > 45 ? 45 : (uint8_t)magnitude;  // 1e45 is infinite already
     float scale = 1.0f;
     for (; n != 0; n--) scale *= 10.0f;
     number = scale_by < 0 ? number / scale : number * scale;
@@ -443,7 +443,9 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
         setting->value = number;
         continue;
       }
-      if (which >= PROTO_KEY_COUNT || !((proto_command_keys(request->command) >> which) & 1u)) return PROTO_UNKNOWN_KEY;
+      // An unknown key (a string, as line_is_json() has every key: PROTO_KEY_NONE) has no bit
+      // in any command's keys either.
+      if (!((proto_command_keys(request->command) >> which) & 1u)) return PROTO_UNKNOWN_KEY;
       request->has |= (proto_keys)1 << which;
       if (!read_value(line, value, (proto_key)which, request)) return PROTO_BAD_VALUE;
     }
