@@ -68,14 +68,6 @@ static_assert(PROTO_STATUS_COUNT <= 16 && WHY_COUNT <= 32 && PROTO_KEY_COUNT < S
                   PROTO_MAX_SETTINGS <= 128 - SETTING_KEY,
               "a command_result holds status, reason and key");
 
-// For a function whose callers all pass it the same address: a copy specialised for it
-// would reach every field at a fixed address, with longer instructions than through a pointer.
-#if defined(__clang__)
-#define NOT_SPECIALISED  // an attribute clang does not know
-#else
-#define NOT_SPECIALISED __attribute__((noclone))
-#endif
-
 // ---- settings views ----
 
 OUT_OF_LINE NOT_SPECIALISED static void build_geometry(kin_geometry *geometry) {

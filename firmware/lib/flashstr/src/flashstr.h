@@ -36,6 +36,14 @@ static inline void flash_copy(void *ram, const void *flash, size_t size) { memcp
 // (the kinematics has KIN_NOINLINE): for a function whose locals must not add up with its
 // caller's on the stack, or whose body LTO would copy into every caller.
 #define OUT_OF_LINE __attribute__((noinline))
+// And of "no copy specialised for one caller's argument", for a function whose callers all
+// pass it the same address: the copy would reach every field at a fixed address, with longer
+// instructions than through a pointer (the kinematics has KIN_NOT_SPECIALISED).
+#if defined(__clang__)
+#define NOT_SPECIALISED  // an attribute clang does not know
+#else
+#define NOT_SPECIALISED __attribute__((noclone))
+#endif
 
 // True when the RAM bytes text[0..length) spell exactly the flash string `flash`.
 // One copy for the whole firmware (flashstr.cpp).
