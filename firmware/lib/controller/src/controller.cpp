@@ -33,6 +33,10 @@ static struct {
   kin_geometry geometry;
 } state;
 
+// Words more than one reply or event writes, in flash once.
+static const char key_why[] FLASH_ATTR = "why";
+static const char word_stopped[] FLASH_ATTR = "stopped";
+
 #define NO_ID (-1)
 OUT_OF_LINE static int32_t id_of(const proto_request *request) { return request->has_id ? request->id : NO_ID; }
 
@@ -63,14 +67,6 @@ static const char why_words[] FLASH_ATTR = WHY_WORDS(WHY_WORD);
 static_assert(PROTO_STATUS_COUNT <= 16 && WHY_COUNT <= 32 && PROTO_KEY_COUNT < SETTING_KEY &&
                   PROTO_MAX_SETTINGS <= 128 - SETTING_KEY,
               "a command_result holds status, reason and key");
-
-// For a function whose callers all pass it the same address: a copy specialised for it
-// would reach every field at a fixed address, with longer instructions than through a pointer.
-#if defined(__clang__)
-#define NOT_SPECIALISED  // an attribute clang does not know
-#else
-#define NOT_SPECIALISED __attribute__((noclone))
-#endif
 
 // ---- settings views ----
 
@@ -198,7 +194,7 @@ OUT_OF_LINE static void report_pick_step(pick_step step, const char *flash_why) 
   report_string(pick_step_name(step));
   report_id(state.pick_id);
   if (step == PICK_ABORTED) {
-    report_key(FLASH_STR("why"));
+    report_key(key_why);
     report_string(flash_why);
   }
   report_end();
@@ -210,19 +206,18 @@ static void end_request(const char *flash_why) {
   if (pick_active()) {
     report_pick_step(PICK_ABORTED, flash_why);
   } else if (state.move_pending) {
-    report_event_begin(FLASH_STR("stopped"));
+    report_event_begin(word_stopped);
     report_id(state.move_id);
-    report_key(FLASH_STR("why"));
+    report_key(key_why);
     report_string(flash_why);
     report_end();
   }
 }
 
-// The angle of a servo whose pulse is `counts` (through its calibration).
-static float angle_of_counts(uint8_t servo, uint16_t counts) {
+// The angle of a servo whose pulse is `pulse` (µs, through its calibration).
+OUT_OF_LINE static float angle_of_pulse(uint8_t servo, float pulse) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
-  float pulse = counts * ((PCA_PRESCALE_50HZ + 1) / 25.0f);
   return (pulse - calibration.zero) / (calibration.us_deg * 0.01f);
 }
 
@@ -249,7 +244,7 @@ static void enter_fault(void) {
 }
 
 // The next frame writes every channel, changed or not.
-static void rewrite_all_channels(void) { state.rewrite = 1; }
+OUT_OF_LINE static void rewrite_all_channels(void) { state.rewrite = 1; }
 
 // At the boot's address also when retried: an unsaved pca_addr must not redirect them.
 static bool start_pwm(void) {
@@ -286,12 +281,10 @@ static void start_motion(const float axes[MOTION_AXES], float speed) {
   rewrite_all_channels();
 }
 
-// Heads for where the arm was heading (or, with `home`, the home pose), the roll at
-// its setting and the gripper at `grip`.
-OUT_OF_LINE static void retarget(bool home, float grip) {
+// Heads for where the arm was heading, the roll at its setting and the gripper at `grip`.
+OUT_OF_LINE static void retarget(float grip) {
   float axes[MOTION_AXES];
   motion_target(axes);
-  if (home) settings_get_run(SETTING_HOME_BASE, 4, axes);
   axes[MOTION_ROLL] = settings_get(SETTING_ROLL);
   axes[MOTION_GRIP] = grip;
   start_motion(axes, settings_get(SETTING_SPEED));
@@ -320,7 +313,7 @@ static void reply_angles(const proto_request *request, const float axes[]) {
   report_angles(axes);
 }
 
-static command_result unreachable(kin_status status) {
+OUT_OF_LINE static command_result unreachable(kin_status status) {
   if (status == KIN_BAD_INPUT) return RESULT(PROTO_BAD_VALUE, 0, 0);
   if (status > KIN_NOT_CONVERGED) status = KIN_NOT_CONVERGED;
   return RESULT(PROTO_UNREACHABLE, WHY_TOO_FAR + (status - KIN_TOO_FAR), 0);
@@ -366,7 +359,7 @@ OUT_OF_LINE static command_result move_to(const proto_request *request, const fl
   return awaiting_arrival(request);
 }
 
-static float grasp_z(const proto_request *request) {
+OUT_OF_LINE static float grasp_z(const proto_request *request) {
   return proto_has(request, PROTO_KEY_Z) ? request->z : settings_get(SETTING_GRASP_Z);
 }
 
@@ -451,7 +444,7 @@ COMMAND command_pick(const proto_request *request, const char *) {
 }
 
 static command_result command_grip(const proto_request *request, const char *) {
-  retarget(false, settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED));
+  retarget(settings_get(request->open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED));
   return OK_RESULT;
 }
 
@@ -496,9 +489,7 @@ COMMAND command_pulse(const proto_request *request, const char *) {
   uint8_t servo = 0;
   while (servo < SETTINGS_SERVOS && servo_channel(servo) != request->ch) servo++;
   if (servo == SETTINGS_SERVOS) return RESULT(PROTO_BAD_VALUE, 0, PROTO_KEY_CH + 1);
-  motion_servo calibration;
-  servo_calibration(servo, &calibration);
-  return move_servo(request, servo, (request->us - calibration.zero) / (calibration.us_deg * 0.01f), true);
+  return move_servo(request, servo, angle_of_pulse(servo, request->us), true);
 }
 
 static command_result command_stop(const proto_request *request, const char *) {
@@ -509,7 +500,7 @@ static command_result command_stop(const proto_request *request, const char *) {
   reply_angles(request, motion_positions());
   report_end();
   if (halted) {
-    report_event_begin(FLASH_STR("stopped"));
+    report_event_begin(word_stopped);
     report_id(halted_id);
     report_end();
   }
@@ -619,7 +610,7 @@ COMMAND command_settings(const proto_request *request, const char *line) {
   }
   build_geometry(&state.geometry);
   setting_key grip = was_open ? SETTING_GRIP_OPEN : SETTING_GRIP_CLOSED;
-  if (!heads_for(MOTION_ROLL, SETTING_ROLL) || !heads_for(MOTION_GRIP, grip)) retarget(false, settings_get(grip));
+  if (!heads_for(MOTION_ROLL, SETTING_ROLL) || !heads_for(MOTION_GRIP, grip)) retarget(settings_get(grip));
   rewrite_all_channels();
   return OK_RESULT;
 }
@@ -663,7 +654,7 @@ OUT_OF_LINE NOT_SPECIALISED static void handle_line(char *line, uint8_t length) 
   if (status != PROTO_OK) {
     report_error_begin(status, request.has_id, request.id);
     if (RESULT_WHY(result)) {
-      report_key(FLASH_STR("why"));
+      report_key(key_why);
       report_string(flash_word(why_words, RESULT_WHY(result)));
     }
     // A parse error names the request's key (of the line, or one it lacks); a handler's
@@ -678,12 +669,13 @@ OUT_OF_LINE NOT_SPECIALISED static void handle_line(char *line, uint8_t length) 
     } else if (which != 0) {
       named = (proto_key)(which - 1);
     }
-    if (key.length != 0) {
+    if (key.length != 0 || named != PROTO_KEY_NONE) {
       report_key(FLASH_STR("key"));
-      report_string_text(line + key.start, key.length);
-    } else if (named != PROTO_KEY_NONE) {
-      report_key(FLASH_STR("key"));
-      report_string(proto_key_name(named));
+      if (key.length != 0) {
+        report_string_text(line + key.start, key.length);
+      } else {
+        report_string(proto_key_name(named));
+      }
     }
     report_end();
   }
@@ -783,7 +775,7 @@ static bool read_board_pose(float axes[MOTION_AXES]) {
         (uint16_t)(counts - 1) >= PCA_FULL_OFF - 1) {
       return false;
     }
-    axes[servo] = angle_of_counts(servo, counts);
+    axes[servo] = angle_of_pulse(servo, counts * ((PCA_PRESCALE_50HZ + 1) / 25.0f));
     state.written[servo] = counts;
   }
   return true;
@@ -815,7 +807,7 @@ OUT_OF_LINE void controller_init(const controller_io *new_io) {
   // "settings":"eeprom","slot":N, or "settings":"defaults","why":"<the origin's word>"
   if (origin != SETTINGS_FROM_STORAGE) {
     report_string(FLASH_STR("defaults"));
-    report_key(FLASH_STR("why"));
+    report_key(key_why);
   }
   report_string(flash_word(FLASH_STR("eeprom\0blank\0bad_crc\0old_version\0bad_values"), origin));
   if (origin == SETTINGS_FROM_STORAGE) {

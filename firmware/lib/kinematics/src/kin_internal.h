@@ -10,6 +10,15 @@
 
 #include "kin_trig.h"  // KIN_NOINLINE
 
+// For a function whose callers all pass it the same geometry: a copy specialised for that
+// address reaches every field at a fixed address, with longer instructions than through a
+// pointer.
+#if defined(__GNUC__) && !defined(__clang__)
+#define KIN_NOT_SPECIALISED __attribute__((noclone))
+#else
+#define KIN_NOT_SPECIALISED
+#endif
+
 #ifndef KIN_AXIS_RADIUS_MM
 #define KIN_AXIS_RADIUS_MM 0.05f  // the closed forms: closer to the base axis, the base angle is kept
 #endif
@@ -36,17 +45,16 @@ static inline uint8_t kin_float_exponent(uint32_t bits)
 #define KIN_PI 3.14159265f
 
 // Float helpers of kinematics.cpp, shared with the Jacobian solvers (kin_jacobian.cpp).
-float kin_wrap(float a, float half);  // moved by whole turns into (-half, half]
 // The pitch of a joint sum (deg), within [-180, 180).
 static inline float kin_pitch_of(float sum_deg) { return -kin_wrap(90.0f - sum_deg, 180.0f); }
 float kin_hypot(float a, float b);
 float kin_clamp(float value, float low, float high);
 // sin and cos of one angle (rad) for one trigonometric call.
 void kin_sincos(float angle, float *sine, float *cosine);
-// Each link's vector (length x sine and cosine of its absolute angle, from vertical), the
-// joints in degrees (`per_unit` KIN_DEG) or radians (1).
-void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
-                    float along_cos[3]);
+// The reach (row 0) and height (row 1) each joint's part of the chain adds, from that joint
+// to the tip (the tip in column 0, the Jacobian's columns): joints in degrees (`per_unit`
+// KIN_DEG) or radians (1). Returns the joints' sum, in their unit.
+float kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit, float tails[2][KIN_JOINTS]);
 // What kin_planar_newton drives, in the arm's plane: the tip, or with the pitch pinned the
 // wrist point (a third link of 0), the wrist then taking the rest of the joint sum.
 typedef struct {
@@ -56,7 +64,7 @@ typedef struct {
   float sum;        // the joint sum the pinned wrist completes (deg, modulo a turn)
   float damping;    // lambda^2 (mm^2) of the damped pseudo-inverse
   uint8_t cap;      // most steps
-  float tolerance;  // mm
+  float tolerance_squared;  // mm^2: the square of the error it stops within
   bool strict;      // a line step: the elbow keeps its side, a pinned wrist held off the sum fails
 } kin_planar_aim;
 // Damped least squares from joint[] (deg, its own start) toward `aim`: KIN_OK within its

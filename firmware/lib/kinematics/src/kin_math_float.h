@@ -36,8 +36,7 @@ struct kin_math_float {
   static float distance(float reach, float height) { return kin_hypot(reach, height); }
   static float wrap(float a) { return kin_wrap(a, KIN_PI); }
   static float magnitude(float v) { return fabsf(v); }
-  // Straight along the first link (a straight pin, often): exact, no call.
-  static float aim(float reach, float height) { return reach == 0 && height > 0 ? 0 : atan2f(reach, height); }
+  static float aim(float reach, float height) { return atan2f(reach, height); }
 
   // The point `length` out along `angle` (from vertical): (reach, height).
   KIN_NOINLINE static void polar(float length, float angle, float *reach, float *height)
@@ -56,10 +55,10 @@ struct kin_math_float {
   // Forward kinematics of the chain: the tip's reach and height.
   KIN_NOINLINE static void tip(const Model *m, const float joint[3], float position[2])
   {
-    float along_sin[3], along_cos[3];
-    kin_link_terms(m->link, joint, 1.0f, along_sin, along_cos);
-    position[0] = along_sin[0] + along_sin[1] + along_sin[2];
-    position[1] = along_cos[0] + along_cos[1] + along_cos[2];
+    float tails[2][3];
+    kin_chain_tails(m->link, joint, 1.0f, tails);
+    position[0] = tails[0][0];
+    position[1] = tails[1][0];
   }
 
   // A closed-form pose's tip is the target, up to float rounding: nothing to confirm.

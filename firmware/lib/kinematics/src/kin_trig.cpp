@@ -60,7 +60,7 @@ static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint1
 
 // The sine of a position in a quadrant (at most a quarter, 2^18): its segment from the upper
 // bytes (a byte move and three shifts, not a 32-bit shift loop), the rest of it the fraction.
-static int32_t kin_trig_quadrant_sine(uint32_t position)
+KIN_NOINLINE static int32_t kin_trig_quadrant_sine(uint32_t position)
 {
   const uint16_t index = (uint16_t)((uint16_t)(position >> 8) >> (KIN_TRIG_SEGMENT_BITS - 8));
   const uint16_t fraction = (uint16_t)((uint16_t)position << (16 - KIN_TRIG_SEGMENT_BITS));
@@ -148,9 +148,11 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
     ax >>= 1;
     ay >>= 1;
   }
-  int32_t angle;
-  if (ay <= ax) angle = kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)ay, (uint16_t)ax));
-  else angle = (int32_t)KIN_TRIG_QUARTER - kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)ax, (uint16_t)ay));
+  // Above the diagonal the angle is a quarter turn less the swapped vector's: one ratio
+  // and one table walk either way.
+  const bool steep = ay > ax;
+  int32_t angle = kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)(steep ? ax : ay), (uint16_t)(steep ? ay : ax)));
+  if (steep) angle = (int32_t)KIN_TRIG_QUARTER - angle;
   if (x < 0) angle = (int32_t)KIN_TRIG_HALF - angle;
   return y < 0 ? -angle : angle;
 }

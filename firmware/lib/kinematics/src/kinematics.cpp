@@ -93,75 +93,91 @@ KIN_NOINLINE float kin_clamp(float value, float low, float high)
 // cycles instead of 3.5 on the AVR.
 KIN_NOINLINE void kin_sincos(float angle, float *sine, float *cosine)
 {
-  if (angle == 0) {  // a joint or a pin at zero, often: exact, no call
-    *sine = 0;
-    *cosine = 1;
-    return;
-  }
   const float a = kin_wrap(angle, KIN_PI), size = fabsf(a);
-  const bool by_cosine = size > 0.25f * KIN_PI && size < 0.75f * KIN_PI;
+  // Outside the middle quarters, the cosine is negative in the far one.
+  const bool far = size >= 0.75f * KIN_PI, by_cosine = size > 0.25f * KIN_PI && !far;
   const float first = by_cosine ? cosf(a) : sinf(a), other = sqrtf(1.0f - first * first);
   *(by_cosine ? cosine : sine) = first;
-  *(by_cosine ? sine : cosine) = (by_cosine ? a < 0 : size > 0.5f * KIN_PI) ? -other : other;
+  *(by_cosine ? sine : cosine) = (by_cosine ? a < 0 : far) ? -other : other;
 }
 
-// The link vectors (length x sine and cosine of the absolute angle), shared by every
-// forward kinematics and the Jacobians: joints in degrees (`per_unit` KIN_DEG) or radians (1).
-KIN_NOINLINE void kin_link_terms(const float link[3], const float joint[KIN_JOINTS], float per_unit, float along_sin[3],
-                                 float along_cos[3])
+// The chain from each joint on to the tip, shared by every forward kinematics and the
+// Jacobians: tails[0][k] and tails[1][k] are the reach and height the links k..2 add (each
+// link's length x sine and cosine of its absolute angle, from vertical), so the tip is
+// (tails[0][0], tails[1][0]) and joint k's column of the Jacobian is (tails[1][k],
+// -tails[0][k]). Joints in degrees (`per_unit` KIN_DEG) or radians (1); returns their sum,
+// in their unit.
+KIN_NOINLINE float kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit,
+                                   float tails[2][KIN_JOINTS])
 {
   float absolute = 0;
-  for (uint8_t k = 0; k < 3; ++k) {
-    absolute += joint[k] * per_unit;
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+    absolute += joint[k];
     // A link of length 0 (a pinned wrist's) needs no trigonometry.
     float sine = 0, cosine = 0;
-    if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute, &sine, &cosine);
-    along_sin[k] = link[k] * sine;
-    along_cos[k] = link[k] * cosine;
+    if ((uint8_t)(kin_float_bits(link[k]) >> 24) & 0x7F) kin_sincos(absolute * per_unit, &sine, &cosine);
+    tails[0][k] = link[k] * sine;
+    tails[1][k] = link[k] * cosine;
   }
+  // Summed from the tip back, both rows in one pass over the pair as one array.
+  float *term = &tails[0][0];
+  for (uint8_t k = 2 * KIN_JOINTS - 1; k-- > 0;)
+    if (k != KIN_JOINTS - 1) term[k] += term[k + 1];
+  return absolute;
+}
+
+// The tip's reach and height; returns the joint sum (deg).
+static float kin_planar_tip(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
+{
+  float tails[2][KIN_JOINTS];
+  const float sum = kin_chain_tails(&geometry->L1, joint, KIN_DEG, tails);
+  *reach = tails[0][0];
+  *height = tails[1][0];
+  return sum;
 }
 
 void kin_planar_fk(const kin_geometry *geometry, const float joint[KIN_JOINTS], float *reach, float *height)
 {
-  float along_sin[3], along_cos[3];
-  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
-  *reach = along_sin[0] + along_sin[1] + along_sin[2];
-  *height = along_cos[0] + along_cos[1] + along_cos[2];
+  kin_planar_tip(geometry, joint, reach, height);
 }
 
-void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, float *y, float *z)
+// The world tip of a pose; returns its joint sum (deg).
+static inline __attribute__((always_inline)) float kin_world_tip(const kin_geometry *geometry, const kin_pose *pose,
+                                                                 float *x, float *y, float *z)
 {
   float reach, height;
-  kin_planar_fk(geometry, pose->joint, &reach, &height);
+  const float sum = kin_planar_tip(geometry, pose->joint, &reach, &height);
   float heading = (geometry->arm_yaw + pose->base) * KIN_DEG;
   float sine, cosine;
   kin_sincos(heading, &sine, &cosine);
   *x = geometry->arm_x + reach * cosine;
   *y = geometry->arm_y + reach * sine;
   *z = geometry->base_h + height;
+  return sum;
 }
 
-// Beside kin_world_fk, which it then takes inline. A fixed-point build takes the fixed
-// forward kinematics, on the closed form's table trigonometry, and so links no float sine.
+void kin_world_fk(const kin_geometry *geometry, const kin_pose *pose, float *x, float *y, float *z)
+{
+  kin_world_tip(geometry, pose, x, y, z);
+}
+
+// A fixed-point build takes the fixed forward kinematics, on the closed form's table
+// trigonometry, and so links no float sine.
 void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip)
 {
   if (KIN_FIXED) return kin_fixed_tip_of(geometry, pose, tip);
-  kin_world_fk(geometry, pose, &tip->x, &tip->y, &tip->z);
   // Within [-180, 180): leaning back over the base, straight down is 90, not -270.
-  tip->pitch = kin_pitch_of(pose->joint[0] + pose->joint[1] + pose->joint[2]);
+  tip->pitch = kin_pitch_of(kin_world_tip(geometry, pose, &tip->x, &tip->y, &tip->z));
 }
 
 void kin_planar_jacobian(const kin_geometry *geometry, const float joint[KIN_JOINTS],
                          float jacobian[2][KIN_JOINTS])
 {
-  float along_sin[3], along_cos[3];
-  kin_link_terms(&geometry->L1, joint, KIN_DEG, along_sin, along_cos);
-  float tail_sin = 0, tail_cos = 0;
-  for (int8_t k = 2; k >= 0; --k) {
-    tail_sin += along_sin[k];
-    tail_cos += along_cos[k];
-    jacobian[0][k] = tail_cos;   // eq. 41-43
-    jacobian[1][k] = -tail_sin;  // eq. 44-46
+  kin_chain_tails(&geometry->L1, joint, KIN_DEG, jacobian);
+  for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
+    const float reach = jacobian[0][k];
+    jacobian[0][k] = jacobian[1][k];  // eq. 41-43
+    jacobian[1][k] = -reach;          // eq. 44-46
   }
 }
 
@@ -296,7 +312,7 @@ static inline __attribute__((always_inline)) void kin_set_pose(kin_result *resul
   result->pitch = -kin_wrap(down, 180.0f);
 }
 
-kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
+KIN_NOT_SPECIALISED kin_status kin_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                      kin_result *result)
 {
   memset(result, 0, sizeof(*result));
@@ -352,29 +368,32 @@ static kin_status kin_classify_free(const kin_math_float::Model *m, float reach,
   return kin_float_planar::classify(&problem, false);
 }
 
-KIN_NOINLINE static float kin_dot(const float u[], const float v[], uint8_t count)
+// The dot product of `count` elements of u, `stride` apart, with the first `count` of v.
+KIN_NOINLINE static float kin_dot(const float u[], uint8_t stride, const float v[], uint8_t count)
 {
   float sum = 0;
-  for (uint8_t k = 0; k < count; ++k) sum += u[k] * v[k];
+  for (uint8_t k = 0; k < count; ++k, u += stride) sum += *u * v[k];
   return sum;
 }
 
-// joint += J^T (J J^T + damping I)^-1 e (deg) for the 2x3 planar Jacobian J (rows: reach,
-// height, per radian; a zeroed column steps 0): the damped pseudo-inverse, which stays
-// bounded near singularities, each joint's change clamped (the model is linear only nearby).
-// The symmetric 2x2 (a00, a01, a11) is inverted by its adjugate, whose rows (a11, -a01) and
-// (-a01, a00) overlap in `adjugate`. Out of line: its frame is off kin_planar_newton's.
+// joint += J^T (J J^T + damping I)^-1 e (deg) for a 2x3 planar Jacobian J (per radian; a
+// zeroed column steps 0): the damped pseudo-inverse, which stays bounded near
+// singularities, each joint's change clamped (the model is linear only nearby). The
+// symmetric 2x2 (a00, a01, a11) is inverted by its adjugate: laid out as (a11, -a01, a00,
+// a01), its rows (a11, -a01) and (-a01, a00) and the determinant a11 a00 - a01 a01 are
+// each one dot product of neighbours. Out of line: its frame is off kin_planar_newton's.
 KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
                                          float joint[KIN_JOINTS])
 {
-  float adjugate[3], y[2];
-  for (uint8_t k = 0; k < 3; ++k)
-    adjugate[2 - k] = kin_dot(jacobian[k >> 1], jacobian[(k + 1) >> 1], KIN_JOINTS) + (k == 1 ? 0.0f : damping);
-  adjugate[1] = -adjugate[1];
-  const float per_det = (1.0f / KIN_DEG) / (adjugate[0] * adjugate[2] - adjugate[1] * adjugate[1]);
-  for (uint8_t r = 0; r < 2; ++r) y[r] = kin_dot(&adjugate[r], error, 2) * per_det;
+  float adjugate[4], y[2];
+  for (uint8_t k = 0; k < 3; ++k)  // a00, a01, a11 into places 2, 3, 0
+    adjugate[(k + 2) & 3] = kin_dot(jacobian[k >> 1], 1, jacobian[(k + 1) >> 1], KIN_JOINTS);
+  adjugate[1] = -adjugate[3];
+  for (uint8_t k = 0; k < 4; k += 2) adjugate[k] += damping;
+  const float per_det = (1.0f / KIN_DEG) / kin_dot(adjugate, 1, &adjugate[2], 2);
+  for (uint8_t r = 0; r < 2; ++r) y[r] = kin_dot(&adjugate[r], 1, error, 2) * per_det;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    joint[j] += kin_clamp(jacobian[0][j] * y[0] + jacobian[1][j] * y[1], -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
+    joint[j] += kin_clamp(kin_dot(&jacobian[0][j], KIN_JOINTS, y, 2), -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
 }
 
 KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
@@ -394,23 +413,18 @@ KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_plana
       joint[j] = inside;
     }
     // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
-    // chain from joint k on, paper eq. 41-46, summed in place over the link vectors (a
-    // small frame: on the AVR a stack slot past 63 bytes costs extra code at every use).
-    float jacobian[2][KIN_JOINTS], tail[2] = {0, 0};
-    kin_link_terms(aim->link, joint, KIN_DEG, jacobian[1], jacobian[0]);
-    for (int8_t k = 2; k >= 0; --k) {
-      tail[0] += jacobian[1][k];
-      tail[1] += jacobian[0][k];
-      const bool still = held & 4;
-      held = (uint8_t)(held << 1);
-      jacobian[0][k] = still ? 0.0f : tail[1];
-      jacobian[1][k] = still ? 0.0f : -tail[0];
-    }
-    held >>= 3;
-    float error[2];
-    for (uint8_t k = 0; k < 2; ++k) error[k] = aim->goal[k] - tail[k];
+    // chain from joint k on, paper eq. 41-46, the tails of kin_chain_tails. The damped step
+    // J^T (J J^T + damping I)^-1 e is the same with J's rows and e's swapped, or one row's
+    // sign flipped in both: so J is the tails as they are, (reach; height), and e is the
+    // height's miss negated, then the reach's.
+    float jacobian[2][KIN_JOINTS];
+    kin_chain_tails(aim->link, joint, KIN_DEG, jacobian);
+    float error[2] = {jacobian[1][0] - aim->goal[1], aim->goal[0] - jacobian[0][0]};
+    // A held joint's column steps 0.
+    for (uint8_t k = 0, bit = 1; k < KIN_JOINTS; ++k, bit <<= 1)
+      if (held & bit) jacobian[0][k] = jacobian[1][k] = 0;
     *iterations = n;
-    if (kin_hypot(error[0], error[1]) <= aim->tolerance) {
+    if (kin_dot(error, 1, error, 2) <= aim->tolerance_squared) {
       if (!(aim->pinned && (held & 4))) return KIN_OK;
       // The other elbow side is a jump, never a line's step.
       if (aim->strict) return KIN_JOINT_LIMITS;
@@ -460,7 +474,7 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
   aim.pinned = false;
   aim.sum = 0;
   aim.cap = max_iterations;
-  aim.tolerance = KIN_DLS_TOLERANCE_MM;
+  aim.tolerance_squared = KIN_DLS_TOLERANCE_MM * KIN_DLS_TOLERANCE_MM;
   aim.strict = false;
   float *joint = result->pose.joint;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] = kin_wrap(start ? start->joint[j] : 0.0f, 180.0f);

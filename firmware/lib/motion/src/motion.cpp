@@ -113,7 +113,7 @@ static bool within_limits(float duration, float speed_limit, float accel_limit) 
   float accel = accel_limit * duration;
   for (const axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++) {
     float d = a->delta * inverse, v0 = a->start_velocity;
-    if (d == 0.0f && v0 == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
+    if (fabsf(d) + fabsf(v0) == 0.0f) continue;  // an axis at rest that stays (roll, mostly)
     // Near u = 0, v = v0 + u^2 (30 D/T - 18 v0): a start at or over the limit must
     // not speed up at first, where the samples are too sparse to see it.
     if (fabsf(v0) >= 0.9f * speed_limit && v0 * (30.0f * d - 18.0f * v0) > 0.0f) {
@@ -170,9 +170,12 @@ static void plan(float speed_limit, float accel_limit) {
 // The pose of the plan at this frame: q = target - D (1 - s(u)) + v0 T h(u) (motion.h);
 // the velocity kept is the one of the frame's step, as the servos see it.
 static void evaluate(void) {
+  // Both factored through (1 - u)^3: 1 - s(u) = (1 - u)^3 (1 + 3u + 6u^2) and
+  // h(u) = u (1 - u)^3 (1 + 3u).
   float u = (float)m.frame / (float)m.plan_frames;
-  float rest = 1.0f - motion_ease(u);
-  float carry = motion_duration() * (u + u * u * u * (-6.0f + u * (8.0f - 3.0f * u)));
+  float left = 1.0f - u, cube = left * left * left, three_u = 3.0f * u;
+  float rest = cube * (1.0f + three_u + 6.0f * u * u);
+  float carry = m.frame * MOTION_FRAME_S * cube * (1.0f + three_u);  // T u: the time so far
   float *position = m.positions;
   const float *target = m.targets;
   for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {

@@ -96,9 +96,7 @@ OUT_OF_LINE static bool encode(uint8_t key, float value, int16_t *raw) {
   flash_copy(bounds, range_bounds[kind & 0x0F], sizeof(bounds));
   kind >>= 4;
   if (!(value >= bounds[0] && value <= bounds[1])) return false;  // NaN fails too
-  float unit;
-  flash_copy(&unit, &units[kind], sizeof(unit));
-  float units_of = value / unit;
+  float units_of = value / flash_float(&units[kind]);
   int16_t rounded = (int16_t)(units_of < 0.0f ? units_of - 0.5f : units_of + 0.5f);
   // In range, so the int16 holds it: whole when the rounding kept it.
   if (kind == SETTING_INTEGER && rounded != value) return false;
@@ -250,7 +248,7 @@ static bool put_byte(uint16_t address, uint8_t value) {
 
 // The CRC is the slot's last bytes written: until they are, the slot is invalid and the
 // other one is the newest valid.
-OUT_OF_LINE bool settings_save(const settings_storage *storage) {
+bool settings_save(const settings_storage *storage) {
   settings_io = storage;
   const uint8_t slot = settings_next_slot;
   const uint16_t base = slot_address(slot);
