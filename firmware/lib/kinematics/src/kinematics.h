@@ -15,6 +15,7 @@
 #ifndef HUEPICK_KINEMATICS_H
 #define HUEPICK_KINEMATICS_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #define KIN_JOINTS 3  // shoulder, elbow, wrist
@@ -113,6 +114,14 @@ kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const
 typedef struct {
   float x, y, z, pitch;
 } kin_tip;
+// A tip's x, y, z and pitch, and a target's, are read and written as arrays of floats in
+// that order (the line follower, the pick's points, the solvers' copies between the two).
+static_assert(offsetof(kin_tip, y) == sizeof(float) && offsetof(kin_tip, z) == 2 * sizeof(float) &&
+                  offsetof(kin_tip, pitch) == 3 * sizeof(float) && sizeof(kin_tip) == 4 * sizeof(float),
+              "kin_tip: four consecutive floats");
+static_assert(offsetof(kin_target, y) == sizeof(float) && offsetof(kin_target, z) == 2 * sizeof(float) &&
+                  offsetof(kin_target, pitch) == 3 * sizeof(float),
+              "kin_target: x, y, z, pitch as a tip's");
 
 // Forward kinematics of a whole pose, with its pitch.
 void kin_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_tip *tip);

@@ -1,7 +1,6 @@
 #include "line.h"
 
 #include <math.h>
-#include <stddef.h>
 
 #include "flashstr.h"
 
@@ -23,13 +22,7 @@ void line_axes_of(const kin_pose *pose, float axes[MOTION_AXES]) {
   for (uint8_t j = 0; j < KIN_JOINTS; j++) axes[1 + j] = pose->joint[j];
 }
 
-// A tip's x, y, z and pitch, in that order, as an array; a target's the same.
-static_assert(offsetof(kin_tip, y) == sizeof(float) && offsetof(kin_tip, z) == 2 * sizeof(float) &&
-                  offsetof(kin_tip, pitch) == 3 * sizeof(float) && sizeof(kin_tip) == 4 * sizeof(float),
-              "kin_tip: four consecutive floats");
-static_assert(offsetof(kin_target, y) == sizeof(float) && offsetof(kin_target, z) == 2 * sizeof(float) &&
-                  offsetof(kin_target, pitch) == 3 * sizeof(float),
-              "kin_target: x, y, z, pitch as a tip's");
+// A tip's x, y, z and pitch as an array (kinematics.h holds the layout).
 static const float *tip_values(const kin_tip *tip) { return &tip->x; }
 
 // The line from the tip of `from` to `goal` into line.start and line.along.

@@ -62,8 +62,6 @@ static const uint8_t pose_points[POSE_COUNT][3] FLASH_ATTR = {
 
 // The point of a pose (x, y, z into a target); `ends` are the object's and the place's x, y, z.
 static void point_of(const float *const ends[2], uint8_t which, kin_target *target) {
-  static_assert(offsetof(kin_target, y) == sizeof(float) && offsetof(kin_target, z) == 2 * sizeof(float),
-                "kin_target: x, y, z consecutive");
   float *point = &target->x;
   for (uint8_t i = 0; i < 3; i++) {
     uint8_t source = flash_byte(&pose_points[which][i]);
