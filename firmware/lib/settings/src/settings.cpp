@@ -167,6 +167,11 @@ static uint16_t slot_address(uint8_t slot) { return (uint16_t)(SETTINGS_ADDRESS 
 
 static uint8_t storage_byte(uint16_t address) { return settings_io->read(address); }
 
+// A little-endian uint16 of the storage (a value, the sequence).
+static uint16_t storage_word(uint16_t address) {
+  return (uint16_t)(storage_byte(address) | storage_byte((uint16_t)(address + 1)) << 8);
+}
+
 // What a slot holds, short of its values: FROM_STORAGE for a valid slot of this layout.
 // A CRC-16/CCITT over bytes that end in their own CRC (high byte first) is 0.
 static settings_origin slot_layout(uint8_t slot) {
@@ -193,7 +198,7 @@ static bool take_values(uint8_t slot) {
   const uint8_t count = storage_byte((uint16_t)(slot_address(slot) + SETTINGS_HEADER_COUNT));
   bool valid = true;
   for (uint8_t k = 0; k < count; k++, address += 2) {
-    int16_t raw = (int16_t)(storage_byte(address) | storage_byte((uint16_t)(address + 1)) << 8);
+    int16_t raw = (int16_t)storage_word(address);
     setting_values[k] = raw;
     valid &= encode(k, decode(k, raw), &raw);
   }
@@ -203,8 +208,7 @@ static bool take_values(uint8_t slot) {
 }
 
 static uint16_t slot_sequence(uint8_t slot) {
-  uint16_t at = (uint16_t)(slot_address(slot) + 4);
-  return (uint16_t)(storage_byte(at) | storage_byte((uint16_t)(at + 1)) << 8);
+  return storage_word((uint16_t)(slot_address(slot) + 4));
 }
 
 // FROM_STORAGE with the slot's values taken, BAD_VALUES when they fail, else its layout's verdict.
