@@ -328,12 +328,19 @@ OUT_OF_LINE static bool in_range(float value, uint8_t kind) {
   return value >= flash_float(&kind_ranges[kind][0]) && value <= flash_float(&kind_ranges[kind][1]);
 }
 
-// A number token of a float kind into `field`; false when it is no number or out of range.
+// A number token of a numeric kind into `field`, within the kind's range: a float for
+// the kinds up to US, a uint8_t for the whole-number kinds (a whole number, no fraction
+// or exponent); false when it is not.
 OUT_OF_LINE static bool read_number(const char *line, const jsmntok_t *token, uint8_t kind, char *field) {
   float number;
-  int32_t integer;
+  int32_t integer;  // -1 for any number but a whole one, see parse_number()
   if (!token_number(line, token, &number, &integer) || !in_range(number, kind)) return false;
-  memcpy(field, &number, sizeof(number));
+  if (kind <= PROTO_KIND_US) {
+    memcpy(field, &number, sizeof(number));
+  } else {
+    if (integer < 0) return false;
+    *field = (char)integer;
+  }
   return true;
 }
 
@@ -342,18 +349,12 @@ OUT_OF_LINE static bool read_value(const char *line, const jsmntok_t *value, pro
   key_place place;
   flash_copy(&place, &key_places[which], sizeof(place));
   char *field = (char *)request + place.offset;
-  if (place.kind <= PROTO_KIND_US) {
-    return read_number(line, value, place.kind, field);
+  if (place.kind == PROTO_KIND_JOINT && value->type == JSMN_STRING) {
+    uint8_t joint = token_word(line, value, JSMN_STRING, joint_words);
+    if (!in_range(joint, PROTO_KIND_JOINT)) return false;  // the count of words when not one
+    *field = (char)joint;
   } else if (place.kind <= PROTO_KIND_JOINT) {
-    float number;
-    int32_t integer = -1;  // what parse_number() gives any number but a whole one, and what is no number keeps
-    if (place.kind == PROTO_KIND_JOINT && value->type == JSMN_STRING) {
-      integer = token_word(line, value, JSMN_STRING, joint_words);
-    } else {
-      token_number(line, value, &number, &integer);
-    }
-    if (integer < 0 || !in_range((float)integer, place.kind)) return false;
-    *field = (char)integer;
+    return read_number(line, value, place.kind, field);
   } else if (place.kind == PROTO_KIND_BOOL) {
     uint8_t literal = token_word(line, value, JSMN_PRIMITIVE, proto_literals);
     if (literal > 1) return false;
