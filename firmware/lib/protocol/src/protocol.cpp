@@ -3,7 +3,7 @@
 // The only translation unit that includes jsmn.h (JSMN_STATIC): from PlatformIO's
 // lib_deps, or Debian's libjsmn-dev in the offline builds.
 #include <jsmn.h>
-#include <math.h>
+#include <float.h>
 #include <stddef.h>
 #include <string.h>
 
@@ -46,7 +46,8 @@ static_assert(PROTO_KEY_COUNT <= 8 * sizeof(proto_keys), "a bit of proto_keys pe
 
 // The accepted range of each numeric kind, low and high, in proto_kind order.
 static const float kind_ranges[][2] FLASH_ATTR = {
-    {-5000.0f, 5000.0f}, {-180.0f, 180.0f}, {1.0f, 360.0f}, {500.0f, 2500.0f}, {0.0f, 15.0f}, {1.0f, 4.0f}, {0.0f, 5.0f},
+    {-5000.0f, 5000.0f}, {-180.0f, 180.0f}, {1.0f, 360.0f}, {500.0f, 2500.0f}, {-FLT_MAX, FLT_MAX},
+    {0.0f, 15.0f},       {1.0f, 4.0f},       {0.0f, 5.0f},
 };
 static_assert(sizeof(kind_ranges) / sizeof(kind_ranges[0]) == PROTO_KIND_JOINT + 1, "a range per numeric kind");
 
@@ -329,13 +330,13 @@ OUT_OF_LINE static bool in_range(float value, uint8_t kind) {
 }
 
 // A number token of a numeric kind into `field`, within the kind's range: a float for
-// the kinds up to US, a uint8_t for the whole-number kinds (a whole number, no fraction
+// the kinds up to SETTING, a uint8_t for the whole-number kinds (a whole number, no fraction
 // or exponent); false when it is not.
 OUT_OF_LINE static bool read_number(const char *line, const jsmntok_t *token, uint8_t kind, char *field) {
   float number;
   int32_t integer;  // -1 for any number but a whole one, see parse_number()
   if (!token_number(line, token, &number, &integer) || !in_range(number, kind)) return false;
-  if (kind <= PROTO_KIND_US) {
+  if (kind <= PROTO_KIND_SETTING) {
     memcpy(field, &number, sizeof(number));
   } else {
     if (integer < 0) return false;
@@ -433,21 +434,17 @@ OUT_OF_LINE static proto_status read_request(const char *line, uint8_t end, jsmn
       if (which == PROTO_KEY_CMD || which == PROTO_KEY_ID) continue;  // read in the first pass
       request->error_key = token_slice(key);  // whatever goes wrong now is this key's
       if (request->command == PROTO_CMD_SET) {
-        float number = 0.0f;
-        int32_t integer;
-        if (!token_number(line, value, &number, &integer) || !(fabsf(number) < INFINITY) ||
-            request->setting_count >= PROTO_MAX_SETTINGS) {
-          return PROTO_BAD_VALUE;
-        }
+        if (request->setting_count >= PROTO_MAX_SETTINGS) return PROTO_BAD_VALUE;
         proto_setting *setting = &request->settings[request->setting_count++];
+        if (!read_number(line, value, PROTO_KIND_SETTING, (char *)&setting->value)) return PROTO_BAD_VALUE;
         setting->name = request->error_key;
-        setting->value = number;
         continue;
       }
       // An unknown key (a string, as line_is_json() has every key: PROTO_KEY_NONE) has no bit
       // in any command's keys either.
-      if (!((proto_command_keys(request->command) >> which) & 1u)) return PROTO_UNKNOWN_KEY;
-      request->has |= (proto_keys)1 << which;
+      const proto_keys bit = (proto_keys)1 << which;
+      if (!(proto_command_keys(request->command) & bit)) return PROTO_UNKNOWN_KEY;
+      request->has |= bit;
       if (!read_value(line, value, (proto_key)which, request)) return PROTO_BAD_VALUE;
     }
     if (status != PROTO_OK) return status;

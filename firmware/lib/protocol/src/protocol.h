@@ -57,14 +57,16 @@ extern const char proto_literals[];
 
 // Accepted ranges of request values (settings have their own, see settings.h), by kind:
 // MM |v| <= 5000 mm, DEG |v| <= 180 deg, SPEED 1 .. 360 deg/s, US 500 .. 2500 µs,
-// CHANNEL 0 .. 15, PLATE 1 .. 4, JOINT a joint word or 0 .. 5 (protocol.cpp's
-// kind_ranges); ids 0 .. 2^31-1.
+// SETTING any finite number (a setting's own range is the settings' check), CHANNEL
+// 0 .. 15, PLATE 1 .. 4, JOINT a joint word or 0 .. 5 (protocol.cpp's kind_ranges);
+// ids 0 .. 2^31-1.
 #define PROTO_ID_MAX 2147483647L
 typedef enum : uint8_t {
   PROTO_KIND_MM = 0,  // the numbers kept as floats come first
   PROTO_KIND_DEG,
   PROTO_KIND_SPEED,
   PROTO_KIND_US,
+  PROTO_KIND_SETTING,  // the value of a set line's setting
   PROTO_KIND_CHANNEL,  // whole numbers kept as uint8_t
   PROTO_KIND_PLATE,
   PROTO_KIND_JOINT,  // a word of PROTO_JOINT_WORDS or its index
