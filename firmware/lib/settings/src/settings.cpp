@@ -45,7 +45,7 @@ static const float units[3] FLASH_ATTR = {1.0f, 0.1f, 0.01f};
 
 // Out of line: LTO copies it into every caller otherwise.
 OUT_OF_LINE static float decode(uint8_t key, int16_t raw) {
-  return raw * flash_float(&units[kind_range(key) >> 4]);
+  return raw * flash_float(&units[settings_decimals((setting_key)key)]);
 }
 
 void settings_load_defaults(void) { flash_copy(setting_values, setting_defaults, sizeof(setting_values)); }
