@@ -70,10 +70,10 @@ uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
   if (k < SETTING_HOME_BASE) return append(name, 0, flash_word(plain_names, k));
   if (k == SETTING_IK) return append(name, 0, flash_word(plain_names, SETTING_HOME_BASE));
   if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), flash_word(servo_names, k - SETTING_HOME_BASE));
-  uint8_t servo, field;
+  uint8_t servo = 0, field;
   if (k < SETTING_BASE_LO) {
-    servo = (uint8_t)((k - SETTING_BASE_CH) / SERVO_FIELDS);
-    field = (uint8_t)((k - SETTING_BASE_CH) % SERVO_FIELDS);
+    // By subtraction: a division would link a library routine for this one use.
+    for (field = (uint8_t)(k - SETTING_BASE_CH); field >= SERVO_FIELDS; field -= SERVO_FIELDS) servo++;
   } else {
     servo = (uint8_t)((k - SETTING_BASE_LO) >> 1);
     field = (uint8_t)(SERVO_FIELDS + ((k - SETTING_BASE_LO) & 1));
