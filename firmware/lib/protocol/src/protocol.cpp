@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "flashstr.h"
+#include "settings.h"
 
 // ---- word lists ----
 //
@@ -50,8 +51,6 @@ static const float kind_ranges[][2] FLASH_ATTR = {
     {0.0f, 15.0f},       {1.0f, 4.0f},       {0.0f, 5.0f},
 };
 static_assert(sizeof(kind_ranges) / sizeof(kind_ranges[0]) == PROTO_KIND_JOINT + 1, "a range per numeric kind");
-
-static const char joint_words[] FLASH_ATTR = PROTO_JOINT_WORDS;
 
 const char proto_literals[] FLASH_ATTR = "true\0false\0null\0";
 
@@ -351,7 +350,7 @@ OUT_OF_LINE static bool read_value(const char *line, const jsmntok_t *value, pro
   flash_copy(&place, &key_places[which], sizeof(place));
   char *field = (char *)request + place.offset;
   if (place.kind == PROTO_KIND_JOINT && value->type == JSMN_STRING) {
-    uint8_t joint = token_word(line, value, JSMN_STRING, joint_words);
+    uint8_t joint = token_word(line, value, JSMN_STRING, settings_servo_names);
     if (!in_range(joint, PROTO_KIND_JOINT)) return false;  // the count of words when not one
     *field = (char)joint;
   } else if (place.kind <= PROTO_KIND_JOINT) {

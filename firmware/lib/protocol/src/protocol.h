@@ -69,16 +69,13 @@ typedef enum : uint8_t {
   PROTO_KIND_SETTING,  // the value of a set line's setting
   PROTO_KIND_CHANNEL,  // whole numbers kept as uint8_t
   PROTO_KIND_PLATE,
-  PROTO_KIND_JOINT,  // a word of PROTO_JOINT_WORDS or its index
+  PROTO_KIND_JOINT,  // a servo name of the settings (settings_servo_names) or its index
   PROTO_KIND_BOOL,
   PROTO_KIND_WORD,   // a string, kept as a slice of the line
   PROTO_KIND_POINT,  // [x, y] in MM
   PROTO_KIND_CMD,    // read first by every command
   PROTO_KIND_ID
 } proto_kind;
-
-// The joints by name, in axis order (base, shoulder, elbow, wrist, roll, grip).
-#define PROTO_JOINT_WORDS "base\0shoulder\0elbow\0wrist\0roll\0grip\0"
 
 // The keys of a request line: X(ID, "word", kind, field of proto_request). A jog's
 // steps share the fields of a move's target: no command takes both.

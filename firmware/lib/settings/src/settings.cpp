@@ -12,7 +12,7 @@ static const char plain_names[] FLASH_ATTR =
     "L1\0L2\0L3\0base_h\0arm_x\0arm_y\0arm_yaw\0pitch\0grasp_z\0hover_z\0plate_x\0plate_y\0plate_z\0"
     "plate2_x\0plate2_y\0plate2_z\0plate3_x\0plate3_y\0plate3_z\0plate4_x\0plate4_y\0plate4_z\0"
     "speed\0accel\0grip_open\0grip_closed\0roll\0pca_addr\0ik";
-static const char servo_names[] FLASH_ATTR = "base\0shoulder\0elbow\0wrist\0roll\0grip";
+const char settings_servo_names[] FLASH_ATTR = "base\0shoulder\0elbow\0wrist\0roll\0grip\0";
 static const char field_names[] FLASH_ATTR = "_ch\0_zero\0_us_deg\0_min\0_max\0_lo\0_hi";
 static_assert(SETTING_HOME_BASE == SETTING_PCA_ADDR + 1 && SETTING_BASE_CH == SETTING_HOME_WRIST + 1 &&
                   SETTING_BASE_LO == SETTING_GRIP_MAX + 1 && SETTING_IK == SETTING_WRIST_HI + 1 && SETTINGS_COUNT == SETTING_IK + 1,
@@ -69,7 +69,7 @@ uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
   uint8_t k = key;
   if (k < SETTING_HOME_BASE) return append(name, 0, flash_word(plain_names, k));
   if (k == SETTING_IK) return append(name, 0, flash_word(plain_names, SETTING_HOME_BASE));
-  if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), flash_word(servo_names, k - SETTING_HOME_BASE));
+  if (k < SETTING_BASE_CH) return append(name, append(name, 0, FLASH_STR("home_")), flash_word(settings_servo_names, k - SETTING_HOME_BASE));
   uint8_t servo = 0, field;
   if (k < SETTING_BASE_LO) {
     // By subtraction: a division would link a library routine for this one use.
@@ -78,7 +78,7 @@ uint8_t settings_name(setting_key key, char name[SETTINGS_NAME_MAX]) {
     servo = (uint8_t)((k - SETTING_BASE_LO) >> 1);
     field = (uint8_t)(SERVO_FIELDS + ((k - SETTING_BASE_LO) & 1));
   }
-  return append(name, append(name, 0, flash_word(servo_names, servo)), flash_word(field_names, field));
+  return append(name, append(name, 0, flash_word(settings_servo_names, servo)), flash_word(field_names, field));
 }
 
 setting_key settings_find(const char *text, uint8_t length) {

@@ -126,6 +126,9 @@ typedef enum : uint8_t { SETTINGS_TABLE(SETTINGS_ENUM_ENTRY) SETTINGS_COUNT, SET
 
 // Servos in wire order (status "pulses"), and the per-servo fields of the table.
 #define SETTINGS_SERVOS 6
+// The servos' names in that order, as a word list in flash (see flashstr.h): the first
+// part of their keys' names, and the joint words of the protocol.
+extern const char settings_servo_names[];
 #define SETTINGS_JOINTS 4  // base, shoulder, elbow, wrist: the ones with angle limits
 typedef enum : uint8_t { SERVO_CH = 0, SERVO_ZERO, SERVO_US_DEG, SERVO_MIN, SERVO_MAX, SERVO_FIELDS } servo_field;
 static inline setting_key settings_servo_key(uint8_t servo, servo_field which) {
