@@ -242,14 +242,8 @@ static void setup() {
   PORTC |= _BV(PORTC4) | _BV(PORTC5);
   TWSR = 0;
   TWBR = (uint8_t)((F_CPU / I2C_CLOCK_HZ - 16) / 2);
-  // Field by field: an initializer list would keep its 10-byte image in the AVR's RAM.
-  controller_io io;
-  io.output = serial_put;
-  io.storage.read = eeprom_read;
-  io.storage.write = eeprom_write;
-  io.bus.write = i2c_write;
-  io.bus.wait_us = wait_us;
-  io.bus.read = i2c_read;
+  // An initialised constant: its 12 bytes of RAM cost less flash than storing each field.
+  static const controller_io io = {serial_put, {eeprom_read, eeprom_write}, {i2c_write, wait_us, i2c_read}};
   controller_init(&io);
   next_frame_us = clock_micros() + MOTION_FRAME_MS * 1000UL;
 }
