@@ -325,7 +325,8 @@ OUT_OF_LINE static bool token_number(const char *line, const jsmntok_t *token, f
 
 // A value of a numeric kind, within the kind's range (NaN and infinities never are).
 OUT_OF_LINE static bool in_range(float value, uint8_t kind) {
-  return value >= flash_float(&kind_ranges[kind][0]) && value <= flash_float(&kind_ranges[kind][1]);
+  const float *range = kind_ranges[kind];
+  return value >= flash_float(&range[0]) && value <= flash_float(&range[1]);
 }
 
 // A number token of a numeric kind into `field`, within the kind's range: a float for
@@ -346,20 +347,19 @@ OUT_OF_LINE static bool read_number(const char *line, const jsmntok_t *token, ui
 
 // One key's value into its field of the request; false when it is not of the key's kind.
 OUT_OF_LINE static bool read_value(const char *line, const jsmntok_t *value, proto_key which, proto_request *request) {
-  key_place place;
-  flash_copy(&place, &key_places[which], sizeof(place));
-  char *field = (char *)request + place.offset;
-  if (place.kind == PROTO_KIND_JOINT && value->type == JSMN_STRING) {
+  const uint8_t kind = flash_byte(&key_places[which].kind);
+  char *field = (char *)request + flash_byte(&key_places[which].offset);
+  if (kind == PROTO_KIND_JOINT && value->type == JSMN_STRING) {
     uint8_t joint = token_word(line, value, JSMN_STRING, settings_servo_names);
     if (!in_range(joint, PROTO_KIND_JOINT)) return false;  // the count of words when not one
     *field = (char)joint;
-  } else if (place.kind <= PROTO_KIND_JOINT) {
-    return read_number(line, value, place.kind, field);
-  } else if (place.kind == PROTO_KIND_BOOL) {
+  } else if (kind <= PROTO_KIND_JOINT) {
+    return read_number(line, value, kind, field);
+  } else if (kind == PROTO_KIND_BOOL) {
     uint8_t literal = token_word(line, value, JSMN_PRIMITIVE, proto_literals);
     if (literal > 1) return false;
     *field = literal == 0;
-  } else if (place.kind == PROTO_KIND_WORD) {
+  } else if (kind == PROTO_KIND_WORD) {
     if (value->type != JSMN_STRING) return false;
     proto_slice slice = token_slice(value);
     memcpy(field, &slice, sizeof(slice));
