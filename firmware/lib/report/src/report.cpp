@@ -47,11 +47,7 @@ void report_event_begin(const char *flash_name) {
 }
 
 // CRLF: a raw terminal shows each line from its first column.
-void report_end(void) {
-  put('}');
-  put('\r');
-  put('\n');
-}
+void report_end(void) { put_flash(FLASH_STR("}\r\n")); }
 
 void report_key(const char *flash_key) {
   put(',');
