@@ -14,6 +14,7 @@
 #include <util/twi.h>
 
 #include "controller.h"
+#include "flashstr.h"
 #include "motion.h"
 
 #define SERIAL_BAUD 115200
@@ -34,6 +35,10 @@ static_assert(F_CPU == 16000000UL, "the clock counts 4 µs ticks of a 16 MHz Uno
 static_assert(SERIAL_RX_BUFFER_SIZE <= 256 && SERIAL_TX_BUFFER_SIZE <= 256, "ring indices are uint8_t");
 
 static uint32_t next_frame_us;
+
+// The next frame is due a whole frame after `now`: after the boot and after each frame.
+// Out of line, so that the two share one copy of the 32-bit sum and its stores.
+OUT_OF_LINE static void frame_after(uint32_t now) { next_frame_us = now + MOTION_FRAME_MS * 1000UL; }
 
 // The clock: Timer1 counts 4 µs ticks (F_CPU / 64) up to 0xFFFF, its overflow interrupt
 // the high half of a 32-bit tick count.
@@ -245,7 +250,7 @@ static void setup() {
   // An initialised constant: its 12 bytes of RAM cost less flash than storing each field.
   static const controller_io io = {serial_put, {eeprom_read, eeprom_write}, {i2c_write, wait_us, i2c_read}};
   controller_init(&io);
-  next_frame_us = clock_micros() + MOTION_FRAME_MS * 1000UL;
+  frame_after(clock_micros());
 }
 
 static void loop() {
@@ -263,7 +268,7 @@ static void loop() {
     // The next frame is a whole frame after this one, also when this one is late (an
     // IK solve, a long reply): late frames are not replayed, since two steps inside one
     // PWM period would reach the servo as one double step, twice the speed limit.
-    next_frame_us = now + MOTION_FRAME_MS * 1000UL;
+    frame_after(now);
     controller_tick();
   }
 }
