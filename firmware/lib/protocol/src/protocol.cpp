@@ -47,8 +47,8 @@ static_assert(PROTO_KEY_COUNT <= 8 * sizeof(proto_keys), "a bit of proto_keys pe
 
 // The accepted range of each numeric kind, low and high, in proto_kind order.
 static const float kind_ranges[][2] FLASH_ATTR = {
-    {-5000.0f, 5000.0f}, {-180.0f, 180.0f}, {1.0f, 360.0f}, {500.0f, 2500.0f}, {-FLT_MAX, FLT_MAX},
-    {0.0f, 15.0f},       {1.0f, 4.0f},       {0.0f, 5.0f},
+    {-5000.0f, 5000.0f}, {-180.0f, 180.0f}, {1.0f, 360.0f}, {500.0f, 2500.0f}, {-FLT_MAX, FLT_MAX},  // floats
+    {0.0f, 15.0f}, {1.0f, 4.0f}, {0.0f, 5.0f},                                                       // whole numbers
 };
 static_assert(sizeof(kind_ranges) / sizeof(kind_ranges[0]) == PROTO_KIND_JOINT + 1, "a range per numeric kind");
 
