@@ -70,21 +70,40 @@ static_assert(PROTO_STATUS_COUNT <= 16 && WHY_COUNT <= 32 && PROTO_KEY_COUNT < S
 
 // ---- settings views ----
 
-OUT_OF_LINE NOT_SPECIALISED static void build_geometry(kin_geometry *geometry) {
-  geometry->L1 = settings_get(SETTING_L1);
-  geometry->L2 = settings_get(SETTING_L2);
-  geometry->L3 = settings_get(SETTING_L3);
-  geometry->base_h = settings_get(SETTING_BASE_H);
-  geometry->arm_x = settings_get(SETTING_ARM_X);
-  geometry->arm_y = settings_get(SETTING_ARM_Y);
-  geometry->arm_yaw = settings_get(SETTING_ARM_YAW);
-  geometry->base_min = settings_get(SETTING_BASE_LO);
-  geometry->base_max = settings_get(SETTING_BASE_HI);
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) {
-    geometry->joint_min[j] = settings_get(settings_joint_low_key(1 + j));
-    geometry->joint_max[j] = settings_get(settings_joint_high_key(1 + j));
+// Each field of the geometry and the setting it is read from, one row per field: the
+// geometry is built in one loop over them.
+typedef struct {
+  uint8_t offset;  // of the field in kin_geometry
+  uint8_t key;     // its setting_key
+} geometry_field;
+#define GEOMETRY_FIELD(field, key) {(uint8_t)offsetof(kin_geometry, field), (uint8_t)(key)}
+static const geometry_field geometry_fields[] FLASH_ATTR = {
+    GEOMETRY_FIELD(L1, SETTING_L1),
+    GEOMETRY_FIELD(L2, SETTING_L2),
+    GEOMETRY_FIELD(L3, SETTING_L3),
+    GEOMETRY_FIELD(base_h, SETTING_BASE_H),
+    GEOMETRY_FIELD(arm_x, SETTING_ARM_X),
+    GEOMETRY_FIELD(arm_y, SETTING_ARM_Y),
+    GEOMETRY_FIELD(arm_yaw, SETTING_ARM_YAW),
+    GEOMETRY_FIELD(base_min, SETTING_BASE_LO),
+    GEOMETRY_FIELD(base_max, SETTING_BASE_HI),
+    GEOMETRY_FIELD(joint_min[0], SETTING_SHOULDER_LO),
+    GEOMETRY_FIELD(joint_max[0], SETTING_SHOULDER_HI),
+    GEOMETRY_FIELD(joint_min[1], SETTING_ELBOW_LO),
+    GEOMETRY_FIELD(joint_max[1], SETTING_ELBOW_HI),
+    GEOMETRY_FIELD(joint_min[2], SETTING_WRIST_LO),
+    GEOMETRY_FIELD(joint_max[2], SETTING_WRIST_HI),
+    GEOMETRY_FIELD(default_pitch, SETTING_PITCH),
+};
+#undef GEOMETRY_FIELD
+#define GEOMETRY_FIELDS (sizeof(geometry_fields) / sizeof(geometry_fields[0]))
+static_assert(GEOMETRY_FIELDS * sizeof(float) == sizeof(kin_geometry), "every field of kin_geometry has its row");
+
+static void build_geometry(kin_geometry *geometry) {
+  for (const geometry_field *row = geometry_fields; row < geometry_fields + GEOMETRY_FIELDS; row++) {
+    float value = settings_get((setting_key)flash_byte(&row->key));
+    memcpy((char *)geometry + flash_byte(&row->offset), &value, sizeof(value));
   }
-  geometry->default_pitch = settings_get(SETTING_PITCH);
 }
 
 // A servo's calibration.
