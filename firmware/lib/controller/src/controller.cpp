@@ -106,12 +106,26 @@ static void build_geometry(kin_geometry *geometry) {
   }
 }
 
+// Each field of a servo's calibration and the servo setting it is read from.
+typedef struct {
+  uint8_t offset;  // of the field in motion_servo
+  uint8_t field;   // its servo_field
+} calibration_field;
+static const calibration_field calibration_fields[] FLASH_ATTR = {
+    {offsetof(motion_servo, zero), SERVO_ZERO},
+    {offsetof(motion_servo, us_deg), SERVO_US_DEG},
+    {offsetof(motion_servo, min), SERVO_MIN},
+    {offsetof(motion_servo, max), SERVO_MAX},
+};
+#define CALIBRATION_FIELDS (sizeof(calibration_fields) / sizeof(calibration_fields[0]))
+static_assert(CALIBRATION_FIELDS * sizeof(int16_t) == sizeof(motion_servo), "every field of motion_servo has its row");
+
 // A servo's calibration.
 OUT_OF_LINE static void servo_calibration(uint8_t servo, motion_servo *calibration) {
-  calibration->zero = *settings_raw(settings_servo_key(servo, SERVO_ZERO));
-  calibration->us_deg = *settings_raw(settings_servo_key(servo, SERVO_US_DEG));
-  calibration->min = *settings_raw(settings_servo_key(servo, SERVO_MIN));
-  calibration->max = *settings_raw(settings_servo_key(servo, SERVO_MAX));
+  for (const calibration_field *row = calibration_fields; row < calibration_fields + CALIBRATION_FIELDS; row++) {
+    const int16_t *value = settings_raw(settings_servo_key(servo, (servo_field)flash_byte(&row->field)));
+    memcpy((char *)calibration + flash_byte(&row->offset), value, sizeof(*value));
+  }
 }
 
 static uint8_t servo_channel(uint8_t servo) { return (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH)); }
