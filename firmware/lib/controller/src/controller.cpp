@@ -424,12 +424,17 @@ OUT_OF_LINE static command_result move_tip(const proto_request *request, const k
   return awaiting_arrival(request);
 }
 
+// A move's x, y, z, pitch, or a jog's dx, dy, dz, dpitch (in the same fields), as an array.
+static const float *request_point(const proto_request *request) { return &request->x; }
+static_assert(offsetof(proto_request, y) == offsetof(proto_request, x) + sizeof(float) &&
+                  offsetof(proto_request, z) == offsetof(proto_request, x) + 2 * sizeof(float) &&
+                  offsetof(proto_request, pitch) == offsetof(proto_request, x) + 3 * sizeof(float),
+              "proto_request: x, y, z, pitch as a tip's");
+
 COMMAND command_move(const proto_request *request, const char *) {
   kin_target target;
-  target.x = request->x;
-  target.y = request->y;
+  memcpy(&target.x, request_point(request), 4 * sizeof(float));  // x, y, z, pitch
   target.z = grasp_z(request);
-  target.pitch = request->pitch;
   target.has_pitch = proto_has(request, PROTO_KEY_PITCH);
   return move_tip(request, &target, request->line);
 }
@@ -442,11 +447,10 @@ COMMAND command_jog(const proto_request *request, const char *) {
   }
   kin_tip tip;
   tip_of(motion_positions(), &tip);
+  // x, y, z and pitch each plus its step (dx, dy, dz, dpitch); the solver takes any turn
+  // of the pitch.
   kin_target target;
-  target.x = tip.x + request->x;
-  target.y = tip.y + request->y;
-  target.z = tip.z + request->z;
-  target.pitch = tip.pitch + request->pitch;  // the solver takes any turn of it
+  for (uint8_t k = 0; k < 4; k++) (&target.x)[k] = (&tip.x)[k] + request_point(request)[k];
   target.has_pitch = 1;
   command_result result = move_tip(request, &target, true);
   // Without dpitch the pitch is held where it can be; where it cannot reach the end, the
@@ -457,13 +461,14 @@ COMMAND command_jog(const proto_request *request, const char *) {
 }
 
 COMMAND command_pick(const proto_request *request, const char *) {
-  float object[3] = {request->x, request->y, grasp_z(request)};
+  float object[3];
+  memcpy(object, request_point(request), 2 * sizeof(float));  // x, y
+  object[2] = grasp_z(request);
   float place[3];
   uint8_t plate = proto_has(request, PROTO_KEY_PLATE) ? request->plate : 1;
   for (uint8_t i = 0; i < 3; i++) place[i] = settings_get(settings_plate_key(plate, i));
   if (proto_has(request, PROTO_KEY_TO)) {  // at the plate's height
-    place[0] = request->to[0];
-    place[1] = request->to[1];
+    memcpy(place, request->to, sizeof(request->to));
   }
   bool path;
   kin_status status = pick_start(&state.geometry, object, place, &path);
