@@ -750,9 +750,7 @@ static void run_pick_frame(const kin_geometry *geometry) {
 // One frame of a jog or line move; true on its last. A frame that cannot keep the tip on
 // the line ends the request there.
 static bool run_line_frame(const kin_geometry *geometry) {
-  float axes[MOTION_AXES];
-  motion_target(axes);  // the roll and gripper hold
-  line_outcome outcome = line_tick(geometry, axes);
+  line_outcome outcome = line_tick(geometry);
   if (outcome == LINE_FAILED) {
     end_request(flash_word(why_words, WHY_IK));
     halt();

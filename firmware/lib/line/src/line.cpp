@@ -73,7 +73,7 @@ void line_start(const kin_geometry *geometry, const kin_pose *from, const kin_ti
   line.active = 1;
 }
 
-line_outcome line_tick(const kin_geometry *geometry, float axes[MOTION_AXES]) {
+line_outcome line_tick(const kin_geometry *geometry) {
   kin_pose now, next;
   line_pose_of(motion_positions(), &now);
   bool last = ++line.frames >= line.total;
@@ -82,6 +82,8 @@ line_outcome line_tick(const kin_geometry *geometry, float axes[MOTION_AXES]) {
   float share = motion_ease((float)line.frames / (float)line.total);
   line_outcome outcome = LINE_FAILED;
   if (step_to(geometry, &now, share, &next) == KIN_OK) {
+    float axes[MOTION_AXES];
+    motion_target(axes);  // the roll and gripper hold
     line_axes_of(&next, axes);
     motion_follow(axes);
     if (!last) return LINE_GOING;

@@ -48,9 +48,10 @@ typedef enum : uint8_t {
   LINE_FAILED      // the frame could not keep the tip on the line: the arm halted, the line is over
 } line_outcome;
 
-// One frame: the arm axes of `axes` (base, shoulder, elbow, wrist) for this frame's point,
-// from the arm's current pose, the other axes as given, to the motion module to follow.
-line_outcome line_tick(const kin_geometry *geometry, float axes[MOTION_AXES]);
+// One frame: the arm axes (base, shoulder, elbow, wrist) for this frame's point, from the
+// arm's current pose, to the motion module to follow; the roll and gripper hold their
+// targets.
+line_outcome line_tick(const kin_geometry *geometry);
 void line_stop(void);
 bool line_active(void);
 

@@ -157,10 +157,8 @@ typedef enum : uint8_t { STEP_GOING = 0, STEP_FINISHED, STEP_FAILED } step_outco
 
 // One frame along the vertical line. A frame that cannot keep the tip on the line halts
 // the arm where it is: it never skips to a later pose.
-static step_outcome follow_line(const kin_geometry *geometry, uint8_t plan) {
-  float axes[MOTION_AXES];
-  wrist_axes(axes, plan);
-  line_outcome outcome = line_tick(geometry, axes);
+static step_outcome follow_line(const kin_geometry *geometry) {
+  line_outcome outcome = line_tick(geometry);
   return outcome == LINE_FAILED ? STEP_FAILED : outcome == LINE_DONE ? STEP_FINISHED : STEP_GOING;
 }
 
@@ -174,7 +172,7 @@ static step_outcome begin_step(const kin_geometry *geometry, uint8_t plan) {
     kin_tip goal;
     kin_tip_of(geometry, &poses[PLAN_TO(plan)], &goal);
     line_start(geometry, &now, &goal, &poses[PLAN_TO(plan)], settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
-    return follow_line(geometry, plan) == STEP_FAILED ? STEP_FAILED : STEP_GOING;
+    return follow_line(geometry) == STEP_FAILED ? STEP_FAILED : STEP_GOING;
   }
   // The arm axes: where it was heading (grip), a solved pose, or the home pose.
   float axes[MOTION_AXES];
@@ -192,7 +190,7 @@ static step_outcome begin_step(const kin_geometry *geometry, uint8_t plan) {
 // One frame of the running step.
 static step_outcome run_step(const kin_geometry *geometry, uint8_t plan) {
   uint8_t action = PLAN_ACTION(plan);
-  if (action == ACTION_LINE) return follow_line(geometry, plan);
+  if (action == ACTION_LINE) return follow_line(geometry);
   if (motion_busy()) return STEP_GOING;
   return action != ACTION_GRIP || ++frames >= PICK_GRIP_DWELL_MS / MOTION_FRAME_MS ? STEP_FINISHED : STEP_GOING;
 }

@@ -14,7 +14,8 @@
 #include "motion.h"
 
 // The steps in order: X(ID, "word", action, gripper closed, line or move from, to)
-// (pick.cpp reads the plan columns; poses are pick.cpp's pick_pose).
+// (pick.cpp reads the plan columns; poses are pick.cpp's pick_pose). A line holds the
+// roll and gripper where the step before it left them, which its closed column repeats.
 #define PICK_STEPS(X)                                      \
   X(OPEN, "open", GRIP, 0, OBJECT, OBJECT)                 \
   X(HOVER, "hover", MOVE, 0, OBJECT, HOVER)                \
