@@ -166,19 +166,20 @@ static step_outcome follow_line(const kin_geometry *geometry) {
 // frame's motion tick takes its first step.
 static step_outcome begin_step(const kin_geometry *geometry, uint8_t plan) {
   uint8_t action = PLAN_ACTION(plan);
+  const kin_pose *to = &poses[PLAN_TO(plan)];
   if (action == ACTION_LINE) {
     kin_pose now;
     line_pose_of(motion_positions(), &now);
     kin_tip goal;
-    kin_tip_of(geometry, &poses[PLAN_TO(plan)], &goal);
-    line_start(geometry, &now, &goal, &poses[PLAN_TO(plan)], settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
+    kin_tip_of(geometry, to, &goal);
+    line_start(geometry, &now, &goal, to, settings_get(SETTING_SPEED), settings_get(SETTING_ACCEL));
     return follow_line(geometry) == STEP_FAILED ? STEP_FAILED : STEP_GOING;
   }
   // The arm axes: where it was heading (grip), a solved pose, or the home pose.
   float axes[MOTION_AXES];
   motion_target(axes);
   if (action == ACTION_MOVE) {
-    line_axes_of(&poses[PLAN_TO(plan)], axes);
+    line_axes_of(to, axes);
   } else if (action == ACTION_HOME) {
     settings_get_run(SETTING_HOME_BASE, 4, axes);
   }
