@@ -26,8 +26,9 @@ static struct {
   uint8_t fault_frames;
   uint8_t move_pending;  // a move, home, jog, joint or pulse awaits its arrived event
   uint8_t raw;           // a pulse command placed a servo: status says "raw"
-  // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
-  int32_t move_id, pick_id;
+  // Id of the pick or the move in progress (a pick takes a move over, and no move starts
+  // during a pick): NO_ID when its request had none (ids are never negative).
+  int32_t request_id;
   // The arm's geometry as the settings give it: built at boot and by every set and
   // defaults, the only commands that change settings, so that no frame rebuilds it.
   kin_geometry geometry;
@@ -225,7 +226,7 @@ OUT_OF_LINE static void report_pick_step(pick_step step, const char *flash_why) 
   report_event_begin(FLASH_STR("pick"));
   report_key(FLASH_STR("step"));
   report_string(pick_step_name(step));
-  report_id(state.pick_id);
+  report_id(state.request_id);
   if (step == PICK_ABORTED) {
     report_key(key_why);
     report_string(flash_why);
@@ -240,7 +241,7 @@ static void end_request(const char *flash_why) {
     report_pick_step(PICK_ABORTED, flash_why);
   } else if (state.move_pending) {
     report_event_begin(word_stopped);
-    report_id(state.move_id);
+    report_id(state.request_id);
     report_key(key_why);
     report_string(flash_why);
     report_end();
@@ -362,7 +363,7 @@ OUT_OF_LINE static command_result unreachable(kin_status status) {
 // request's id, is due.
 static command_result awaiting_arrival(const proto_request *request) {
   state.move_pending = 1;
-  state.move_id = id_of(request);
+  state.request_id = id_of(request);
   return OK_RESULT;
 }
 
@@ -477,7 +478,7 @@ COMMAND command_pick(const proto_request *request, const char *) {
   state.move_pending = 0;  // a move under way is taken over by the pick
   state.raw = 0;
   rewrite_all_channels();
-  state.pick_id = id_of(request);
+  state.request_id = id_of(request);
   return OK_RESULT;
 }
 
@@ -533,7 +534,7 @@ COMMAND command_pulse(const proto_request *request, const char *) {
 static command_result command_stop(const proto_request *request, const char *) {
   // Halted: the pick (its id), else a move under way (a move's or home's id), else nothing.
   bool halted = pick_active() || arm_moving();
-  int32_t halted_id = pick_active() ? state.pick_id : state.move_pending ? state.move_id : NO_ID;
+  int32_t halted_id = pick_active() || state.move_pending ? state.request_id : NO_ID;
   halt();
   reply_angles(request, motion_positions());
   report_end();
@@ -779,7 +780,7 @@ void controller_tick(void) {
   if (arrived && state.move_pending) {
     state.move_pending = 0;
     report_event_begin(FLASH_STR("arrived"));
-    report_id(state.move_id);
+    report_id(state.request_id);
     report_angles(motion_positions());
     report_end();
   }
