@@ -341,6 +341,12 @@ OUT_OF_LINE static void reply_begin(const proto_request *request) {
   report_reply_begin(true, request->has_id, request->id);
 }
 
+// {"ok":true[,"id":N]}
+OUT_OF_LINE static void reply_ok(const proto_request *request) {
+  reply_begin(request);
+  report_end();
+}
+
 // {"ok":true[,"id":N],"angles":[...]  (the caller ends the line)
 static void reply_angles(const proto_request *request, const float axes[]) {
   reply_begin(request);
@@ -387,8 +393,7 @@ static float request_speed(const proto_request *request) {
 OUT_OF_LINE static command_result move_to(const proto_request *request, const float axes[MOTION_AXES], bool raw) {
   float speed = request_speed(request);
   state.raw = raw;
-  reply_begin(request);
-  report_end();
+  reply_ok(request);
   start_motion(axes, speed);
   return awaiting_arrival(request);
 }
@@ -418,8 +423,7 @@ OUT_OF_LINE static command_result move_tip(const proto_request *request, const k
   kin_tip goal = {target->x, target->y, target->z, end.pitch};
   if (!line_clear(geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   state.raw = 0;
-  reply_begin(request);
-  report_end();
+  reply_ok(request);
   line_start(geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
   rewrite_all_channels();
   return awaiting_arrival(request);
@@ -676,8 +680,7 @@ static command_result dispatch(const proto_request *request, const char *line) {
   if ((row.needs & PROTO_NEEDS_IDLE) && arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
   command_result result = row.handler(request, line);
   if (result == OK_RESULT && (row.needs & PROTO_REPLIES_PLAIN)) {
-    reply_begin(request);
-    report_end();
+    reply_ok(request);
   }
   return result;
 }
