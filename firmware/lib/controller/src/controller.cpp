@@ -176,7 +176,7 @@ static bool pose_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
 // acceleration settings through the servo's µs per degree, each with the rounding of a
 // whole count (controller.h).
 void controller_step_limits(uint8_t servo, int16_t *max_step, int16_t *max_change) {
-  float counts_per_deg = fabsf(*settings_raw(settings_servo_key(servo, SERVO_US_DEG)) * 0.01f) *
+  float counts_per_deg = fabsf(motion_us_per_deg(*settings_raw(settings_servo_key(servo, SERVO_US_DEG)))) *
                          (25.0f / (PCA_PRESCALE_50HZ + 1));
   *max_step = (int16_t)(settings_get(SETTING_SPEED) * MOTION_FRAME_S * counts_per_deg + 0.5f);
   *max_change = (int16_t)(settings_get(SETTING_ACCEL) * (MOTION_FRAME_S * MOTION_FRAME_S) * counts_per_deg + 1.5f);
@@ -252,7 +252,7 @@ static void end_request(const char *flash_why) {
 OUT_OF_LINE static float angle_of_pulse(uint8_t servo, float pulse) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
-  return (pulse - calibration.zero) / (calibration.us_deg * 0.01f);
+  return (pulse - calibration.zero) / motion_us_per_deg(calibration.us_deg);
 }
 
 // A move or line under way (a line from its start, before its first frame).
@@ -505,7 +505,7 @@ static command_result command_home(const proto_request *request, const char *) {
 static command_result move_servo(const proto_request *request, uint8_t servo, float deg, bool raw) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
-  float pulse = calibration.zero + calibration.us_deg * 0.01f * deg;
+  float pulse = calibration.zero + motion_us_per_deg(calibration.us_deg) * deg;
   if (!(pulse > calibration.min - 0.5f && pulse < calibration.max + 0.5f)) {
     return RESULT(PROTO_UNREACHABLE, WHY_PULSE_RANGE, 0);
   }

@@ -27,10 +27,13 @@ static struct {
 
 #define FOR_EACH_AXIS(i) for (uint8_t i = 0; i < MOTION_AXES; i++)
 
+// Out of line: inlined, every caller would hold its own conversion and constant.
+OUT_OF_LINE float motion_us_per_deg(int16_t us_deg) { return us_deg * 0.01f; }
+
 uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
   // The offset from zero in whole µs, rounded half up; far out (or NaN) it is clamped
   // before it becomes an integer.
-  float offset = servo->us_deg * 0.01f * angle;
+  float offset = motion_us_per_deg(servo->us_deg) * angle;
   int16_t pulse = servo->min;  // NaN too
   if (offset > -4000.0f) {
     pulse = servo->max;

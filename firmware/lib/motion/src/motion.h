@@ -32,6 +32,8 @@ typedef struct {
   int16_t min, max;  // the calibrated pulse range (µs)
 } motion_servo;
 
+// The µs per degree (signed) of a servo's us_deg, kept in hundredths.
+float motion_us_per_deg(int16_t us_deg);
 // The pulse for an angle, always inside [min, max] (NaN gives min).
 uint16_t motion_pulse_us(const motion_servo *servo, float angle);
 
