@@ -60,10 +60,16 @@ void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
   plan(speed, accel);
 }
 
+// An axis steps to `next` this frame: its velocity is the step's.
+static void step_axis(uint8_t i, float next) {
+  m.axes[i].velocity = (next - m.positions[i]) * (1.0f / MOTION_FRAME_S);
+  m.positions[i] = next;
+}
+
 void motion_follow(const float pose[MOTION_AXES]) {
   FOR_EACH_AXIS(i) {
-    m.axes[i].velocity = (pose[i] - m.positions[i]) * (1.0f / MOTION_FRAME_S);
-    m.positions[i] = m.targets[i] = pose[i];
+    step_axis(i, pose[i]);
+    m.targets[i] = pose[i];
   }
   m.mode = MODE_FOLLOWED;
 }
@@ -179,13 +185,7 @@ static void evaluate(void) {
   float left = 1.0f - u, cube = left * left * left, three_u = 3.0f * u;
   float rest = cube * (1.0f + three_u + 6.0f * u * u);
   float carry = m.frame * MOTION_FRAME_S * cube * (1.0f + three_u);  // T u: the time so far
-  float *position = m.positions;
-  const float *target = m.targets;
-  for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
-    float next = *target++ - a->delta * rest + a->start_velocity * carry;
-    a->velocity = (next - *position) * (1.0f / MOTION_FRAME_S);
-    *position = next;
-  }
+  FOR_EACH_AXIS(i) step_axis(i, m.targets[i] - m.axes[i].delta * rest + m.axes[i].start_velocity * carry);
 }
 
 bool motion_tick(void) {
