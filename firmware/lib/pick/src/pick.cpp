@@ -87,10 +87,6 @@ OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, kin_target *ta
 static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOVER, POSE_PLATE_HOVER,
                                                            POSE_PLATE};
 
-// The lines a pick checks before it starts: the descent (the lift goes back along it) and
-// the lowering onto the place (the raise, back), each from -> to.
-static const uint8_t checked_lines[2][2] FLASH_ATTR = {{POSE_HOVER, POSE_OBJECT}, {POSE_PLATE_HOVER, POSE_PLATE}};
-
 // Whether the vertical line from pose `from` down or up to pose `to` can be followed.
 static bool line_is_clear(const kin_geometry *geometry, uint8_t from, uint8_t to) {
   kin_tip goal;
@@ -114,11 +110,11 @@ kin_status pick_start(const kin_geometry *geometry, const float object[3], const
     if (status != KIN_OK) return status;
     last = &poses[which];
   }
-  for (uint8_t i = 0; i < 2; i++) {
-    if (!line_is_clear(geometry, flash_byte(&checked_lines[i][0]), flash_byte(&checked_lines[i][1]))) {
-      *path = true;
-      return KIN_NOT_CONVERGED;
-    }
+  // The lines checked: the descent (the lift goes back along it) and the lowering onto the
+  // place (the raise, back).
+  if (!line_is_clear(geometry, POSE_HOVER, POSE_OBJECT) || !line_is_clear(geometry, POSE_PLATE_HOVER, POSE_PLATE)) {
+    *path = true;
+    return KIN_NOT_CONVERGED;
   }
   step = PICK_OPEN;
   step_started = 0;
