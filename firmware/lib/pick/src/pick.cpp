@@ -51,41 +51,22 @@ OUT_OF_LINE kin_status pick_solve(const kin_geometry *geometry, const kin_target
   return KIN_OK;
 }
 
-// The Cartesian point of a pose the pick needs (see pick_pose): per coordinate the
-// object's, the place's, or the hover height.
-typedef enum : uint8_t { FROM_OBJECT = 0, FROM_PLACE, FROM_HOVER } point_source;
-static const uint8_t pose_points[POSE_COUNT][3] FLASH_ATTR = {
-    {FROM_OBJECT, FROM_OBJECT, FROM_OBJECT},  // object
-    {FROM_OBJECT, FROM_OBJECT, FROM_HOVER},   // hover
-    {FROM_PLACE, FROM_PLACE, FROM_PLACE},     // plate
-    {FROM_PLACE, FROM_PLACE, FROM_HOVER},     // plate hover
-};
-
-// The point of a pose (x, y, z into a target); `ends` are the object's and the place's x, y, z.
-static void point_of(const float *const ends[2], uint8_t which, kin_target *target) {
-  float *point = &target->x;
-  for (uint8_t i = 0; i < 3; i++) {
-    uint8_t source = flash_byte(&pose_points[which][i]);
-    point[i] = source == FROM_HOVER ? settings_get(SETTING_HOVER_Z) : ends[source][i];
-  }
-}
-
-// No pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as
-// a preference, and where straight down is out of the joints' reach (the hover points,
+// The pose for the tip at x, y of `point` and height `z`, warm-started from `warm`. No
+// pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as a
+// preference, and where straight down is out of the joints' reach (the hover points,
 // often) it tilts the gripper instead of refusing.
 // Out of line: a kin_result on the stack only here.
-OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, kin_target *target,
-                                                  const kin_pose *warm, kin_pose *pose) {
-  target->has_pitch = 0;  // target->pitch is then not read
+OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, const float point[3], float z,
+                                    const kin_pose *warm, kin_pose *pose) {
+  kin_target target;
+  memcpy(&target.x, point, 2 * sizeof(float));  // x, y
+  target.z = z;
+  target.has_pitch = 0;  // target.pitch is then not read
   kin_result result;
-  kin_status status = pick_solve(geometry, target, warm, &result);
+  kin_status status = pick_solve(geometry, &target, warm, &result);
   if (status == KIN_OK) *pose = result.pose;
   return status;
 }
-
-// Solve order: each pose warm-starts from the one before (the first from the arm).
-static const uint8_t solve_order[POSE_COUNT] FLASH_ATTR = {POSE_OBJECT, POSE_HOVER, POSE_PLATE_HOVER,
-                                                           POSE_PLATE};
 
 // Whether the vertical line from pose `from` down or up to pose `to` can be followed.
 static bool line_is_clear(const kin_geometry *geometry, uint8_t from, uint8_t to) {
@@ -98,18 +79,15 @@ kin_status pick_start(const kin_geometry *geometry, const float object[3], const
   *path = false;
   // Solved straight into place (no pick runs, see pick.h): no second set on the stack.
   step = PICK_NONE;
-  const float *const ends[2] = {object, place};  // in point_source order
-  // The arm's pose warm-starts the first solve from the hover slot, solved only later.
+  // Each pose warm-starts from the one solved before it; the first from the arm's pose,
+  // put in the hover slot, which is solved only later.
   line_pose_of(motion_positions(), &poses[POSE_HOVER]);
-  const kin_pose *last = &poses[POSE_HOVER];
-  for (uint8_t i = 0; i < POSE_COUNT; i++) {
-    uint8_t which = flash_byte(&solve_order[i]);
-    kin_target target;
-    point_of(ends, which, &target);
-    kin_status status = solve(geometry, &target, last, &poses[which]);
-    if (status != KIN_OK) return status;
-    last = &poses[which];
-  }
+  float hover_z = settings_get(SETTING_HOVER_Z);
+  kin_status status = solve(geometry, object, object[2], &poses[POSE_HOVER], &poses[POSE_OBJECT]);
+  if (status == KIN_OK) status = solve(geometry, object, hover_z, &poses[POSE_OBJECT], &poses[POSE_HOVER]);
+  if (status == KIN_OK) status = solve(geometry, place, hover_z, &poses[POSE_HOVER], &poses[POSE_PLATE_HOVER]);
+  if (status == KIN_OK) status = solve(geometry, place, place[2], &poses[POSE_PLATE_HOVER], &poses[POSE_PLATE]);
+  if (status != KIN_OK) return status;
   // The lines checked: the descent (the lift goes back along it) and the lowering onto the
   // place (the raise, back).
   if (!line_is_clear(geometry, POSE_HOVER, POSE_OBJECT) || !line_is_clear(geometry, POSE_PLATE_HOVER, POSE_PLATE)) {
