@@ -26,8 +26,9 @@ static struct {
   uint8_t fault_frames;
   uint8_t move_pending;  // a move, home, jog, joint or pulse awaits its arrived event
   uint8_t raw;           // a pulse command placed a servo: status says "raw"
-  // Ids of the move and the pick: NO_ID when the request had none (ids are never negative).
-  int32_t move_id, pick_id;
+  // Id of the pick or the move in progress (a pick takes a move over, and no move starts
+  // during a pick): NO_ID when its request had none (ids are never negative).
+  int32_t request_id;
   // The arm's geometry as the settings give it: built at boot and by every set and
   // defaults, the only commands that change settings, so that no frame rebuilds it.
   kin_geometry geometry;
@@ -70,29 +71,62 @@ static_assert(PROTO_STATUS_COUNT <= 16 && WHY_COUNT <= 32 && PROTO_KEY_COUNT < S
 
 // ---- settings views ----
 
-OUT_OF_LINE NOT_SPECIALISED static void build_geometry(kin_geometry *geometry) {
-  geometry->L1 = settings_get(SETTING_L1);
-  geometry->L2 = settings_get(SETTING_L2);
-  geometry->L3 = settings_get(SETTING_L3);
-  geometry->base_h = settings_get(SETTING_BASE_H);
-  geometry->arm_x = settings_get(SETTING_ARM_X);
-  geometry->arm_y = settings_get(SETTING_ARM_Y);
-  geometry->arm_yaw = settings_get(SETTING_ARM_YAW);
-  geometry->base_min = settings_get(SETTING_BASE_LO);
-  geometry->base_max = settings_get(SETTING_BASE_HI);
-  for (uint8_t j = 0; j < KIN_JOINTS; j++) {
-    geometry->joint_min[j] = settings_get(settings_joint_low_key(1 + j));
-    geometry->joint_max[j] = settings_get(settings_joint_high_key(1 + j));
+// Each field of the geometry and the setting it is read from, one row per field: the
+// geometry is built in one loop over them.
+typedef struct {
+  uint8_t offset;  // of the field in kin_geometry
+  uint8_t key;     // its setting_key
+} geometry_field;
+#define GEOMETRY_FIELD(field, key) {(uint8_t)offsetof(kin_geometry, field), (uint8_t)(key)}
+static const geometry_field geometry_fields[] FLASH_ATTR = {
+    GEOMETRY_FIELD(L1, SETTING_L1),
+    GEOMETRY_FIELD(L2, SETTING_L2),
+    GEOMETRY_FIELD(L3, SETTING_L3),
+    GEOMETRY_FIELD(base_h, SETTING_BASE_H),
+    GEOMETRY_FIELD(arm_x, SETTING_ARM_X),
+    GEOMETRY_FIELD(arm_y, SETTING_ARM_Y),
+    GEOMETRY_FIELD(arm_yaw, SETTING_ARM_YAW),
+    GEOMETRY_FIELD(base_min, SETTING_BASE_LO),
+    GEOMETRY_FIELD(base_max, SETTING_BASE_HI),
+    GEOMETRY_FIELD(joint_min[0], SETTING_SHOULDER_LO),
+    GEOMETRY_FIELD(joint_max[0], SETTING_SHOULDER_HI),
+    GEOMETRY_FIELD(joint_min[1], SETTING_ELBOW_LO),
+    GEOMETRY_FIELD(joint_max[1], SETTING_ELBOW_HI),
+    GEOMETRY_FIELD(joint_min[2], SETTING_WRIST_LO),
+    GEOMETRY_FIELD(joint_max[2], SETTING_WRIST_HI),
+    GEOMETRY_FIELD(default_pitch, SETTING_PITCH),
+};
+#undef GEOMETRY_FIELD
+#define GEOMETRY_FIELDS (sizeof(geometry_fields) / sizeof(geometry_fields[0]))
+static_assert(GEOMETRY_FIELDS * sizeof(float) == sizeof(kin_geometry), "every field of kin_geometry has its row");
+
+static void build_geometry(kin_geometry *geometry) {
+  for (const geometry_field *row = geometry_fields; row < geometry_fields + GEOMETRY_FIELDS; row++) {
+    float value = settings_get((setting_key)flash_byte(&row->key));
+    memcpy((char *)geometry + flash_byte(&row->offset), &value, sizeof(value));
   }
-  geometry->default_pitch = settings_get(SETTING_PITCH);
 }
+
+// Each field of a servo's calibration and the servo setting it is read from.
+typedef struct {
+  uint8_t offset;  // of the field in motion_servo
+  uint8_t field;   // its servo_field
+} calibration_field;
+static const calibration_field calibration_fields[] FLASH_ATTR = {
+    {offsetof(motion_servo, zero), SERVO_ZERO},
+    {offsetof(motion_servo, us_deg), SERVO_US_DEG},
+    {offsetof(motion_servo, min), SERVO_MIN},
+    {offsetof(motion_servo, max), SERVO_MAX},
+};
+#define CALIBRATION_FIELDS (sizeof(calibration_fields) / sizeof(calibration_fields[0]))
+static_assert(CALIBRATION_FIELDS * sizeof(int16_t) == sizeof(motion_servo), "every field of motion_servo has its row");
 
 // A servo's calibration.
 OUT_OF_LINE static void servo_calibration(uint8_t servo, motion_servo *calibration) {
-  calibration->zero = *settings_raw(settings_servo_key(servo, SERVO_ZERO));
-  calibration->us_deg = *settings_raw(settings_servo_key(servo, SERVO_US_DEG));
-  calibration->min = *settings_raw(settings_servo_key(servo, SERVO_MIN));
-  calibration->max = *settings_raw(settings_servo_key(servo, SERVO_MAX));
+  for (const calibration_field *row = calibration_fields; row < calibration_fields + CALIBRATION_FIELDS; row++) {
+    const int16_t *value = settings_raw(settings_servo_key(servo, (servo_field)flash_byte(&row->field)));
+    memcpy((char *)calibration + flash_byte(&row->offset), value, sizeof(*value));
+  }
 }
 
 static uint8_t servo_channel(uint8_t servo) { return (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH)); }
@@ -142,7 +176,7 @@ static bool pose_pulses(uint16_t pulses[SETTINGS_SERVOS]) {
 // acceleration settings through the servo's µs per degree, each with the rounding of a
 // whole count (controller.h).
 void controller_step_limits(uint8_t servo, int16_t *max_step, int16_t *max_change) {
-  float counts_per_deg = fabsf(*settings_raw(settings_servo_key(servo, SERVO_US_DEG)) * 0.01f) *
+  float counts_per_deg = fabsf(motion_us_per_deg(*settings_raw(settings_servo_key(servo, SERVO_US_DEG)))) *
                          (25.0f / (PCA_PRESCALE_50HZ + 1));
   *max_step = (int16_t)(settings_get(SETTING_SPEED) * MOTION_FRAME_S * counts_per_deg + 0.5f);
   *max_change = (int16_t)(settings_get(SETTING_ACCEL) * (MOTION_FRAME_S * MOTION_FRAME_S) * counts_per_deg + 1.5f);
@@ -192,7 +226,7 @@ OUT_OF_LINE static void report_pick_step(pick_step step, const char *flash_why) 
   report_event_begin(FLASH_STR("pick"));
   report_key(FLASH_STR("step"));
   report_string(pick_step_name(step));
-  report_id(state.pick_id);
+  report_id(state.request_id);
   if (step == PICK_ABORTED) {
     report_key(key_why);
     report_string(flash_why);
@@ -207,7 +241,7 @@ static void end_request(const char *flash_why) {
     report_pick_step(PICK_ABORTED, flash_why);
   } else if (state.move_pending) {
     report_event_begin(word_stopped);
-    report_id(state.move_id);
+    report_id(state.request_id);
     report_key(key_why);
     report_string(flash_why);
     report_end();
@@ -218,7 +252,7 @@ static void end_request(const char *flash_why) {
 OUT_OF_LINE static float angle_of_pulse(uint8_t servo, float pulse) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
-  return (pulse - calibration.zero) / (calibration.us_deg * 0.01f);
+  return (pulse - calibration.zero) / motion_us_per_deg(calibration.us_deg);
 }
 
 // A move or line under way (a line from its start, before its first frame).
@@ -307,6 +341,12 @@ OUT_OF_LINE static void reply_begin(const proto_request *request) {
   report_reply_begin(true, request->has_id, request->id);
 }
 
+// {"ok":true[,"id":N]}
+OUT_OF_LINE static void reply_ok(const proto_request *request) {
+  reply_begin(request);
+  report_end();
+}
+
 // {"ok":true[,"id":N],"angles":[...]  (the caller ends the line)
 static void reply_angles(const proto_request *request, const float axes[]) {
   reply_begin(request);
@@ -329,7 +369,7 @@ OUT_OF_LINE static command_result unreachable(kin_status status) {
 // request's id, is due.
 static command_result awaiting_arrival(const proto_request *request) {
   state.move_pending = 1;
-  state.move_id = id_of(request);
+  state.request_id = id_of(request);
   return OK_RESULT;
 }
 
@@ -353,8 +393,7 @@ static float request_speed(const proto_request *request) {
 OUT_OF_LINE static command_result move_to(const proto_request *request, const float axes[MOTION_AXES], bool raw) {
   float speed = request_speed(request);
   state.raw = raw;
-  reply_begin(request);
-  report_end();
+  reply_ok(request);
   start_motion(axes, speed);
   return awaiting_arrival(request);
 }
@@ -384,19 +423,23 @@ OUT_OF_LINE static command_result move_tip(const proto_request *request, const k
   kin_tip goal = {target->x, target->y, target->z, end.pitch};
   if (!line_clear(geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   state.raw = 0;
-  reply_begin(request);
-  report_end();
+  reply_ok(request);
   line_start(geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
   rewrite_all_channels();
   return awaiting_arrival(request);
 }
 
+// A move's x, y, z, pitch, or a jog's dx, dy, dz, dpitch (in the same fields), as an array.
+static const float *request_point(const proto_request *request) { return &request->x; }
+static_assert(offsetof(proto_request, y) == offsetof(proto_request, x) + sizeof(float) &&
+                  offsetof(proto_request, z) == offsetof(proto_request, x) + 2 * sizeof(float) &&
+                  offsetof(proto_request, pitch) == offsetof(proto_request, x) + 3 * sizeof(float),
+              "proto_request: x, y, z, pitch as a tip's");
+
 COMMAND command_move(const proto_request *request, const char *) {
   kin_target target;
-  target.x = request->x;
-  target.y = request->y;
+  memcpy(&target.x, request_point(request), 4 * sizeof(float));  // x, y, z, pitch
   target.z = grasp_z(request);
-  target.pitch = request->pitch;
   target.has_pitch = proto_has(request, PROTO_KEY_PITCH);
   return move_tip(request, &target, request->line);
 }
@@ -409,11 +452,10 @@ COMMAND command_jog(const proto_request *request, const char *) {
   }
   kin_tip tip;
   tip_of(motion_positions(), &tip);
+  // x, y, z and pitch each plus its step (dx, dy, dz, dpitch); the solver takes any turn
+  // of the pitch.
   kin_target target;
-  target.x = tip.x + request->x;
-  target.y = tip.y + request->y;
-  target.z = tip.z + request->z;
-  target.pitch = tip.pitch + request->pitch;  // the solver takes any turn of it
+  for (uint8_t k = 0; k < 4; k++) (&target.x)[k] = (&tip.x)[k] + request_point(request)[k];
   target.has_pitch = 1;
   command_result result = move_tip(request, &target, true);
   // Without dpitch the pitch is held where it can be; where it cannot reach the end, the
@@ -424,13 +466,14 @@ COMMAND command_jog(const proto_request *request, const char *) {
 }
 
 COMMAND command_pick(const proto_request *request, const char *) {
-  float object[3] = {request->x, request->y, grasp_z(request)};
+  float object[3];
+  memcpy(object, request_point(request), 2 * sizeof(float));  // x, y
+  object[2] = grasp_z(request);
   float place[3];
   uint8_t plate = proto_has(request, PROTO_KEY_PLATE) ? request->plate : 1;
   for (uint8_t i = 0; i < 3; i++) place[i] = settings_get(settings_plate_key(plate, i));
   if (proto_has(request, PROTO_KEY_TO)) {  // at the plate's height
-    place[0] = request->to[0];
-    place[1] = request->to[1];
+    memcpy(place, request->to, sizeof(request->to));
   }
   bool path;
   kin_status status = pick_start(&state.geometry, object, place, &path);
@@ -439,7 +482,7 @@ COMMAND command_pick(const proto_request *request, const char *) {
   state.move_pending = 0;  // a move under way is taken over by the pick
   state.raw = 0;
   rewrite_all_channels();
-  state.pick_id = id_of(request);
+  state.request_id = id_of(request);
   return OK_RESULT;
 }
 
@@ -462,7 +505,7 @@ static command_result command_home(const proto_request *request, const char *) {
 static command_result move_servo(const proto_request *request, uint8_t servo, float deg, bool raw) {
   motion_servo calibration;
   servo_calibration(servo, &calibration);
-  float pulse = calibration.zero + calibration.us_deg * 0.01f * deg;
+  float pulse = calibration.zero + motion_us_per_deg(calibration.us_deg) * deg;
   if (!(pulse > calibration.min - 0.5f && pulse < calibration.max + 0.5f)) {
     return RESULT(PROTO_UNREACHABLE, WHY_PULSE_RANGE, 0);
   }
@@ -495,7 +538,7 @@ COMMAND command_pulse(const proto_request *request, const char *) {
 static command_result command_stop(const proto_request *request, const char *) {
   // Halted: the pick (its id), else a move under way (a move's or home's id), else nothing.
   bool halted = pick_active() || arm_moving();
-  int32_t halted_id = pick_active() ? state.pick_id : state.move_pending ? state.move_id : NO_ID;
+  int32_t halted_id = pick_active() || state.move_pending ? state.request_id : NO_ID;
   halt();
   reply_angles(request, motion_positions());
   report_end();
@@ -637,8 +680,7 @@ static command_result dispatch(const proto_request *request, const char *line) {
   if ((row.needs & PROTO_NEEDS_IDLE) && arm_moving()) return RESULT(PROTO_BUSY, 0, 0);
   command_result result = row.handler(request, line);
   if (result == OK_RESULT && (row.needs & PROTO_REPLIES_PLAIN)) {
-    reply_begin(request);
-    report_end();
+    reply_ok(request);
   }
   return result;
 }
@@ -712,9 +754,7 @@ static void run_pick_frame(const kin_geometry *geometry) {
 // One frame of a jog or line move; true on its last. A frame that cannot keep the tip on
 // the line ends the request there.
 static bool run_line_frame(const kin_geometry *geometry) {
-  float axes[MOTION_AXES];
-  motion_target(axes);  // the roll and gripper hold
-  line_outcome outcome = line_tick(geometry, axes);
+  line_outcome outcome = line_tick(geometry);
   if (outcome == LINE_FAILED) {
     end_request(flash_word(why_words, WHY_IK));
     halt();
@@ -743,7 +783,7 @@ void controller_tick(void) {
   if (arrived && state.move_pending) {
     state.move_pending = 0;
     report_event_begin(FLASH_STR("arrived"));
-    report_id(state.move_id);
+    report_id(state.request_id);
     report_angles(motion_positions());
     report_end();
   }

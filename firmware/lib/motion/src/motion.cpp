@@ -27,10 +27,13 @@ static struct {
 
 #define FOR_EACH_AXIS(i) for (uint8_t i = 0; i < MOTION_AXES; i++)
 
+// Out of line: inlined, every caller would hold its own conversion and constant.
+OUT_OF_LINE float motion_us_per_deg(int16_t us_deg) { return us_deg * 0.01f; }
+
 uint16_t motion_pulse_us(const motion_servo *servo, float angle) {
   // The offset from zero in whole µs, rounded half up; far out (or NaN) it is clamped
   // before it becomes an integer.
-  float offset = servo->us_deg * 0.01f * angle;
+  float offset = motion_us_per_deg(servo->us_deg) * angle;
   int16_t pulse = servo->min;  // NaN too
   if (offset > -4000.0f) {
     pulse = servo->max;
@@ -57,10 +60,16 @@ void motion_move_to(const float target[MOTION_AXES], float speed, float accel) {
   plan(speed, accel);
 }
 
+// An axis steps to `next` this frame: its velocity is the step's.
+static void step_axis(uint8_t i, float next) {
+  m.axes[i].velocity = (next - m.positions[i]) * (1.0f / MOTION_FRAME_S);
+  m.positions[i] = next;
+}
+
 void motion_follow(const float pose[MOTION_AXES]) {
   FOR_EACH_AXIS(i) {
-    m.axes[i].velocity = (pose[i] - m.positions[i]) * (1.0f / MOTION_FRAME_S);
-    m.positions[i] = m.targets[i] = pose[i];
+    step_axis(i, pose[i]);
+    m.targets[i] = pose[i];
   }
   m.mode = MODE_FOLLOWED;
 }
@@ -176,13 +185,7 @@ static void evaluate(void) {
   float left = 1.0f - u, cube = left * left * left, three_u = 3.0f * u;
   float rest = cube * (1.0f + three_u + 6.0f * u * u);
   float carry = m.frame * MOTION_FRAME_S * cube * (1.0f + three_u);  // T u: the time so far
-  float *position = m.positions;
-  const float *target = m.targets;
-  for (axis_state *a = m.axes; a < m.axes + MOTION_AXES; a++, position++) {
-    float next = *target++ - a->delta * rest + a->start_velocity * carry;
-    a->velocity = (next - *position) * (1.0f / MOTION_FRAME_S);
-    *position = next;
-  }
+  FOR_EACH_AXIS(i) step_axis(i, m.targets[i] - m.axes[i].delta * rest + m.axes[i].start_velocity * carry);
 }
 
 bool motion_tick(void) {
