@@ -241,20 +241,24 @@ TEST(FixedLineStep, FollowsALineFrameByFrame)
 }
 
 // Strict: a point past a joint limit, a base turn beyond the bound, an unreachable point and
-// bad input each fail with their reason and leave the pose as it was.
+// bad input each fail with their reason and leave the pose as it was; a point out of reach
+// is told by the closed form first, however far the base would turn.
 TEST(FixedLineStep, FailsStrictlyWithoutMoving)
 {
   kin_geometry g = default_geometry();
   g.joint_max[2] = 12;
   const kin_pose now = pose_of(0, 20, 60, 10);
   const kin_tip start = tip_of(g, now);
+  // The same arm turned 60 deg: a point within reach and the limits, but too far round.
+  const kin_tip turned = tip_of(g, pose_of(60, 20, 60, 10));
   struct Case {
     kin_tip point;
     kin_status status;
   };
   const Case cases[] = {
       {{start.x, start.y, start.z, start.pitch + 5}, KIN_JOINT_LIMITS},  // the wrist past its 12 deg
-      {{0, 200, start.z, start.pitch}, KIN_BASE_RANGE},                   // the base 90 deg round
+      {turned, KIN_BASE_RANGE},
+      {{0, 200, start.z, start.pitch}, KIN_JOINT_LIMITS},  // 90 deg round, and the wrist past its 12 deg
       {{600, 0, 70, 0}, KIN_TOO_FAR},
       {{start.x, start.y, -5, start.pitch}, KIN_BELOW_TABLE},
       {{NAN, 0, 70, 0}, KIN_BAD_INPUT},
@@ -266,6 +270,33 @@ TEST(FixedLineStep, FailsStrictlyWithoutMoving)
   }
   kin_pose next;
   EXPECT_EQ(kin_fixed_line_step(&g, &now, nullptr, &next), KIN_BAD_INPUT);
+}
+
+// A pick's descent at (120, 80) starts with the wrist on its limit (the reachable pitch
+// nearest straight down) and turns the pitch toward 90 on the way down: every pose of the
+// line is within the limits, though a Newton iterate toward the first point crosses the
+// wrist's. Each frame is made, within the limits, and the line ends on its goal.
+TEST(FixedLineStep, AStepFromAJointOnItsLimitIsMadeWhereTheLineStaysWithin)
+{
+  const kin_geometry g = default_geometry();
+  const kin_target start = target_with_pitch(120, 80, 60, 72.9984f);
+  kin_result solved;
+  ASSERT_EQ(kin_solve_fixed(&g, &start, nullptr, &solved), KIN_OK);
+  kin_pose pose = solved.pose;
+  ASSERT_NEAR(pose.joint[2], g.joint_max[2], 0.01);
+  const float goal_z = 15, goal_pitch = 89.7586f;
+  const int frames = 7;
+  for (int k = 1; k <= frames; ++k) {
+    const float share = (float)k / frames;
+    const kin_tip point = {120, 80, start.z + (goal_z - start.z) * share, start.pitch + (goal_pitch - start.pitch) * share};
+    kin_pose next;
+    ASSERT_EQ(kin_fixed_line_step(&g, &pose, &point, &next), KIN_OK) << "frame " << k;
+    EXPECT_TRUE(within_limits(g, next));
+    const kin_tip at = tip_of(g, next);
+    EXPECT_LT(tip_apart(at, point), kFixedTipMm) << "frame " << k;
+    EXPECT_LT(angle_apart(at.pitch, point.pitch), kPitchDeg) << "frame " << k;
+    pose = next;
+  }
 }
 
 // Near the straight elbow, where the other side's pose is as near: a frame either keeps the

@@ -41,10 +41,11 @@ static inline uint8_t kin_float_exponent(uint32_t bits)
   return (uint8_t)((uint8_t)((uint8_t)(bits >> 24) << 1) | (uint8_t)((uint8_t)(bits >> 16) >> 7));
 }
 
+#define KIN_RANGE_SLACK_DEG 1e-3f  // a joint or base this far past a range end counts as on it
 #define KIN_DEG 0.0174532925f   // radians per degree
 #define KIN_PI 3.14159265f
 
-// Float helpers of kinematics.cpp, shared with the Jacobian solvers (kin_jacobian.cpp).
+// Float helpers of kinematics.cpp, shared with the Jacobian solvers (kin_jacobian_float.h).
 // The pitch of a joint sum (deg), within [-180, 180).
 static inline float kin_pitch_of(float sum_deg) { return -kin_wrap(90.0f - sum_deg, 180.0f); }
 float kin_hypot(float a, float b);
@@ -55,23 +56,6 @@ void kin_sincos(float angle, float *sine, float *cosine);
 // to the tip (the tip in column 0, the Jacobian's columns): joints in degrees (`per_unit`
 // KIN_DEG) or radians (1). Returns the joints' sum, in their unit.
 float kin_chain_tails(const float link[3], const float joint[KIN_JOINTS], float per_unit, float tails[2][KIN_JOINTS]);
-// What kin_planar_newton drives, in the arm's plane: the tip, or with the pitch pinned the
-// wrist point (a third link of 0), the wrist then taking the rest of the joint sum.
-typedef struct {
-  float goal[2];    // reach, height (mm) of the point driven
-  float link[3];    // the chain to it: L1, L2, and L3 (0 when pinned)
-  bool pinned;      // the pitch pinned: the wrist point driven, the wrist completing `sum`
-  float sum;        // the joint sum the pinned wrist completes (deg, modulo a turn)
-  float damping;    // lambda^2 (mm^2) of the damped pseudo-inverse
-  uint8_t cap;      // most steps
-  float tolerance_squared;  // mm^2: the square of the error it stops within
-  bool strict;      // a line step: the elbow keeps its side, a pinned wrist held off the sum fails
-} kin_planar_aim;
-// Damped least squares from joint[] (deg, its own start) toward `aim`: KIN_OK within its
-// tolerance, else KIN_NOT_CONVERGED after `cap` steps or KIN_JOINT_LIMITS (strict);
-// *iterations counts the steps. Shared by kin_solve_dls and the Jacobian solvers.
-kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
-                             uint8_t *iterations);
 // Base orientation `turned` (0 facing the target point, 1 leaning back): base angle and signed reach.
 bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *warm, uint8_t turned, float *base,
                 float *reach);

@@ -26,10 +26,10 @@
 
 #include "kin_internal.h"
 #include "kin_jacobian_fixed.h"
+#include "kin_jacobian_float.h"
 #include "kin_math_float.h"
 #include "kin_planar.h"
 
-#define KIN_RANGE_SLACK_DEG 1e-3f
 #ifndef KIN_DLS_TOLERANCE_MM
 #define KIN_DLS_TOLERANCE_MM 0.03f  // kin_solve_dls stops this close to the target
 #endif
@@ -368,8 +368,7 @@ static kin_status kin_classify_free(const kin_math_float::Model *m, float reach,
   return kin_float_planar::classify(&problem, false);
 }
 
-// The dot product of `count` elements of u, `stride` apart, with the first `count` of v.
-KIN_NOINLINE static float kin_dot(const float u[], uint8_t stride, const float v[], uint8_t count)
+KIN_NOINLINE float kin_dot(const float u[], uint8_t stride, const float v[], uint8_t count)
 {
   float sum = 0;
   for (uint8_t k = 0; k < count; ++k, u += stride) sum += *u * v[k];
@@ -382,8 +381,8 @@ KIN_NOINLINE static float kin_dot(const float u[], uint8_t stride, const float v
 // symmetric 2x2 (a00, a01, a11) is inverted by its adjugate: laid out as (a11, -a01, a00,
 // a01), its rows (a11, -a01) and (-a01, a00) and the determinant a11 a00 - a01 a01 are
 // each one dot product of neighbours. Out of line: its frame is off kin_planar_newton's.
-KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
-                                         float joint[KIN_JOINTS])
+KIN_NOINLINE void kin_damped_step(const float jacobian[2][KIN_JOINTS], const float error[2], float damping,
+                                  float joint[KIN_JOINTS])
 {
   float adjugate[4], y[2];
   for (uint8_t k = 0; k < 3; ++k)  // a00, a01, a11 into places 2, 3, 0
@@ -396,51 +395,11 @@ KIN_NOINLINE static void kin_damped_step(const float jacobian[2][KIN_JOINTS], co
     joint[j] += kin_clamp(kin_dot(&jacobian[0][j], KIN_JOINTS, y, 2), -KIN_MAX_STEP_DEG, KIN_MAX_STEP_DEG);
 }
 
+// Here, beside kin_solve_dls, under this file's optimisation settings.
 KIN_NOINLINE kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, float joint[KIN_JOINTS],
                                           uint8_t *iterations)
 {
-  bool mirrored = false;
-  for (uint8_t n = 0;; ++n) {
-    // Into the limits, the pinned wrist taking the rest of the joint sum: a joint a step
-    // took past a limit is clamped onto it and held there for the step (its column left
-    // out, the others take its share). An iterate is not a pose the arm goes to, so a
-    // strict solve judges only where it converges.
-    uint8_t held = 0;
-    for (uint8_t j = 0, bit = 1; j < KIN_JOINTS; ++j, bit <<= 1) {
-      if (aim->pinned && j == 2) joint[2] = kin_wrap(aim->sum - joint[0] - joint[1], 180.0f);
-      const float inside = kin_clamp(joint[j], g->joint_min[j], g->joint_max[j]);
-      if (fabsf(inside - joint[j]) > KIN_RANGE_SLACK_DEG) held |= bit;
-      joint[j] = inside;
-    }
-    // The error, and the Jacobian: d(reach, height)/d joint k = (height, -reach) of the
-    // chain from joint k on, paper eq. 41-46, the tails of kin_chain_tails. The damped step
-    // J^T (J J^T + damping I)^-1 e is the same with J's rows and e's swapped, or one row's
-    // sign flipped in both: so J is the tails as they are, (reach; height), and e is the
-    // height's miss negated, then the reach's.
-    float jacobian[2][KIN_JOINTS];
-    kin_chain_tails(aim->link, joint, KIN_DEG, jacobian);
-    float error[2] = {jacobian[1][0] - aim->goal[1], aim->goal[0] - jacobian[0][0]};
-    // A held joint's column steps 0.
-    for (uint8_t k = 0, bit = 1; k < KIN_JOINTS; ++k, bit <<= 1)
-      if (held & bit) jacobian[0][k] = jacobian[1][k] = 0;
-    *iterations = n;
-    if (kin_dot(error, 1, error, 2) <= aim->tolerance_squared) {
-      if (!(aim->pinned && (held & 4))) return KIN_OK;
-      // The other elbow side is a jump, never a line's step.
-      if (aim->strict) return KIN_JOINT_LIMITS;
-      // The wrist point met, but the pinned wrist held off its share of the sum: the
-      // elbow's other side (mirrored about the shoulder-wrist line) meets the point with
-      // another sum, once.
-      if (!mirrored) {
-        mirrored = true;
-        joint[0] = atan2f(aim->goal[0], aim->goal[1]) * (2.0f / KIN_DEG) - joint[0];
-        joint[1] = -joint[1];
-        continue;
-      }
-    }
-    if (n == aim->cap) return KIN_NOT_CONVERGED;
-    kin_damped_step(jacobian, error, aim->damping, joint);
-  }
+  return kin_float_jacobian::newton(g, aim, joint, nullptr, iterations);
 }
 
 kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target, const kin_pose *start,
@@ -468,13 +427,13 @@ kin_status kin_solve_dls(const kin_geometry *geometry, const kin_target *target,
   kin_planar_aim aim;
   aim.goal[0] = reach;
   aim.goal[1] = height;
-  memcpy(aim.link, &g->L1, sizeof(aim.link));
+  memcpy(aim.chain.link, &g->L1, sizeof(aim.chain.link));
   const float damping = KIN_DAMPING_FRACTION * (g->L1 + g->L2 + g->L3);
-  aim.damping = damping * damping;
+  aim.chain.damping = damping * damping;
   aim.pinned = false;
   aim.sum = 0;
   aim.cap = max_iterations;
-  aim.tolerance_squared = KIN_DLS_TOLERANCE_MM * KIN_DLS_TOLERANCE_MM;
+  aim.tolerance = KIN_DLS_TOLERANCE_MM * KIN_DLS_TOLERANCE_MM;
   aim.strict = false;
   float *joint = result->pose.joint;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] = kin_wrap(start ? start->joint[j] : 0.0f, 180.0f);
