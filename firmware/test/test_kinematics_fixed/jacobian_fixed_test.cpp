@@ -10,9 +10,10 @@
 
 namespace {
 
-// The fixed forward kinematics rounds its sines to Q15 (about 9e-5 of each link): a pose it
-// puts within 0.02 mm of a target is within this of it by the float forward kinematics.
-const double kFixedTipMm = 0.06;
+// A pose the solvers' table chain puts within their tolerance of a target is within this of
+// it by the float forward kinematics.
+const double kFixedTipMm = KIN_FIXED_JACOBIAN_TOLERANCE_MM + KIN_FIXED_CHAIN_MM;
+static_assert(KIN_FIXED_LINE_TOLERANCE_MM <= KIN_FIXED_JACOBIAN_TOLERANCE_MM, "a line frame within kFixedTipMm too");
 const double kPitchDeg = 0.01;
 // Both iterations stop within 0.02 mm of the wrist point, which near the straight elbow
 // leaves the joints this far apart.

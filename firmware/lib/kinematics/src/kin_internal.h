@@ -8,6 +8,7 @@
 
 #include <string.h>
 
+#include "kin_jacobian_fixed.h"
 #include "kin_trig.h"  // KIN_NOINLINE
 
 // For a function whose callers all pass it the same geometry: a copy specialised for that
@@ -63,7 +64,8 @@ bool kin_orient(const kin_geometry *g, const float point[2], const kin_pose *war
 kin_status kin_check(const kin_geometry *g, const kin_target *target, const kin_pose *warm);
 
 // The closed form of this build: the fixed-point one when built with KIN_FIXED=1
-// (tools/build-firmware --ik fixed), else the float one.
+// (tools/build-firmware --ik fixed), else the float one; the same for the Jacobian solvers
+// (kin_jacobian.cpp).
 #ifndef KIN_FIXED
 #define KIN_FIXED 0
 #endif
@@ -72,6 +74,15 @@ static inline kin_status kin_closed_solve(const kin_geometry *g, const kin_targe
 {
   return KIN_FIXED ? kin_solve_fixed(g, target, warm, result) : kin_solve(g, target, warm, result);
 }
+
+#ifndef KIN_JACOBIAN_TOLERANCE_MM
+#define KIN_JACOBIAN_TOLERANCE_MM 0.02f  // the float point solver converges this close to the target
+#endif
+// How close the build's Jacobian solvers put the tip to their target (the point solver) and
+// to their point (a line step), by the float forward kinematics: the fixed-point ones'
+// tolerances hold for their table chain.
+#define KIN_BUILD_JACOBIAN_MM (KIN_FIXED ? KIN_FIXED_JACOBIAN_TOLERANCE_MM + KIN_FIXED_CHAIN_MM : KIN_JACOBIAN_TOLERANCE_MM)
+#define KIN_BUILD_LINE_MM (KIN_FIXED ? KIN_FIXED_LINE_TOLERANCE_MM + KIN_FIXED_CHAIN_MM : KIN_LINE_TOLERANCE_MM)
 
 // The base angle over the axis, where every angle faces the target: the warm pose's
 // (or 0), moved into the base range.

@@ -1,5 +1,7 @@
-// The Jacobian solvers in float: kin_jacobian.h's algorithm with the float policy of
-// kin_jacobian_float.h, as kin_solve_with(KIN_SOLVER_JACOBIAN, ...) and kin_line_step.
+// kin_solve_with(KIN_SOLVER_JACOBIAN, ...) and kin_line_step: kin_jacobian.h's algorithm
+// with the float policy of kin_jacobian_float.h, or in a build with KIN_FIXED=1
+// (tools/build-firmware --ik fixed) its fixed-point instance (kin_jacobian_fixed.h), which
+// links no float trigonometry.
 //
 // On the AVR every float operation is a call with its operands loaded and stored around
 // it, so the code is written as kinematics.cpp is: loops, one routine for each thing.
@@ -9,16 +11,19 @@
 
 #include "kinematics.h"
 #include "kin_internal.h"
+#include "kin_jacobian_fixed.h"
 #include "kin_jacobian_float.h"
 
 kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const kin_target *target,
                           const kin_pose *warm, kin_result *result)
 {
-  if (solver == KIN_SOLVER_JACOBIAN) return kin_float_jacobian::point(geometry, target, warm, result);
+  if (solver == KIN_SOLVER_JACOBIAN)
+    return KIN_FIXED ? kin_fixed_jacobian_solve(geometry, target, warm, result)
+                     : kin_float_jacobian::point(geometry, target, warm, result);
   return kin_closed_solve(geometry, target, warm, result);
 }
 
 kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point, kin_pose *next)
 {
-  return kin_float_jacobian::line(geometry, now, point, next);
+  return KIN_FIXED ? kin_fixed_line_step(geometry, now, point, next) : kin_float_jacobian::line(geometry, now, point, next);
 }

@@ -17,12 +17,6 @@
 
 typedef kin_math_fixed kin_fixed;
 
-#ifndef KIN_FIXED_JACOBIAN_TOLERANCE_MM
-#define KIN_FIXED_JACOBIAN_TOLERANCE_MM 0.01f  // the point solver converges this close to the target
-#endif
-#ifndef KIN_FIXED_LINE_TOLERANCE_MM
-#define KIN_FIXED_LINE_TOLERANCE_MM 0.01f      // a line frame ends this close to its point
-#endif
 #define KIN_FIXED_POSITION_BITS 20             // positions and link vectors: Q20 mm
 static_assert(KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS == 15, "Q5 x Q15 is Q20, back by kin_trig_shift15");
 #define KIN_FIXED_MAX_STEP (KIN_TRIG_TURN / 18)  // largest joint change per step: 20 deg

@@ -1,11 +1,22 @@
-// The Jacobian solvers in fixed point: the same contracts as the float ones of
-// kin_jacobian.cpp, the arithmetic in integers (kin_math_fixed.h, kin_trig.h); floats only
-// at the interface. A build with KIN_FIXED=1 dispatches to these.
+// The Jacobian solvers in fixed point: kin_jacobian.h's algorithm with the contracts of
+// kin_solve_with(KIN_SOLVER_JACOBIAN, ...) and kin_line_step, the arithmetic in integers
+// (kin_math_fixed.h, kin_trig.h); floats only at the interface. A build with KIN_FIXED=1
+// dispatches those two to these.
 // Internal header: included by the kinematics sources and their tests only.
 #ifndef HUEPICK_KIN_JACOBIAN_FIXED_H
 #define HUEPICK_KIN_JACOBIAN_FIXED_H
 
 #include "kinematics.h"
+
+#ifndef KIN_FIXED_JACOBIAN_TOLERANCE_MM
+#define KIN_FIXED_JACOBIAN_TOLERANCE_MM 0.01f  // the point solver converges this close to the target
+#endif
+#ifndef KIN_FIXED_LINE_TOLERANCE_MM
+#define KIN_FIXED_LINE_TOLERANCE_MM 0.01f      // a line frame ends this close to its point
+#endif
+// The solvers converge by their table chain (Q15 sines, Q20 positions), which lies within
+// this of the float forward kinematics.
+#define KIN_FIXED_CHAIN_MM 0.05f
 
 // kin_solve_with(KIN_SOLVER_JACOBIAN, ...) in fixed point: the damped pseudo-inverse
 // iteration from `warm` (NULL: cold starts, elbows bent 90, 60 and 30 deg leaning forward
@@ -16,10 +27,11 @@ kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_targ
                                     kin_result *result);
 
 // One frame of straight-line motion in fixed point: from `now` onto the line's `point`
-// (pitch given) by damped Newton steps, within KIN_FIXED_LINE_TOLERANCE_MM by the fixed
-// forward kinematics. Strict: a step past a joint limit, or onto the other elbow side,
-// fails KIN_JOINT_LIMITS; a base turn beyond KIN_FIXED_LINE_MAX_BASE_STEP_DEG fails
-// KIN_BASE_RANGE; else the point's own reason (kin_solve_fixed) or KIN_NOT_CONVERGED. On
+// (pitch given) by damped Newton steps, within KIN_FIXED_LINE_TOLERANCE_MM by the table
+// chain. Strict as kin_line_step: an iterate past a joint limit is clamped and held, a
+// point the wrist meets only past its limit, or only with the elbow on its other side,
+// fails KIN_JOINT_LIMITS; a point out of reach gets kin_solve_fixed's reason, else a base
+// turn beyond KIN_JACOBIAN_MAX_BASE_STEP_DEG fails KIN_BASE_RANGE, or KIN_NOT_CONVERGED. On
 // any failure *next == *now.
 kin_status kin_fixed_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point,
                                kin_pose *next);

@@ -15,9 +15,6 @@
 #include "kin_jacobian.h"
 #include "kin_math_float.h"
 
-#ifndef KIN_JACOBIAN_TOLERANCE_MM
-#define KIN_JACOBIAN_TOLERANCE_MM 0.02f  // the point solver converges this close to the target
-#endif
 #ifndef KIN_JACOBIAN_DAMPING_MM
 #define KIN_JACOBIAN_DAMPING_MM 1.0f     // lambda: below this singular value a direction is damped
 #endif
