@@ -105,9 +105,8 @@ struct kin_jacobian {
     }
   }
 
-  // Where a solve ends: the checked input, the orientation, the aim, the joints' last error.
+  // Where a solve ends: the checked input, the orientation, the aim.
   struct run {
-    Length error[2];
     aim a;
     typename P::Orientation orientation;
     typename P::Input in;
@@ -178,7 +177,7 @@ struct kin_jacobian {
       }
       const Angle elbow = joint[1];
       uint8_t used;
-      status = P::newton(&r.in, &r.a, joint, r.error, &used);
+      status = P::newton(&r.in, &r.a, joint, &used);
       out->iterations = (uint8_t)(out->iterations + used);
       // A line is followed continuously: the elbow never crosses to its other side.
       const Angle side = P::degrees(KIN_ELBOW_SIDE_DEG);

@@ -137,6 +137,7 @@ struct kin_jacobian_fixed {
     kin_fixed_orientation orientation[2];  // the orientations the base range allows
     uint8_t count;
     int32_t joint[KIN_JOINTS];             // the iteration's joints (binary)
+    int32_t error[2];                      // and their last error (Q20)
   };
   typedef kin_fixed_orientation Orientation;
 
@@ -166,8 +167,7 @@ struct kin_jacobian_fixed {
     kin_fixed_damped_step(jacobian, error, joint);
   }
   template <class Aim>
-  static kin_status newton(const Input *in, const Aim *aim, int32_t joint[KIN_JOINTS], int32_t error[2],
-                           uint8_t *iterations);
+  static kin_status newton(Input *in, const Aim *aim, int32_t joint[KIN_JOINTS], uint8_t *iterations);
 
   // The solvers' kernels: the conversions from and to the float interface, the orientation
   // (kin_solve_fixed's), the aim, the result.
@@ -248,10 +248,9 @@ KIN_NOINLINE static kin_status kin_fixed_newton(const kin_fixed::Model *m, const
 }
 
 template <class Aim>
-kin_status kin_jacobian_fixed::newton(const Input *in, const Aim *aim, int32_t joint[KIN_JOINTS], int32_t error[2],
-                                      uint8_t *iterations)
+kin_status kin_jacobian_fixed::newton(Input *in, const Aim *aim, int32_t joint[KIN_JOINTS], uint8_t *iterations)
 {
-  return kin_fixed_newton(in->in.model, aim, joint, error, iterations);
+  return kin_fixed_newton(in->in.model, aim, joint, in->error, iterations);
 }
 
 // The result of the joints the iteration ended on, whose chain ends at the goal less the
@@ -262,7 +261,7 @@ KIN_NOINLINE static kin_status kin_fixed_finish(const kin_geometry *g, const kin
   const kin_fixed_jacobian::aim *aim = &r->a;
   int32_t tip[2] = {0, 0};
   if (aim->pinned) kin_fixed::polar(r->in.in.model->link[2], aim->sum, &tip[0], &tip[1]);
-  for (uint8_t k = 0; k < 2; ++k) tip[k] += kin_trig_shift15(aim->goal[k] - r->error[k] + (1L << 14));
+  for (uint8_t k = 0; k < 2; ++k) tip[k] += kin_trig_shift15(aim->goal[k] - r->in.error[k] + (1L << 14));
   return kin_fixed_report(g, &r->orientation, tip, r->in.in.height, r->in.joint, result);
 }
 

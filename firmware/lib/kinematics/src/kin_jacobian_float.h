@@ -74,8 +74,7 @@ struct kin_jacobian_float {
     kin_damped_step(jacobian, error, c->damping, joint);
   }
   template <class Aim>
-  static kin_status newton(const Input *in, const Aim *aim, float joint[KIN_JOINTS], float error[2],
-                           uint8_t *iterations);
+  static kin_status newton(Input *in, const Aim *aim, float joint[KIN_JOINTS], uint8_t *iterations);
 
   // The solvers' kernels: conversions (none), the orientation, the aim, the result.
   static float degrees(float deg) { return deg; }
@@ -150,8 +149,7 @@ kin_status kin_planar_newton(const kin_geometry *g, const kin_planar_aim *aim, f
                              uint8_t *iterations);
 
 template <class Aim>
-kin_status kin_jacobian_float::newton(const Input *in, const Aim *aim, float joint[KIN_JOINTS], float *,
-                                      uint8_t *iterations)
+kin_status kin_jacobian_float::newton(Input *in, const Aim *aim, float joint[KIN_JOINTS], uint8_t *iterations)
 {
   return kin_planar_newton(in->geometry, aim, joint, iterations);
 }
