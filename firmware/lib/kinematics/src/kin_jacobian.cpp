@@ -23,6 +23,22 @@ kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const
   return kin_closed_solve(geometry, target, warm, result);
 }
 
+kin_status kin_move_from(kin_solver solver, const kin_geometry *geometry, const kin_target *target,
+                         const kin_pose *now, kin_pose *pose, float *pitch)
+{
+  if (!now) return KIN_BAD_INPUT;
+  if (solver == KIN_SOLVER_JACOBIAN)
+    return KIN_FIXED ? kin_fixed_jacobian_move(geometry, target, now, pose, pitch)
+                     : kin_float_jacobian::move(geometry, target, now, pose, pitch);
+  kin_result result;
+  const kin_status status = kin_closed_solve(geometry, target, now, &result);
+  if (status == KIN_OK) {
+    *pose = result.pose;
+    *pitch = result.pitch;
+  }
+  return status;
+}
+
 kin_status kin_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point, kin_pose *next)
 {
   return KIN_FIXED ? kin_fixed_line_step(geometry, now, point, next) : kin_float_jacobian::line(geometry, now, point, next);

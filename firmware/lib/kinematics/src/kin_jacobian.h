@@ -26,6 +26,7 @@
 #include <string.h>
 
 #include "kinematics.h"
+#include "kin_internal.h"  // kin_pose_pitch
 #include "kin_trig.h"  // KIN_NOINLINE
 
 #ifndef KIN_JACOBIAN_ITERATIONS
@@ -121,14 +122,12 @@ struct kin_jacobian {
     Angle turn = 0;
     bool found = false;
     // The two orientations are half a turn apart: one within a quarter turn is the nearer.
-    // Each is found straight into the run until one is there.
-    typename P::Orientation other;
     for (uint8_t turned = 0; turned < 2 && (!found || turn > P::degrees(90)); ++turned) {
-      typename P::Orientation *candidate = found ? &other : &r->orientation;
-      if (!P::orient(g, target, from, &r->in, turned, candidate)) continue;
-      const Angle off = P::magnitude(P::base_angle(candidate) - base);
+      typename P::Orientation candidate;
+      if (!P::orient(g, target, from, &r->in, turned, &candidate)) continue;
+      const Angle off = P::magnitude(P::base_angle(&candidate) - base);
       if (!found || off < turn) {
-        if (found) r->orientation = other;
+        r->orientation = candidate;
         found = true;
         turn = off;
       }
@@ -151,10 +150,12 @@ struct kin_jacobian {
     return KIN_OK;
   }
 
-  // Both solvers' iteration, from `from` (NULL: the cold seeds, never strict), its own
-  // status; on KIN_OK its result in *out: P::report's for a point, the pose alone for a line
-  // step. out->iterations counts the steps of every start. Out of line, its frame apart from
-  // the closed form's that tells a failure.
+  // Both solvers' iteration, its own status. A `whole` result: from `from` (NULL: the cold
+  // seeds, never strict), on KIN_OK P::report's result in *out; else from `from` (never
+  // NULL) the pose alone, for a line step or a move from where the arm is: what the
+  // firmware links. out->iterations counts the steps of every start. Out of line, its frame
+  // apart from the closed form's that tells a failure.
+  template <bool whole>
   KIN_NOINLINE static kin_status iterate(const kin_geometry *g, const kin_target *target, const kin_pose *from,
                                          bool strict, kin_result *out)
   {
@@ -164,8 +165,8 @@ struct kin_jacobian {
     if (status != KIN_OK) return status;
     // The joints the iteration works on: the result's own pose where their format is its.
     Angle *joint = P::working_joints(&r.in, &out->pose);
-    for (uint8_t attempt = 0; attempt < (from ? 1 : 2 * KIN_COLD_SEEDS); ++attempt) {
-      if (from) {
+    for (uint8_t attempt = 0; attempt < (whole && !from ? 2 * KIN_COLD_SEEDS : 1); ++attempt) {
+      if (!whole || from) {
         P::joints_of(from, joint);
       } else {
         const Angle bent = P::degrees(30) * (attempt >> 1);
@@ -180,12 +181,9 @@ struct kin_jacobian {
       status = P::newton(&r.in, &r.a, joint, &used);
       out->iterations = (uint8_t)(out->iterations + used);
       // A line is followed continuously: the elbow never crosses to its other side.
-      const Angle side = P::degrees(KIN_ELBOW_SIDE_DEG);
-      if (strict && status == KIN_OK && P::negative(elbow) != P::negative(joint[1]) && P::magnitude(joint[1]) > side &&
-          P::magnitude(elbow) > side)
-        status = KIN_JOINT_LIMITS;
+      if (strict && status == KIN_OK && P::crossed(elbow, joint[1])) status = KIN_JOINT_LIMITS;
       if (status != KIN_OK) continue;
-      if (!strict) return P::report(g, target, &r, out);
+      if (whole) return P::report(g, target, &r, out);
       P::pose_of(&r.orientation, &r.in, &out->pose);
       return KIN_OK;
     }
@@ -194,10 +192,11 @@ struct kin_jacobian {
 
   // The iteration, and why it failed. The checks the iteration starts with are the closed
   // form's own, so it tells their failures too.
+  template <bool whole>
   static kin_status solve(const kin_geometry *g, const kin_target *target, const kin_pose *from, bool strict,
                           kin_result *out)
   {
-    const kin_status status = iterate(g, target, from, strict, out);
+    const kin_status status = iterate<whole>(g, target, from, strict, out);
     if (status == KIN_OK) return KIN_OK;
     const kin_status reachable = P::closed(g, target, from);
     return reachable != KIN_OK ? reachable : status;
@@ -207,9 +206,23 @@ struct kin_jacobian {
   static kin_status point(const kin_geometry *g, const kin_target *target, const kin_pose *warm, kin_result *result)
   {
     memset(result, 0, sizeof(*result));
-    const kin_status status = solve(g, target, warm, false, result);
+    const kin_status status = solve<true>(g, target, warm, false, result);
     if (status != KIN_OK) memset(&result->pose, 0, sizeof(result->pose));
     return result->status = status;
+  }
+
+  // kin_move_from(KIN_SOLVER_JACOBIAN, ...): the pose alone, and its pitch.
+  static kin_status move(const kin_geometry *g, const kin_target *target, const kin_pose *now, kin_pose *pose,
+                         float *pitch)
+  {
+    if (!now) return KIN_BAD_INPUT;  // from where the arm is, never cold
+    kin_result out;
+    out.iterations = 0;
+    const kin_status status = solve<false>(g, target, now, false, &out);
+    if (status != KIN_OK) return status;
+    *pose = out.pose;
+    *pitch = kin_pose_pitch(pose);
+    return KIN_OK;
   }
 
   // kin_line_step: *next == *now on any failure; `next` may be `now`.
@@ -221,7 +234,7 @@ struct kin_jacobian {
     target.has_pitch = 1;
     kin_result out;
     out.iterations = 0;
-    const kin_status status = solve(g, &target, now, true, &out);
+    const kin_status status = solve<false>(g, &target, now, true, &out);
     if (status == KIN_OK) *next = out.pose;
     else if (next != now) *next = *now;
     return status;

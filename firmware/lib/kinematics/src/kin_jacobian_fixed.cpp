@@ -173,7 +173,13 @@ struct kin_jacobian_fixed {
   // (kin_solve_fixed's), the aim, the result.
   static inline __attribute__((always_inline)) int32_t degrees(float deg) { return KIN_FIXED_DEGREES(deg); }
   static int32_t magnitude(int32_t v) { return kin_fixed::magnitude(v); }
-  static bool negative(int32_t v) { return v < 0; }
+  // The elbow on its other side: the signs differ and both lie more than KIN_ELBOW_SIDE_DEG
+  // from straight.
+  static bool crossed(int32_t before, int32_t after)
+  {
+    const int32_t side = degrees(KIN_ELBOW_SIDE_DEG);
+    return (before ^ after) < 0 && magnitude(before) > side && magnitude(after) > side;
+  }
   static int32_t base_of(const kin_pose *from)
   {
     int32_t base = 0;
@@ -275,6 +281,12 @@ kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_targ
                                     kin_result *result)
 {
   return kin_fixed_jacobian::point(geometry, target, warm, result);
+}
+
+kin_status kin_fixed_jacobian_move(const kin_geometry *geometry, const kin_target *target, const kin_pose *now,
+                                   kin_pose *pose, float *pitch)
+{
+  return kin_fixed_jacobian::move(geometry, target, now, pose, pitch);
 }
 
 kin_status kin_fixed_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point,

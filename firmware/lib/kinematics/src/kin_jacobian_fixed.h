@@ -26,6 +26,11 @@
 kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_target *target, const kin_pose *warm,
                                     kin_result *result);
 
+// kin_move_from(KIN_SOLVER_JACOBIAN, ...) in fixed point: kin_fixed_jacobian_solve's pose
+// from `now`, and its pitch.
+kin_status kin_fixed_jacobian_move(const kin_geometry *geometry, const kin_target *target, const kin_pose *now,
+                                   kin_pose *pose, float *pitch);
+
 // One frame of straight-line motion in fixed point: from `now` onto the line's `point`
 // (pitch given) by damped Newton steps, within KIN_FIXED_LINE_TOLERANCE_MM by the table
 // chain. Strict as kin_line_step: an iterate past a joint limit is clamped and held, a

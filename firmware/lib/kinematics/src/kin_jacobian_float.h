@@ -79,7 +79,14 @@ struct kin_jacobian_float {
   // The solvers' kernels: conversions (none), the orientation, the aim, the result.
   static float degrees(float deg) { return deg; }
   static float magnitude(float v) { return fabsf(v); }
-  static bool negative(float v) { return kin_float_bits(v) >> 31; }  // the sign bit: an integer test
+  // The elbow on its other side: the signs differ and both lie more than KIN_ELBOW_SIDE_DEG
+  // from straight. Read from the bits (a finite float's magnitude orders as its other 31
+  // bits do): integer tests, no float calls.
+  static bool crossed(float before, float after)
+  {
+    const uint32_t a = kin_float_bits(before), b = kin_float_bits(after), side = kin_float_bits(KIN_ELBOW_SIDE_DEG);
+    return (int32_t)(a ^ b) < 0 && (a & 0x7FFFFFFFul) > side && (b & 0x7FFFFFFFul) > side;
+  }
   static float base_of(const kin_pose *from) { return from ? from->base : 0.0f; }
   static float base_angle(const Orientation *o) { return o->base; }
   static kin_status read(const kin_geometry *g, const kin_target *target, const kin_pose *from, Input *in)

@@ -110,6 +110,13 @@ typedef enum {
 kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const kin_target *target,
                           const kin_pose *warm, kin_result *result);
 
+// A point move from where the arm is, `now` (never NULL: KIN_BAD_INPUT): kin_solve_with's
+// pose and pitch alone, without the tip and residual a point solve reports, so that a
+// firmware that needs only the pose links no cold starts and no forward kinematics of the
+// result. On a failure *pose and *pitch are left as they are.
+kin_status kin_move_from(kin_solver solver, const kin_geometry *geometry, const kin_target *target,
+                         const kin_pose *now, kin_pose *pose, float *pitch);
+
 // Where the gripper tip is: world mm, and the pitch (deg, within [-180, 180)).
 typedef struct {
   float x, y, z, pitch;
