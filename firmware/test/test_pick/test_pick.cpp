@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "kinematics.h"
+#include "line.h"
 #include "motion.h"
 #include "pick.h"
 #include "settings.h"
@@ -174,12 +175,14 @@ TEST_F(Pick, ALineThroughTheInnerHoleIsRefusedBeforeItStarts) {
   EXPECT_NE(pick_start(&geometry, object, place, &path), KIN_OK);
   EXPECT_TRUE(path);
   EXPECT_FALSE(pick_active());
-  // The same ends, each alone, are reachable.
+  // The same ends, each alone, are reachable from where the arm is.
+  kin_pose arm;
+  line_pose_of(motion_positions(), &arm);
   kin_target target = {95, 0, 15, 0, 0};
   kin_result result;
-  EXPECT_EQ(pick_solve(&geometry, &target, nullptr, &result), KIN_OK);
+  EXPECT_EQ(pick_solve(&geometry, &target, &arm, &result), KIN_OK);
   target.z = 130;
-  EXPECT_EQ(pick_solve(&geometry, &target, nullptr, &result), KIN_OK);
+  EXPECT_EQ(pick_solve(&geometry, &target, &arm, &result), KIN_OK);
 }
 
 // A frame of a line whose IK fails (a point between two checked ones; here the joint

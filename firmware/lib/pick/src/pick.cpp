@@ -37,8 +37,8 @@ static bool finite(float value) {
 OUT_OF_LINE kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
                                                 const kin_pose *warm, kin_result *result) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_solver solver = *settings_raw(SETTING_IK) ? KIN_SOLVER_JACOBIAN : KIN_SOLVER_CLOSED;
-  kin_status status = kin_solve_with(solver, geometry, target, warm, result);
+  kin_solver solver = SETTINGS_HAS_JACOBIAN && *settings_raw(SETTING_IK) ? KIN_SOLVER_JACOBIAN : KIN_SOLVER_CLOSED;
+  kin_status status = kin_move_from(solver, geometry, target, warm, &result->pose, &result->pitch);
   CYCLE_MARK_END(CYCLE_MARK_IK);
   if (status != KIN_OK) return status;
   // pose (base, 3 joints) and pitch are consecutive floats of kin_result
