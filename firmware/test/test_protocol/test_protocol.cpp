@@ -446,6 +446,40 @@ TEST(Parse, BareHelpAndQuestionMarkAreTheHelpCommand) {
   EXPECT_EQ(parse(std::string("help\0?", 6)), PROTO_BAD_JSON);
 }
 
+TEST(Parse, JointsByNameInAxisOrderOrByWholeIndex) {
+  const char *names[] = {"base", "shoulder", "elbow", "wrist", "roll", "grip"};
+  for (uint8_t i = 0; i < 6; i++) {
+    proto_request r;
+    const std::string by_name = std::string("{\"cmd\":\"joint\",\"joint\":\"") + names[i] + "\",\"deg\":0}";
+    ASSERT_EQ(parse(by_name, &r), PROTO_OK) << by_name;
+    EXPECT_EQ(r.joint, i) << by_name;
+    const std::string by_index = "{\"cmd\":\"joint\",\"joint\":" + std::to_string(i) + ",\"deg\":0}";
+    ASSERT_EQ(parse(by_index, &r), PROTO_OK) << by_index;
+    EXPECT_EQ(r.joint, i) << by_index;
+  }
+  // Only a name as written, or a whole number: no other case, no blank, no fraction or
+  // exponent, no sign (not even -0), no literal.
+  for (const char *bad : {"\"Base\"", "\"\"", "\"grip \"", "\"gripper\"", "-0", "2.0", "2e0", "-1", "true"}) {
+    std::string line;
+    proto_request r;
+    EXPECT_EQ(parse(std::string("{\"cmd\":\"joint\",\"joint\":") + bad + ",\"deg\":0}", &r, &line), PROTO_BAD_VALUE)
+        << bad;
+    EXPECT_EQ(slice(line, r.error_key), "joint") << bad;
+  }
+}
+
+TEST(Parse, ASettingsValueIsAnyFiniteNumber) {
+  proto_request r;
+  ASSERT_EQ(parse("{\"cmd\":\"set\",\"L1\":3.4e38,\"arm_x\":-3.4e38}", &r), PROTO_OK);
+  ASSERT_EQ(r.setting_count, 2);
+  EXPECT_FLOAT_EQ(r.settings[0].value, 3.4e38f);
+  EXPECT_FLOAT_EQ(r.settings[1].value, -3.4e38f);
+  // Beyond the largest float the value is infinite: refused, naming its setting.
+  std::string line;
+  EXPECT_EQ(parse("{\"cmd\":\"set\",\"L1\":1,\"arm_x\":-3.5e38}", &r, &line), PROTO_BAD_VALUE);
+  EXPECT_EQ(slice(line, r.error_key), "arm_x");
+}
+
 TEST(Parse, BringUpCommandsAndTheirKeys) {
   proto_request r;
   EXPECT_EQ(parse("{\"cmd\":\"joint\",\"joint\":\"elbow\",\"deg\":30}", &r), PROTO_OK);
