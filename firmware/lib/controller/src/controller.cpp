@@ -420,7 +420,9 @@ OUT_OF_LINE static command_result move_tip(const proto_request *request, const k
     return move_to(request, axes, false);
   }
   // The end pitch is the point move's: the requested one, or the solver's choice.
-  kin_tip goal = {target->x, target->y, target->z, end.pitch};
+  kin_tip goal;
+  memcpy(&goal.x, &target->x, 3 * sizeof(float));  // x, y, z
+  goal.pitch = end.pitch;
   if (!line_clear(geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   state.raw = 0;
   reply_ok(request);
