@@ -5,7 +5,7 @@
 #include "flashstr.h"
 
 static struct {
-  float start[4];   // the tip where the line begins: x, y, z (mm), pitch (deg)
+  kin_tip start;    // the tip where the line begins: x, y, z (mm), pitch (deg)
   float along[4];   // goal - start, the pitch the short way round
   uint16_t frames;  // of the line so far
   uint16_t total;   // frames of the whole line
@@ -27,12 +27,8 @@ static const float *tip_values(const kin_tip *tip) { return &tip->x; }
 
 // The line from the tip of `from` to `goal` into line.start and line.along.
 OUT_OF_LINE static void aim(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {
-  kin_tip start;
-  kin_tip_of(geometry, from, &start);
-  for (uint8_t k = 0; k < 4; k++) {
-    line.start[k] = tip_values(&start)[k];
-    line.along[k] = tip_values(goal)[k] - line.start[k];
-  }
+  kin_tip_of(geometry, from, &line.start);
+  for (uint8_t k = 0; k < 4; k++) line.along[k] = tip_values(goal)[k] - tip_values(&line.start)[k];
   line.along[3] = kin_wrap(line.along[3], 180.0f);  // the short way round
 }
 
@@ -41,7 +37,7 @@ OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_po
                                       kin_pose *next) {
   kin_tip point;
   float *values = &point.x;  // x, y, z, pitch, as tip_values() reads them
-  for (uint8_t k = 0; k < 4; k++) values[k] = line.start[k] + line.along[k] * share;
+  for (uint8_t k = 0; k < 4; k++) values[k] = tip_values(&line.start)[k] + line.along[k] * share;
   return kin_line_step(geometry, now, &point, next);
 }
 
