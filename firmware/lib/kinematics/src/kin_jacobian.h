@@ -1,5 +1,5 @@
 // The Jacobian solvers of kin_solve_with(KIN_SOLVER_JACOBIAN) and kin_line_step, in float
-// (kin_jacobian.cpp) and in fixed point (kin_jacobian_fixed.cpp), one algorithm:
+// (kin_jacobian.cpp) and in fixed point (kin_jacobian_fixed.cpp): one algorithm,
 //   1. the target checked, and the base turned by atan2 to the orientation (facing the
 //      target, or leaning back) that turns it less from where it is; a line step turns it
 //      at most KIN_JACOBIAN_MAX_BASE_STEP_DEG;
@@ -15,7 +15,7 @@
 //   4. a failure told by the closed form (a local iteration proves nothing about
 //      reachability; KIN_OK from it: the iteration's status stands).
 //
-// The number policy P (kin_jacobian_float in kin_internal.h, kin_jacobian_fixed in
+// The number policy P (kin_jacobian_float in kin_jacobian_float.h, kin_jacobian_fixed in
 // kin_jacobian_fixed.cpp) supplies the types, the conversions, the chain's forward
 // kinematics and Jacobian, the damped 2-row step, the closeness test and its tolerances.
 // Internal header: included by the solver sources only.
