@@ -151,19 +151,18 @@ struct kin_jacobian {
     return KIN_OK;
   }
 
-  // Both solvers' iteration, from `from` (NULL: the cold seeds, never strict), its own
-  // status; on KIN_OK its result in *out: P::report's for a point, the pose alone for a line
-  // step. out->iterations counts the steps of every start. Out of line, its frame apart from
-  // the closed form's that tells a failure.
+  // Both solvers' iteration into *r, from `from` (NULL: the cold seeds, never strict), its
+  // own status; on KIN_OK its result in *out: P::report's for a point, the pose alone for a
+  // line step. out->iterations counts the steps of every start. Out of line, and the run
+  // its caller's: reached through a pointer, the run's fields are each one instruction away.
   KIN_NOINLINE static kin_status iterate(const kin_geometry *g, const kin_target *target, const kin_pose *from,
-                                         bool strict, kin_result *out)
+                                         bool strict, run *r, kin_result *out)
   {
-    run r;
-    kin_status status = P::read(g, target, from, &r.in);
-    if (status == KIN_OK) status = aim_at(g, target, from, strict, &r);
+    kin_status status = P::read(g, target, from, &r->in);
+    if (status == KIN_OK) status = aim_at(g, target, from, strict, r);
     if (status != KIN_OK) return status;
     // The joints the iteration works on: the result's own pose where their format is its.
-    Angle *joint = P::working_joints(&r.in, &out->pose);
+    Angle *joint = P::working_joints(&r->in, &out->pose);
     for (uint8_t attempt = 0; attempt < (from ? 1 : 2 * KIN_COLD_SEEDS); ++attempt) {
       if (from) {
         P::joints_of(from, joint);
@@ -177,7 +176,7 @@ struct kin_jacobian {
       }
       const Angle elbow = joint[1];
       uint8_t used;
-      status = P::newton(&r.in, &r.a, joint, &used);
+      status = P::newton(&r->in, &r->a, joint, &used);
       out->iterations = (uint8_t)(out->iterations + used);
       // A line is followed continuously: the elbow never crosses to its other side.
       const Angle side = P::degrees(KIN_ELBOW_SIDE_DEG);
@@ -185,8 +184,8 @@ struct kin_jacobian {
           P::magnitude(elbow) > side)
         status = KIN_JOINT_LIMITS;
       if (status != KIN_OK) continue;
-      if (!strict) return P::report(g, target, &r, out);
-      P::pose_of(&r.orientation, &r.in, &out->pose);
+      if (!strict) return P::report(g, target, r, out);
+      P::pose_of(&r->orientation, &r->in, &out->pose);
       return KIN_OK;
     }
     return status;
@@ -197,7 +196,11 @@ struct kin_jacobian {
   static kin_status solve(const kin_geometry *g, const kin_target *target, const kin_pose *from, bool strict,
                           kin_result *out)
   {
-    const kin_status status = iterate(g, target, from, strict, out);
+    kin_status status;
+    {
+      run r;  // in a scope of its own: its stack is the closed form's below
+      status = iterate(g, target, from, strict, &r, out);
+    }
     if (status == KIN_OK) return KIN_OK;
     const kin_status reachable = P::closed(g, target, from);
     return reachable != KIN_OK ? reachable : status;
