@@ -1,5 +1,5 @@
 // The Jacobian solvers of kin_solve_with(KIN_SOLVER_JACOBIAN) and kin_line_step, in float
-// (kin_jacobian.cpp) and in fixed point (kin_jacobian_fixed.cpp), one algorithm:
+// (kin_jacobian.cpp) and in fixed point (kin_jacobian_fixed.cpp): one algorithm,
 //   1. the target checked, and the base turned by atan2 to the orientation (facing the
 //      target, or leaning back) that turns it less from where it is; a line step turns it
 //      at most KIN_JACOBIAN_MAX_BASE_STEP_DEG;
@@ -15,7 +15,7 @@
 //   4. a failure told by the closed form (a local iteration proves nothing about
 //      reachability; KIN_OK from it: the iteration's status stands).
 //
-// The number policy P (kin_jacobian_float in kin_internal.h, kin_jacobian_fixed in
+// The number policy P (kin_jacobian_float in kin_jacobian_float.h, kin_jacobian_fixed in
 // kin_jacobian_fixed.cpp) supplies the types, the conversions, the chain's forward
 // kinematics and Jacobian, the damped 2-row step, the closeness test and its tolerances.
 // Internal header: included by the solver sources only.
@@ -150,21 +150,21 @@ struct kin_jacobian {
     return KIN_OK;
   }
 
-  // Both solvers' iteration, its own status. A `whole` result: from `from` (NULL: the cold
-  // seeds, never strict), on KIN_OK P::report's result in *out; else from `from` (never
-  // NULL) the pose alone, for a line step or a move from where the arm is: what the
-  // firmware links. out->iterations counts the steps of every start. Out of line, its frame
-  // apart from the closed form's that tells a failure.
+  // Both solvers' iteration into *r, its own status. A `whole` result: from `from` (NULL:
+  // the cold seeds, never strict), on KIN_OK P::report's result in *out; else from `from`
+  // (never NULL) the pose alone, for a line step or a move from where the arm is: what the
+  // firmware links. out->iterations counts the steps of every start. Out of line, and the
+  // run its caller's: reached through a pointer, the run's fields are each one instruction
+  // away.
   template <bool whole>
   KIN_NOINLINE static kin_status iterate(const kin_geometry *g, const kin_target *target, const kin_pose *from,
-                                         bool strict, kin_result *out)
+                                         bool strict, run *r, kin_result *out)
   {
-    run r;
-    kin_status status = P::read(g, target, from, &r.in);
-    if (status == KIN_OK) status = aim_at(g, target, from, strict, &r);
+    kin_status status = P::read(g, target, from, &r->in);
+    if (status == KIN_OK) status = aim_at(g, target, from, strict, r);
     if (status != KIN_OK) return status;
     // The joints the iteration works on: the result's own pose where their format is its.
-    Angle *joint = P::working_joints(&r.in, &out->pose);
+    Angle *joint = P::working_joints(&r->in, &out->pose);
     for (uint8_t attempt = 0; attempt < (whole && !from ? 2 * KIN_COLD_SEEDS : 1); ++attempt) {
       if (!whole || from) {
         P::joints_of(from, joint);
@@ -178,13 +178,13 @@ struct kin_jacobian {
       }
       const Angle elbow = joint[1];
       uint8_t used;
-      status = P::newton(&r.in, &r.a, joint, &used);
+      status = P::newton(&r->in, &r->a, joint, &used);
       out->iterations = (uint8_t)(out->iterations + used);
       // A line is followed continuously: the elbow never crosses to its other side.
       if (strict && status == KIN_OK && P::crossed(elbow, joint[1])) status = KIN_JOINT_LIMITS;
       if (status != KIN_OK) continue;
-      if (whole) return P::report(g, target, &r, out);
-      P::pose_of(&r.orientation, &r.in, &out->pose);
+      if (whole) return P::report(g, target, r, out);
+      P::pose_of(&r->orientation, &r->in, &out->pose);
       return KIN_OK;
     }
     return status;
@@ -196,7 +196,11 @@ struct kin_jacobian {
   static kin_status solve(const kin_geometry *g, const kin_target *target, const kin_pose *from, bool strict,
                           kin_result *out)
   {
-    const kin_status status = iterate<whole>(g, target, from, strict, out);
+    kin_status status;
+    {
+      run r;  // in a scope of its own: its stack is the closed form's below
+      status = iterate<whole>(g, target, from, strict, &r, out);
+    }
     if (status == KIN_OK) return KIN_OK;
     const kin_status reachable = P::closed(g, target, from);
     return reachable != KIN_OK ? reachable : status;
