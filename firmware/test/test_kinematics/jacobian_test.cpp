@@ -181,8 +181,8 @@ TEST(KinSolveWith, JacobianRefusesAsTheClosedFormDoes)
   }
 }
 
-// A move from where the arm is gives each solver's pose and pitch, bit for bit.
-TEST(KinMoveFrom, IsEachSolversPoseAndPitchFromThePose)
+// A move from where the arm is gives each solver's pose, bit for bit.
+TEST(KinMoveFrom, IsEachSolversPoseFromThePose)
 {
   kin_geometry g = default_geometry();
   KinRandom random(35);
@@ -195,36 +195,30 @@ TEST(KinMoveFrom, IsEachSolversPoseAndPitchFromThePose)
     for (kin_solver solver : {KIN_SOLVER_CLOSED, KIN_SOLVER_JACOBIAN}) {
       kin_result result;
       kin_pose pose;
-      float pitch = 0;
-      const kin_status status = kin_move_from(solver, &g, &target, &now, &pose, &pitch);
+      const kin_status status = kin_move_from(solver, &g, &target, &now, &pose);
       ASSERT_EQ(status, kin_solve_with(solver, &g, &target, &now, &result)) << "solver " << solver;
       if (status != KIN_OK) continue;
       EXPECT_EQ(memcmp(&pose, &result.pose, sizeof(pose)), 0) << "solver " << solver;
-      kin_tip tip;
-      kin_tip_of(&g, &pose, &tip);
-      EXPECT_NEAR(pitch, solver == KIN_SOLVER_CLOSED ? result.pitch : tip.pitch, 1e-4) << "solver " << solver;
       ++moved;
     }
   });
   EXPECT_GE(moved, 250);  // the comparison is of real moves: at least 250 of the 600
 }
 
-// Never from nowhere; a failure leaves the pose and pitch as they are.
+// Never from nowhere; a failure leaves the pose as it is.
 TEST(KinMoveFrom, RefusesWithoutAPoseAndKeepsThePoseOnAFailure)
 {
   kin_geometry g = default_geometry();
   kin_target target = target_at(150, 0, 60);
   kin_pose pose = {1, 2, 3, 4};
-  float pitch = 5;
   for (kin_solver solver : {KIN_SOLVER_CLOSED, KIN_SOLVER_JACOBIAN})
-    EXPECT_EQ(kin_move_from(solver, &g, &target, nullptr, &pose, &pitch), KIN_BAD_INPUT);
+    EXPECT_EQ(kin_move_from(solver, &g, &target, nullptr, &pose), KIN_BAD_INPUT);
   const kin_pose now = {0, 0, 0, 0};
   target = target_at(500, 0, 50);
   for (kin_solver solver : {KIN_SOLVER_CLOSED, KIN_SOLVER_JACOBIAN})
-    EXPECT_EQ(kin_move_from(solver, &g, &target, &now, &pose, &pitch), KIN_TOO_FAR);
+    EXPECT_EQ(kin_move_from(solver, &g, &target, &now, &pose), KIN_TOO_FAR);
   EXPECT_EQ(pose.base, 1);
   EXPECT_EQ(pose.joint[2], 4);
-  EXPECT_EQ(pitch, 5);
 }
 
 // Walks a line to its goal frame by frame; returns the last status.

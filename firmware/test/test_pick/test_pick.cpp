@@ -179,10 +179,10 @@ TEST_F(Pick, ALineThroughTheInnerHoleIsRefusedBeforeItStarts) {
   kin_pose arm;
   line_pose_of(motion_positions(), &arm);
   kin_target target = {95, 0, 15, 0, 0};
-  kin_result result;
-  EXPECT_EQ(pick_solve(&geometry, &target, &arm, &result), KIN_OK);
+  kin_pose pose;
+  EXPECT_EQ(pick_solve(&geometry, &target, &arm, &pose), KIN_OK);
   target.z = 130;
-  EXPECT_EQ(pick_solve(&geometry, &target, &arm, &result), KIN_OK);
+  EXPECT_EQ(pick_solve(&geometry, &target, &arm, &pose), KIN_OK);
 }
 
 // A frame of a line whose IK fails (a point between two checked ones; here the joint

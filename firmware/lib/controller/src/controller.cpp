@@ -410,23 +410,23 @@ OUT_OF_LINE static command_result move_tip(const proto_request *request, const k
   const kin_geometry *geometry = &state.geometry;
   kin_pose from;
   line_pose_of(motion_positions(), &from);
-  kin_result end;
+  kin_pose end;
   kin_status status = pick_solve(geometry, target, &from, &end);
   if (status != KIN_OK) return unreachable(status);
   if (!line) {
     float axes[MOTION_AXES];
     motion_target(axes);  // the gripper and roll keep their targets
-    line_axes_of(&end.pose, axes);
+    line_axes_of(&end, axes);
     return move_to(request, axes, false);
   }
   // The end pitch is the point move's: the requested one, or the solver's choice.
   kin_tip goal;
+  kin_tip_of(geometry, &end, &goal);
   memcpy(&goal.x, &target->x, 3 * sizeof(float));  // x, y, z
-  goal.pitch = end.pitch;
   if (!line_clear(geometry, &from, &goal)) return RESULT(PROTO_UNREACHABLE, WHY_PATH, 0);
   state.raw = 0;
   reply_ok(request);
-  line_start(geometry, &from, &goal, &end.pose, request_speed(request), settings_get(SETTING_ACCEL));
+  line_start(geometry, &from, &goal, &end, request_speed(request), settings_get(SETTING_ACCEL));
   rewrite_all_channels();
   return awaiting_arrival(request);
 }

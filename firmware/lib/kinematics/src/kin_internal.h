@@ -49,13 +49,6 @@ static inline uint8_t kin_float_exponent(uint32_t bits)
 // Float helpers of kinematics.cpp, shared with the Jacobian solvers (kin_jacobian_float.h).
 // The pitch of a joint sum (deg), within [-180, 180).
 static inline float kin_pitch_of(float sum_deg) { return -kin_wrap(90.0f - sum_deg, 180.0f); }
-// A pose's pitch, its joints summed in the order of the forward kinematics (kin_tip_of).
-static inline float kin_pose_pitch(const kin_pose *pose)
-{
-  float sum = 0;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) sum += pose->joint[j];
-  return kin_pitch_of(sum);
-}
 float kin_hypot(float a, float b);
 float kin_clamp(float value, float low, float high);
 // sin and cos of one angle (rad) for one trigonometric call.

@@ -24,18 +24,15 @@ kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const
 }
 
 kin_status kin_move_from(kin_solver solver, const kin_geometry *geometry, const kin_target *target,
-                         const kin_pose *now, kin_pose *pose, float *pitch)
+                         const kin_pose *now, kin_pose *pose)
 {
   if (!now) return KIN_BAD_INPUT;
   if (solver == KIN_SOLVER_JACOBIAN)
-    return KIN_FIXED ? kin_fixed_jacobian_move(geometry, target, now, pose, pitch)
-                     : kin_float_jacobian::move(geometry, target, now, pose, pitch);
+    return KIN_FIXED ? kin_fixed_jacobian_move(geometry, target, now, pose)
+                     : kin_float_jacobian::move(geometry, target, now, pose);
   kin_result result;
   const kin_status status = kin_closed_solve(geometry, target, now, &result);
-  if (status == KIN_OK) {
-    *pose = result.pose;
-    *pitch = result.pitch;
-  }
+  if (status == KIN_OK) *pose = result.pose;
   return status;
 }
 

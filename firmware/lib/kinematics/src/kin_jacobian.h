@@ -26,7 +26,6 @@
 #include <string.h>
 
 #include "kinematics.h"
-#include "kin_internal.h"  // kin_pose_pitch
 #include "kin_trig.h"  // KIN_NOINLINE
 
 #ifndef KIN_JACOBIAN_ITERATIONS
@@ -215,9 +214,8 @@ struct kin_jacobian {
     return result->status = status;
   }
 
-  // kin_move_from(KIN_SOLVER_JACOBIAN, ...): the pose alone, and its pitch.
-  static kin_status move(const kin_geometry *g, const kin_target *target, const kin_pose *now, kin_pose *pose,
-                         float *pitch)
+  // kin_move_from(KIN_SOLVER_JACOBIAN, ...): the pose alone.
+  static kin_status move(const kin_geometry *g, const kin_target *target, const kin_pose *now, kin_pose *pose)
   {
     if (!now) return KIN_BAD_INPUT;  // from where the arm is, never cold
     kin_result out;
@@ -225,7 +223,6 @@ struct kin_jacobian {
     const kin_status status = solve<false>(g, target, now, false, &out);
     if (status != KIN_OK) return status;
     *pose = out.pose;
-    *pitch = kin_pose_pitch(pose);
     return KIN_OK;
   }
 

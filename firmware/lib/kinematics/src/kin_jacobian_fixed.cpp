@@ -284,9 +284,9 @@ kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_targ
 }
 
 kin_status kin_fixed_jacobian_move(const kin_geometry *geometry, const kin_target *target, const kin_pose *now,
-                                   kin_pose *pose, float *pitch)
+                                   kin_pose *pose)
 {
-  return kin_fixed_jacobian::move(geometry, target, now, pose, pitch);
+  return kin_fixed_jacobian::move(geometry, target, now, pose);
 }
 
 kin_status kin_fixed_line_step(const kin_geometry *geometry, const kin_pose *now, const kin_tip *point,

@@ -27,9 +27,9 @@ kin_status kin_fixed_jacobian_solve(const kin_geometry *geometry, const kin_targ
                                     kin_result *result);
 
 // kin_move_from(KIN_SOLVER_JACOBIAN, ...) in fixed point: kin_fixed_jacobian_solve's pose
-// from `now`, and its pitch.
+// from `now`.
 kin_status kin_fixed_jacobian_move(const kin_geometry *geometry, const kin_target *target, const kin_pose *now,
-                                   kin_pose *pose, float *pitch);
+                                   kin_pose *pose);
 
 // One frame of straight-line motion in fixed point: from `now` onto the line's `point`
 // (pitch given) by damped Newton steps, within KIN_FIXED_LINE_TOLERANCE_MM by the table

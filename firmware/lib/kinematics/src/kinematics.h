@@ -111,11 +111,11 @@ kin_status kin_solve_with(kin_solver solver, const kin_geometry *geometry, const
                           const kin_pose *warm, kin_result *result);
 
 // A point move from where the arm is, `now` (never NULL: KIN_BAD_INPUT): kin_solve_with's
-// pose and pitch alone, without the tip and residual a point solve reports, so that a
+// pose alone, without the tip, pitch and residual a point solve reports, so that a
 // firmware that needs only the pose links no cold starts and no forward kinematics of the
-// result. On a failure *pose and *pitch are left as they are.
+// result (kin_tip_of gives them). On a failure *pose is left as it is.
 kin_status kin_move_from(kin_solver solver, const kin_geometry *geometry, const kin_target *target,
-                         const kin_pose *now, kin_pose *pose, float *pitch);
+                         const kin_pose *now, kin_pose *pose);
 
 // Where the gripper tip is: world mm, and the pitch (deg, within [-180, 180)).
 typedef struct {

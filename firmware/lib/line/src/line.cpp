@@ -48,8 +48,7 @@ OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_po
   memcpy(&target.x, values, sizeof(point));  // a target's x, y, z, pitch as a tip's
   target.has_pitch = 1;
   kin_pose pose;
-  float pitch;
-  kin_status status = kin_move_from(KIN_SOLVER_CLOSED, geometry, &target, now, &pose, &pitch);
+  kin_status status = kin_move_from(KIN_SOLVER_CLOSED, geometry, &target, now, &pose);
   if (status != KIN_OK) return status;
   const float *a = &now->base, *b = &pose.base;
   for (uint8_t j = 0; j < 4; j++)

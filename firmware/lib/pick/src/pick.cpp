@@ -35,17 +35,14 @@ static bool finite(float value) {
 
 // Out of line: one copy for the move command and the pick.
 OUT_OF_LINE kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
-                                                const kin_pose *warm, kin_result *result) {
+                                                const kin_pose *now, kin_pose *pose) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
   kin_solver solver = SETTINGS_HAS_JACOBIAN && *settings_raw(SETTING_IK) ? KIN_SOLVER_JACOBIAN : KIN_SOLVER_CLOSED;
-  kin_status status = kin_move_from(solver, geometry, target, warm, &result->pose, &result->pitch);
+  kin_status status = kin_move_from(solver, geometry, target, now, pose);
   CYCLE_MARK_END(CYCLE_MARK_IK);
   if (status != KIN_OK) return status;
-  // pose (base, 3 joints) and pitch are consecutive floats of kin_result
-  static_assert(offsetof(kin_result, pitch) == offsetof(kin_result, pose) + sizeof(kin_pose),
-                "kin_result: pitch follows pose");
-  const float *value = &result->pose.base;
-  for (uint8_t i = 0; i < 5; i++) {
+  const float *value = &pose->base;  // base, then the joints
+  for (uint8_t i = 0; i < 1 + KIN_JOINTS; i++) {
     if (!finite(value[i])) return KIN_NOT_CONVERGED;
   }
   return KIN_OK;
@@ -55,17 +52,13 @@ OUT_OF_LINE kin_status pick_solve(const kin_geometry *geometry, const kin_target
 // pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as a
 // preference, and where straight down is out of the joints' reach (the hover points,
 // often) it tilts the gripper instead of refusing.
-// Out of line: a kin_result on the stack only here.
 OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, const float point[3], float z,
                                     const kin_pose *warm, kin_pose *pose) {
   kin_target target;
   memcpy(&target.x, point, 2 * sizeof(float));  // x, y
   target.z = z;
   target.has_pitch = 0;  // target.pitch is then not read
-  kin_result result;
-  kin_status status = pick_solve(geometry, &target, warm, &result);
-  if (status == KIN_OK) *pose = result.pose;
-  return status;
+  return pick_solve(geometry, &target, warm, pose);
 }
 
 // Whether the vertical line from pose `from` down or up to pose `to` can be followed.

@@ -42,9 +42,10 @@ typedef enum : uint8_t {
 #define PICK_GRIP_DWELL_MS 300
 #endif
 // The firmware's one point-to-point IK call (the move command uses it too): the solver of
-// the `ik` setting, between the IK cycle marks, and never an OK with a non-finite angle.
+// the `ik` setting from the arm's pose `now`, between the IK cycle marks, and never an OK
+// with a non-finite angle.
 kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
-                      const kin_pose *warm, kin_result *result);
+                      const kin_pose *now, kin_pose *pose);
 
 // Validates every pose (object, hover, place, place hover) and the vertical lines between
 // them (line_clear()), and starts the sequence: `object` and `place` are world points (x, y, z); the
