@@ -263,16 +263,15 @@ bool settings_save(const settings_storage *storage) {
   header[5] = (uint8_t)(sequence >> 8);
   const uint8_t *values = (const uint8_t *)setting_values;
   uint16_t crc = 0xFFFFu;
-  for (uint16_t i = 0; i < SETTINGS_SLOT_BYTES - 2; i++) {
+  for (uint16_t i = 0; i < SETTINGS_SLOT_BYTES; i++) {
     uint8_t byte = 0xFFu;
     if (i < SETTINGS_SLOT_HEADER) byte = header[i];
     else if (i < SETTINGS_SLOT_HEADER + sizeof(setting_values)) byte = values[i - SETTINGS_SLOT_HEADER];
-    crc = crc_step(crc, byte);
+    else if (i == SETTINGS_SLOT_BYTES - 2) byte = (uint8_t)(crc >> 8);
+    else if (i == SETTINGS_SLOT_BYTES - 1) byte = (uint8_t)crc;
+    if (i < SETTINGS_SLOT_BYTES - 2) crc = crc_step(crc, byte);
     if (!put_byte((uint16_t)(base + i), byte)) return false;
   }
-  if (!put_byte((uint16_t)(base + SETTINGS_SLOT_BYTES - 2), (uint8_t)(crc >> 8)) ||
-      !put_byte((uint16_t)(base + SETTINGS_SLOT_BYTES - 1), (uint8_t)crc))
-    return false;
   settings_current_slot = slot;
   settings_next_slot = (uint8_t)(slot ^ 1);
   settings_sequence = sequence;
