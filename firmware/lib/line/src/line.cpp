@@ -70,17 +70,17 @@ void line_start(const kin_geometry *geometry, const kin_pose *from, const kin_ti
 }
 
 line_outcome line_tick(const kin_geometry *geometry) {
-  kin_pose now, next;
-  line_pose_of(motion_positions(), &now);
+  kin_pose pose;  // the arm's now, this frame's after the step
+  line_pose_of(motion_positions(), &pose);
   bool last = ++line.frames >= line.total;
   // This frame's point: the minimum-jerk profile's share of the line; the last frame's
   // share is exactly 1 (the profile at 1 is 1 in float too): the goal.
   float share = motion_ease((float)line.frames / (float)line.total);
   line_outcome outcome = LINE_FAILED;
-  if (step_to(geometry, &now, share, &next) == KIN_OK) {
+  if (step_to(geometry, &pose, share, &pose) == KIN_OK) {
     float axes[MOTION_AXES];
     motion_target(axes);  // the roll and gripper hold
-    line_axes_of(&next, axes);
+    line_axes_of(&pose, axes);
     motion_follow(axes);
     if (!last) return LINE_GOING;
     outcome = LINE_DONE;
