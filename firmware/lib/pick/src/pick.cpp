@@ -51,15 +51,15 @@ OUT_OF_LINE kin_status pick_solve(const kin_geometry *geometry, const kin_target
   return KIN_OK;
 }
 
-// The pose for the tip at x, y of `point` and height `z`, warm-started from `warm`. No
+// The pose for the tip at `xy` and height `z`, warm-started from `warm`. No
 // pitch asked: the solver takes the settings' pitch (the geometry's default_pitch) as a
 // preference, and where straight down is out of the joints' reach (the hover points,
 // often) it tilts the gripper instead of refusing.
 // Out of line: a kin_result on the stack only here.
-OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, const float point[3], float z,
+OUT_OF_LINE static kin_status solve(const kin_geometry *geometry, const float xy[2], float z,
                                     const kin_pose *warm, kin_pose *pose) {
   kin_target target;
-  memcpy(&target.x, point, 2 * sizeof(float));  // x, y
+  memcpy(&target.x, xy, 2 * sizeof(float));
   target.z = z;
   target.has_pitch = 0;  // target.pitch is then not read
   kin_result result;
