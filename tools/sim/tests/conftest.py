@@ -24,6 +24,15 @@ def firmware_elf(simulator_binary):
     return simharness.FIRMWARE_ELF
 
 
+@pytest.fixture(scope="session")
+def fixed_firmware_elf(simulator_binary):
+    """The fixed-point firmware (tools/build-firmware --ik fixed), brought up to date."""
+    subprocess.run([str(simharness.ROOT / "tools" / "build-firmware"), "--ik", "fixed"], stdout=subprocess.DEVNULL)
+    elf = simharness.ROOT / "build" / "firmware-fixed" / "firmware.elf"
+    assert elf.exists(), "tools/build-firmware --ik fixed made no firmware.elf"
+    return elf
+
+
 @pytest.fixture
 def start_sim(tmp_path):
     started = []

@@ -1,7 +1,8 @@
 """End-to-end: straight-line Cartesian motion on the real ELF in the simulated Uno: jog and
 move "line":true follow the straight line (the Jacobian step every frame) and end on it,
 a stop ends them, the ik setting takes the Jacobian for point moves and picks, and nothing
-ever jumps."""
+ever jumps; the fixed-point firmware, which has the closed form alone, follows the same lines
+in closed form and refuses the Jacobian."""
 import math
 
 from huepick import arm as host_arm
@@ -92,4 +93,29 @@ def test_the_jacobian_point_solver_moves_and_picks(start_sim, firmware_elf):
     assert sim.reply_to({"cmd": "pick", "x": 150, "y": 60, "id": 6})[0] == {"ok": True, "id": 6}
     sim.wait_event("pick", step="done", id=6, timeout=120)
     assert sim.close() == 0
+    assert_no_jump(sim)
+
+
+def test_the_fixed_point_firmware_follows_lines_in_closed_form_and_has_no_jacobian(start_sim, fixed_firmware_elf):
+    sim = start_sim(fixed_firmware_elf)
+    arm = boot(sim)
+    assert sim.reply_to({"cmd": "set", "ik": 1})[0] == {"ok": False, "error": "bad_value", "key": "ik"}
+    assert sim.reply_to({"cmd": "get", "key": "ik"})[0] == {"ok": True, "ik": 0}
+    assert sim.reply_to({"x": 120, "y": -60, "z": 30, "pitch": 80, "line": True, "id": 2})[0] == {"ok": True, "id": 2}
+    sim.wait_event("arrived", id=2)
+    before = tip_of(wait_idle(sim))
+    # The table trigonometry puts the tip within 0.05 mm; status gives it to 0.1 mm.
+    assert all(abs(a - b) <= 0.15 for a, b in zip(before, [120, -60, 30, 80])), before
+    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": -60, "dz": -20, "id": 3})
+    assert reply == {"ok": True, "id": 3}
+    t_start = sim.time_of(reply)
+    arrived = sim.wait_event("arrived", id=3)[-1]
+    after = tip_of(wait_idle(sim))
+    goal = [before[0] - 30, before[1] - 60, before[2] - 20, before[3]]
+    assert all(abs(after[i] - goal[i]) <= 0.2 for i in range(4)), (after, goal)
+    assert sim.close() == 0
+    tips = tips_between(sim, arm, t_start + 20000, sim.time_of(arrived))
+    assert len(tips) >= 20
+    worst = max(off_line(t, before[:3], goal[:3]) for t in tips)
+    assert worst <= COUNT_TOLERANCE_MM, worst
     assert_no_jump(sim)
