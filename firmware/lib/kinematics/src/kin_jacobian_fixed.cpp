@@ -54,12 +54,10 @@ KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t
   uint32_t span = 0;  // the OR of the magnitudes has the largest one's bit length
   for (uint8_t k = 0; k < count; ++k) span |= (uint32_t)kin_fixed::magnitude(values[k]);
   if (span == 0) return 0;
-  const uint32_t top = 1UL << bits;
-  int8_t exponent = 0;
-  for (; span >= top << 8; span >>= 8) exponent = (int8_t)(exponent + 8);  // whole bytes first
-  for (; span >= top; span >>= 1) ++exponent;
-  for (; span < top >> 9; span <<= 8) exponent = (int8_t)(exponent - 8);
-  for (; span < top / 2; span <<= 1) --exponent;
+  // The exponent is the bit length less `bits`: whole bytes first, then single bits.
+  int8_t exponent = (int8_t)-bits;
+  for (; span >= 256; span >>= 8) exponent = (int8_t)(exponent + 8);
+  for (; span != 0; span >>= 1) ++exponent;
   for (uint8_t k = 0; k < count; ++k) values[k] = kin_fixed_shift(values[k], (int8_t)-exponent);
   return exponent;
 }
