@@ -80,9 +80,10 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   // J J^T as a00, a01, a11: the columns' products summed.
   int32_t normal[3] = {0, 0, 0};
   for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-    const int32_t column[2] = {jacobian[0][k], jacobian[1][k]};
-    for (uint8_t e = 0; e < 3; ++e)
-      normal[e] += (int32_t)(int16_t)column[e >> 1] * (int16_t)column[(e + 1) >> 1];
+    const int16_t top = (int16_t)jacobian[0][k], bottom = (int16_t)jacobian[1][k];  // the column
+    normal[0] += (int32_t)top * top;
+    normal[1] += (int32_t)top * bottom;
+    normal[2] += (int32_t)bottom * bottom;
   }
   const int8_t a_exp = kin_fixed_fit(normal, 3, 15);
   // The damping: one unit on the diagonal of the matrix scaled to 15 bits, lambda^2 between
