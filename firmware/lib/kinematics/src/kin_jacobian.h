@@ -152,9 +152,9 @@ struct kin_jacobian {
   // Both solvers' iteration into *r, its own status. A `whole` result: from `from` (NULL:
   // the cold seeds, never strict), on KIN_OK P::report's result in *out; else from `from`
   // (never NULL) the pose alone, for a line step or a move from where the arm is: what the
-  // firmware links. out->iterations counts the steps of every start. Out of line, and the
-  // run its caller's: reached through a pointer, the run's fields are each one instruction
-  // away.
+  // firmware links. A whole result's iterations count the steps of every start. Out of
+  // line, and the run its caller's: reached through a pointer, the run's fields are each one
+  // instruction away.
   template <bool whole>
   KIN_NOINLINE static kin_status iterate(const kin_geometry *g, const kin_target *target, const kin_pose *from,
                                          bool strict, run *r, kin_result *out)
@@ -178,7 +178,7 @@ struct kin_jacobian {
       const Angle elbow = joint[1];
       uint8_t used;
       status = P::newton(&r->in, &r->a, joint, &used);
-      out->iterations = (uint8_t)(out->iterations + used);
+      if (whole) out->iterations = (uint8_t)(out->iterations + used);
       // A line is followed continuously: the elbow never crosses to its other side.
       if (strict && status == KIN_OK && P::crossed(elbow, joint[1])) status = KIN_JOINT_LIMITS;
       if (status != KIN_OK) continue;
@@ -219,7 +219,6 @@ struct kin_jacobian {
   {
     if (!now) return KIN_BAD_INPUT;  // from where the arm is, never cold
     kin_result out;
-    out.iterations = 0;
     const kin_status status = solve<false>(g, target, now, false, &out);
     if (status != KIN_OK) return status;
     *pose = out.pose;
@@ -234,7 +233,6 @@ struct kin_jacobian {
     memcpy(&target.x, &point->x, 4 * sizeof(float));
     target.has_pitch = 1;
     kin_result out;
-    out.iterations = 0;
     const kin_status status = solve<false>(g, &target, now, true, &out);
     if (status == KIN_OK) *next = out.pose;
     else if (next != now) *next = *now;
