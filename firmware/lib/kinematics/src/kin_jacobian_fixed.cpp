@@ -184,7 +184,7 @@ struct kin_jacobian_fixed {
   static bool crossed(int32_t before, int32_t after)
   {
     const int32_t side = degrees(KIN_ELBOW_SIDE_DEG);
-    return (before ^ after) < 0 && magnitude(before) > side && magnitude(after) > side;
+    return before > side ? after < -side : before < -side && after > side;
   }
   static int32_t base_of(const kin_pose *from)
   {
