@@ -154,7 +154,11 @@ struct kin_jacobian_fixed {
   {
     return a < m->lower[j] ? m->lower[j] : a > m->upper[j] ? m->upper[j] : a;
   }
-  static bool held(int32_t inside, int32_t a) { return kin_fixed::magnitude(inside - a) > KIN_FIXED_STEP_SLACK; }
+  static bool held(int32_t inside, int32_t a)
+  {
+    const int32_t moved = inside - a;
+    return moved > KIN_FIXED_STEP_SLACK || moved < -KIN_FIXED_STEP_SLACK;
+  }
   static void chain(const Chain *c, const int32_t joint[KIN_JOINTS], const int32_t goal[2], int32_t error[2],
                     int32_t jacobian[2][KIN_JOINTS])
   {
