@@ -145,7 +145,7 @@ struct kin_jacobian_fixed {
     int32_t joint[KIN_JOINTS];             // the iteration's joints (binary)
     int32_t error[2];                      // and their last error (Q20)
   };
-  typedef kin_fixed_orientation Orientation;
+  typedef const kin_fixed_orientation *Orientation;  // one of the input's, not a copy
 
   // The Newton iteration's kernels.
   enum { keeps_last_error = 1 };  // the result's tip is the chain's end, the goal less it
@@ -196,7 +196,7 @@ struct kin_jacobian_fixed {
     if (from) kin_fixed_angle(from->base, &base);  // checked sane
     return base;
   }
-  static int32_t base_angle(const Orientation *o) { return o->base; }
+  static int32_t base_angle(const Orientation *o) { return (*o)->base; }
   static kin_status read(const kin_geometry *g, const kin_target *target, const kin_pose *from, Input *in)
   {
     const kin_status status = kin_fixed_read(g, target, from, &in->in);
@@ -207,13 +207,13 @@ struct kin_jacobian_fixed {
                      Orientation *o)
   {
     if (turned >= in->count) return false;
-    *o = in->orientation[turned];
+    *o = &in->orientation[turned];
     return true;
   }
   static void goal(const kin_geometry *, const kin_target *, const Input *in, const Orientation *o, int32_t goal[2])
   {
     const uint8_t up = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
-    goal[0] = o->reach << up;
+    goal[0] = (*o)->reach << up;
     goal[1] = in->in.height << up;
   }
   static void chain_of(const kin_geometry *, const Input *in, Chain *c)
@@ -247,7 +247,7 @@ struct kin_jacobian_fixed {
   }
   static void pose_of(const Orientation *o, const Input *in, kin_pose *pose)
   {
-    pose->base = o->degrees;
+    pose->base = (*o)->degrees;
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) pose->joint[j] = kin_fixed_degrees(in->joint[j]);
   }
   template <class Run>
@@ -278,7 +278,7 @@ KIN_NOINLINE static kin_status kin_fixed_finish(const kin_geometry *g, const kin
   int32_t tip[2] = {0, 0};
   if (aim->pinned) kin_fixed::polar(r->in.in.model->link[2], aim->sum, &tip[0], &tip[1]);
   for (uint8_t k = 0; k < 2; ++k) tip[k] += kin_trig_shift15(aim->goal[k] - r->in.error[k] + (1L << 14));
-  return kin_fixed_report(g, &r->orientation, tip, r->in.in.height, r->in.joint, result);
+  return kin_fixed_report(g, r->orientation, tip, r->in.in.height, r->in.joint, result);
 }
 
 template <class Run>
