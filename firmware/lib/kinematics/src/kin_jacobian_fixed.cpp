@@ -78,7 +78,10 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
                                                int32_t joint[KIN_JOINTS])
 {
   int32_t step[KIN_JOINTS];
-  const int8_t j_exp = kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14);
+  // The change is step / det x 2^exponent: the Jacobian's Q20 cancels the error's, each
+  // stage fitted below adds its exponent (a numerator's) or takes it away (a denominator's),
+  // and 2 - 15 are the radian factor's quarter and the reciprocal's 2^15 (below).
+  int8_t exponent = (int8_t)(2 - 15 - kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14));
   // J J^T as a00, a01, a11: the columns' products summed.
   int32_t normal[3] = {0, 0, 0};
   for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
@@ -87,7 +90,7 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
     normal[1] += (int32_t)top * bottom;
     normal[2] += (int32_t)bottom * bottom;
   }
-  const int8_t a_exp = kin_fixed_fit(normal, 3, 15);
+  exponent = (int8_t)(exponent - kin_fixed_fit(normal, 3, 15));
   // The damping: one unit on the diagonal of the matrix scaled to 15 bits, lambda^2 between
   // 2^-15 and 2^-14 of its largest entry (lambda near 1.5 mm for a 350 mm arm). It keeps
   // the matrix positive definite through its rounding and the step bounded at singularities.
@@ -97,17 +100,15 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   int32_t adjugate[4] = {normal[2], -normal[1], -normal[1], normal[0]};
   int32_t det = kin_fixed_dot2(normal, 1, adjugate);
   if (det < 1) det = 1;  // a rank-one J J^T whose rounding ate the unit
-  const int8_t e_exp = kin_fixed_fit(error, 2, 15);
+  exponent = (int8_t)(exponent + kin_fixed_fit(error, 2, 15));
   int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 2, 1, error)};
-  const int8_t y_exp = kin_fixed_fit(solved, 2, 15);
+  exponent = (int8_t)(exponent + kin_fixed_fit(solved, 2, 15));
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = kin_fixed_dot2(&jacobian[0][j], KIN_JOINTS, solved);
-  const int8_t t_exp = kin_fixed_fit(step, KIN_JOINTS, 15);
-  const int8_t d_exp = kin_fixed_fit(&det, 1, 16);
-  // radians = step / det x 2^(t + y + e - a - j - d): the Jacobian's Q20 cancels the error's.
+  exponent = (int8_t)(exponent + kin_fixed_fit(step, KIN_JOINTS, 15));
+  exponent = (int8_t)(exponent - kin_fixed_fit(&det, 1, 16));
   // One division for all three: step / det = (step x 2^30 / det) / 2^30, the reciprocal
   // within (2^14, 2^15], the product taken back by 2^15 before the radian factor.
   const int32_t reciprocal = (1L << 30) / det;
-  const int8_t exponent = (int8_t)(t_exp + y_exp + e_exp - a_exp - j_exp - d_exp + 2 - 15);
   int32_t largest = 0;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
     step[j] = kin_fixed_shift(kin_trig_shift15(step[j] * reciprocal) * KIN_FIXED_RADIAN_QUARTER, exponent);
