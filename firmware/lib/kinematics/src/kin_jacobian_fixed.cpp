@@ -96,12 +96,12 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   // the matrix positive definite through its rounding and the step bounded at singularities.
   for (uint8_t e = 0; e < 3; e = (uint8_t)(e + 2))
     if (normal[e] < INT16_MAX) ++normal[e];
-  // The adjugate's rows: (a11, -a01) and (-a01, a00).
-  int32_t adjugate[4] = {normal[2], -normal[1], -normal[1], normal[0]};
+  // The adjugate's rows, (a11, -a01) and (-a01, a00), overlapping.
+  int32_t adjugate[3] = {normal[2], -normal[1], normal[0]};
   int32_t det = kin_fixed_dot2(normal, 1, adjugate);
   if (det < 1) det = 1;  // a rank-one J J^T whose rounding ate the unit
   exponent = (int8_t)(exponent + kin_fixed_fit(error, 2, 15));
-  int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 2, 1, error)};
+  int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 1, 1, error)};
   exponent = (int8_t)(exponent + kin_fixed_fit(solved, 2, 15));
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = kin_fixed_dot2(&jacobian[0][j], KIN_JOINTS, solved);
   exponent = (int8_t)(exponent + kin_fixed_fit(step, KIN_JOINTS, 15));
