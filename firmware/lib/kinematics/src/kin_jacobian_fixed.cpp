@@ -139,12 +139,14 @@ struct kin_jacobian_fixed {
     const kin_fixed::Model *model;
     uint8_t links;  // 3, or 2 to the wrist point when pinned
   };
+  // The fields the solver reads by name first: within the AVR's 63-byte reach of the run's
+  // pointer (the rest is reached through pointers of its own).
   struct Input {
-    kin_fixed_input in;
-    kin_fixed_orientation orientation[2];  // the orientations the base range allows
-    uint8_t count;
+    uint8_t count;                         // of orientation[]
     int32_t joint[KIN_JOINTS];             // the iteration's joints (binary)
     int32_t error[2];                      // and their last error (Q20)
+    kin_fixed_input in;
+    kin_fixed_orientation orientation[2];  // the orientations the base range allows
   };
   typedef const kin_fixed_orientation *Orientation;  // one of the input's, not a copy
 
