@@ -108,7 +108,7 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   exponent = (int8_t)(exponent - kin_fixed_fit(&det, 1, 16));
   // One division for all three: step / det = (step x 2^30 / det) / 2^30, the reciprocal
   // within (2^14, 2^15], the product taken back by 2^15 before the radian factor.
-  const int32_t reciprocal = (1L << 30) / det;
+  const int32_t reciprocal = (int32_t)((1UL << 30) / (uint32_t)det);  // both positive: the unsigned division
   int32_t largest = 0;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
     step[j] = kin_fixed_shift(kin_trig_shift15(step[j] * reciprocal) * KIN_FIXED_RADIAN_QUARTER, exponent);
