@@ -83,13 +83,14 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
   // and 2 - 15 are the radian factor's quarter and the reciprocal's 2^15 (below).
   int8_t exponent = (int8_t)(2 - 15 - kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14));
   // J J^T as a00, a01, a11: the columns' products summed.
-  int32_t normal[3] = {0, 0, 0};
+  int32_t a00 = 0, a01 = 0, a11 = 0;
   for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
     const int16_t top = (int16_t)jacobian[0][k], bottom = (int16_t)jacobian[1][k];  // the column
-    normal[0] += (int32_t)top * top;
-    normal[1] += (int32_t)top * bottom;
-    normal[2] += (int32_t)bottom * bottom;
+    a00 += (int32_t)top * top;
+    a01 += (int32_t)top * bottom;
+    a11 += (int32_t)bottom * bottom;
   }
+  int32_t normal[3] = {a00, a01, a11};
   exponent = (int8_t)(exponent - kin_fixed_fit(normal, 3, 15));
   // The damping: one unit on the diagonal of the matrix scaled to 15 bits, lambda^2 between
   // 2^-15 and 2^-14 of its largest entry (lambda near 1.5 mm for a 350 mm arm). It keeps
