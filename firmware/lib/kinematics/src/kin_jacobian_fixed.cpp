@@ -41,9 +41,7 @@ KIN_NOINLINE static int32_t kin_fixed_shift(int32_t value, int8_t exponent)
   for (; exponent <= -8; exponent = (int8_t)(exponent + 8)) value >>= 8;
   for (; exponent < 0; ++exponent) value >>= 1;
   for (; exponent > 0; --exponent) {
-    // |value| >= 2^29 by one unsigned comparison: -2^29 + 1 to 2^29 - 1 move to 0 to 2^30 - 2.
-    const uint32_t biased = (uint32_t)value + (uint32_t)((1L << 29) - 1);
-    if (biased >= (uint32_t)((1L << 30) - 1)) return value < 0 ? -(1L << 30) : (1L << 30);
+    if (!kin_fixed::magnitude_below(value, 1UL << 29)) return value < 0 ? -(1L << 30) : (1L << 30);
     value *= 2;
   }
   return value;

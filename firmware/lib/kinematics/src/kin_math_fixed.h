@@ -83,6 +83,10 @@ struct kin_math_fixed {
 
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
 
+  // |v| < bound, for 0 < bound <= 2^30, in one unsigned comparison: v + bound - 1 lands in
+  // [0, 2 bound - 2] exactly then, and wraps beyond it otherwise.
+  static bool magnitude_below(int32_t v, uint32_t bound) { return (uint32_t)v + (bound - 1) < 2 * bound - 1; }
+
   // Into (-half, half] by whole turns.
   KIN_NOINLINE static int32_t wrap(int32_t a)
   {
