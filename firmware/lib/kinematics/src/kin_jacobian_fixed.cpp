@@ -88,16 +88,19 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
     a01 += (int32_t)top * bottom;
     a11 += (int32_t)bottom * bottom;
   }
-  int32_t normal[3] = {a00, a01, a11};
-  exponent = (int8_t)(exponent - kin_fixed_fit(normal, 3, 15));
+  // Laid out as (a11, a01, a00, a01): with a01's sign flipped, the first three are the
+  // adjugate's rows (a11, -a01) and (-a01, a00) overlapping, and the last two the row
+  // (a00, a01) the determinant takes. A repeated entry leaves the fitted exponent as it is.
+  int32_t normal[4] = {a11, a01, a00, a01};
+  exponent = (int8_t)(exponent - kin_fixed_fit(normal, 4, 15));
   // The damping: one unit on the diagonal of the matrix scaled to 15 bits, lambda^2 between
   // 2^-15 and 2^-14 of its largest entry (lambda near 1.5 mm for a 350 mm arm). It keeps
   // the matrix positive definite through its rounding and the step bounded at singularities.
   for (uint8_t e = 0; e < 3; e = (uint8_t)(e + 2))
     if (normal[e] < INT16_MAX) ++normal[e];
-  // The adjugate's rows, (a11, -a01) and (-a01, a00), overlapping.
-  int32_t adjugate[3] = {normal[2], -normal[1], normal[0]};
-  int32_t det = kin_fixed_dot2(normal, 1, adjugate);
+  int32_t *const adjugate = normal;  // from here on
+  adjugate[1] = -adjugate[1];
+  int32_t det = kin_fixed_dot2(adjugate, 1, normal + 2);
   if (det < 1) det = 1;  // a rank-one J J^T whose rounding ate the unit
   exponent = (int8_t)(exponent + kin_fixed_fit(error, 2, 15));
   int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 1, 1, error)};
