@@ -48,12 +48,12 @@ KIN_NOINLINE static int32_t kin_fixed_shift(int32_t value, int8_t exponent)
 }
 
 // Scales values[] by one power of two so the largest magnitude lies in [2^(bits-1), 2^bits)
-// (bits <= 16); returns the exponent: true value = scaled value x 2^exponent.
+// (bits <= 16); returns the exponent: true value = scaled value x 2^exponent. All zero, they
+// stay zero whatever it returns (-bits), and so does every step computed from them.
 KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t bits)
 {
   uint32_t span = 0;  // the OR of the magnitudes has the largest one's bit length
   for (uint8_t k = 0; k < count; ++k) span |= (uint32_t)kin_fixed::magnitude(values[k]);
-  if (span == 0) return 0;
   // The exponent is the bit length less `bits`: whole bytes first, then single bits.
   int8_t exponent = (int8_t)-bits;
   for (; span >= 256; span >>= 8) exponent = (int8_t)(exponent + 8);
