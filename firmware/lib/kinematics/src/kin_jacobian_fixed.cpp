@@ -116,10 +116,12 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
     step[j] = kin_fixed_shift(kin_trig_shift15(step[j] * reciprocal) * KIN_FIXED_RADIAN_QUARTER, exponent);
     if (kin_fixed::magnitude(step[j]) > largest) largest = kin_fixed::magnitude(step[j]);
   }
-  // The model is linear only nearby.
-  for (; largest > (int32_t)KIN_FIXED_MAX_STEP; largest >>= 1)
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] >>= 1;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j];
+  // The model is linear only nearby: each change halved as often as the largest needs.
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    int32_t change = step[j];
+    for (int32_t size = largest; size > (int32_t)KIN_FIXED_MAX_STEP; size >>= 1) change >>= 1;
+    joint[j] += change;
+  }
 }
 
 // Within the tolerance (Q16 mm).
