@@ -32,6 +32,9 @@ static_assert(KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS == 15, "Q5 x Q15 i
 // The convergence test compares Q16 millimetres (an error below 0.5 mm squares within 2^31).
 #define KIN_FIXED_TEST_SHIFT 4
 #define KIN_FIXED_TEST_Q16(mm) ((int32_t)((mm) * 65536.0f + 0.5f))
+static_assert(KIN_FIXED_TEST_Q16(KIN_FIXED_JACOBIAN_TOLERANCE_MM) < (1L << 15) &&
+                  KIN_FIXED_TEST_Q16(KIN_FIXED_LINE_TOLERANCE_MM) < (1L << 15),
+              "the fixed-point tolerances lie below 0.5 mm");
 
 // value x 2^exponent (|exponent| < 32): whole bytes first, each a byte move on the AVR
 // where a variable 32-bit shift is a loop of single bits; saturated at 2^30 in magnitude
@@ -128,7 +131,9 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
 static bool kin_fixed_close(const int32_t error[2], int32_t tolerance)
 {
   const int32_t reach = error[0] >> KIN_FIXED_TEST_SHIFT, height = error[1] >> KIN_FIXED_TEST_SHIFT;
-  if (kin_fixed::magnitude(reach) >= (1L << 15) || kin_fixed::magnitude(height) >= (1L << 15)) return false;
+  // Each within 16 bits, so that the squares and their sum fit (-2^15 squares to more than
+  // any tolerance's square).
+  if ((int16_t)reach != reach || (int16_t)height != height) return false;
   return kin_fixed::squared_norm(reach, height) <= (uint32_t)(tolerance * tolerance);
 }
 
