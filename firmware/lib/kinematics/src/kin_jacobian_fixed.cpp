@@ -9,6 +9,11 @@
 // step = J^T (J J^T + lambda^2 I)^-1 e spans more range than 32 bits hold, so each stage is
 // scaled by a power of two to 14 to 16 significant bits and the shifts are added up: block
 // floating point, 16 x 16-bit products and one 32-bit division a step.
+// On the AVR, sinking a computation into the branches that use it copies it into each: the
+// integer kernels here are smaller computed once where they are written.
+#ifdef __AVR__
+#pragma GCC optimize("no-tree-sink")
+#endif
 #include <string.h>
 
 #include "kin_jacobian.h"
@@ -27,6 +32,9 @@ static_assert(KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS == 15, "Q5 x Q15 i
 // The convergence test compares Q16 millimetres (an error below 0.5 mm squares within 2^31).
 #define KIN_FIXED_TEST_SHIFT 4
 #define KIN_FIXED_TEST_Q16(mm) ((int32_t)((mm) * 65536.0f + 0.5f))
+static_assert(KIN_FIXED_TEST_Q16(KIN_FIXED_JACOBIAN_TOLERANCE_MM) < (1L << 15) &&
+                  KIN_FIXED_TEST_Q16(KIN_FIXED_LINE_TOLERANCE_MM) < (1L << 15),
+              "the fixed-point tolerances lie below 0.5 mm");
 
 // value x 2^exponent (|exponent| < 32): whole bytes first, each a byte move on the AVR
 // where a variable 32-bit shift is a loop of single bits; saturated at 2^30 in magnitude
@@ -36,25 +44,23 @@ KIN_NOINLINE static int32_t kin_fixed_shift(int32_t value, int8_t exponent)
   for (; exponent <= -8; exponent = (int8_t)(exponent + 8)) value >>= 8;
   for (; exponent < 0; ++exponent) value >>= 1;
   for (; exponent > 0; --exponent) {
-    if (kin_fixed::magnitude(value) >= (1L << 29)) return value < 0 ? -(1L << 30) : (1L << 30);
+    if (!kin_fixed::magnitude_below(value, 1UL << 29)) return value < 0 ? -(1L << 30) : (1L << 30);
     value *= 2;
   }
   return value;
 }
 
 // Scales values[] by one power of two so the largest magnitude lies in [2^(bits-1), 2^bits)
-// (bits <= 16); returns the exponent: true value = scaled value x 2^exponent.
+// (bits <= 16); returns the exponent: true value = scaled value x 2^exponent. All zero, they
+// stay zero whatever it returns (-bits), and so does every step computed from them.
 KIN_NOINLINE static int8_t kin_fixed_fit(int32_t *values, uint8_t count, uint8_t bits)
 {
   uint32_t span = 0;  // the OR of the magnitudes has the largest one's bit length
   for (uint8_t k = 0; k < count; ++k) span |= (uint32_t)kin_fixed::magnitude(values[k]);
-  if (span == 0) return 0;
-  const uint32_t top = 1UL << bits;
-  int8_t exponent = 0;
-  for (; span >= top << 8; span >>= 8) exponent = (int8_t)(exponent + 8);  // whole bytes first
-  for (; span >= top; span >>= 1) ++exponent;
-  for (; span < top >> 9; span <<= 8) exponent = (int8_t)(exponent - 8);
-  for (; span < top / 2; span <<= 1) --exponent;
+  // The exponent is the bit length less `bits`: whole bytes first, then single bits.
+  int8_t exponent = (int8_t)-bits;
+  for (; span >= 256; span >>= 8) exponent = (int8_t)(exponent + 8);
+  for (; span != 0; span >>= 1) ++exponent;
   for (uint8_t k = 0; k < count; ++k) values[k] = kin_fixed_shift(values[k], (int8_t)-exponent);
   return exponent;
 }
@@ -73,51 +79,61 @@ KIN_NOINLINE static void kin_fixed_damped_step(int32_t jacobian[2][KIN_JOINTS], 
                                                int32_t joint[KIN_JOINTS])
 {
   int32_t step[KIN_JOINTS];
-  const int8_t j_exp = kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14);
+  // The change is step / det x 2^exponent: the Jacobian's Q20 cancels the error's, each
+  // stage fitted below adds its exponent (a numerator's) or takes it away (a denominator's),
+  // and 2 - 15 are the radian factor's quarter and the reciprocal's 2^15 (below).
+  int8_t exponent = (int8_t)(2 - 15 - kin_fixed_fit(&jacobian[0][0], 2 * KIN_JOINTS, 14));
   // J J^T as a00, a01, a11: the columns' products summed.
-  int32_t normal[3] = {0, 0, 0};
+  int32_t a00 = 0, a01 = 0, a11 = 0;
   for (uint8_t k = 0; k < KIN_JOINTS; ++k) {
-    const int32_t column[2] = {jacobian[0][k], jacobian[1][k]};
-    for (uint8_t e = 0; e < 3; ++e)
-      normal[e] += (int32_t)(int16_t)column[e >> 1] * (int16_t)column[(e + 1) >> 1];
+    const int16_t top = (int16_t)jacobian[0][k], bottom = (int16_t)jacobian[1][k];  // the column
+    a00 += (int32_t)top * top;
+    a01 += (int32_t)top * bottom;
+    a11 += (int32_t)bottom * bottom;
   }
-  const int8_t a_exp = kin_fixed_fit(normal, 3, 15);
+  // Laid out as (a11, a01, a00, a01): with a01's sign flipped, the first three are the
+  // adjugate's rows (a11, -a01) and (-a01, a00) overlapping, and the last two the row
+  // (a00, a01) the determinant takes. A repeated entry leaves the fitted exponent as it is.
+  int32_t normal[4] = {a11, a01, a00, a01};
+  exponent = (int8_t)(exponent - kin_fixed_fit(normal, 4, 15));
   // The damping: one unit on the diagonal of the matrix scaled to 15 bits, lambda^2 between
   // 2^-15 and 2^-14 of its largest entry (lambda near 1.5 mm for a 350 mm arm). It keeps
   // the matrix positive definite through its rounding and the step bounded at singularities.
   for (uint8_t e = 0; e < 3; e = (uint8_t)(e + 2))
     if (normal[e] < INT16_MAX) ++normal[e];
-  // The adjugate's rows: (a11, -a01) and (-a01, a00).
-  int32_t adjugate[4] = {normal[2], -normal[1], -normal[1], normal[0]};
-  int32_t det = kin_fixed_dot2(normal, 1, adjugate);
+  int32_t *const adjugate = normal;  // from here on
+  adjugate[1] = -adjugate[1];
+  int32_t det = kin_fixed_dot2(adjugate, 1, normal + 2);
   if (det < 1) det = 1;  // a rank-one J J^T whose rounding ate the unit
-  const int8_t e_exp = kin_fixed_fit(error, 2, 15);
-  int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 2, 1, error)};
-  const int8_t y_exp = kin_fixed_fit(solved, 2, 15);
+  exponent = (int8_t)(exponent + kin_fixed_fit(error, 2, 15));
+  int32_t solved[2] = {kin_fixed_dot2(adjugate, 1, error), kin_fixed_dot2(adjugate + 1, 1, error)};
+  exponent = (int8_t)(exponent + kin_fixed_fit(solved, 2, 15));
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] = kin_fixed_dot2(&jacobian[0][j], KIN_JOINTS, solved);
-  const int8_t t_exp = kin_fixed_fit(step, KIN_JOINTS, 15);
-  const int8_t d_exp = kin_fixed_fit(&det, 1, 16);
-  // radians = step / det x 2^(t + y + e - a - j - d): the Jacobian's Q20 cancels the error's.
+  exponent = (int8_t)(exponent + kin_fixed_fit(step, KIN_JOINTS, 15));
+  exponent = (int8_t)(exponent - kin_fixed_fit(&det, 1, 16));
   // One division for all three: step / det = (step x 2^30 / det) / 2^30, the reciprocal
   // within (2^14, 2^15], the product taken back by 2^15 before the radian factor.
-  const int32_t reciprocal = (1L << 30) / det;
-  const int8_t exponent = (int8_t)(t_exp + y_exp + e_exp - a_exp - j_exp - d_exp + 2 - 15);
+  const int32_t reciprocal = (int32_t)((1UL << 30) / (uint32_t)det);  // both positive: the unsigned division
   int32_t largest = 0;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
     step[j] = kin_fixed_shift(kin_trig_shift15(step[j] * reciprocal) * KIN_FIXED_RADIAN_QUARTER, exponent);
     if (kin_fixed::magnitude(step[j]) > largest) largest = kin_fixed::magnitude(step[j]);
   }
-  // The model is linear only nearby.
-  for (; largest > (int32_t)KIN_FIXED_MAX_STEP; largest >>= 1)
-    for (uint8_t j = 0; j < KIN_JOINTS; ++j) step[j] >>= 1;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j) joint[j] += step[j];
+  // The model is linear only nearby: each change halved as often as the largest needs.
+  for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
+    int32_t change = step[j];
+    for (int32_t size = largest; size > (int32_t)KIN_FIXED_MAX_STEP; size >>= 1) change >>= 1;
+    joint[j] += change;
+  }
 }
 
 // Within the tolerance (Q16 mm).
 static bool kin_fixed_close(const int32_t error[2], int32_t tolerance)
 {
   const int32_t reach = error[0] >> KIN_FIXED_TEST_SHIFT, height = error[1] >> KIN_FIXED_TEST_SHIFT;
-  if (kin_fixed::magnitude(reach) >= (1L << 15) || kin_fixed::magnitude(height) >= (1L << 15)) return false;
+  // Each within 16 bits, so that the squares and their sum fit (-2^15 squares to more than
+  // any tolerance's square).
+  if ((int16_t)reach != reach || (int16_t)height != height) return false;
   return kin_fixed::squared_norm(reach, height) <= (uint32_t)(tolerance * tolerance);
 }
 
@@ -132,14 +148,16 @@ struct kin_jacobian_fixed {
     const kin_fixed::Model *model;
     uint8_t links;  // 3, or 2 to the wrist point when pinned
   };
+  // The fields the solver reads by name first: within the AVR's 63-byte reach of the run's
+  // pointer (the rest is reached through pointers of its own).
   struct Input {
-    kin_fixed_input in;
-    kin_fixed_orientation orientation[2];  // the orientations the base range allows
-    uint8_t count;
+    uint8_t count;                         // of orientation[]
     int32_t joint[KIN_JOINTS];             // the iteration's joints (binary)
     int32_t error[2];                      // and their last error (Q20)
+    kin_fixed_input in;
+    kin_fixed_orientation orientation[2];  // the orientations the base range allows
   };
-  typedef kin_fixed_orientation Orientation;
+  typedef const kin_fixed_orientation *Orientation;  // one of the input's, not a copy
 
   // The Newton iteration's kernels.
   enum { keeps_last_error = 1 };  // the result's tip is the chain's end, the goal less it
@@ -148,7 +166,11 @@ struct kin_jacobian_fixed {
   {
     return a < m->lower[j] ? m->lower[j] : a > m->upper[j] ? m->upper[j] : a;
   }
-  static bool held(int32_t inside, int32_t a) { return kin_fixed::magnitude(inside - a) > KIN_FIXED_STEP_SLACK; }
+  static bool held(int32_t inside, int32_t a)
+  {
+    const int32_t moved = inside - a;
+    return moved > KIN_FIXED_STEP_SLACK || moved < -KIN_FIXED_STEP_SLACK;
+  }
   static void chain(const Chain *c, const int32_t joint[KIN_JOINTS], const int32_t goal[2], int32_t error[2],
                     int32_t jacobian[2][KIN_JOINTS])
   {
@@ -178,7 +200,7 @@ struct kin_jacobian_fixed {
   static bool crossed(int32_t before, int32_t after)
   {
     const int32_t side = degrees(KIN_ELBOW_SIDE_DEG);
-    return (before ^ after) < 0 && magnitude(before) > side && magnitude(after) > side;
+    return before > side ? after < -side : before < -side && after > side;
   }
   static int32_t base_of(const kin_pose *from)
   {
@@ -186,7 +208,7 @@ struct kin_jacobian_fixed {
     if (from) kin_fixed_angle(from->base, &base);  // checked sane
     return base;
   }
-  static int32_t base_angle(const Orientation *o) { return o->base; }
+  static int32_t base_angle(const Orientation *o) { return (*o)->base; }
   static kin_status read(const kin_geometry *g, const kin_target *target, const kin_pose *from, Input *in)
   {
     const kin_status status = kin_fixed_read(g, target, from, &in->in);
@@ -197,13 +219,13 @@ struct kin_jacobian_fixed {
                      Orientation *o)
   {
     if (turned >= in->count) return false;
-    *o = in->orientation[turned];
+    *o = &in->orientation[turned];
     return true;
   }
   static void goal(const kin_geometry *, const kin_target *, const Input *in, const Orientation *o, int32_t goal[2])
   {
     const uint8_t up = KIN_FIXED_POSITION_BITS - KIN_FIXED_LENGTH_BITS;
-    goal[0] = o->reach << up;
+    goal[0] = (*o)->reach << up;
     goal[1] = in->in.height << up;
   }
   static void chain_of(const kin_geometry *, const Input *in, Chain *c)
@@ -237,7 +259,7 @@ struct kin_jacobian_fixed {
   }
   static void pose_of(const Orientation *o, const Input *in, kin_pose *pose)
   {
-    pose->base = o->degrees;
+    pose->base = (*o)->degrees;
     for (uint8_t j = 0; j < KIN_JOINTS; ++j) pose->joint[j] = kin_fixed_degrees(in->joint[j]);
   }
   template <class Run>
@@ -268,7 +290,7 @@ KIN_NOINLINE static kin_status kin_fixed_finish(const kin_geometry *g, const kin
   int32_t tip[2] = {0, 0};
   if (aim->pinned) kin_fixed::polar(r->in.in.model->link[2], aim->sum, &tip[0], &tip[1]);
   for (uint8_t k = 0; k < 2; ++k) tip[k] += kin_trig_shift15(aim->goal[k] - r->in.error[k] + (1L << 14));
-  return kin_fixed_report(g, &r->orientation, tip, r->in.in.height, r->in.joint, result);
+  return kin_fixed_report(g, r->orientation, tip, r->in.in.height, r->in.joint, result);
 }
 
 template <class Run>
