@@ -256,6 +256,9 @@ KIN_NOINLINE kin_status kin_fixed_read(const kin_geometry *g, const kin_target *
   return KIN_OK;
 }
 
+static_assert(offsetof(kin_fixed_orientation, toward_y) == offsetof(kin_fixed_orientation, reach) + 2 * sizeof(int32_t),
+              "reach, toward_x and toward_y consecutive");
+
 uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const kin_pose *warm,
                          kin_fixed_orientation orientation[2])
 {
@@ -275,7 +278,8 @@ uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const
   const int32_t reach = (int32_t)((kin_trig_isqrt(in->across_squared * 4) + 1) / 2);
   const int32_t low = frame.base_min - KIN_FIXED_RANGE_SLACK, high = frame.base_max + KIN_FIXED_RANGE_SLACK;
   // |x|, |y| <= reach < 2^15: the arm is at most 512 mm.
-  const int32_t toward_x = kin_trig_fraction_q15(x, reach), toward_y = kin_trig_fraction_q15(y, reach);
+  // The reach and its world direction, as the orientation's reach, toward_x, toward_y.
+  int32_t along[3] = {reach, kin_trig_fraction_q15(x, reach), kin_trig_fraction_q15(y, reach)};
   // Facing the target, then turned half a turn with the arm leaning back (a negative
   // reach, away from where `toward` points).
   int32_t heading = kin_fixed_planar::wrap(kin_trig_atan2(y, x) - yaw);
@@ -285,11 +289,10 @@ uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const
     if (kin_fixed_fit_base(low, high, heading, &o->base)) {
       // The base range may lie anywhere (|deg| < 2^17): a float multiply, not x 45.
       o->degrees = kin_fixed::angle_to_degrees(o->base);
-      o->reach = turned ? -reach : reach;
-      o->toward_x = turned ? -toward_x : toward_x;
-      o->toward_y = turned ? -toward_y : toward_y;
+      memcpy(&o->reach, along, sizeof(along));
       ++count;
     }
+    for (uint8_t k = 0; k < 3; ++k) along[k] = -along[k];
     heading = kin_fixed_planar::wrap(heading + (int32_t)KIN_TRIG_HALF);
   }
   return count;
