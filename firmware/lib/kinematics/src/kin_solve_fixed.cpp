@@ -142,11 +142,11 @@ static bool kin_fixed_sane(float value)
   return kin_float_exponent(kin_float_bits(value)) < KIN_FIXED_EXPONENT_LIMIT;
 }
 
+// The base, then the joints: consecutive floats.
 static bool kin_fixed_pose_sane(const kin_pose *pose)
 {
-  if (!kin_fixed_sane(pose->base)) return false;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    if (!kin_fixed_sane(pose->joint[j])) return false;
+  for (uint8_t k = 0; k <= KIN_JOINTS; ++k)
+    if (!kin_fixed_sane((&pose->base)[k])) return false;
   return true;
 }
 
