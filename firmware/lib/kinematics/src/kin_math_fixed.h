@@ -141,6 +141,7 @@ struct kin_math_fixed {
 
   KIN_NOINLINE static bool two_link_lengths(int32_t l1, int32_t l2, int32_t reach, int32_t height, TwoLink *s)
   {
+    s->aim = kin_trig_atan2(reach, height);
     if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
     int32_t distance_squared = (int32_t)squared_norm(reach, height);
     if (distance_squared < 0) return false;  // beyond 2^31: far out of reach
@@ -158,7 +159,6 @@ struct kin_math_fixed {
     int32_t sine, cosine;
     kin_trig_sincos_q15(s->elbow, &sine, &cosine);
     s->offset = kin_trig_atan2(l2 * sine, l1 * 32768L + l2 * cosine);
-    s->aim = kin_trig_atan2(reach, height);
     return true;
   }
 
