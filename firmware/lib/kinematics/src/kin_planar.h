@@ -284,15 +284,21 @@ struct kin_planar {
     const Angle angle = pinned == 2 ? sum - value : value;
     Length across, along;
     M::polar(m->link[pinned == 0 ? 0 : 1], angle, &across, &along);
+    // Elbow pinned: the two links are one rigid link, turned from the upper arm. Else the
+    // free link runs from the elbow to the wrist point (shoulder pinned: the forearm's
+    // absolute angle) or from the shoulder to the elbow (wrist pinned: the shoulder's
+    // angle).
+    Length aim_reach = wrist_reach - across, aim_height = wrist_height - along;
+    if (pinned == 1) {
+      aim_reach = across;
+      aim_height = along + m->link[0];
+    }
+    const Angle toward = M::aim(aim_reach, aim_height);
     Angle pose[3];
     if (pinned == 1) {
-      pose[0] = M::aim(wrist_reach, wrist_height) - M::aim(across, along + m->link[0]);
+      pose[0] = M::aim(wrist_reach, wrist_height) - toward;
       pose[1] = value;
     } else {
-      // The free link then runs from the elbow to the wrist point (shoulder pinned: the
-      // forearm's absolute angle) or from the shoulder to the elbow (wrist pinned: the
-      // shoulder's angle).
-      const Angle toward = M::aim(wrist_reach - across, wrist_height - along);
       pose[0] = pinned == 0 ? value : toward;
       pose[1] = pinned == 0 ? toward - value : angle - toward;
     }
