@@ -75,26 +75,31 @@ struct kin_fixed_frame {
 #define KIN_FIXED_FIELDS 16        // the floats of a kin_geometry
 #define KIN_FIXED_LENGTH_FIELDS 6  // L1 to arm_y are lengths, the rest angles
 
+// Where the geometry's field k goes: L1 to L3 and the joint limits (joint_min, then
+// joint_max) into the chain's model, base_h to base_max and default_pitch into the frame.
+static int32_t *kin_fixed_field(kin_fixed::Model *m, kin_fixed_frame *f, uint8_t k)
+{
+  if (k < 3) return &m->link[k];
+  if (k < 9) return &f->base_h + (k - 3);
+  if (k < 9 + KIN_JOINTS) return &m->lower[k - 9];
+  if (k < 9 + 2 * KIN_JOINTS) return &m->upper[k - 9 - KIN_JOINTS];
+  return &f->default_pitch;
+}
+
 // All fields in one loop, in the geometry's order: one conversion call site, not sixteen.
 KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Model *m, kin_fixed_frame *f)
 {
   static_assert(sizeof(kin_geometry) == KIN_FIXED_FIELDS * sizeof(float), "kin_geometry is all floats");
   static_assert(offsetof(kin_fixed_frame, default_pitch) == 6 * sizeof(int32_t), "frame starts like the geometry");
-  int32_t value[KIN_FIXED_FIELDS];
   const uint8_t *field = (const uint8_t *)g;
   for (uint8_t k = 0; k < KIN_FIXED_FIELDS; ++k) {
     float number;
     memcpy(&number, field + k * sizeof(float), sizeof(number));
     const bool length = k < KIN_FIXED_LENGTH_FIELDS;
     if (!kin_fixed_scaled(number, length ? KIN_FIXED_MM_MULTIPLIER : KIN_FIXED_DEGREE_MULTIPLIER,
-                          length ? KIN_FIXED_MM_SHIFT : KIN_FIXED_DEGREE_SHIFT, &value[k]))
+                          length ? KIN_FIXED_MM_SHIFT : KIN_FIXED_DEGREE_SHIFT, kin_fixed_field(m, f, k)))
       return false;
   }
-  memcpy(m->link, value, sizeof(m->link));                      // L1, L2, L3
-  memcpy(f, value + 3, 6 * sizeof(int32_t));                    // base_h .. base_max
-  memcpy(m->lower, value + 9, sizeof(m->lower));                // joint_min
-  memcpy(m->upper, value + 9 + KIN_JOINTS, sizeof(m->upper));   // joint_max
-  f->default_pitch = value[9 + 2 * KIN_JOINTS];
   const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
   if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
   if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
