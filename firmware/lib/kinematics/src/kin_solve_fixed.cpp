@@ -101,8 +101,12 @@ KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Mo
       return false;
   }
   const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
-  if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
-  if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
+  int32_t arm = 0;
+  for (uint8_t k = 0; k < 3; ++k) {
+    if (m->link[k] < one_mm) return false;
+    arm += m->link[k];
+  }
+  if (arm > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
   if (f->base_min > f->base_max || f->base_max - f->base_min > (int32_t)KIN_TRIG_TURN + KIN_FIXED_LIMIT_SLACK) return false;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
     if (m->lower[j] > m->upper[j] || m->lower[j] < -(int32_t)KIN_TRIG_HALF - KIN_FIXED_LIMIT_SLACK ||
