@@ -70,6 +70,7 @@ bool kin_fixed_angle(float degrees, int32_t *out)
 struct kin_fixed_frame {
   int32_t base_h, arm_x, arm_y;  // Q5
   int32_t yaw, base_min, base_max, default_pitch;  // binary angles
+  int32_t arm;                   // L1 + L2 + L3 (Q5)
 };
 
 #define KIN_FIXED_FIELDS 16        // the floats of a kin_geometry
@@ -107,6 +108,7 @@ KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Mo
     arm += m->link[k];
   }
   if (arm > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
+  f->arm = arm;
   if (f->base_min > f->base_max || f->base_max - f->base_min > (int32_t)KIN_TRIG_TURN + KIN_FIXED_LIMIT_SLACK) return false;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
     if (m->lower[j] > m->upper[j] || m->lower[j] < -(int32_t)KIN_TRIG_HALF - KIN_FIXED_LIMIT_SLACK ||
@@ -258,7 +260,7 @@ KIN_NOINLINE kin_status kin_fixed_read(const kin_geometry *g, const kin_target *
     place[k] -= (&frame.base_h)[k == 2 ? 0 : k + 1];
     if (kin_fixed::magnitude(place[k]) >= KIN_FIXED_NEAR_Q5) return KIN_TOO_FAR;
   }
-  const int32_t total = model.link[0] + model.link[1] + model.link[2] + 1;
+  const int32_t total = frame.arm + 1;
   in->across_squared = kin_fixed::squared_norm(in->x, in->y);
   if (in->across_squared + (uint32_t)(in->height * in->height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
   in->model = &model;
