@@ -288,8 +288,8 @@ uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const
   // Rounded root: Q5 squared times 4 is Q12, its root Q6.
   const int32_t reach = (int32_t)((kin_trig_isqrt(in->across_squared * 4) + 1) / 2);
   const int32_t low = frame.base_min - KIN_FIXED_RANGE_SLACK, high = frame.base_max + KIN_FIXED_RANGE_SLACK;
-  // |x|, |y| <= reach < 2^15: the arm is at most 512 mm.
-  // The reach and its world direction, as the orientation's reach, toward_x, toward_y.
+  // The reach and its world direction, as the orientation's reach, toward_x, toward_y
+  // (|x|, |y| <= reach < 2^15: the arm is at most 512 mm).
   int32_t along[3] = {reach, kin_trig_fraction_q15(x, reach), kin_trig_fraction_q15(y, reach)};
   // Facing the target, then turned half a turn with the arm leaning back (a negative
   // reach, away from where `toward` points).
