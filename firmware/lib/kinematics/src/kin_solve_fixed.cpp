@@ -185,9 +185,11 @@ KIN_NOINLINE static float kin_fixed_to_float(int32_t value, uint8_t fraction_bit
 // one integer multiply and the exponent.
 KIN_NOINLINE float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float(angle * 45, 17); }
 
-// The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
-static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
+// The base angle (binary) equal to `heading` modulo a turn within the base range, if any.
+KIN_NOINLINE static bool kin_fixed_fit_base(int32_t heading, int32_t *base)
 {
+  const int32_t low = kin_fixed_cached_frame.base_min - KIN_FIXED_RANGE_SLACK;
+  const int32_t high = kin_fixed_cached_frame.base_max + KIN_FIXED_RANGE_SLACK;
   if (heading < low) heading += (int32_t)KIN_TRIG_TURN;
   else if (heading > high) heading -= (int32_t)KIN_TRIG_TURN;
   if (heading < low || heading > high) return false;
@@ -287,7 +289,6 @@ uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const
   }
   // Rounded root: Q5 squared times 4 is Q12, its root Q6.
   const int32_t reach = (int32_t)((kin_trig_isqrt(in->across_squared * 4) + 1) / 2);
-  const int32_t low = frame.base_min - KIN_FIXED_RANGE_SLACK, high = frame.base_max + KIN_FIXED_RANGE_SLACK;
   // The reach and its world direction, as the orientation's reach, toward_x, toward_y
   // (|x|, |y| <= reach < 2^15: the arm is at most 512 mm).
   int32_t along[3] = {reach, kin_trig_fraction_q15(x, reach), kin_trig_fraction_q15(y, reach)};
@@ -297,7 +298,7 @@ uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const
   uint8_t count = 0;
   for (uint8_t turned = 0; turned < 2; ++turned) {
     kin_fixed_orientation *o = &orientation[count];
-    if (kin_fixed_fit_base(low, high, heading, &o->base)) {
+    if (kin_fixed_fit_base(heading, &o->base)) {
       // The base range may lie anywhere (|deg| < 2^17): a float multiply, not x 45.
       o->degrees = kin_fixed::angle_to_degrees(o->base);
       memcpy(&o->reach, along, sizeof(along));
