@@ -330,7 +330,7 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
     problem.reach = orientation[i].reach;
     int32_t joint[3];
     if (kin_fixed_planar::solve(&problem, joint))
-      return kin_fixed_report(g, &orientation[i], problem.tip, in.height, joint, result);
+      return kin_fixed_report(g, &orientation[i], problem.tip, problem.height, joint, result);
   }
   problem.reach = orientation[0].reach;
   return kin_fixed_planar::classify(&problem, problem.has_pitch);
