@@ -139,12 +139,7 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
   uint32_t ay = y < 0 ? 0UL - (uint32_t)y : (uint32_t)y;
   if (ax == 0 && ay == 0) return 0;
   // Keep the numerator of the ratio below 2^16 so that shifting it by 15 cannot overflow.
-  // Whole bytes first: each single-bit step of a 32-bit pair is ~10 cycles on the AVR.
-  while (ax >= 0x1000000UL || ay >= 0x1000000UL) {
-    ax >>= 8;
-    ay >>= 8;
-  }
-  while (ax >= 0x10000UL || ay >= 0x10000UL) {
+  while ((ax | ay) >= 0x10000UL) {
     ax >>= 1;
     ay >>= 1;
   }
