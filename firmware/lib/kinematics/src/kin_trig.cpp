@@ -155,9 +155,7 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
 uint32_t kin_trig_isqrt(uint32_t value)
 {
   uint32_t root = 0;
-  // The first bit pair at or below the value's top byte: counting down from 2^30 one pair
-  // at a time costs small values hundreds of cycles on the AVR.
-  uint32_t bit = value >= 0x1000000UL ? 1UL << 30 : value >= 0x10000UL ? 1UL << 22 : value >= 0x100UL ? 1UL << 14 : 1UL << 6;
+  uint32_t bit = 1UL << 30;  // the highest bit pair at or below the value
   while (bit > value) bit >>= 2;
   while (bit != 0) {
     if (value >= root + bit) {
