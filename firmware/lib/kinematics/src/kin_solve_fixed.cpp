@@ -39,18 +39,8 @@ static bool kin_fixed_scaled(float value, uint16_t multiplier, uint8_t shift, in
   const uint8_t right = (uint8_t)(142 + shift - exponent);
   if (exponent == 0 || right > 32) return true;  // zero, or below one unit
   const uint16_t mantissa = (uint16_t)(((bits >> 8) & 0x7FFF) | 0x8000);
-  uint32_t product = (uint32_t)mantissa * multiplier;
-  // Whole bytes first: a variable 32-bit shift is a loop of single-bit steps on the AVR.
-  uint8_t remaining = (uint8_t)(right - 1);
-  if (remaining >= 16) {
-    product >>= 16;
-    remaining = (uint8_t)(remaining - 16);
-  }
-  if (remaining >= 8) {
-    product >>= 8;
-    remaining = (uint8_t)(remaining - 8);
-  }
-  const int32_t rounded = (int32_t)(((product >> remaining) + 1) >> 1);
+  const uint32_t product = (uint32_t)mantissa * multiplier;
+  const int32_t rounded = (int32_t)(((product >> (right - 1)) + 1) >> 1);
   *out = (bits >> 31) ? -rounded : rounded;
   return true;
 }
