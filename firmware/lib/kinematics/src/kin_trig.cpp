@@ -49,18 +49,19 @@ static uint8_t kin_trig_quadrant(uint32_t turn_position) { return (uint8_t)((uin
 #define KIN_TRIG_SEGMENT_BITS 11  // a quarter (2^18 units) in 128 segments of 2^11
 
 // Linear interpolation between entries index and index + 1, rounded; fraction in 1/65536
-// steps. 16 x 16 -> 32-bit products and a whole-word shift: cheap on the AVR.
-static int32_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint16_t fraction)
+// steps. 16 x 16 -> 32-bit products and a whole-word shift: cheap on the AVR. Between
+// two entries, so in 16 bits.
+static uint16_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint16_t fraction)
 {
   uint16_t low = KIN_TRIG_READ(table, index);
   if (index >= KIN_TRIG_SEGMENTS) return low;
   int16_t rise = (int16_t)(KIN_TRIG_READ(table, index + 1) - low);
-  return (int32_t)low + (((int32_t)rise * fraction + 32768L) >> 16);
+  return (uint16_t)(low + (int16_t)(((int32_t)rise * fraction + 32768L) >> 16));
 }
 
 // The sine of a position in a quadrant (at most a quarter, 2^18): its segment from the upper
 // bytes (a byte move and three shifts, not a 32-bit shift loop), the rest of it the fraction.
-KIN_NOINLINE static int32_t kin_trig_quadrant_sine(uint32_t position)
+KIN_NOINLINE static uint16_t kin_trig_quadrant_sine(uint32_t position)
 {
   const uint16_t index = (uint16_t)((uint16_t)(position >> 8) >> (KIN_TRIG_SEGMENT_BITS - 8));
   const uint16_t fraction = (uint16_t)((uint16_t)position << (16 - KIN_TRIG_SEGMENT_BITS));
@@ -89,9 +90,9 @@ void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
   uint8_t quadrant = kin_trig_quadrant(turn_position);
   uint32_t in_quadrant = turn_position & (KIN_TRIG_QUARTER - 1);
   // The cosine is the sine a quadrant on: the same table read from the quadrant's far end.
-  int32_t along = kin_trig_quadrant_sine(in_quadrant);
-  int32_t back = kin_trig_quadrant_sine(KIN_TRIG_QUARTER - in_quadrant);
-  int32_t s = (quadrant & 1) ? back : along, c = (quadrant & 1) ? along : back;
+  const uint16_t along = kin_trig_quadrant_sine(in_quadrant);
+  const uint16_t back = kin_trig_quadrant_sine(KIN_TRIG_QUARTER - in_quadrant);
+  const int32_t s = (quadrant & 1) ? back : along, c = (quadrant & 1) ? along : back;
   *sine = (quadrant & 2) ? -s : s;
   *cosine = ((quadrant + 1) & 2) ? -c : c;
 }
