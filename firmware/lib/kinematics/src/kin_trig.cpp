@@ -98,10 +98,10 @@ void kin_trig_sincos_q15(int32_t angle, int32_t *sine, int32_t *cosine)
 }
 
 // atan of ratio in [0, 1] given in Q15, as a binary angle in [0, 1/8 turn].
-static int32_t kin_trig_atan_unit(uint32_t ratio_q15)
+static int32_t kin_trig_atan_unit(uint16_t ratio_q15)
 {
-  return (int32_t)(ratio_q15 << 2) + kin_trig_interpolate(kin_trig_atan_bow, (uint16_t)(ratio_q15 >> 8),
-                                                         (uint16_t)((uint16_t)ratio_q15 << 8));
+  return (int32_t)((uint32_t)ratio_q15 << 2) + kin_trig_interpolate(kin_trig_atan_bow, (uint16_t)(ratio_q15 >> 8),
+                                                                   (uint16_t)(ratio_q15 << 8));
 }
 
 // floor(smaller * 2^steps / larger) for smaller <= larger < 2^16, steps <= 16, by long
@@ -125,7 +125,8 @@ static uint32_t kin_trig_ratio(uint16_t smaller, uint16_t larger, uint8_t steps)
   return quotient;
 }
 
-static uint32_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger) { return kin_trig_ratio(smaller, larger, 15); }
+// At most 2^15: 16 bits.
+static uint16_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger) { return (uint16_t)kin_trig_ratio(smaller, larger, 15); }
 
 int32_t kin_trig_fraction_q15(int32_t part, int32_t whole)
 {
