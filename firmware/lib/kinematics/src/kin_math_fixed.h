@@ -59,18 +59,20 @@ struct kin_math_fixed {
                                  int32_t jacobian[2][3])
   {
     int32_t absolute = joint[0] + joint[1] + joint[2];  // of link k, from the last one inward
-    position[0] = position[1] = 0;
+    int32_t reach = 0, height = 0;
     for (int8_t k = 2; k >= 0; --k) {
       if (k < links) {
         int32_t sine, cosine;
         kin_trig_sincos_q15(absolute, &sine, &cosine);
-        position[0] += m->link[k] * sine;
-        position[1] += m->link[k] * cosine;
+        reach += m->link[k] * sine;
+        height += m->link[k] * cosine;
       }
       absolute -= joint[k];
-      jacobian[0][k] = position[1];
-      jacobian[1][k] = -position[0];
+      jacobian[0][k] = height;
+      jacobian[1][k] = -reach;
     }
+    position[0] = reach;
+    position[1] = height;
   }
 
   // Forward kinematics of the whole chain: the tip's reach and height (Q5).
