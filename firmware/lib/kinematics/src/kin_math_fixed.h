@@ -85,6 +85,10 @@ struct kin_math_fixed {
 
   static int32_t magnitude(int32_t v) { return v < 0 ? -v : v; }
 
+  // |v| < bound, for 0 < bound <= 2^30, in one unsigned comparison: v + bound - 1 lands in
+  // [0, 2 bound - 2] exactly then, and wraps beyond it otherwise.
+  static bool magnitude_below(int32_t v, uint32_t bound) { return (uint32_t)v + (bound - 1) < 2 * bound - 1; }
+
   // Into (-half, half] by whole turns.
   KIN_NOINLINE static int32_t wrap(int32_t a)
   {
@@ -95,7 +99,7 @@ struct kin_math_fixed {
 
   KIN_NOINLINE static bool within_tolerance(const Model *, const int32_t error[2], uint8_t tolerances)
   {
-    if (magnitude(error[0]) > 4096 || magnitude(error[1]) > 4096) return false;
+    if (!magnitude_below(error[0], 4097) || !magnitude_below(error[1], 4097)) return false;
     int32_t squared = (int32_t)squared_norm(error[0], error[1]);
     return squared <= KIN_FIXED_TOLERANCE_Q5 * KIN_FIXED_TOLERANCE_Q5 * tolerances * tolerances;
   }
@@ -144,7 +148,7 @@ struct kin_math_fixed {
   KIN_NOINLINE static bool two_link_lengths(int32_t l1, int32_t l2, int32_t reach, int32_t height, TwoLink *s)
   {
     s->aim = kin_trig_atan2(reach, height);
-    if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
+    if (!magnitude_below(reach, 32768UL) || !magnitude_below(height, 32768UL)) return false;
     int32_t distance_squared = (int32_t)squared_norm(reach, height);
     if (distance_squared < 0) return false;  // beyond 2^31: far out of reach
     // A wrist point a rounding step beyond full stretch (or full fold) counts as on it.
