@@ -193,39 +193,25 @@ struct kin_planar {
   // The tip of clamped closed-form joints, as the number format confirms it on the target.
   static bool settle(problem *p, Angle joint[3]) { return M::confirm(p->model, joint, p->reach, p->height, p->tip); }
 
-  // The pin of the first limit a pose breaks (up to rounding), NO_PIN when it breaks none.
-  KIN_NOINLINE static uint8_t limit_broken(const Model *m, const Angle pose[3])
-  {
-    for (uint8_t j = 0; j < 3; ++j)
-      if (!within_limits(m, j, pose[j])) return (uint8_t)(2 * j + (pose[j] > m->upper[j] ? 1 : 0));
-    return NO_PIN;
-  }
-
-  // A closed-form pose within the limits (up to rounding, then clamped) that settles;
-  // `broken` gets the pin of the first limit it breaks.
-  KIN_NOINLINE static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3], uint8_t *broken)
+  // A closed-form pose within the limits (up to rounding, then clamped) that settles.
+  KIN_NOINLINE static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3])
   {
     const Model *m = p->model;
-    *broken = limit_broken(m, pose);
-    if (*broken != NO_PIN) return false;
+    for (uint8_t j = 0; j < 3; ++j)
+      if (!within_limits(m, j, pose[j])) return false;
     for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, pose[j]);
     return settle(p, joint);
   }
 
   // The pin's two poses, the one nearer the goal sum first, each no farther from it than
-  // `within`. `broken`: as accept_pose, for the nearer one.
-  KIN_NOINLINE static bool solve_at_pin(problem *p, uint8_t pin, Angle within, Angle joint[3], uint8_t *broken)
+  // `within`.
+  KIN_NOINLINE static bool solve_at_pin(problem *p, uint8_t pin, Angle within, Angle joint[3])
   {
     Angle pose[2][3];
-    *broken = NO_PIN;
     if (!pinned_poses(p, pin, pose)) return false;
     uint8_t branch = apart(pose_sum(pose[1]), p->goal_sum) < apart(pose_sum(pose[0]), p->goal_sum) ? 1 : 0;
-    for (uint8_t tried = 0; tried < 2; ++tried, branch = (uint8_t)(1 - branch)) {
-      uint8_t ignored;
-      if (apart(pose_sum(pose[branch]), p->goal_sum) <= within &&
-          accept_pose(p, pose[branch], joint, tried ? &ignored : broken))
-        return true;
-    }
+    for (uint8_t tried = 0; tried < 2; ++tried, branch = (uint8_t)(1 - branch))
+      if (apart(pose_sum(pose[branch]), p->goal_sum) <= within && accept_pose(p, pose[branch], joint)) return true;
     return false;
   }
 
@@ -304,8 +290,7 @@ struct kin_planar {
     }
     pose[2] = sum - pose[0] - pose[1];
     for (uint8_t j = 0; j < 3; ++j) pose[j] = wrap(pose[j]);
-    uint8_t ignored;
-    return accept_pose(p, pose, joint, &ignored);
+    return accept_pose(p, pose, joint);
   }
 
   // Why the planar problem has no solution, from the chain's own forward kinematics: a
@@ -349,10 +334,9 @@ struct kin_planar {
     // degree (in a number format that rounds that much: M::rounds_near_stretch): a pose
     // just past a limit is redone with that joint on it, the pitch then off by about as
     // much as the rounding.
-    uint8_t ignored;
     if (M::rounds_near_stretch && p->near_pin != NO_PIN) {
       if (p->has_pitch && solve_pinned_at_goal(p, joint)) return true;
-      if (solve_at_pin(p, p->near_pin, M::pitch_slack(), joint, &ignored)) return true;
+      if (solve_at_pin(p, p->near_pin, M::pitch_slack(), joint)) return true;
     }
     return !p->has_pitch && solve_free(p, joint);
   }
