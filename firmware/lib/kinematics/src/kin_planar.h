@@ -197,9 +197,10 @@ struct kin_planar {
   KIN_NOINLINE static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3])
   {
     const Model *m = p->model;
-    for (uint8_t j = 0; j < 3; ++j)
+    for (uint8_t j = 0; j < 3; ++j) {
       if (!within_limits(m, j, pose[j])) return false;
-    for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, pose[j]);
+      joint[j] = clamp(m, j, pose[j]);
+    }
     return settle(p, joint);
   }
 
