@@ -210,9 +210,11 @@ struct kin_planar {
   {
     Angle pose[2][3];
     if (!pinned_poses(p, pin, pose)) return false;
-    uint8_t branch = apart(pose_sum(pose[1]), p->goal_sum) < apart(pose_sum(pose[0]), p->goal_sum) ? 1 : 0;
+    Angle off[2];
+    for (uint8_t branch = 0; branch < 2; ++branch) off[branch] = apart(pose_sum(pose[branch]), p->goal_sum);
+    uint8_t branch = off[1] < off[0] ? 1 : 0;
     for (uint8_t tried = 0; tried < 2; ++tried, branch = (uint8_t)(1 - branch))
-      if (apart(pose_sum(pose[branch]), p->goal_sum) <= within && accept_pose(p, pose[branch], joint)) return true;
+      if (off[branch] <= within && accept_pose(p, pose[branch], joint)) return true;
     return false;
   }
 
