@@ -135,10 +135,11 @@ struct kin_planar {
   // solve_free's two more hold the elbow straight (6) and folded (7).
   enum { LIMIT_PINS = 6, FREE_PINS = 8 };
   static uint8_t pin_joint(uint8_t pin) { return pin < LIMIT_PINS ? pin >> 1 : 1; }
+  static Angle limit_value(const Model *m, uint8_t pin) { return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1]; }
   static Angle pin_value(const Model *m, uint8_t pin)
   {
     if (pin >= LIMIT_PINS) return pin == LIMIT_PINS ? 0 : M::half_turn();
-    return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1];
+    return limit_value(m, pin);
   }
 
   // The two poses (the branches of the 2-link problem left) with the pin's joint at its
@@ -265,7 +266,7 @@ struct kin_planar {
   {
     const Model *m = p->model;
     const uint8_t pinned = p->near_pin >> 1;
-    const Angle value = pin_value(m, p->near_pin), sum = p->goal_sum;
+    const Angle value = limit_value(m, p->near_pin), sum = p->goal_sum;
     Length wrist_reach = p->reach - p->goal_offset[0], wrist_height = p->height - p->goal_offset[1];
     // One link's vector at a known angle: the upper arm at the pinned shoulder, the forearm
     // at the absolute angle sum - wrist with the wrist pinned, or the forearm relative to
