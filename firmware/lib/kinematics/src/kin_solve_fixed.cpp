@@ -116,22 +116,9 @@ static kin_fixed::Model kin_fixed_cached_model;
 static kin_fixed_frame kin_fixed_cached_frame;
 static bool kin_fixed_cache_valid;
 
-// Word by word: about half the cycles of memcmp's byte loop.
-static bool kin_fixed_same_geometry(const kin_geometry *a, const kin_geometry *b)
-{
-  const uint8_t *left = (const uint8_t *)a, *right = (const uint8_t *)b;
-  for (uint8_t offset = 0; offset < sizeof(kin_geometry); offset = (uint8_t)(offset + 4)) {
-    uint32_t one, other;
-    memcpy(&one, left + offset, sizeof(one));
-    memcpy(&other, right + offset, sizeof(other));
-    if (one != other) return false;
-  }
-  return true;
-}
-
 static bool kin_fixed_prepared_geometry(const kin_geometry *g)
 {
-  if (kin_fixed_cache_valid && kin_fixed_same_geometry(g, &kin_fixed_cached_geometry)) return true;
+  if (kin_fixed_cache_valid && memcmp(g, &kin_fixed_cached_geometry, sizeof(*g)) == 0) return true;
   kin_fixed_cache_valid = kin_fixed_geometry(g, &kin_fixed_cached_model, &kin_fixed_cached_frame);
   if (kin_fixed_cache_valid) memcpy(&kin_fixed_cached_geometry, g, sizeof(*g));
   return kin_fixed_cache_valid;
