@@ -328,8 +328,7 @@ void kin_fixed_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_ti
   bool sane = kin_fixed_prepared_geometry(geometry);
   for (uint8_t k = 0; k <= KIN_JOINTS && sane; ++k) sane = kin_fixed_angle((&pose->base)[k], &angle[k]);
   if (!sane) {
-    const float nothing = __builtin_nanf("");
-    tip->x = tip->y = tip->z = tip->pitch = nothing;
+    for (uint8_t k = 0; k < 4; ++k) (&tip->x)[k] = __builtin_nanf("");  // x, y, z, pitch
     return;
   }
   int32_t planar[2], toward[2];  // toward: x, y
