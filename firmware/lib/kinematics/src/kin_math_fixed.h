@@ -121,10 +121,10 @@ struct kin_math_fixed {
   // The point `length` out along `angle` (from vertical): (reach, height).
   KIN_NOINLINE static void polar(int32_t length, int32_t angle, int32_t *reach, int32_t *height)
   {
-    int32_t sine, cosine;
-    kin_trig_sincos_q15(angle, &sine, &cosine);
-    *reach = scale_q15(length, sine);
-    *height = scale_q15(length, cosine);
+    int32_t unit[2];  // sine, cosine
+    kin_trig_sincos_q15(angle, &unit[0], &unit[1]);
+    int32_t *const out[2] = {reach, height};
+    for (uint8_t k = 0; k < 2; ++k) *out[k] = scale_q15(length, unit[k]);
   }
 
   static void wrist_offset(const Model *m, int32_t sum, int32_t *reach, int32_t *height)
