@@ -303,11 +303,10 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
   kin_fixed_orientation orientation[2];
   const uint8_t count = kin_fixed_orient(g, &in, warm, orientation);
   if (count == 0) return KIN_BASE_RANGE;
-  for (uint8_t i = 0; i < count; ++i) {
-    problem.reach = orientation[i].reach;
+  for (const kin_fixed_orientation *o = orientation; o < orientation + count; ++o) {
+    problem.reach = o->reach;
     int32_t joint[3];
-    if (kin_fixed_planar::solve(&problem, joint))
-      return kin_fixed_report(g, &orientation[i], problem.tip, problem.height, joint, result);
+    if (kin_fixed_planar::solve(&problem, joint)) return kin_fixed_report(g, o, problem.tip, problem.height, joint, result);
   }
   problem.reach = orientation[0].reach;
   return kin_fixed_planar::classify(&problem, problem.has_pitch);
