@@ -160,11 +160,11 @@ uint32_t kin_trig_isqrt(uint32_t value)
   uint32_t bit = 1UL << 30;  // the highest bit pair at or below the value
   while (bit > value) bit >>= 2;
   while (bit != 0) {
-    if (value >= root + bit) {
-      value -= root + bit;
-      root = (root >> 1) + bit;
-    } else {
-      root >>= 1;
+    const uint32_t trial = root + bit;
+    root >>= 1;
+    if (value >= trial) {
+      value -= trial;
+      root += bit;
     }
     bit >>= 2;
   }
