@@ -139,7 +139,7 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
 {
   uint32_t ax = x < 0 ? 0UL - (uint32_t)x : (uint32_t)x;
   uint32_t ay = y < 0 ? 0UL - (uint32_t)y : (uint32_t)y;
-  if (ax == 0 && ay == 0) return 0;
+  if ((ax | ay) == 0) return 0;
   // Keep the numerator of the ratio below 2^16 so that shifting it by 15 cannot overflow.
   while ((ax | ay) >= 0x10000UL) {
     ax >>= 1;
