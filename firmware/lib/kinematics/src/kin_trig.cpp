@@ -147,8 +147,9 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
   }
   // Above the diagonal the angle is a quarter turn less the swapped vector's: one ratio
   // and one table walk either way.
-  const bool steep = ay > ax;
-  int32_t angle = kin_trig_atan_unit(kin_trig_ratio_q15((uint16_t)(steep ? ax : ay), (uint16_t)(steep ? ay : ax)));
+  const uint16_t across = (uint16_t)ax, up = (uint16_t)ay;
+  const bool steep = up > across;
+  int32_t angle = kin_trig_atan_unit(kin_trig_ratio_q15(steep ? across : up, steep ? up : across));
   if (steep) angle = (int32_t)KIN_TRIG_QUARTER - angle;
   if (x < 0) angle = (int32_t)KIN_TRIG_HALF - angle;
   return y < 0 ? -angle : angle;
