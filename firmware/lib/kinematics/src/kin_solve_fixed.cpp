@@ -37,7 +37,7 @@ static bool kin_fixed_scaled(float value, uint16_t multiplier, uint8_t shift, in
   *out = 0;
   // value = mantissa x 2^(exponent - 142), so the result is product / 2^(142 + shift - exponent).
   const uint8_t right = (uint8_t)(142 + shift - exponent);
-  if (exponent == 0 || right > 32) return true;  // zero, or below one unit
+  if (right > 32) return true;  // below one unit, zero (exponent 0) included
   const uint16_t mantissa = (uint16_t)(((bits >> 8) & 0x7FFF) | 0x8000);
   const uint32_t product = (uint32_t)mantissa * multiplier;
   const int32_t rounded = (int32_t)(((product >> (right - 1)) + 1) >> 1);
