@@ -12,8 +12,9 @@
 
 #define KIN_TRIG_SEGMENTS 128  // table steps per quarter turn (and per unit of tangent)
 
-// sin(k/128 * 90 deg) in Q15, k = 0..128.
-static KIN_TRIG_TABLE kin_trig_sine[KIN_TRIG_SEGMENTS + 1] = {
+// sin(k/128 * 90 deg) in Q15, k = 0..128, and entry 128 again: the interpolation reads
+// one past the quarter with a zero fraction.
+static KIN_TRIG_TABLE kin_trig_sine[KIN_TRIG_SEGMENTS + 2] = {
   0, 402, 804, 1206, 1608, 2009, 2411, 2811, 3212, 3612, 4011, 4410,
   4808, 5205, 5602, 5998, 6393, 6787, 7180, 7571, 7962, 8351, 8740, 9127,
   9512, 9896, 10279, 10660, 11039, 11417, 11793, 12167, 12540, 12910, 13279, 13646,
@@ -24,12 +25,13 @@ static KIN_TRIG_TABLE kin_trig_sine[KIN_TRIG_SEGMENTS + 1] = {
   28106, 28311, 28511, 28707, 28899, 29086, 29269, 29448, 29622, 29792, 29957, 30118,
   30274, 30425, 30572, 30715, 30853, 30986, 31114, 31238, 31357, 31471, 31581, 31686,
   31786, 31881, 31972, 32058, 32138, 32214, 32286, 32352, 32413, 32470, 32522, 32568,
-  32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768,
+  32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768, 32768,
 };
 
 // atan(k/128) - (k/128)*pi/4 in binary angle units: the curved part of atan on [0, 1],
-// small enough for 16 bits, while the linear part costs one shift.
-static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 1] = {
+// small enough for 16 bits, while the linear part costs one shift; entry 128 twice, as
+// the sine's.
+static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 2] = {
   0, 280, 559, 839, 1117, 1396, 1673, 1949, 2225, 2499, 2772, 3043,
   3312, 3579, 3845, 4108, 4369, 4628, 4883, 5137, 5387, 5634, 5878, 6119,
   6356, 6590, 6820, 7046, 7268, 7486, 7700, 7910, 8116, 8316, 8513, 8704,
@@ -40,7 +42,7 @@ static KIN_TRIG_TABLE kin_trig_atan_bow[KIN_TRIG_SEGMENTS + 1] = {
   10904, 10788, 10666, 10537, 10401, 10259, 10111, 9956, 9795, 9628, 9454, 9274,
   9087, 8895, 8696, 8491, 8279, 8062, 7838, 7609, 7373, 7131, 6884, 6630,
   6371, 6106, 5834, 5557, 5275, 4986, 4692, 4392, 4087, 3776, 3460, 3138,
-  2810, 2478, 2140, 1796, 1447, 1093, 734, 370, 0,
+  2810, 2478, 2140, 1796, 1447, 1093, 734, 370, 0, 0,
 };
 
 // The quadrant (0..3) of a position in the turn, from its third byte.
@@ -49,12 +51,11 @@ static uint8_t kin_trig_quadrant(uint32_t turn_position) { return (uint8_t)((uin
 #define KIN_TRIG_SEGMENT_BITS 11  // a quarter (2^18 units) in 128 segments of 2^11
 
 // Linear interpolation between entries index and index + 1, rounded; fraction in 1/65536
-// steps. 16 x 16 -> 32-bit products and a whole-word shift: cheap on the AVR. Between
-// two entries, so in 16 bits.
+// steps (index 128 comes with fraction 0). 16 x 16 -> 32-bit products and a whole-word
+// shift: cheap on the AVR. Between two entries, so in 16 bits.
 static uint16_t kin_trig_interpolate(const uint16_t *table, uint16_t index, uint16_t fraction)
 {
   uint16_t low = KIN_TRIG_READ(table, index);
-  if (index >= KIN_TRIG_SEGMENTS) return low;
   int16_t rise = (int16_t)(KIN_TRIG_READ(table, index + 1) - low);
   return (uint16_t)(low + (int16_t)(((int32_t)rise * fraction + 32768L) >> 16));
 }
