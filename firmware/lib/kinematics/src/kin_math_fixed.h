@@ -39,11 +39,10 @@ struct kin_math_fixed {
   // a^2 + b^2, for |a|, |b| < 2^15 (or a sum below 2^32).
   KIN_NOINLINE static uint32_t squared_norm(int32_t a, int32_t b) { return (uint32_t)(a * a) + (uint32_t)(b * b); }
 
-  // Rounded: the root of 4 x the Q10 square is Q6.
-  KIN_NOINLINE static int32_t distance(int32_t reach, int32_t height)
-  {
-    return (int32_t)((kin_trig_isqrt(squared_norm(reach, height) * 4) + 1) / 2);
-  }
+  // The root of a Q10 square (below 2^30) in Q5, rounded: 4 x the square is Q12, its root Q6.
+  KIN_NOINLINE static int32_t root(uint32_t squared) { return (int32_t)((kin_trig_isqrt(squared * 4) + 1) / 2); }
+
+  KIN_NOINLINE static int32_t distance(int32_t reach, int32_t height) { return root(squared_norm(reach, height)); }
 
 
 

@@ -264,8 +264,7 @@ uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const
     o->reach = kin_trig_shift15(x * o->toward_x + y * o->toward_y + (1L << 14));
     return 1;
   }
-  // Rounded root: Q5 squared times 4 is Q12, its root Q6.
-  const int32_t reach = (int32_t)((kin_trig_isqrt(in->across_squared * 4) + 1) / 2);
+  const int32_t reach = kin_fixed::root(in->across_squared);
   // The reach and its world direction, as the orientation's reach, toward_x, toward_y
   // (|x|, |y| <= reach < 2^15: the arm is at most 512 mm).
   int32_t along[3] = {reach, kin_trig_fraction_q15(x, reach), kin_trig_fraction_q15(y, reach)};
