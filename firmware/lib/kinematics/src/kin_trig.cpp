@@ -140,15 +140,16 @@ int32_t kin_trig_atan2(int32_t y, int32_t x)
 {
   uint32_t ax = x < 0 ? 0UL - (uint32_t)x : (uint32_t)x;
   uint32_t ay = y < 0 ? 0UL - (uint32_t)y : (uint32_t)y;
-  if ((ax | ay) == 0) return 0;
-  // Keep the numerator of the ratio below 2^16 so that shifting it by 15 cannot overflow.
+  // Keep the numerator of the ratio below 2^16 so that shifting it by 15 cannot overflow
+  // (a vector that is not zero stays so).
   while ((ax | ay) >= 0x10000UL) {
     ax >>= 1;
     ay >>= 1;
   }
+  const uint16_t across = (uint16_t)ax, up = (uint16_t)ay;
+  if ((across | up) == 0) return 0;
   // Above the diagonal the angle is a quarter turn less the swapped vector's: one ratio
   // and one table walk either way.
-  const uint16_t across = (uint16_t)ax, up = (uint16_t)ay;
   const bool steep = up > across;
   int32_t angle = kin_trig_atan_unit(kin_trig_ratio_q15(steep ? across : up, steep ? up : across));
   if (steep) angle = (int32_t)KIN_TRIG_QUARTER - angle;
