@@ -131,9 +131,9 @@ static uint16_t kin_trig_ratio_q15(uint16_t smaller, uint16_t larger) { return (
 
 int32_t kin_trig_fraction_q15(int32_t part, int32_t whole)
 {
-  const uint16_t size = (uint16_t)(part < 0 ? -part : part);
-  const int32_t rounded = (int32_t)((kin_trig_ratio(size, (uint16_t)whole, 16) + 1) >> 1);
-  return part < 0 ? -rounded : rounded;
+  const uint16_t size = part < 0 ? (uint16_t)(0U - (uint16_t)part) : (uint16_t)part;
+  const uint16_t rounded = (uint16_t)((kin_trig_ratio(size, (uint16_t)whole, 16) + 1) >> 1);  // at most 2^15
+  return part < 0 ? -(int32_t)rounded : (int32_t)rounded;
 }
 
 int32_t kin_trig_atan2(int32_t y, int32_t x)
