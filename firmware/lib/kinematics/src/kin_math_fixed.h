@@ -39,11 +39,10 @@ struct kin_math_fixed {
   // a^2 + b^2, for |a|, |b| < 2^15 (or a sum below 2^32).
   KIN_NOINLINE static uint32_t squared_norm(int32_t a, int32_t b) { return (uint32_t)(a * a) + (uint32_t)(b * b); }
 
-  // Rounded: the root of 4 x the Q10 square is Q6.
-  KIN_NOINLINE static int32_t distance(int32_t reach, int32_t height)
-  {
-    return (int32_t)((kin_trig_isqrt(squared_norm(reach, height) * 4) + 1) / 2);
-  }
+  // The root of a Q10 square (below 2^30) in Q5, rounded: 4 x the square is Q12, its root Q6.
+  KIN_NOINLINE static int32_t root(uint32_t squared) { return (int32_t)((kin_trig_isqrt(squared * 4) + 1) / 2); }
+
+  KIN_NOINLINE static int32_t distance(int32_t reach, int32_t height) { return root(squared_norm(reach, height)); }
 
 
 
@@ -59,18 +58,20 @@ struct kin_math_fixed {
                                  int32_t jacobian[2][3])
   {
     int32_t absolute = joint[0] + joint[1] + joint[2];  // of link k, from the last one inward
-    position[0] = position[1] = 0;
+    int32_t reach = 0, height = 0;
     for (int8_t k = 2; k >= 0; --k) {
       if (k < links) {
         int32_t sine, cosine;
         kin_trig_sincos_q15(absolute, &sine, &cosine);
-        position[0] += m->link[k] * sine;
-        position[1] += m->link[k] * cosine;
+        reach += m->link[k] * sine;
+        height += m->link[k] * cosine;
       }
       absolute -= joint[k];
-      jacobian[0][k] = position[1];
-      jacobian[1][k] = -position[0];
+      jacobian[0][k] = height;
+      jacobian[1][k] = -reach;
     }
+    position[0] = reach;
+    position[1] = height;
   }
 
   // Forward kinematics of the whole chain: the tip's reach and height (Q5).
@@ -97,7 +98,7 @@ struct kin_math_fixed {
 
   KIN_NOINLINE static bool within_tolerance(const Model *, const int32_t error[2], uint8_t tolerances)
   {
-    if (magnitude(error[0]) > 4096 || magnitude(error[1]) > 4096) return false;
+    if (!magnitude_below(error[0], 4097) || !magnitude_below(error[1], 4097)) return false;
     int32_t squared = (int32_t)squared_norm(error[0], error[1]);
     return squared <= KIN_FIXED_TOLERANCE_Q5 * KIN_FIXED_TOLERANCE_Q5 * tolerances * tolerances;
   }
@@ -119,10 +120,10 @@ struct kin_math_fixed {
   // The point `length` out along `angle` (from vertical): (reach, height).
   KIN_NOINLINE static void polar(int32_t length, int32_t angle, int32_t *reach, int32_t *height)
   {
-    int32_t sine, cosine;
-    kin_trig_sincos_q15(angle, &sine, &cosine);
-    *reach = scale_q15(length, sine);
-    *height = scale_q15(length, cosine);
+    int32_t unit[2];  // sine, cosine
+    kin_trig_sincos_q15(angle, &unit[0], &unit[1]);
+    int32_t *const out[2] = {reach, height};
+    for (uint8_t k = 0; k < 2; ++k) *out[k] = scale_q15(length, unit[k]);
   }
 
   static void wrist_offset(const Model *m, int32_t sum, int32_t *reach, int32_t *height)
@@ -145,7 +146,8 @@ struct kin_math_fixed {
 
   KIN_NOINLINE static bool two_link_lengths(int32_t l1, int32_t l2, int32_t reach, int32_t height, TwoLink *s)
   {
-    if (magnitude(reach) >= 32768L || magnitude(height) >= 32768L) return false;
+    s->aim = kin_trig_atan2(reach, height);
+    if (!magnitude_below(reach, 32768UL) || !magnitude_below(height, 32768UL)) return false;
     int32_t distance_squared = (int32_t)squared_norm(reach, height);
     if (distance_squared < 0) return false;  // beyond 2^31: far out of reach
     // A wrist point a rounding step beyond full stretch (or full fold) counts as on it.
@@ -162,7 +164,6 @@ struct kin_math_fixed {
     int32_t sine, cosine;
     kin_trig_sincos_q15(s->elbow, &sine, &cosine);
     s->offset = kin_trig_atan2(l2 * sine, l1 * 32768L + l2 * cosine);
-    s->aim = kin_trig_atan2(reach, height);
     return true;
   }
 

@@ -135,10 +135,11 @@ struct kin_planar {
   // solve_free's two more hold the elbow straight (6) and folded (7).
   enum { LIMIT_PINS = 6, FREE_PINS = 8 };
   static uint8_t pin_joint(uint8_t pin) { return pin < LIMIT_PINS ? pin >> 1 : 1; }
+  static Angle limit_value(const Model *m, uint8_t pin) { return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1]; }
   static Angle pin_value(const Model *m, uint8_t pin)
   {
     if (pin >= LIMIT_PINS) return pin == LIMIT_PINS ? 0 : M::half_turn();
-    return pin & 1 ? m->upper[pin >> 1] : m->lower[pin >> 1];
+    return limit_value(m, pin);
   }
 
   // The two poses (the branches of the 2-link problem left) with the pin's joint at its
@@ -193,39 +194,28 @@ struct kin_planar {
   // The tip of clamped closed-form joints, as the number format confirms it on the target.
   static bool settle(problem *p, Angle joint[3]) { return M::confirm(p->model, joint, p->reach, p->height, p->tip); }
 
-  // The pin of the first limit a pose breaks (up to rounding), NO_PIN when it breaks none.
-  KIN_NOINLINE static uint8_t limit_broken(const Model *m, const Angle pose[3])
-  {
-    for (uint8_t j = 0; j < 3; ++j)
-      if (!within_limits(m, j, pose[j])) return (uint8_t)(2 * j + (pose[j] > m->upper[j] ? 1 : 0));
-    return NO_PIN;
-  }
-
-  // A closed-form pose within the limits (up to rounding, then clamped) that settles;
-  // `broken` gets the pin of the first limit it breaks.
-  KIN_NOINLINE static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3], uint8_t *broken)
+  // A closed-form pose within the limits (up to rounding, then clamped) that settles.
+  KIN_NOINLINE static bool accept_pose(problem *p, const Angle pose[3], Angle joint[3])
   {
     const Model *m = p->model;
-    *broken = limit_broken(m, pose);
-    if (*broken != NO_PIN) return false;
-    for (uint8_t j = 0; j < 3; ++j) joint[j] = clamp(m, j, pose[j]);
+    for (uint8_t j = 0; j < 3; ++j) {
+      if (!within_limits(m, j, pose[j])) return false;
+      joint[j] = clamp(m, j, pose[j]);
+    }
     return settle(p, joint);
   }
 
   // The pin's two poses, the one nearer the goal sum first, each no farther from it than
-  // `within`. `broken`: as accept_pose, for the nearer one.
-  KIN_NOINLINE static bool solve_at_pin(problem *p, uint8_t pin, Angle within, Angle joint[3], uint8_t *broken)
+  // `within`.
+  KIN_NOINLINE static bool solve_at_pin(problem *p, uint8_t pin, Angle within, Angle joint[3])
   {
     Angle pose[2][3];
-    *broken = NO_PIN;
     if (!pinned_poses(p, pin, pose)) return false;
-    uint8_t branch = apart(pose_sum(pose[1]), p->goal_sum) < apart(pose_sum(pose[0]), p->goal_sum) ? 1 : 0;
-    for (uint8_t tried = 0; tried < 2; ++tried, branch = (uint8_t)(1 - branch)) {
-      uint8_t ignored;
-      if (apart(pose_sum(pose[branch]), p->goal_sum) <= within &&
-          accept_pose(p, pose[branch], joint, tried ? &ignored : broken))
-        return true;
-    }
+    Angle off[2];
+    for (uint8_t branch = 0; branch < 2; ++branch) off[branch] = apart(pose_sum(pose[branch]), p->goal_sum);
+    uint8_t branch = off[1] < off[0] ? 1 : 0;
+    for (uint8_t tried = 0; tried < 2; ++tried, branch = (uint8_t)(1 - branch))
+      if (off[branch] <= within && accept_pose(p, pose[branch], joint)) return true;
     return false;
   }
 
@@ -276,7 +266,7 @@ struct kin_planar {
   {
     const Model *m = p->model;
     const uint8_t pinned = p->near_pin >> 1;
-    const Angle value = pin_value(m, p->near_pin), sum = p->goal_sum;
+    const Angle value = limit_value(m, p->near_pin), sum = p->goal_sum;
     Length wrist_reach = p->reach - p->goal_offset[0], wrist_height = p->height - p->goal_offset[1];
     // One link's vector at a known angle: the upper arm at the pinned shoulder, the forearm
     // at the absolute angle sum - wrist with the wrist pinned, or the forearm relative to
@@ -284,22 +274,27 @@ struct kin_planar {
     const Angle angle = pinned == 2 ? sum - value : value;
     Length across, along;
     M::polar(m->link[pinned == 0 ? 0 : 1], angle, &across, &along);
+    // Elbow pinned: the two links are one rigid link, turned from the upper arm. Else the
+    // free link runs from the elbow to the wrist point (shoulder pinned: the forearm's
+    // absolute angle) or from the shoulder to the elbow (wrist pinned: the shoulder's
+    // angle).
+    Length aim_reach = wrist_reach - across, aim_height = wrist_height - along;
+    if (pinned == 1) {
+      aim_reach = across;
+      aim_height = along + m->link[0];
+    }
+    const Angle toward = M::aim(aim_reach, aim_height);
     Angle pose[3];
     if (pinned == 1) {
-      pose[0] = M::aim(wrist_reach, wrist_height) - M::aim(across, along + m->link[0]);
+      pose[0] = M::aim(wrist_reach, wrist_height) - toward;
       pose[1] = value;
     } else {
-      // The free link then runs from the elbow to the wrist point (shoulder pinned: the
-      // forearm's absolute angle) or from the shoulder to the elbow (wrist pinned: the
-      // shoulder's angle).
-      const Angle toward = M::aim(wrist_reach - across, wrist_height - along);
       pose[0] = pinned == 0 ? value : toward;
       pose[1] = pinned == 0 ? toward - value : angle - toward;
     }
     pose[2] = sum - pose[0] - pose[1];
     for (uint8_t j = 0; j < 3; ++j) pose[j] = wrap(pose[j]);
-    uint8_t ignored;
-    return accept_pose(p, pose, joint, &ignored);
+    return accept_pose(p, pose, joint);
   }
 
   // Why the planar problem has no solution, from the chain's own forward kinematics: a
@@ -343,10 +338,9 @@ struct kin_planar {
     // degree (in a number format that rounds that much: M::rounds_near_stretch): a pose
     // just past a limit is redone with that joint on it, the pitch then off by about as
     // much as the rounding.
-    uint8_t ignored;
     if (M::rounds_near_stretch && p->near_pin != NO_PIN) {
       if (p->has_pitch && solve_pinned_at_goal(p, joint)) return true;
-      if (solve_at_pin(p, p->near_pin, M::pitch_slack(), joint, &ignored)) return true;
+      if (solve_at_pin(p, p->near_pin, M::pitch_slack(), joint)) return true;
     }
     return !p->has_pitch && solve_free(p, joint);
   }

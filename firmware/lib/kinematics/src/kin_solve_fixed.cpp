@@ -37,20 +37,10 @@ static bool kin_fixed_scaled(float value, uint16_t multiplier, uint8_t shift, in
   *out = 0;
   // value = mantissa x 2^(exponent - 142), so the result is product / 2^(142 + shift - exponent).
   const uint8_t right = (uint8_t)(142 + shift - exponent);
-  if (exponent == 0 || right > 32) return true;  // zero, or below one unit
+  if (right > 32) return true;  // below one unit, zero (exponent 0) included
   const uint16_t mantissa = (uint16_t)(((bits >> 8) & 0x7FFF) | 0x8000);
-  uint32_t product = (uint32_t)mantissa * multiplier;
-  // Whole bytes first: a variable 32-bit shift is a loop of single-bit steps on the AVR.
-  uint8_t remaining = (uint8_t)(right - 1);
-  if (remaining >= 16) {
-    product >>= 16;
-    remaining = (uint8_t)(remaining - 16);
-  }
-  if (remaining >= 8) {
-    product >>= 8;
-    remaining = (uint8_t)(remaining - 8);
-  }
-  const int32_t rounded = (int32_t)(((product >> remaining) + 1) >> 1);
+  const uint32_t product = (uint32_t)mantissa * multiplier;
+  const int32_t rounded = (int32_t)(((product >> (right - 1)) + 1) >> 1);
   *out = (bits >> 31) ? -rounded : rounded;
   return true;
 }
@@ -70,34 +60,45 @@ bool kin_fixed_angle(float degrees, int32_t *out)
 struct kin_fixed_frame {
   int32_t base_h, arm_x, arm_y;  // Q5
   int32_t yaw, base_min, base_max, default_pitch;  // binary angles
+  int32_t arm;                   // L1 + L2 + L3 (Q5)
 };
 
 #define KIN_FIXED_FIELDS 16        // the floats of a kin_geometry
 #define KIN_FIXED_LENGTH_FIELDS 6  // L1 to arm_y are lengths, the rest angles
+
+// Where the geometry's field k goes: L1 to L3 and the joint limits (joint_min, then
+// joint_max) into the chain's model, base_h to base_max and default_pitch into the frame.
+static int32_t *kin_fixed_field(kin_fixed::Model *m, kin_fixed_frame *f, uint8_t k)
+{
+  if (k < 3) return &m->link[k];
+  if (k < 9) return &f->base_h + (k - 3);
+  if (k < 9 + KIN_JOINTS) return &m->lower[k - 9];
+  if (k < 9 + 2 * KIN_JOINTS) return &m->upper[k - 9 - KIN_JOINTS];
+  return &f->default_pitch;
+}
 
 // All fields in one loop, in the geometry's order: one conversion call site, not sixteen.
 KIN_NOINLINE static bool kin_fixed_geometry(const kin_geometry *g, kin_fixed::Model *m, kin_fixed_frame *f)
 {
   static_assert(sizeof(kin_geometry) == KIN_FIXED_FIELDS * sizeof(float), "kin_geometry is all floats");
   static_assert(offsetof(kin_fixed_frame, default_pitch) == 6 * sizeof(int32_t), "frame starts like the geometry");
-  int32_t value[KIN_FIXED_FIELDS];
   const uint8_t *field = (const uint8_t *)g;
   for (uint8_t k = 0; k < KIN_FIXED_FIELDS; ++k) {
     float number;
     memcpy(&number, field + k * sizeof(float), sizeof(number));
     const bool length = k < KIN_FIXED_LENGTH_FIELDS;
     if (!kin_fixed_scaled(number, length ? KIN_FIXED_MM_MULTIPLIER : KIN_FIXED_DEGREE_MULTIPLIER,
-                          length ? KIN_FIXED_MM_SHIFT : KIN_FIXED_DEGREE_SHIFT, &value[k]))
+                          length ? KIN_FIXED_MM_SHIFT : KIN_FIXED_DEGREE_SHIFT, kin_fixed_field(m, f, k)))
       return false;
   }
-  memcpy(m->link, value, sizeof(m->link));                      // L1, L2, L3
-  memcpy(f, value + 3, 6 * sizeof(int32_t));                    // base_h .. base_max
-  memcpy(m->lower, value + 9, sizeof(m->lower));                // joint_min
-  memcpy(m->upper, value + 9 + KIN_JOINTS, sizeof(m->upper));   // joint_max
-  f->default_pitch = value[9 + 2 * KIN_JOINTS];
   const int32_t one_mm = 1L << KIN_FIXED_LENGTH_BITS;
-  if (m->link[0] < one_mm || m->link[1] < one_mm || m->link[2] < one_mm) return false;
-  if (m->link[0] + m->link[1] + m->link[2] > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
+  int32_t arm = 0;
+  for (uint8_t k = 0; k < 3; ++k) {
+    if (m->link[k] < one_mm) return false;
+    arm += m->link[k];
+  }
+  if (arm > KIN_FIXED_MAX_ARM_MM * one_mm) return false;
+  f->arm = arm;
   if (f->base_min > f->base_max || f->base_max - f->base_min > (int32_t)KIN_TRIG_TURN + KIN_FIXED_LIMIT_SLACK) return false;
   for (uint8_t j = 0; j < KIN_JOINTS; ++j) {
     if (m->lower[j] > m->upper[j] || m->lower[j] < -(int32_t)KIN_TRIG_HALF - KIN_FIXED_LIMIT_SLACK ||
@@ -115,22 +116,9 @@ static kin_fixed::Model kin_fixed_cached_model;
 static kin_fixed_frame kin_fixed_cached_frame;
 static bool kin_fixed_cache_valid;
 
-// Word by word: about half the cycles of memcmp's byte loop.
-static bool kin_fixed_same_geometry(const kin_geometry *a, const kin_geometry *b)
-{
-  const uint8_t *left = (const uint8_t *)a, *right = (const uint8_t *)b;
-  for (uint8_t offset = 0; offset < sizeof(kin_geometry); offset = (uint8_t)(offset + 4)) {
-    uint32_t one, other;
-    memcpy(&one, left + offset, sizeof(one));
-    memcpy(&other, right + offset, sizeof(other));
-    if (one != other) return false;
-  }
-  return true;
-}
-
 static bool kin_fixed_prepared_geometry(const kin_geometry *g)
 {
-  if (kin_fixed_cache_valid && kin_fixed_same_geometry(g, &kin_fixed_cached_geometry)) return true;
+  if (kin_fixed_cache_valid && memcmp(g, &kin_fixed_cached_geometry, sizeof(*g)) == 0) return true;
   kin_fixed_cache_valid = kin_fixed_geometry(g, &kin_fixed_cached_model, &kin_fixed_cached_frame);
   if (kin_fixed_cache_valid) memcpy(&kin_fixed_cached_geometry, g, sizeof(*g));
   return kin_fixed_cache_valid;
@@ -142,11 +130,11 @@ static bool kin_fixed_sane(float value)
   return kin_float_exponent(kin_float_bits(value)) < KIN_FIXED_EXPONENT_LIMIT;
 }
 
+// The base, then the joints: consecutive floats.
 static bool kin_fixed_pose_sane(const kin_pose *pose)
 {
-  if (!kin_fixed_sane(pose->base)) return false;
-  for (uint8_t j = 0; j < KIN_JOINTS; ++j)
-    if (!kin_fixed_sane(pose->joint[j])) return false;
+  for (uint8_t k = 0; k <= KIN_JOINTS; ++k)
+    if (!kin_fixed_sane((&pose->base)[k])) return false;
   return true;
 }
 
@@ -174,9 +162,11 @@ KIN_NOINLINE static float kin_fixed_to_float(int32_t value, uint8_t fraction_bit
 // one integer multiply and the exponent.
 KIN_NOINLINE float kin_fixed_degrees(int32_t angle) { return kin_fixed_to_float(angle * 45, 17); }
 
-// The base angle (binary) equal to `heading` modulo a turn within [low, high], if any.
-static bool kin_fixed_fit_base(int32_t low, int32_t high, int32_t heading, int32_t *base)
+// The base angle (binary) equal to `heading` modulo a turn within the base range, if any.
+KIN_NOINLINE static bool kin_fixed_fit_base(int32_t heading, int32_t *base)
 {
+  const int32_t low = kin_fixed_cached_frame.base_min - KIN_FIXED_RANGE_SLACK;
+  const int32_t high = kin_fixed_cached_frame.base_max + KIN_FIXED_RANGE_SLACK;
   if (heading < low) heading += (int32_t)KIN_TRIG_TURN;
   else if (heading > high) heading -= (int32_t)KIN_TRIG_TURN;
   if (heading < low || heading > high) return false;
@@ -249,12 +239,15 @@ KIN_NOINLINE kin_status kin_fixed_read(const kin_geometry *g, const kin_target *
     place[k] -= (&frame.base_h)[k == 2 ? 0 : k + 1];
     if (kin_fixed::magnitude(place[k]) >= KIN_FIXED_NEAR_Q5) return KIN_TOO_FAR;
   }
-  const int32_t total = model.link[0] + model.link[1] + model.link[2] + 1;
+  const int32_t total = frame.arm + 1;
   in->across_squared = kin_fixed::squared_norm(in->x, in->y);
   if (in->across_squared + (uint32_t)(in->height * in->height) > (uint32_t)(total * total)) return KIN_TOO_FAR;
   in->model = &model;
   return KIN_OK;
 }
+
+static_assert(offsetof(kin_fixed_orientation, toward_y) == offsetof(kin_fixed_orientation, reach) + 2 * sizeof(int32_t),
+              "reach, toward_x and toward_y consecutive");
 
 uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const kin_pose *warm,
                          kin_fixed_orientation orientation[2])
@@ -271,25 +264,23 @@ uint8_t kin_fixed_orient(const kin_geometry *g, const kin_fixed_input *in, const
     o->reach = kin_trig_shift15(x * o->toward_x + y * o->toward_y + (1L << 14));
     return 1;
   }
-  // Rounded root: Q5 squared times 4 is Q12, its root Q6.
-  const int32_t reach = (int32_t)((kin_trig_isqrt(in->across_squared * 4) + 1) / 2);
-  const int32_t low = frame.base_min - KIN_FIXED_RANGE_SLACK, high = frame.base_max + KIN_FIXED_RANGE_SLACK;
-  // |x|, |y| <= reach < 2^15: the arm is at most 512 mm.
-  const int32_t toward_x = kin_trig_fraction_q15(x, reach), toward_y = kin_trig_fraction_q15(y, reach);
+  const int32_t reach = kin_fixed::root(in->across_squared);
+  // The reach and its world direction, as the orientation's reach, toward_x, toward_y
+  // (|x|, |y| <= reach < 2^15: the arm is at most 512 mm).
+  int32_t along[3] = {reach, kin_trig_fraction_q15(x, reach), kin_trig_fraction_q15(y, reach)};
   // Facing the target, then turned half a turn with the arm leaning back (a negative
   // reach, away from where `toward` points).
   int32_t heading = kin_fixed_planar::wrap(kin_trig_atan2(y, x) - yaw);
   uint8_t count = 0;
   for (uint8_t turned = 0; turned < 2; ++turned) {
     kin_fixed_orientation *o = &orientation[count];
-    if (kin_fixed_fit_base(low, high, heading, &o->base)) {
+    if (kin_fixed_fit_base(heading, &o->base)) {
       // The base range may lie anywhere (|deg| < 2^17): a float multiply, not x 45.
       o->degrees = kin_fixed::angle_to_degrees(o->base);
-      o->reach = turned ? -reach : reach;
-      o->toward_x = turned ? -toward_x : toward_x;
-      o->toward_y = turned ? -toward_y : toward_y;
+      memcpy(&o->reach, along, sizeof(along));
       ++count;
     }
+    for (uint8_t k = 0; k < 3; ++k) along[k] = -along[k];
     heading = kin_fixed_planar::wrap(heading + (int32_t)KIN_TRIG_HALF);
   }
   return count;
@@ -311,11 +302,10 @@ static kin_status kin_fixed_solve(const kin_geometry *g, const kin_target *targe
   kin_fixed_orientation orientation[2];
   const uint8_t count = kin_fixed_orient(g, &in, warm, orientation);
   if (count == 0) return KIN_BASE_RANGE;
-  for (uint8_t i = 0; i < count; ++i) {
-    problem.reach = orientation[i].reach;
+  for (const kin_fixed_orientation *o = orientation; o < orientation + count; ++o) {
+    problem.reach = o->reach;
     int32_t joint[3];
-    if (kin_fixed_planar::solve(&problem, joint))
-      return kin_fixed_report(g, &orientation[i], problem.tip, in.height, joint, result);
+    if (kin_fixed_planar::solve(&problem, joint)) return kin_fixed_report(g, o, problem.tip, problem.height, joint, result);
   }
   problem.reach = orientation[0].reach;
   return kin_fixed_planar::classify(&problem, problem.has_pitch);
@@ -336,8 +326,7 @@ void kin_fixed_tip_of(const kin_geometry *geometry, const kin_pose *pose, kin_ti
   bool sane = kin_fixed_prepared_geometry(geometry);
   for (uint8_t k = 0; k <= KIN_JOINTS && sane; ++k) sane = kin_fixed_angle((&pose->base)[k], &angle[k]);
   if (!sane) {
-    const float nothing = __builtin_nanf("");
-    tip->x = tip->y = tip->z = tip->pitch = nothing;
+    for (uint8_t k = 0; k < 4; ++k) (&tip->x)[k] = __builtin_nanf("");  // x, y, z, pitch
     return;
   }
   int32_t planar[2], toward[2];  // toward: x, y
