@@ -9,11 +9,6 @@
 // step = J^T (J J^T + lambda^2 I)^-1 e spans more range than 32 bits hold, so each stage is
 // scaled by a power of two to 14 to 16 significant bits and the shifts are added up: block
 // floating point, 16 x 16-bit products and one 32-bit division a step.
-// On the AVR, sinking a computation into the branches that use it copies it into each: the
-// integer kernels here are smaller computed once where they are written.
-#ifdef __AVR__
-#pragma GCC optimize("no-tree-sink")
-#endif
 #include <string.h>
 
 #include "kin_jacobian.h"
