@@ -1,8 +1,7 @@
 """End-to-end: straight-line Cartesian motion on the real ELF in the simulated Uno: jog and
 move "line":true follow the straight line (the Jacobian step every frame) and end on it,
 a stop ends them, the ik setting takes the Jacobian for point moves and picks, and nothing
-ever jumps; the fixed-point firmware, which has the closed form alone, follows the same lines
-in closed form and refuses the Jacobian."""
+ever jumps; the fixed-point firmware does the same in fixed point."""
 import math
 
 from huepick import arm as host_arm
@@ -96,11 +95,9 @@ def test_the_jacobian_point_solver_moves_and_picks(start_sim, firmware_elf):
     assert_no_jump(sim)
 
 
-def test_the_fixed_point_firmware_follows_lines_in_closed_form_and_has_no_jacobian(start_sim, fixed_firmware_elf):
+def test_the_fixed_point_firmware_follows_lines_and_moves_by_its_jacobian(start_sim, fixed_firmware_elf):
     sim = start_sim(fixed_firmware_elf)
     arm = boot(sim)
-    assert sim.reply_to({"cmd": "set", "ik": 1})[0] == {"ok": False, "error": "bad_value", "key": "ik"}
-    assert sim.reply_to({"cmd": "get", "key": "ik"})[0] == {"ok": True, "ik": 0}
     assert sim.reply_to({"x": 120, "y": -60, "z": 30, "pitch": 80, "line": True, "id": 2})[0] == {"ok": True, "id": 2}
     sim.wait_event("arrived", id=2)
     before = tip_of(wait_idle(sim))
@@ -113,9 +110,17 @@ def test_the_fixed_point_firmware_follows_lines_in_closed_form_and_has_no_jacobi
     after = tip_of(wait_idle(sim))
     goal = [before[0] - 30, before[1] - 60, before[2] - 20, before[3]]
     assert all(abs(after[i] - goal[i]) <= 0.2 for i in range(4)), (after, goal)
-    assert sim.close() == 0
     tips = tips_between(sim, arm, t_start + 20000, sim.time_of(arrived))
     assert len(tips) >= 20
     worst = max(off_line(t, before[:3], goal[:3]) for t in tips)
     assert worst <= COUNT_TOLERANCE_MM, worst
+    # The Jacobian point solver in fixed point: a move and a whole pick.
+    assert sim.reply_to({"cmd": "set", "ik": 1})[0] == {"ok": True}
+    assert sim.reply_to({"x": 150, "y": -40, "z": 30, "pitch": 80, "id": 5})[0] == {"ok": True, "id": 5}
+    sim.wait_event("arrived", id=5)
+    assert all(abs(a - b) <= 0.15 for a, b in zip(tip_of(wait_idle(sim)), [150, -40, 30, 80]))
+    assert sim.reply_to({"x": 600, "y": 0})[0] == {"ok": False, "error": "unreachable", "why": "too_far"}
+    assert sim.reply_to({"cmd": "pick", "x": 150, "y": 60, "id": 6})[0] == {"ok": True, "id": 6}
+    sim.wait_event("pick", step="done", id=6, timeout=120)
+    assert sim.close() == 0
     assert_no_jump(sim)

@@ -1,10 +1,8 @@
 #include "line.h"
 
 #include <math.h>
-#include <string.h>
 
 #include "flashstr.h"
-#include "settings.h"
 
 static struct {
   kin_tip start;    // the tip where the line begins: x, y, z (mm), pitch (deg)
@@ -34,27 +32,13 @@ OUT_OF_LINE static void aim(const kin_geometry *geometry, const kin_pose *from, 
   line.along[3] = kin_wrap(line.along[3], 180.0f);  // the short way round
 }
 
-// One step from `now` onto the line's point at `share` of it (0: the start, 1: the goal):
-// the Jacobian's line step, or in a firmware without the Jacobian (settings.h) the closed
-// form, whose step is a few degrees of each joint at most: more is the other elbow side or
-// the base turned over, a jump off the line.
+// One Jacobian step from `now` onto the line's point at `share` of it (0: the start, 1: the goal).
 OUT_OF_LINE static kin_status step_to(const kin_geometry *geometry, const kin_pose *now, float share,
                                       kin_pose *next) {
   kin_tip point;
   float *values = &point.x;  // x, y, z, pitch, as tip_values() reads them
   for (uint8_t k = 0; k < 4; k++) values[k] = tip_values(&line.start)[k] + line.along[k] * share;
-  if (SETTINGS_HAS_JACOBIAN) return kin_line_step(geometry, now, &point, next);
-  kin_target target;
-  memcpy(&target.x, values, sizeof(point));  // a target's x, y, z, pitch as a tip's
-  target.has_pitch = 1;
-  kin_pose pose;
-  kin_status status = kin_move_from(KIN_SOLVER_CLOSED, geometry, &target, now, &pose);
-  if (status != KIN_OK) return status;
-  const float *a = &now->base, *b = &pose.base;
-  for (uint8_t j = 0; j < 4; j++)
-    if (fabsf(b[j] - a[j]) > LINE_MAX_JOINT_STEP_DEG) return KIN_JOINT_LIMITS;
-  *next = pose;
-  return KIN_OK;
+  return kin_line_step(geometry, now, &point, next);
 }
 
 bool line_clear(const kin_geometry *geometry, const kin_pose *from, const kin_tip *goal) {

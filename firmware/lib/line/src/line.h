@@ -21,12 +21,6 @@
 #ifndef LINE_CHECK_STEP_DEG
 #define LINE_CHECK_STEP_DEG 2.5f
 #endif
-// Most a joint turns in one closed-form step of a line (deg), in a firmware without the
-// Jacobian (settings.h): a frame's step turns each by a few degrees at most, a check step by
-// some more; beyond it the closed form has changed the elbow's side or turned the base over.
-#ifndef LINE_MAX_JOINT_STEP_DEG
-#define LINE_MAX_JOINT_STEP_DEG 20.0f
-#endif
 // Shortest line (s); longer ones are paced by the speed and acceleration limits.
 #ifndef LINE_MIN_S
 #define LINE_MIN_S 0.4f

@@ -37,7 +37,7 @@ static bool finite(float value) {
 OUT_OF_LINE kin_status pick_solve(const kin_geometry *geometry, const kin_target *target,
                                                 const kin_pose *now, kin_pose *pose) {
   CYCLE_MARK_BEGIN(CYCLE_MARK_IK);
-  kin_solver solver = SETTINGS_HAS_JACOBIAN && *settings_raw(SETTING_IK) ? KIN_SOLVER_JACOBIAN : KIN_SOLVER_CLOSED;
+  kin_solver solver = *settings_raw(SETTING_IK) ? KIN_SOLVER_JACOBIAN : KIN_SOLVER_CLOSED;
   kin_status status = kin_move_from(solver, geometry, target, now, pose);
   CYCLE_MARK_END(CYCLE_MARK_IK);
   if (status != KIN_OK) return status;

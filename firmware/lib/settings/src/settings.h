@@ -37,18 +37,6 @@
 #define SETTING_REAL 1
 #define SETTING_RATE 2
 
-// The point solvers this firmware has, the `ik` setting's range: the closed form (0) in
-// every build, the Jacobian (1) by default in the float one. The fixed-point build
-// (KIN_FIXED=1) links the closed form alone, whose lines then follow the closed form frame
-// by frame: its Jacobian does not fit the Uno beside it (docs/architecture.md#size-rules).
-#ifndef SETTINGS_HAS_JACOBIAN
-#if defined(KIN_FIXED) && KIN_FIXED
-#define SETTINGS_HAS_JACOBIAN 0
-#else
-#define SETTINGS_HAS_JACOBIAN 1
-#endif
-#endif
-
 // Ranges shared by several keys: X(name, low, high).
 #define SETTINGS_RANGES(X)   \
   X(LENGTH, 10, 500)         \
@@ -62,7 +50,7 @@
   X(ZERO, 0, 3000)           \
   X(US_DEG, -50, 50)         \
   X(PULSE, 300, 2700)         \
-  X(SOLVER, 0, SETTINGS_HAS_JACOBIAN)
+  X(SOLVER, 0, 1)
 
 // Every servo's default pulse range (µs).
 #define SETTINGS_DEFAULT_MIN_US 500
