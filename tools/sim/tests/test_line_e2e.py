@@ -35,24 +35,29 @@ def tips_between(sim, arm, t_from, t_to):
     return tips
 
 
-def test_a_jog_moves_the_tip_by_the_asked_millimetres_along_a_straight_line(start_sim, firmware_elf):
-    sim = start_sim(firmware_elf)
-    arm = boot(sim)
-    assert sim.reply_to({"x": 120, "y": -60, "z": 30, "pitch": 80})[0] == {"ok": True}
+def jog_along_a_line(sim, arm, jog_id, end_mm):
+    """Jogs the resting tip by (-30, -60, -20) mm: it ends within end_mm of the goal, and
+    every frame's tip is on the straight line, within what whole counts let the pulses say."""
     before = tip_of(wait_idle(sim))
-    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": -60, "dz": -20, "id": 1})
-    assert reply == {"ok": True, "id": 1}
+    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": -60, "dz": -20, "id": jog_id})
+    assert reply == {"ok": True, "id": jog_id}
     t_start = sim.time_of(reply)
-    arrived = sim.wait_event("arrived", id=1)[-1]
+    arrived = sim.wait_event("arrived", id=jog_id)[-1]
     after = tip_of(wait_idle(sim))
     goal = [before[0] - 30, before[1] - 60, before[2] - 20, before[3]]
-    assert all(abs(after[i] - goal[i]) <= 0.11 for i in range(4)), (after, goal)
-    assert sim.close() == 0
-    # Every frame's tip on the line, within what whole counts let the pulses say.
+    assert all(abs(after[i] - goal[i]) <= end_mm for i in range(4)), (after, goal)
     tips = tips_between(sim, arm, t_start + 20000, sim.time_of(arrived))
     assert len(tips) >= 20
     worst = max(off_line(t, before[:3], goal[:3]) for t in tips)
     assert worst <= COUNT_TOLERANCE_MM, worst
+
+
+def test_a_jog_moves_the_tip_by_the_asked_millimetres_along_a_straight_line(start_sim, firmware_elf):
+    sim = start_sim(firmware_elf)
+    arm = boot(sim)
+    assert sim.reply_to({"x": 120, "y": -60, "z": 30, "pitch": 80})[0] == {"ok": True}
+    jog_along_a_line(sim, arm, 1, end_mm=0.11)
+    assert sim.close() == 0
     assert_no_jump(sim)
 
 
@@ -100,20 +105,9 @@ def test_the_fixed_point_firmware_follows_lines_and_moves_by_its_jacobian(start_
     arm = boot(sim)
     assert sim.reply_to({"x": 120, "y": -60, "z": 30, "pitch": 80, "line": True, "id": 2})[0] == {"ok": True, "id": 2}
     sim.wait_event("arrived", id=2)
-    before = tip_of(wait_idle(sim))
     # The table trigonometry puts the tip within 0.05 mm; status gives it to 0.1 mm.
-    assert all(abs(a - b) <= 0.15 for a, b in zip(before, [120, -60, 30, 80])), before
-    reply, _ = sim.reply_to({"cmd": "jog", "dx": -30, "dy": -60, "dz": -20, "id": 3})
-    assert reply == {"ok": True, "id": 3}
-    t_start = sim.time_of(reply)
-    arrived = sim.wait_event("arrived", id=3)[-1]
-    after = tip_of(wait_idle(sim))
-    goal = [before[0] - 30, before[1] - 60, before[2] - 20, before[3]]
-    assert all(abs(after[i] - goal[i]) <= 0.2 for i in range(4)), (after, goal)
-    tips = tips_between(sim, arm, t_start + 20000, sim.time_of(arrived))
-    assert len(tips) >= 20
-    worst = max(off_line(t, before[:3], goal[:3]) for t in tips)
-    assert worst <= COUNT_TOLERANCE_MM, worst
+    assert all(abs(a - b) <= 0.15 for a, b in zip(tip_of(wait_idle(sim)), [120, -60, 30, 80]))
+    jog_along_a_line(sim, arm, 3, end_mm=0.2)
     # The Jacobian point solver in fixed point: a move and a whole pick.
     assert sim.reply_to({"cmd": "set", "ik": 1})[0] == {"ok": True}
     assert sim.reply_to({"x": 150, "y": -40, "z": 30, "pitch": 80, "id": 5})[0] == {"ok": True, "id": 5}
