@@ -247,7 +247,7 @@ static void setup() {
   PORTC |= _BV(PORTC4) | _BV(PORTC5);
   TWSR = 0;
   TWBR = (uint8_t)((F_CPU / I2C_CLOCK_HZ - 16) / 2);
-  // An initialised constant: its 12 bytes of RAM cost less flash than storing each field.
+  // The controller keeps its own copy: this one is only its source.
   static const controller_io io = {serial_put, {eeprom_read, eeprom_write}, {i2c_write, wait_us, i2c_read}};
   controller_init(&io);
   frame_after(clock_micros());

@@ -34,7 +34,7 @@ static struct {
   kin_geometry geometry;
 } state;
 
-// Words more than one reply or event writes, in flash once.
+// Words more than one reply or event writes.
 static const char key_why[] FLASH_ATTR = "why";
 static const char word_stopped[] FLASH_ATTR = "stopped";
 
@@ -107,26 +107,13 @@ static void build_geometry(kin_geometry *geometry) {
   }
 }
 
-// Each field of a servo's calibration and the servo setting it is read from.
-typedef struct {
-  uint8_t offset;  // of the field in motion_servo
-  uint8_t field;   // its servo_field
-} calibration_field;
-static const calibration_field calibration_fields[] FLASH_ATTR = {
-    {offsetof(motion_servo, zero), SERVO_ZERO},
-    {offsetof(motion_servo, us_deg), SERVO_US_DEG},
-    {offsetof(motion_servo, min), SERVO_MIN},
-    {offsetof(motion_servo, max), SERVO_MAX},
-};
-#define CALIBRATION_FIELDS (sizeof(calibration_fields) / sizeof(calibration_fields[0]))
-static_assert(CALIBRATION_FIELDS * sizeof(int16_t) == sizeof(motion_servo), "every field of motion_servo has its row");
-
-// A servo's calibration.
+// A servo's calibration: its zero, us_deg, min and max settings are consecutive values,
+// laid out as motion_servo is.
+static_assert(SERVO_US_DEG == SERVO_ZERO + 1 && SERVO_MIN == SERVO_ZERO + 2 && SERVO_MAX == SERVO_ZERO + 3 &&
+                  sizeof(motion_servo) == 4 * sizeof(int16_t),
+              "motion_servo: a servo's zero, us_deg, min and max settings in order");
 OUT_OF_LINE static void servo_calibration(uint8_t servo, motion_servo *calibration) {
-  for (const calibration_field *row = calibration_fields; row < calibration_fields + CALIBRATION_FIELDS; row++) {
-    const int16_t *value = settings_raw(settings_servo_key(servo, (servo_field)flash_byte(&row->field)));
-    memcpy((char *)calibration + flash_byte(&row->offset), value, sizeof(*value));
-  }
+  memcpy(calibration, settings_raw(settings_servo_key(servo, SERVO_ZERO)), sizeof(*calibration));
 }
 
 static uint8_t servo_channel(uint8_t servo) { return (uint8_t)*settings_raw(settings_servo_key(servo, SERVO_CH)); }
@@ -552,7 +539,7 @@ static command_result command_stop(const proto_request *request, const char *) {
   return OK_RESULT;
 }
 
-// Moving also while the output still ramps a servo towards its pose.
+// "moving" also while the output still ramps a servo towards its pose.
 COMMAND command_status(const proto_request *request, const char *) {
   uint16_t pulses[SETTINGS_SERVOS];
   bool ramping = pose_pulses(pulses);

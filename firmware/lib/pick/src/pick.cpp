@@ -1,7 +1,5 @@
 #include "pick.h"
 
-#include <math.h>
-#include <stddef.h>
 #include <string.h>
 
 #include "cyclemark.h"

@@ -42,7 +42,7 @@ typedef struct {
 } key_place;
 #define KEY_PLACE(id, word, kind, field) {PROTO_KIND_##kind, (uint8_t)offsetof(proto_request, field)},
 static const key_place key_places[PROTO_KEY_COUNT] FLASH_ATTR = {PROTO_KEYS(KEY_PLACE)};
-static_assert(PROTO_KEY_COUNT <= 8 * sizeof(proto_keys), "a bit of proto_keys per key");
+static_assert(PROTO_KEY_COUNT < 8 * sizeof(proto_keys), "a bit of proto_keys per key, and one for PROTO_KEY_NONE");
 #undef KEY_PLACE
 
 // The accepted range of each numeric kind, low and high, in proto_kind order.
